@@ -1,0 +1,94 @@
+"""A PyBullet world (DIRECT, no window) that holds robots built from Forkful's models.
+
+This is the layer the simulated robot, the replay and the safety checks stand on. It
+owns one physics client; quaternions leave it in wxyz order (see ``robots.transforms``).
+"""
+
+from __future__ import annotations
+
+from types import TracebackType
+
+import numpy as np
+import pybullet as pb
+
+from robots.errors import RobotModelError
+from robots.models.robot_model import RobotModel
+from robots.transforms import pose_to_matrix, xyzw_to_wxyz
+
+
+class SimulatedArm:
+    """One robot body inside a :class:`PyBulletWorld`, addressed by Forkful joint order."""
+
+    def __init__(self, world: PyBulletWorld, model: RobotModel, body: int) -> None:
+        self.world = world
+        self.model = model
+        self.body = body
+        cid = world.client
+        self.link_index: dict[str, int] = {}
+        joint_index: dict[str, int] = {}
+        for i in range(pb.getNumJoints(body, physicsClientId=cid)):
+            info = pb.getJointInfo(body, i, physicsClientId=cid)
+            joint_index[info[1].decode()] = i
+            self.link_index[info[12].decode()] = i
+        missing = [n for n in model.joint_names if n not in joint_index]
+        if missing:
+            raise RobotModelError(f"{model.name}: PyBullet body lacks joints {missing}")
+        self.joint_indices = [joint_index[n] for n in model.joint_names]
+
+    def reset(self, q: np.ndarray) -> None:
+        """Teleport the joints to ``q`` [rad] (no dynamics), in the model's joint order."""
+        for index, value in zip(self.joint_indices, np.asarray(q, dtype=float), strict=True):
+            pb.resetJointState(self.body, index, float(value), physicsClientId=self.world.client)
+
+    def joint_positions(self) -> np.ndarray:
+        """Current joint angles [rad] in the model's joint order."""
+        states = pb.getJointStates(self.body, self.joint_indices, physicsClientId=self.world.client)
+        return np.array([s[0] for s in states])
+
+    def link_pose(self, link: str) -> np.ndarray:
+        """``T_world_link`` (4x4) of a URDF link frame (not its inertial frame)."""
+        if link not in self.link_index:
+            raise RobotModelError(
+                f"{self.model.name}: no link {link!r}; links: {', '.join(self.link_index)}"
+            )
+        state = pb.getLinkState(self.body, self.link_index[link], computeForwardKinematics=True,
+                                physicsClientId=self.world.client)
+        return pose_to_matrix(np.array(state[4]), xyzw_to_wxyz(np.array(state[5])))
+
+    def tool_pose(self) -> np.ndarray:
+        """``T_world_tool`` (4x4) of the model's tool frame."""
+        return self.link_pose(self.model.tool_frame)
+
+
+class PyBulletWorld:
+    """A headless PyBullet physics client; use as a context manager or call :meth:`close`."""
+
+    def __init__(self, gravity: float = -9.81) -> None:
+        self.client = pb.connect(pb.DIRECT)
+        pb.setGravity(0.0, 0.0, gravity, physicsClientId=self.client)
+        self.arms: list[SimulatedArm] = []
+
+    def add_robot(self, model: RobotModel, self_collision: bool = False) -> SimulatedArm:
+        """Load ``model``'s URDF with a fixed base at the world origin."""
+        for path in model.spec.mesh_search_paths:
+            pb.setAdditionalSearchPath(str(path), physicsClientId=self.client)
+        flags = pb.URDF_USE_SELF_COLLISION if self_collision else 0
+        body = pb.loadURDF(str(model.urdf_path), useFixedBase=True, flags=flags,
+                           physicsClientId=self.client)
+        arm = SimulatedArm(self, model, body)
+        arm.reset(model.home)
+        self.arms.append(arm)
+        return arm
+
+    def close(self) -> None:
+        """Disconnect the physics client (idempotent)."""
+        if self.client >= 0:
+            pb.disconnect(physicsClientId=self.client)
+            self.client = -1
+
+    def __enter__(self) -> PyBulletWorld:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()

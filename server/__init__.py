@@ -1,0 +1,2 @@
+"""Forkful's server side: teaching (trajectories, costs, the PSPS engine), perception,
+feeding, and the command line. Dependencies point one way: web -> server -> robots."""

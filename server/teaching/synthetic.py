@@ -1,0 +1,72 @@
+"""Generated kinesthetic-style demonstrations, for samples, tests and benchmarks.
+
+A person moving a multi-joint arm by hand can only drive a few joints at a time, and
+friction holds the others still (thesis Fig. 4.6): joint curves are flat, then move,
+then flat again, with a little hand tremor and encoder quantisation on top. That is
+the roughness PSPS removes. :func:`kinesthetic_demo` reproduces that character
+deterministically from a seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robots.models.registry import load_robot
+from server.errors import TrajectoryError
+from server.teaching.trajectory import MIN_SAMPLES, Source, Trajectory
+
+#: Encoder resolution of the generated recordings [rad] (about 0.02 degrees).
+ENCODER_STEP = 3e-4
+
+
+def _smoothstep(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def kinesthetic_demo(n: int = 600, dof: int = 5, rate_hz: float = 20.0, seed: int = 0,
+                     robot: str | None = None, joints_at_once: int = 2,
+                     amplitude: float = 0.5, tremor: float = 0.004,
+                     name: str = "generated kinesthetic demonstration") -> Trajectory:
+    """A joint-space demonstration where joints move a few at a time.
+
+    ``n`` samples at ``rate_hz`` [Hz]; with ``robot`` given, ``dof`` and the names come
+    from the model, the motion starts at its home pose and stays inside its limits
+    [rad]. ``amplitude`` is the typical size of one hand move [rad]; ``tremor`` the
+    standard deviation of the hand's jitter while a joint is being moved [rad].
+    """
+    if n < MIN_SAMPLES:
+        raise TrajectoryError(f"a demonstration needs at least {MIN_SAMPLES} samples")
+    rng = np.random.default_rng(seed)
+    names: tuple[str, ...] = ()
+    if robot is not None:
+        model = load_robot(robot)
+        dof, names = model.dof, tuple(model.joint_names)
+        start, lower, upper = model.home.copy(), model.lower, model.upper
+    else:
+        start, lower, upper = np.zeros(dof), np.full(dof, -np.pi), np.full(dof, np.pi)
+    t = np.arange(n) / rate_hz
+    q = np.tile(start, (n, 1))
+    # Consecutive hand moves, each driving `joints_at_once` joints (the rest held).
+    n_moves = max(3, n // 60)
+    edges = np.sort(rng.choice(np.arange(1, n - 1), size=2 * n_moves, replace=False))
+    current = start.copy()
+    for k in range(n_moves):
+        i0, i1 = int(edges[2 * k]), int(edges[2 * k + 1])
+        moving = rng.choice(dof, size=min(joints_at_once, dof), replace=False)
+        target = current.copy()
+        span = upper[moving] - lower[moving]
+        step = rng.normal(0.0, amplitude, size=moving.size)
+        target[moving] = np.clip(current[moving] + step, lower[moving] + 0.05 * span,
+                                 upper[moving] - 0.05 * span)
+        s = _smoothstep((np.arange(n) - i0) / max(i1 - i0, 1))[:, None]
+        jitter = np.zeros((n, dof))
+        active = (np.arange(n) >= i0) & (np.arange(n) <= i1)
+        jitter[np.ix_(active, moving)] = rng.normal(0.0, tremor, (int(active.sum()), moving.size))
+        delta = (target - current) * s
+        q[i0:] = current + delta[i0:] + jitter[i0:]
+        current = target
+    q = np.round(q / ENCODER_STEP) * ENCODER_STEP
+    q = np.clip(q, lower, upper)
+    return Trajectory(times=t, positions=q, names=names, robot=robot, source=Source.KINESTHETIC,
+                      space="joint", name=name)
