@@ -1,5 +1,8 @@
-"""The ``forkful`` command line.
+"""The ``forkful`` command line. Every command takes ``--data-dir`` and ``--database-url``
+and needs no running server.
 
+    forkful serve [--host 127.0.0.1] [--port 8000]
+    forkful token create [--role admin|labeler] [--session ID] [--expires 8h]
     forkful psps-demo [--iterations 6] [--delta0 5] [--json] [--plot PATH]
 """
 
@@ -61,13 +64,82 @@ def _psps_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _settings(args: argparse.Namespace, **extra: object):
+    from server.config import Settings
+
+    given = {"data_dir": args.data_dir, "database_url": args.database_url, **extra}
+    return Settings(**{k: v for k, v in given.items() if v is not None})
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from server.app import create_app
+    from server.bootstrap import bootstrap, open_database
+
+    settings = _settings(args, host=args.host, port=args.port)
+    db = open_database(settings)
+    first = bootstrap(db, settings)
+    base = settings.base_url()
+    print(f"Forkful {'(new store) ' if first.admin_token else ''}serving at {base}")
+    print(f"  tablet page {base}/   API docs {base}/docs   store {db.url}")
+    if first.sample_session_id is not None:
+        print(f"  sample teaching session {first.sample_session_id}: {base}/?session="
+              f"{first.sample_session_id}")
+    if first.admin_token and not first.admin_token_from_settings:
+        print("  admin token (shown only this once; `forkful token create` makes more):")
+        print(f"  {first.admin_token}")
+    sys.stdout.flush()
+    uvicorn.run(create_app(settings, db), host=settings.host, port=settings.port,
+                log_level=args.log_level)
+    return 0
+
+
+def _token_create(args: argparse.Namespace) -> int:
+    from server.auth import create_token, parse_duration
+    from server.bootstrap import open_database
+
+    settings = _settings(args)
+    expires = None if args.expires in (None, "never") else parse_duration(args.expires)
+    db = open_database(settings)
+    token, row = create_token(db, args.role, args.session, expires, note=args.note)
+    scope = f"session {row.session_id}" if row.session_id is not None else "all sessions"
+    until = row.expires_at.isoformat(timespec="seconds") if row.expires_at else "never"
+    print(f"{row.role} token for {scope}, expires {until}")
+    print(token)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--data-dir", default=None,
+                        help="where the SQLite store lives (default ./forkful-data)")
+    common.add_argument("--database-url", default=None,
+                        help="SQLAlchemy URL, e.g. postgresql://user@host/db (default SQLite)")
     parser = argparse.ArgumentParser(
         prog="forkful",
         description="Forkful: teach feeding robots by demonstration and improve them (PSPS).",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    demo = sub.add_parser("psps-demo", help="run PSPS on the 2D rice-serving world (Fig. 4.3)")
+    serve = sub.add_parser("serve", parents=[common],
+                           help="run the teaching server (REST API + tablet page)")
+    serve.add_argument("--host", default=None, help="address to listen on (127.0.0.1)")
+    serve.add_argument("--port", type=int, default=None, help="port (8000)")
+    serve.add_argument("--log-level", default="info",
+                       choices=["critical", "error", "warning", "info", "debug"])
+    serve.set_defaults(func=_serve)
+    token = sub.add_parser("token", help="manage API tokens")
+    token_sub = token.add_subparsers(dest="token_command", metavar="ACTION", required=True)
+    create = token_sub.add_parser("create", parents=[common],
+                                  help="make a token; prints it alone on the last line")
+    create.add_argument("--role", default="admin", choices=["admin", "labeler"])
+    create.add_argument("--session", type=int, default=None,
+                        help="the session a labeler token may label")
+    create.add_argument("--expires", default=None, help="lifetime, e.g. 8h, 30m, 2d (never)")
+    create.add_argument("--note", default="", help="what the token is for")
+    create.set_defaults(func=_token_create)
+    demo = sub.add_parser("psps-demo", parents=[common],
+                          help="run PSPS on the 2D rice-serving world (Fig. 4.3)")
     demo.add_argument("--iterations", type=int, default=6, help="teacher questions (default 6)")
     demo.add_argument("--delta0", type=float, default=5.0, help="first δ in px (default 5)")
     demo.add_argument("--json", action="store_true", help="print JSON instead of a table")

@@ -8,7 +8,12 @@ from __future__ import annotations
 from robots.errors import ForkfulError, RobotModelError, UnknownRobotError
 
 __all__ = [
+    "AuthenticationError",
+    "ConflictError",
     "ForkfulError",
+    "NotFoundError",
+    "PermissionDeniedError",
+    "RateLimitedError",
     "RobotModelError",
     "SmoothingError",
     "TrajectoryError",
@@ -27,3 +32,28 @@ class TrajectoryFormatError(TrajectoryError):
 
 class SmoothingError(ForkfulError, ValueError):
     """The exact PSPS smoothing step was given inputs it cannot solve."""
+
+
+class NotFoundError(ForkfulError, LookupError):
+    """The named demonstration, session, proposal or token does not exist (HTTP 404)."""
+
+
+class ConflictError(ForkfulError):
+    """The request contradicts what is already recorded (HTTP 409): a different label for a
+    labelled proposal, a label for a proposal that is not current, a finished session."""
+
+
+class AuthenticationError(ForkfulError):
+    """No token, an unknown, revoked or expired token (HTTP 401)."""
+
+
+class PermissionDeniedError(ForkfulError):
+    """A valid token without the right to do this (HTTP 403)."""
+
+
+class RateLimitedError(ForkfulError):
+    """Too many failed authentication attempts from one client (HTTP 429)."""
+
+    def __init__(self, message: str, retry_after_s: int) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s

@@ -30,7 +30,7 @@ def kinesthetic_demo(n: int = 600, dof: int = 5, rate_hz: float = 20.0, seed: in
                      name: str = "generated kinesthetic demonstration") -> Trajectory:
     """A joint-space demonstration where joints move a few at a time.
 
-    ``n`` samples at ``rate_hz`` [Hz]; with ``robot`` given, ``dof`` and the names come
+    ``n`` samples at ``rate_hz`` [Hz] (at least 4); with ``robot`` given, ``dof`` and the names come
     from the model, the motion starts at its home pose and stays inside its limits
     [rad]. ``amplitude`` is the typical size of one hand move [rad]; ``tremor`` the
     standard deviation of the hand's jitter while a joint is being moved [rad].
@@ -47,25 +47,25 @@ def kinesthetic_demo(n: int = 600, dof: int = 5, rate_hz: float = 20.0, seed: in
         start, lower, upper = np.zeros(dof), np.full(dof, -np.pi), np.full(dof, np.pi)
     t = np.arange(n) / rate_hz
     q = np.tile(start, (n, 1))
-    # Consecutive hand moves, each driving `joints_at_once` joints (the rest held).
-    n_moves = max(3, n // 60)
-    edges = np.sort(rng.choice(np.arange(1, n - 1), size=2 * n_moves, replace=False))
+    # Hand moves one after another: each lasts 0.8-2.5 s and drives `joints_at_once`
+    # joints while friction holds the rest; short pauses (0.2-1.2 s) between them.
     current = start.copy()
-    for k in range(n_moves):
-        i0, i1 = int(edges[2 * k]), int(edges[2 * k + 1])
+    i = int(rng.integers(1, max(2, n // 20)))
+    while i < n - 2:
+        length = int(rng.uniform(0.8, 2.5) * rate_hz) + 2
+        i0, i1 = i, min(i + length, n - 1)
         moving = rng.choice(dof, size=min(joints_at_once, dof), replace=False)
         target = current.copy()
         span = upper[moving] - lower[moving]
         step = rng.normal(0.0, amplitude, size=moving.size)
         target[moving] = np.clip(current[moving] + step, lower[moving] + 0.05 * span,
                                  upper[moving] - 0.05 * span)
-        s = _smoothstep((np.arange(n) - i0) / max(i1 - i0, 1))[:, None]
-        jitter = np.zeros((n, dof))
-        active = (np.arange(n) >= i0) & (np.arange(n) <= i1)
-        jitter[np.ix_(active, moving)] = rng.normal(0.0, tremor, (int(active.sum()), moving.size))
-        delta = (target - current) * s
-        q[i0:] = current + delta[i0:] + jitter[i0:]
+        s = _smoothstep((np.arange(n - i0)) / max(i1 - i0, 1))[:, None]
+        q[i0:] = current + (target - current) * s
+        active = np.arange(i0, i1 + 1)
+        q[np.ix_(active, moving)] += rng.normal(0.0, tremor, (active.size, moving.size))
         current = target
+        i = i1 + int(rng.uniform(0.2, 1.2) * rate_hz) + 1
     q = np.round(q / ENCODER_STEP) * ENCODER_STEP
     q = np.clip(q, lower, upper)
     return Trajectory(times=t, positions=q, names=names, robot=robot, source=Source.KINESTHETIC,

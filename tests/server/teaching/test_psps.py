@@ -89,9 +89,10 @@ def test_failure_intervals_pull_the_next_proposal_towards_the_demo() -> None:
     interval = (demo.times[150], demo.times[250])
     mask = (demo.times >= interval[0]) & (demo.times <= interval[1])
 
-    def gap_inside(run: PSPS) -> float:
+    def gap_inside(run: PSPS) -> float:  # RMS distance to the demo inside the interval
         p = run.current()
-        return float(np.abs(p.trajectory.positions[mask] - demo.positions[mask]).max())
+        d = p.trajectory.positions[mask] - demo.positions[mask]
+        return float(np.sqrt(np.mean(np.sum(d**2, axis=1))))
 
     plain, told = PSPS(demo, 0.05), PSPS(demo, 0.05)
     for run, intervals in ((plain, None), (told, [interval])):

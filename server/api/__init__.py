@@ -1,0 +1,1 @@
+"""The REST API: routers under ``server.api.routes``, dependencies in ``deps``."""

@@ -1,0 +1,42 @@
+"""FastAPI dependencies, as ``Annotated`` aliases the routes declare."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from server.auth import Authenticator, TokenInfo
+from server.config import Settings
+from server.teaching_service import TeachingService
+
+_bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
+
+
+def get_service(request: Request) -> TeachingService:
+    return request.app.state.service
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_token(request: Request,
+              credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+              ) -> TokenInfo:
+    auth: Authenticator = request.app.state.auth
+    client = request.client.host if request.client else "unknown"
+    header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
+    return auth.authenticate(header, client)
+
+
+def get_admin(token: Annotated[TokenInfo, Depends(get_token)]) -> TokenInfo:
+    token.require_admin()
+    return token
+
+
+ServiceDep = Annotated[TeachingService, Depends(get_service)]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+TokenDep = Annotated[TokenInfo, Depends(get_token)]
+AdminDep = Annotated[TokenInfo, Depends(get_admin)]

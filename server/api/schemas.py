@@ -1,0 +1,153 @@
+"""Request and response bodies: ``*Create`` for what clients send, ``*Public`` for replies.
+
+Numbers in bodies must be finite (``FiniteFloat``): a NaN or infinity is a 422 with a
+message, never a stored value. Times are [s], joint positions [rad], δ in the
+demonstration's unit.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
+
+from server.teaching.trajectory import Source
+
+Interval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2,
+                                              description="[t0, t1] in seconds, t0 <= t1")]
+
+
+class Health(BaseModel):
+    status: Literal["ok"] = "ok"
+    database: str
+    version: str
+
+
+class RobotPublic(BaseModel):
+    name: str
+    description: str
+    dof: int
+    joint_names: list[str]
+    lower: list[float] = Field(description="joint lower limits [rad]")
+    upper: list[float] = Field(description="joint upper limits [rad]")
+    velocity_limits: list[float] = Field(description="[rad/s]")
+    acceleration_limits: list[float] = Field(description="[rad/s^2]")
+    tool_frame: str
+
+
+class DemonstrationCreate(BaseModel):
+    """A demonstration as JSON: one row of joint positions [rad] per time [s]."""
+
+    model_config = ConfigDict(extra="forbid")
+    robot: str = Field(description="a name from GET /api/robots", max_length=64)
+    joint_names: list[str] | None = Field(default=None, description="default: the robot's")
+    times: list[FiniteFloat] = Field(min_length=4, max_length=200_000)
+    positions: list[list[FiniteFloat]] = Field(min_length=4, max_length=200_000)
+    name: str = Field(default="", max_length=200)
+    source: Source = Source.UPLOAD
+
+
+class DemonstrationSummary(BaseModel):
+    id: int
+    name: str
+    robot: str | None
+    source: str
+    joint_names: list[str]
+    n: int
+    dof: int
+    duration: float = Field(description="[s]")
+    roughness: float = Field(description="sum of squared 2nd derivatives [rad^2/s^3]")
+    created_at: datetime
+    deleted: bool
+
+
+class DemonstrationPublic(DemonstrationSummary):
+    times: list[float]
+    positions: list[list[float]]
+
+
+class SessionCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    demonstration_id: int
+    delta0: float = Field(default=0.1, gt=0, allow_inf_nan=False,
+                          description="first δ, in the demonstration's unit (rad)")
+    max_iterations: int = Field(default=10, ge=1, le=100)
+    endpoint_weight: float = Field(default=100.0, gt=0, allow_inf_nan=False)
+    failure_weight: float = Field(default=10.0, ge=1, allow_inf_nan=False)
+    name: str = Field(default="", max_length=200)
+
+
+class ProposalRef(BaseModel):
+    n: int
+    delta: float
+
+
+class ProposalSummary(BaseModel):
+    n: int
+    delta: float
+    roughness: float = Field(description="[rad^2/s^3]")
+    distance: float = Field(description="weighted RMS distance to the demonstration [rad]")
+    label: bool | None = Field(description="None until labelled")
+    failure_intervals: list[list[float]] = Field(default_factory=list)
+    note: str = ""
+    reason: str = ""
+    labelled_at: datetime | None = None
+
+
+class ProposalPublic(ProposalSummary):
+    joint_names: list[str]
+    times: list[float]
+    positions: list[list[float]]
+
+
+class SessionPublic(BaseModel):
+    id: int
+    name: str
+    demonstration_id: int
+    robot: str | None
+    state: Literal["active", "done"]
+    iteration: int = Field(description="labels given so far")
+    max_iterations: int
+    delta0: float
+    delta_min: float
+    delta_max: float | None
+    best_proposal_id: int | None = Field(
+        description="number n of the best successful proposal (GET .../proposals/{n}), if any")
+    demo_roughness: float
+    best_roughness: float = Field(description="best success's roughness, or the demo's")
+    current_proposal: ProposalRef | None
+    history: list[ProposalSummary] = Field(default_factory=list)
+    created_at: datetime
+    updated_at: datetime
+
+
+class LabelCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    success: bool
+    failure_intervals: list[Interval] | None = Field(
+        default=None, max_length=100, description="where it failed, [[t0, t1], ...] [s]")
+    note: str | None = Field(default=None, max_length=2000)
+
+
+class LabelResult(BaseModel):
+    done: bool
+    session: SessionPublic
+    next_proposal: ProposalPublic | None
+    replayed: bool = Field(description="true when this exact label was already recorded")
+
+
+class ShareCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    expires_hours: float | None = Field(default=None, gt=0, le=24 * 30, allow_inf_nan=False)
+
+
+class SharePublic(BaseModel):
+    url: str
+    token: str
+    session_id: int
+    expires_at: datetime
+
+
+class ErrorBody(BaseModel):
+    detail: str

@@ -1,0 +1,81 @@
+"""The FastAPI application: ``create_app(settings)``.
+
+Routes live under ``/api`` (one router per resource), OpenAPI at ``/docs`` and
+``/openapi.json``, and the tablet page at ``/``. Project errors become JSON
+``{"detail": "..."}`` responses with the status their class names.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import APIRouter, FastAPI, Request
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from server import __version__
+from server.api.limits import BodySizeLimit
+from server.api.routes import demonstrations, health, proposals, robots, sessions
+from server.auth import Authenticator
+from server.config import Settings
+from server.errors import (
+    AuthenticationError,
+    ConflictError,
+    ForkfulError,
+    NotFoundError,
+    PermissionDeniedError,
+    RateLimitedError,
+)
+from server.events import EventBroker
+from server.storage.database import Database
+from server.teaching_service import TeachingService
+
+STATIC_DIR = Path(__file__).resolve().parents[1] / "web" / "static"
+
+_STATUS: list[tuple[type[ForkfulError], int]] = [
+    (NotFoundError, 404), (ConflictError, 409), (AuthenticationError, 401),
+    (PermissionDeniedError, 403), (RateLimitedError, 429), (ForkfulError, 422),
+]
+
+
+def _error_response(_request: Request, exc: Exception) -> JSONResponse:
+    status = next(code for cls, code in _STATUS if isinstance(exc, cls))
+    headers = {}
+    if isinstance(exc, AuthenticationError):
+        headers["WWW-Authenticate"] = "Bearer"
+    if isinstance(exc, RateLimitedError):
+        headers["Retry-After"] = str(exc.retry_after_s)
+    return JSONResponse({"detail": str(exc)}, status_code=status, headers=headers)
+
+
+def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
+    """The app over ``db`` (opened from ``settings`` when not given)."""
+    db = db or Database(settings.resolved_database_url())
+    db.create_all()
+    broker = EventBroker()
+    service = TeachingService(db, broker)
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        import asyncio
+
+        broker.loop = asyncio.get_running_loop()
+        yield
+        db.dispose()
+
+    app = FastAPI(title="Forkful", version=__version__, lifespan=lifespan,
+                  description="Teach feeding robots by demonstration; improve them with PSPS.")
+    app.state.settings = settings
+    app.state.service = service
+    app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
+    api = APIRouter(prefix="/api")
+    for module in (health, robots, demonstrations, sessions, proposals):
+        api.include_router(module.router)
+    app.include_router(api)
+    app.add_exception_handler(ForkfulError, _error_response)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    if STATIC_DIR.is_dir():
+        app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="tablet")
+    return app

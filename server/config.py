@@ -1,0 +1,53 @@
+"""Server settings (pydantic-settings): command-line flags override ``FORKFUL_*`` variables.
+
+- data dir: ``FORKFUL_DATA_DIR``, default ``./forkful-data``
+- database: ``FORKFUL_DATABASE_URL``, default ``sqlite:///<data dir>/forkful.db``
+- upload limit: ``FORKFUL_MAX_UPLOAD_BYTES``, default 10 MiB
+- initial admin token: ``FORKFUL_ADMIN_TOKEN`` or ``FORKFUL_ADMIN_TOKEN_FILE`` (a compose
+  secret); otherwise one is generated and printed once
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Everything the server and the CLI need to find their data and behave."""
+
+    model_config = SettingsConfigDict(env_prefix="FORKFUL_", extra="ignore")
+
+    data_dir: Path = Field(default=Path("forkful-data"), description="where SQLite and files live")
+    database_url: str | None = Field(default=None, description="SQLAlchemy URL; default SQLite")
+    host: str = "127.0.0.1"
+    port: int = 8000
+    public_url: str | None = Field(
+        default=None, description="base URL put in share links (default http://host:port)")
+    max_upload_bytes: int = Field(default=10 * 1024 * 1024, gt=0)
+    admin_token: str | None = Field(default=None, description="initial admin token (compose)")
+    admin_token_file: Path | None = None
+    share_expires_hours: float = Field(default=8.0, gt=0)
+    auth_failures_per_minute: int = Field(default=20, gt=0)
+    seed: bool = Field(default=True, description="seed sample data into an empty database")
+
+    def resolved_database_url(self) -> str:
+        """The database URL, defaulting to a SQLite file in the data dir."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'forkful.db').resolve()}"
+
+    def base_url(self) -> str:
+        """Where people reach this server, for share links."""
+        if self.public_url:
+            return self.public_url.rstrip("/")
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
+        return f"http://{host}:{self.port}"
+
+    def initial_admin_token(self) -> str | None:
+        """The admin token given by the deployment (a compose secret), if any."""
+        if self.admin_token_file is not None and self.admin_token_file.is_file():
+            return self.admin_token_file.read_text().strip() or None
+        return self.admin_token

@@ -1,0 +1,131 @@
+"""The database tables. Sample arrays are stored as little-endian float64 blobs.
+
+Nothing is deleted: demonstrations are soft-deleted, labels are never updated (a
+unique proposal id makes a second label impossible), and a session's δ search state
+is rewritten only inside the transaction that adds the label causing it.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, ClassVar
+
+import numpy as np
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def utcnow() -> datetime:
+    """Timezone-aware now [UTC]."""
+    return datetime.now(UTC)
+
+
+def encode_array(a: np.ndarray) -> bytes:
+    """float64 little-endian bytes of ``a`` (shape is kept in the row's own columns)."""
+    return np.ascontiguousarray(a, dtype="<f8").tobytes()
+
+
+def decode_array(blob: bytes, shape: tuple[int, ...]) -> np.ndarray:
+    """Inverse of :func:`encode_array`."""
+    return np.frombuffer(blob, dtype="<f8").reshape(shape).copy()
+
+
+class Base(DeclarativeBase):
+    type_annotation_map: ClassVar[dict[Any, Any]] = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class RobotRow(Base):
+    __tablename__ = "robots"
+    name: Mapped[str] = mapped_column(String(64), primary_key=True)
+    description: Mapped[str] = mapped_column(Text, default="")
+    joint_names: Mapped[list[Any]] = mapped_column(JSON)
+    lower: Mapped[list[Any]] = mapped_column(JSON)
+    upper: Mapped[list[Any]] = mapped_column(JSON)
+    velocity_limits: Mapped[list[Any]] = mapped_column(JSON)
+    acceleration_limits: Mapped[list[Any]] = mapped_column(JSON)
+    tool_frame: Mapped[str] = mapped_column(String(64))
+
+
+class DemonstrationRow(Base):
+    __tablename__ = "demonstrations"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    robot: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    source: Mapped[str] = mapped_column(String(32))
+    space: Mapped[str] = mapped_column(String(16))
+    joint_names: Mapped[list[Any]] = mapped_column(JSON)
+    n: Mapped[int] = mapped_column(Integer)
+    dof: Mapped[int] = mapped_column(Integer)
+    times: Mapped[bytes] = mapped_column(LargeBinary)
+    positions: Mapped[bytes] = mapped_column(LargeBinary)
+    roughness: Mapped[float] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    deleted_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class SessionRow(Base):
+    __tablename__ = "teaching_sessions"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    demonstration_id: Mapped[int] = mapped_column(ForeignKey("demonstrations.id"))
+    name: Mapped[str] = mapped_column(String(200), default="")
+    delta0: Mapped[float] = mapped_column(Float)
+    max_iterations: Mapped[int] = mapped_column(Integer)
+    endpoint_weight: Mapped[float] = mapped_column(Float)
+    failure_weight: Mapped[float] = mapped_column(Float)
+    state: Mapped[str] = mapped_column(String(16), default="active")  # active | done
+    search: Mapped[dict[str, Any]] = mapped_column(JSON)  # DeltaSearch.to_dict()
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    demonstration: Mapped[DemonstrationRow] = relationship(lazy="joined")
+
+
+class ProposalRow(Base):
+    __tablename__ = "proposals"
+    __table_args__ = (UniqueConstraint("session_id", "n", name="uq_proposal_session_n"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("teaching_sessions.id"), index=True)
+    n: Mapped[int] = mapped_column(Integer)
+    delta: Mapped[float] = mapped_column(Float)
+    roughness: Mapped[float] = mapped_column(Float)
+    distance: Mapped[float] = mapped_column(Float)
+    lam: Mapped[float | None] = mapped_column(Float, nullable=True)
+    positions: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    label: Mapped[LabelRow | None] = relationship(back_populates="proposal", lazy="joined",
+                                                  uselist=False)
+
+
+class LabelRow(Base):
+    __tablename__ = "labels"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    proposal_id: Mapped[int] = mapped_column(ForeignKey("proposals.id"), unique=True)
+    success: Mapped[bool] = mapped_column(Boolean)
+    failure_intervals: Mapped[list[Any]] = mapped_column(JSON, default=list)
+    note: Mapped[str] = mapped_column(Text, default="")
+    reason: Mapped[str] = mapped_column(String(32), default="teacher")
+    token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    proposal: Mapped[ProposalRow] = relationship(back_populates="label")
+
+
+class TokenRow(Base):
+    __tablename__ = "tokens"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    role: Mapped[str] = mapped_column(String(16))  # admin | labeler
+    session_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    expires_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    note: Mapped[str] = mapped_column(String(200), default="")
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
