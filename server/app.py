@@ -12,6 +12,7 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import APIRouter, FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -50,6 +51,15 @@ def _error_response(_request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse({"detail": str(exc)}, status_code=status, headers=headers)
 
 
+def _validation_response(_request: Request, exc: Exception) -> JSONResponse:
+    """422 naming each bad field; the input is never echoed (it may be NaN or huge)."""
+    assert isinstance(exc, RequestValidationError)
+    errors = [{"loc": [str(p) for p in e.get("loc", ())], "msg": str(e.get("msg", "")),
+               "type": str(e.get("type", ""))} for e in exc.errors()]
+    detail = "; ".join(f"{'.'.join(e['loc'])}: {e['msg']}" for e in errors) or "invalid request"
+    return JSONResponse({"detail": detail, "errors": errors}, status_code=422)
+
+
 def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     """The app over ``db`` (opened from ``settings`` when not given)."""
     db = db or Database(settings.resolved_database_url())
@@ -75,6 +85,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         api.include_router(module.router)
     app.include_router(api)
     app.add_exception_handler(ForkfulError, _error_response)
+    app.add_exception_handler(RequestValidationError, _validation_response)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     if STATIC_DIR.is_dir():
         app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="tablet")

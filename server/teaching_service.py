@@ -183,7 +183,11 @@ class TeachingService:
         return prop
 
     def _session_row(self, s: Session, session_id: int, lock: bool = False) -> SessionRow:
-        row = s.get(SessionRow, session_id, with_for_update=lock)
+        if lock:  # FOR UPDATE OF the session row alone (PostgreSQL); SQLite ignores it
+            row = s.scalar(select(SessionRow).where(SessionRow.id == session_id)
+                           .with_for_update(of=SessionRow))
+        else:
+            row = s.get(SessionRow, session_id)
         if row is None:
             raise NotFoundError(f"no teaching session {session_id}")
         return row

@@ -16,3 +16,36 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data not present at {SHARED_DATA} (a fresh clone has none)")
     return SHARED_DATA
+
+
+# -- a real server for API, reliability and browser tests ----------------------------------
+import sys  # noqa: E402
+from collections.abc import Iterator  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from server_process import LiveServer  # noqa: E402
+
+ARTIFACTS = REPO / "artifacts"
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    """A real ``forkful serve`` on loopback over a fresh SQLite data dir (one per module)."""
+    live = LiveServer(tmp_path_factory.mktemp("forkful-data")).start()
+    yield live
+    live.stop()
+
+
+@pytest.fixture
+def fresh_server(tmp_path: Path) -> Iterator[LiveServer]:
+    """A server of the test's own (not started), for tests that restart or kill it."""
+    live = LiveServer(tmp_path / "data")
+    yield live
+    live.stop()
+
+
+@pytest.fixture
+def artifacts() -> Path:
+    """Where tests save screenshots for people to look at (``artifacts/``, git-ignored)."""
+    ARTIFACTS.mkdir(exist_ok=True)
+    return ARTIFACTS

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Path, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from server.auth import Authenticator, TokenInfo
@@ -40,3 +40,9 @@ ServiceDep = Annotated[TeachingService, Depends(get_service)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 TokenDep = Annotated[TokenInfo, Depends(get_token)]
 AdminDep = Annotated[TokenInfo, Depends(get_admin)]
+
+#: Database ids and proposal numbers, bounded so no request can overflow an integer column.
+MAX_ID = 2**53
+DemoId = Annotated[int, Path(ge=1, le=MAX_ID, description="demonstration id")]
+SessionId = Annotated[int, Path(ge=1, le=MAX_ID, description="teaching session id")]
+ProposalN = Annotated[int, Path(ge=0, le=10_000, description="proposal number, from 0")]

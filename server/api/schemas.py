@@ -69,7 +69,7 @@ class DemonstrationPublic(DemonstrationSummary):
 
 class SessionCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    demonstration_id: int
+    demonstration_id: int = Field(ge=1, le=2**53)
     delta0: float = Field(default=0.1, gt=0, allow_inf_nan=False,
                           description="first δ, in the demonstration's unit (rad)")
     max_iterations: int = Field(default=10, ge=1, le=100)

@@ -87,7 +87,7 @@ class SessionRow(Base):
     search: Mapped[dict[str, Any]] = mapped_column(JSON)  # DeltaSearch.to_dict()
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    demonstration: Mapped[DemonstrationRow] = relationship(lazy="joined")
+    demonstration: Mapped[DemonstrationRow] = relationship(lazy="joined", innerjoin=True)
 
 
 class ProposalRow(Base):

@@ -53,7 +53,9 @@ def kinesthetic_demo(n: int = 600, dof: int = 5, rate_hz: float = 20.0, seed: in
     i = int(rng.integers(1, max(2, n // 20)))
     while i < n - 2:
         length = int(rng.uniform(0.8, 2.5) * rate_hz) + 2
-        i0, i1 = i, min(i + length, n - 1)
+        if i + length >= n - 1:  # the hand stops before the recording does
+            break
+        i0, i1 = i, i + length
         moving = rng.choice(dof, size=min(joints_at_once, dof), replace=False)
         target = current.copy()
         span = upper[moving] - lower[moving]

@@ -156,8 +156,9 @@ def parse_trajectory(text: str | bytes, fmt: str, *, kind: Kind = "joint",
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise TrajectoryFormatError(f"invalid JSON: {exc}") from None
-        if isinstance(data, dict) and robot is not None and data.get("robot") is None:
-            data = {**data, "robot": robot}
+        if isinstance(data, dict):  # what the caller says fills in what the file lacks
+            given = {"robot": robot, "name": name, "names": names}
+            data = {**data, **{k: v for k, v in given.items() if v and not data.get(k)}}
         if isinstance(data, dict) and data.get("kind") == "pose_trajectory":
             return PoseTrajectory.from_dict(data)
         return Trajectory.from_dict(data)

@@ -10,7 +10,7 @@ from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from server.api.deps import AdminDep, ServiceDep
+from server.api.deps import AdminDep, DemoId, ServiceDep
 from server.api.schemas import DemonstrationCreate, DemonstrationPublic, DemonstrationSummary
 from server.errors import ForkfulError
 from server.teaching.pose_trajectory import PoseTrajectory
@@ -19,11 +19,28 @@ from server.teaching.trajectory_io import FORMATS, parse_trajectory
 
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
 
+def _inline(schema: dict[str, Any]) -> dict[str, Any]:
+    """A JSON schema with its ``$defs`` substituted in place (OpenAPI cannot see them)."""
+    defs = schema.pop("$defs", {})
+
+    def walk(node: Any) -> Any:
+        if isinstance(node, dict):
+            ref = node.get("$ref", "")
+            if ref.startswith("#/$defs/"):
+                return walk(defs[ref.rsplit("/", 1)[1]])
+            return {k: walk(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [walk(v) for v in node]
+        return node
+
+    return walk(schema)
+
+
 _UPLOAD_DOC: dict[str, Any] = {
     "requestBody": {
         "required": True,
         "content": {
-            "application/json": {"schema": DemonstrationCreate.model_json_schema()},
+            "application/json": {"schema": _inline(DemonstrationCreate.model_json_schema())},
             "multipart/form-data": {"schema": {
                 "type": "object",
                 "required": ["file", "format"],
@@ -97,12 +114,12 @@ def list_demonstrations(service: ServiceDep,
 
 
 @router.get("/{demo_id}", response_model=DemonstrationPublic)
-def get_demonstration(demo_id: int, service: ServiceDep) -> DemonstrationPublic:
+def get_demonstration(demo_id: DemoId, service: ServiceDep) -> DemonstrationPublic:
     return service.get_demonstration(demo_id)
 
 
 @router.delete("/{demo_id}", response_model=DemonstrationSummary)
-def delete_demonstration(demo_id: int, service: ServiceDep,
+def delete_demonstration(demo_id: DemoId, service: ServiceDep,
                          _admin: AdminDep) -> DemonstrationSummary:
     """Soft delete: the demonstration disappears from lists; nothing is erased."""
     return service.delete_demonstration(demo_id)

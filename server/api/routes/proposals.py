@@ -4,25 +4,25 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from server.api.deps import ServiceDep, TokenDep
+from server.api.deps import ProposalN, ServiceDep, SessionId, TokenDep
 from server.api.schemas import LabelCreate, LabelResult, ProposalPublic, ProposalSummary
 
 router = APIRouter(prefix="/sessions/{session_id}/proposals", tags=["proposals"])
 
 
 @router.get("", response_model=list[ProposalSummary])
-def list_proposals(session_id: int, service: ServiceDep) -> list[ProposalSummary]:
+def list_proposals(session_id: SessionId, service: ServiceDep) -> list[ProposalSummary]:
     return service.list_proposals(session_id)
 
 
 @router.get("/{n}", response_model=ProposalPublic)
-def get_proposal(session_id: int, n: int, service: ServiceDep) -> ProposalPublic:
+def get_proposal(session_id: SessionId, n: ProposalN, service: ServiceDep) -> ProposalPublic:
     """One proposal with its trajectory, δ, roughness and distance."""
     return service.get_proposal(session_id, n)
 
 
 @router.post("/{n}/label", response_model=LabelResult)
-def label_proposal(session_id: int, n: int, body: LabelCreate, service: ServiceDep,
+def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
                    token: TokenDep) -> LabelResult:
     """Success or failure for proposal ``n``; returns the next proposal, or ``done``.
 

@@ -12,7 +12,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import PlainTextResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from server.api.deps import AdminDep, ServiceDep, SettingsDep
+from server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep
 from server.api.schemas import (
     ProposalPublic,
     SessionCreate,
@@ -45,14 +45,14 @@ def list_sessions(service: ServiceDep) -> list[SessionPublic]:
 
 
 @router.get("/{session_id}", response_model=SessionPublic)
-def get_session(session_id: int, service: ServiceDep) -> SessionPublic:
+def get_session(session_id: SessionId, service: ServiceDep) -> SessionPublic:
     """State, iteration, δ bounds, the best proposal and the current one."""
     return service.get_session(session_id)
 
 
 @router.get("/{session_id}/export", response_model=None,
             responses={200: {"content": {"text/csv": {}, "application/json": {}}}})
-def export_session(session_id: int, service: ServiceDep,
+def export_session(session_id: SessionId, service: ServiceDep,
                    format: Literal["json", "csv"] = "json") -> dict | PlainTextResponse:
     """The best trajectory and the whole history (every proposal and its label).
 
@@ -74,7 +74,7 @@ def export_session(session_id: int, service: ServiceDep,
 
 
 @router.post("/{session_id}/share", response_model=SharePublic, status_code=201)
-def share_session(session_id: int, service: ServiceDep, settings: SettingsDep,
+def share_session(session_id: SessionId, service: ServiceDep, settings: SettingsDep,
                   _admin: AdminDep, body: ShareCreate | None = None) -> SharePublic:
     """A link for a remote labeler: a labeler token for this session alone, expiring."""
     service.get_session(session_id)  # 404 for an unknown session
@@ -90,7 +90,7 @@ def share_session(session_id: int, service: ServiceDep, settings: SettingsDep,
 
 @router.get("/{session_id}/events", response_class=StreamingResponse,
             responses={200: {"content": {"text/event-stream": {}}}})
-async def session_events(session_id: int, request: Request,
+async def session_events(session_id: SessionId, request: Request,
                          service: ServiceDep) -> StreamingResponse:
     """Server-Sent Events: ``state`` at once, then ``label`` whenever anyone labels."""
     first = await run_in_threadpool(service.get_session, session_id)

@@ -1,0 +1,78 @@
+"""The same server on PostgreSQL (the compose deployment), through the same SQLAlchemy code."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from postgres_fixture import postgres_server
+from server_process import LiveServer
+
+
+@pytest.fixture(scope="module")
+def pg_url() -> Iterator[str]:
+    try:
+        with postgres_server() as url:
+            yield url
+    except RuntimeError as exc:
+        pytest.skip(f"PostgreSQL could not be started here: {exc}")
+
+
+@pytest.fixture(scope="module")
+def pg_server(pg_url: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    live = LiveServer(tmp_path_factory.mktemp("pg-data"), database_url=pg_url).start()
+    yield live
+    live.stop()
+
+
+def test_health_and_seed_on_postgres(pg_server: LiveServer) -> None:
+    c = pg_server.client()
+    assert c.get("/api/health").json()["database"] == "postgresql"
+    assert not (pg_server.data_dir / "forkful.db").exists()
+    assert len(c.get("/api/robots").json()) == 5
+    assert c.get("/api/sessions").json()[0]["current_proposal"]["delta"] == 0.1
+
+
+def test_pepper_run_and_concurrent_labels_on_postgres(pg_server: LiveServer) -> None:
+    admin = pg_server.admin()
+    demo = admin.get("/api/demonstrations").json()[0]["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo, "delta0": 0.1,
+                                            "max_iterations": 6}).json()["id"]
+
+    def one(i: int) -> tuple[int, bool]:
+        with pg_server.admin() as c:
+            r = c.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
+            return r.status_code, r.json()["replayed"]
+
+    with ThreadPoolExecutor(20) as pool:
+        results = list(pool.map(one, range(20)))
+    assert [r for r in results if r == (200, False)] == [(200, False)]
+    assert all(code == 200 for code, _ in results)
+    deltas = [0.1]
+    for _ in range(5):
+        cur = admin.get(f"/api/sessions/{sid}").json()["current_proposal"]
+        deltas.append(cur["delta"])
+        admin.post(f"/api/sessions/{sid}/proposals/{cur['n']}/label",
+                   json={"success": cur["delta"] <= 0.155})
+    state = admin.get(f"/api/sessions/{sid}").json()
+    assert deltas == [0.1, 0.2, 0.15, 0.175, 0.1625, 0.15625]
+    assert (state["delta_min"], state["delta_max"], state["state"]) == (0.15, 0.15625, "done")
+
+
+def test_kill9_resumes_on_postgres(pg_server: LiveServer) -> None:
+    admin = pg_server.admin()
+    sid = pg_server.client().get("/api/sessions").json()[-1]["id"]
+    before = admin.get(f"/api/sessions/{sid}").json()
+    n = before["current_proposal"]["n"]
+    assert admin.post(f"/api/sessions/{sid}/proposals/{n}/label",
+                      json={"success": True}).status_code == 200
+    pg_server.kill9()
+    pg_server.start()
+    after = pg_server.client().get(f"/api/sessions/{sid}").json()
+    assert after["iteration"] == before["iteration"] + 1
+    assert after["history"][n]["label"] is True

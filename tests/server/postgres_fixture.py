@@ -1,0 +1,62 @@
+"""A throwaway PostgreSQL server from Debian's packages, on loopback, for one test module."""
+
+from __future__ import annotations
+
+import glob
+import os
+import pwd
+import shutil
+import subprocess
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from server_process import free_port
+
+
+def _bin(name: str) -> str | None:
+    found = sorted(glob.glob(f"/usr/lib/postgresql/*/bin/{name}"))
+    return found[-1] if found else shutil.which(name)
+
+
+@contextmanager
+def postgres_server() -> Iterator[str]:
+    """Yield a SQLAlchemy URL of a fresh PostgreSQL; raise RuntimeError if it cannot start."""
+    initdb, pg_ctl = _bin("initdb"), _bin("pg_ctl")
+    if not initdb or not pg_ctl:
+        raise RuntimeError("PostgreSQL server binaries not found (apt-get install postgresql)")
+    root = Path(tempfile.mkdtemp(prefix="forkful-pg-"))
+    data, sock = root / "data", root / "sock"
+    sock.mkdir()
+    prefix: list[str] = []
+    if os.geteuid() == 0:  # PostgreSQL refuses to run as root
+        try:
+            user = pwd.getpwnam("postgres")
+        except KeyError as exc:
+            raise RuntimeError("running as root and there is no 'postgres' user") from exc
+        os.chown(root, user.pw_uid, user.pw_gid)
+        os.chown(sock, user.pw_uid, user.pw_gid)
+        prefix = ["runuser", "-u", "postgres", "--"]
+    port = free_port()
+
+    def run(*cmd: str) -> None:
+        out = subprocess.run([*prefix, *cmd], capture_output=True, text=True, timeout=120)
+        if out.returncode != 0:
+            raise RuntimeError(f"{cmd[0]} failed: {out.stderr or out.stdout}")
+
+    try:
+        run(initdb, "-D", str(data), "-A", "trust", "-U", "forkful", "-E", "UTF8")
+        run(pg_ctl, "-D", str(data), "-l", str(root / "log"), "-w", "-t", "60", "-o",
+            f"-p {port} -k {sock} -c listen_addresses=127.0.0.1 -c fsync=on", "start")
+    except (RuntimeError, subprocess.TimeoutExpired, FileNotFoundError) as exc:
+        shutil.rmtree(root, ignore_errors=True)
+        raise RuntimeError(str(exc)) from exc
+    time.sleep(0.2)
+    try:
+        yield f"postgresql://forkful@127.0.0.1:{port}/postgres"
+    finally:
+        subprocess.run([*prefix, pg_ctl, "-D", str(data), "-m", "immediate", "stop"],
+                       capture_output=True, timeout=60)
+        shutil.rmtree(root, ignore_errors=True)

@@ -1,0 +1,82 @@
+"""Run the real ``forkful serve`` (uvicorn on loopback) in a subprocess, as a user would."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+FORKFUL = Path(sys.executable).with_name("forkful")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class LiveServer:
+    """One ``forkful serve`` process over a data dir; restartable, killable."""
+
+    def __init__(self, data_dir: Path, env: dict[str, str] | None = None,
+                 database_url: str | None = None) -> None:
+        self.data_dir = data_dir
+        self.env = {**os.environ, **(env or {})}
+        self.database_url = database_url
+        self.port = free_port()
+        self.base_url = f"http://127.0.0.1:{self.port}"
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.admin_token: str | None = None
+        self.log = data_dir / "server.log"
+
+    def start(self, timeout: float = 60.0) -> LiveServer:
+        cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "serve", "--data-dir",
+               str(self.data_dir), "--port", str(self.port), "--log-level", "warning"]
+        if self.database_url:
+            cmd += ["--database-url", self.database_url]
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        with self.log.open("ab") as log:
+            self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"forkful serve exited:\n{self.log.read_text()}")
+            try:
+                if httpx.get(f"{self.base_url}/api/health", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.1)
+        else:
+            raise RuntimeError(f"forkful serve did not come up:\n{self.log.read_text()}")
+        tokens = re.findall(r"^\s+(fk_[A-Za-z0-9_-]+)\s*$", self.log.read_text(), re.M)
+        if tokens and self.admin_token is None:
+            self.admin_token = tokens[0]
+        return self
+
+    def kill9(self) -> None:
+        assert self.proc is not None
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(10)
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.kill9()
+
+    def client(self, token: str | None = None) -> httpx.Client:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        return httpx.Client(base_url=self.base_url, headers=headers, timeout=30)
+
+    def admin(self) -> httpx.Client:
+        return self.client(self.admin_token)

@@ -1,0 +1,95 @@
+"""The tablet page in headless Chromium against ``forkful serve`` on loopback."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[object]:
+    if not CHROMIUM.exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        yield b
+        b.close()
+
+
+def _painted(page, selector: str) -> int:
+    """How many pixels of a canvas are not transparent."""
+    return page.evaluate("""(sel) => {
+        const c = document.querySelector(sel);
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n; }""",
+                         selector)
+
+
+def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> None:
+    admin = server.admin()
+    demo = admin.get("/api/demonstrations").json()[0]["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo, "delta0": 0.1,
+                                            "max_iterations": 6,
+                                            "name": "browser test"}).json()["id"]
+    link = admin.post(f"/api/sessions/{sid}/share").json()["url"]
+
+    watcher = browser.new_page(viewport={"width": 1024, "height": 768})
+    watcher.goto(f"{server.base_url}/?session={sid}")
+    watcher.wait_for_selector("#live.on", timeout=15000)
+    assert watcher.get_by_role("button", name="Success").is_disabled()  # no token: read-only
+
+    tablet = browser.new_page(viewport={"width": 1280, "height": 800}, has_touch=True)
+    tablet.goto(link)
+    tablet.wait_for_function("document.querySelector('#legend').children.length === 5")
+    assert "token=" not in tablet.url  # the token leaves the address bar at once
+    assert _painted(tablet, "#joints") > 5000
+    assert _painted(tablet, "#deltas") > 100 and _painted(tablet, "#rough") > 1000
+    assert tablet.locator("#s-delta").inner_text() == "0.1"
+
+    # Mark where it failed by dragging over the time axis, then Failure.
+    box = tablet.locator("#joints").bounding_box()
+    tablet.mouse.move(box["x"] + box["width"] * 0.3, box["y"] + 80)
+    tablet.mouse.down()
+    tablet.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + 90, steps=6)
+    tablet.mouse.up()
+    assert "Marked" in tablet.locator("#drag-text").inner_text()
+    tablet.get_by_role("button", name="Failure").click()
+    tablet.wait_for_function("document.querySelector('#message').textContent.includes('failure')")
+    tablet.wait_for_function("document.querySelector('#s-delta').textContent === '0.05'")
+    tablet.get_by_role("button", name="Success").click()
+    tablet.wait_for_function("document.querySelector('#message').textContent.includes('success')")
+
+    state = server.client().get(f"/api/sessions/{sid}").json()
+    assert state["iteration"] == 2
+    assert [p["label"] for p in state["history"]] == [False, True, None]
+    (t0, t1), = state["history"][0]["failure_intervals"]
+    assert 0 < t0 < t1
+    assert state["current_proposal"] == {"n": 2, "delta": 0.075}
+
+    # The other open page followed along through Server-Sent Events.
+    watcher.wait_for_function("document.querySelector('#s-iter').textContent.startsWith('3 of')",
+                              timeout=15000)
+    assert watcher.locator("#s-bounds").inner_text() == "[0.05, 0.1]"
+    tablet.wait_for_timeout(500)
+    tablet.screenshot(path=str(artifacts / "tablet-session.png"), full_page=True)
+    assert (artifacts / "tablet-session.png").stat().st_size > 30_000
+
+
+def test_session_list_links_to_sessions(server, browser, artifacts: Path) -> None:
+    page = browser.new_page(viewport={"width": 1024, "height": 768})
+    page.goto(server.base_url + "/")
+    page.wait_for_selector(".card")
+    cards = page.locator(".card")
+    assert cards.count() == len(server.client().get("/api/sessions").json())
+    page.screenshot(path=str(artifacts / "tablet-list.png"))
+    cards.last.click()
+    page.wait_for_selector("#session-view:not([hidden])")
+    page.wait_for_function("document.querySelector('#legend').children.length === 5")
