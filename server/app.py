@@ -17,7 +17,7 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from server import __version__
-from server.api.limits import BodySizeLimit
+from server.api.limits import BodySizeLimit, ServerTiming
 from server.api.routes import demonstrations, health, proposals, robots, sessions
 from server.auth import Authenticator
 from server.config import Settings
@@ -70,8 +70,16 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         import asyncio
+        import gc
+
+        import anyio.to_thread
 
         broker.loop = asyncio.get_running_loop()
+        # A few worker threads, not 40: requests are CPU-bound under one GIL, and more
+        # threads only take turns more often.
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.worker_threads
+        gc.collect()
+        gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
         yield
         db.dispose()
 
@@ -87,6 +95,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.add_exception_handler(ForkfulError, _error_response)
     app.add_exception_handler(RequestValidationError, _validation_response)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
+    app.add_middleware(ServerTiming)
     if STATIC_DIR.is_dir():
         app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="tablet")
     return app

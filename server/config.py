@@ -3,6 +3,7 @@
 - data dir: ``FORKFUL_DATA_DIR``, default ``./forkful-data``
 - database: ``FORKFUL_DATABASE_URL``, default ``sqlite:///<data dir>/forkful.db``
 - upload limit: ``FORKFUL_MAX_UPLOAD_BYTES``, default 10 MiB
+- database password: ``FORKFUL_DATABASE_PASSWORD_FILE`` (a compose secret), if any
 - initial admin token: ``FORKFUL_ADMIN_TOKEN`` or ``FORKFUL_ADMIN_TOKEN_FILE`` (a compose
   secret); otherwise one is generated and printed once
 """
@@ -22,6 +23,8 @@ class Settings(BaseSettings):
 
     data_dir: Path = Field(default=Path("forkful-data"), description="where SQLite and files live")
     database_url: str | None = Field(default=None, description="SQLAlchemy URL; default SQLite")
+    database_password_file: Path | None = Field(
+        default=None, description="a file holding the database password (a compose secret)")
     host: str = "127.0.0.1"
     port: int = 8000
     public_url: str | None = Field(
@@ -32,10 +35,18 @@ class Settings(BaseSettings):
     share_expires_hours: float = Field(default=8.0, gt=0)
     auth_failures_per_minute: int = Field(default=20, gt=0)
     seed: bool = Field(default=True, description="seed sample data into an empty database")
+    worker_threads: int = Field(default=4, ge=1, le=64,
+                                description="threads serving blocking requests")
 
     def resolved_database_url(self) -> str:
         """The database URL, defaulting to a SQLite file in the data dir."""
         if self.database_url:
+            if self.database_password_file is not None and self.database_password_file.is_file():
+                from sqlalchemy.engine import make_url
+
+                password = self.database_password_file.read_text().strip()
+                return make_url(self.database_url).set(password=password).render_as_string(
+                    hide_password=False)
             return self.database_url
         return f"sqlite:///{(self.data_dir / 'forkful.db').resolve()}"
 

@@ -14,10 +14,11 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from datetime import UTC, datetime
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import Connection, insert, select, update
 from sqlalchemy.orm import Session
 
 from robots.models.registry import load_robot, robot_names
@@ -47,7 +48,7 @@ from server.storage.models import (
     utcnow,
 )
 from server.teaching.costs import roughness
-from server.teaching.psps import PSPS, DeltaSearch, propose
+from server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
 from server.teaching.trajectory import Trajectory
 
 
@@ -155,124 +156,150 @@ class TeachingService:
         return traj
 
     # -- sessions ---------------------------------------------------------------
+    # The session, proposal and label paths use Core queries: a label is the hot path,
+    # and each ORM round-trip costs more than the query itself.
+    _SESSION = (
+        select(SessionRow.id, SessionRow.name, SessionRow.demonstration_id, SessionRow.delta0,
+               SessionRow.max_iterations, SessionRow.endpoint_weight, SessionRow.failure_weight,
+               SessionRow.state, SessionRow.search, SessionRow.created_at, SessionRow.updated_at,
+               DemonstrationRow.robot, DemonstrationRow.roughness.label("demo_roughness"))
+        .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
+
     def create_session(self, body: SessionCreate) -> tuple[SessionPublic, ProposalPublic]:
         """A new session on a demonstration, with its first proposal (δ0) computed."""
-        with self.db.write() as s:
+        with self.db.read() as s:
             demo_row = self._demo_row(s, body.demonstration_id, allow_deleted=False)
-            demo = self._trajectory(demo_row)
-            search = DeltaSearch(body.delta0)
-            run = PSPS(demo, body.delta0, body.endpoint_weight, body.failure_weight, search)
-            row = SessionRow(demonstration_id=demo_row.id, name=body.name or demo_row.name,
-                             delta0=body.delta0, max_iterations=body.max_iterations,
-                             endpoint_weight=body.endpoint_weight,
-                             failure_weight=body.failure_weight, search=search.to_dict())
-            s.add(row)
-            s.flush()
-            first = self._add_proposal(s, row, demo, run, 0)
-            return self._session_view(s, row), self._proposal_public(first, demo)
+            demo, name = self._trajectory(demo_row), demo_row.name
+        search = DeltaSearch(body.delta0)
+        first = PSPS(demo, body.delta0, body.endpoint_weight, body.failure_weight,
+                     search).current()
+        with self.db.write() as s:
+            self._demo_row(s, body.demonstration_id, allow_deleted=False)  # still there?
+            session_id = s.execute(insert(SessionRow).values(
+                demonstration_id=body.demonstration_id, name=body.name or name,
+                delta0=body.delta0, max_iterations=body.max_iterations,
+                endpoint_weight=body.endpoint_weight, failure_weight=body.failure_weight,
+                state="active", search=search.to_dict(), created_at=utcnow(),
+                updated_at=utcnow())).inserted_primary_key[0]
+            s.execute(insert(ProposalRow).values(**self._proposal_values(session_id, first)))
+            view = self._session_view(s, self._session_record(s, session_id))
+        return view, self._proposal_from(first, demo)
 
     @staticmethod
-    def _add_proposal(s: Session, row: SessionRow, demo: Trajectory, run: PSPS,
-                      n: int) -> ProposalRow:
-        p = propose(demo, run.search.next_delta(), run.weights(), n)
-        prop = ProposalRow(session_id=row.id, n=n, delta=p.delta, roughness=p.cost,
-                           distance=p.distance, lam=float(p.trajectory.meta["lambda"]),
-                           positions=encode_array(p.trajectory.positions))
-        s.add(prop)
-        s.flush()
-        return prop
+    def _proposal_values(session_id: int, p: Proposal) -> dict[str, Any]:
+        return {"session_id": session_id, "n": p.n, "delta": p.delta, "roughness": p.cost,
+                "distance": p.distance, "lam": float(p.trajectory.meta["lambda"]),
+                "positions": encode_array(p.trajectory.positions), "created_at": utcnow()}
 
-    def _session_row(self, s: Session, session_id: int, lock: bool = False) -> SessionRow:
-        if lock:  # FOR UPDATE OF the session row alone (PostgreSQL); SQLite ignores it
-            row = s.scalar(select(SessionRow).where(SessionRow.id == session_id)
-                           .with_for_update(of=SessionRow))
-        else:
-            row = s.get(SessionRow, session_id)
-        if row is None:
+    def _session_record(self, s: Session | Connection, session_id: int) -> Any:
+        rec = s.execute(self._SESSION.where(SessionRow.id == session_id)).one_or_none()
+        if rec is None:
             raise NotFoundError(f"no teaching session {session_id}")
-        return row
+        return rec
 
-    def _summaries(self, s: Session, session_id: int) -> list[ProposalSummary]:
+    def _summaries(self, s: Session | Connection, session_id: int) -> list[ProposalSummary]:
         rows = s.execute(
             select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
                    ProposalRow.distance, LabelRow.success, LabelRow.failure_intervals,
                    LabelRow.note, LabelRow.reason, LabelRow.created_at)
             .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
             .where(ProposalRow.session_id == session_id).order_by(ProposalRow.n)).all()
-        return [ProposalSummary(
+        return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
             reason=r.reason or "", labelled_at=_aware(r.created_at) if r.created_at else None)
             for r in rows]
 
-    def _session_view(self, s: Session, row: SessionRow) -> SessionPublic:
-        search = DeltaSearch.from_dict(row.search)
-        history = self._summaries(s, row.id)
+    def _session_view(self, s: Session | Connection, rec: Any) -> SessionPublic:
+        search = DeltaSearch.from_dict(rec.search)
+        history = self._summaries(s, rec.id)
         current = next((p for p in history if p.label is None), None)
         wins = [p for p in history if p.label]
         best = min(wins, key=lambda p: p.roughness) if wins else None
-        demo_rough = row.demonstration.roughness
-        return SessionPublic(
-            id=row.id, name=row.name, demonstration_id=row.demonstration_id,
-            robot=row.demonstration.robot, state=row.state, iteration=search.iteration,
-            max_iterations=row.max_iterations, delta0=row.delta0,
-            delta_min=search.delta_min, delta_max=search.delta_max,
-            best_proposal_id=best.n if best else None, demo_roughness=demo_rough,
-            best_roughness=best.roughness if best else demo_rough,
-            current_proposal=ProposalRef(n=current.n, delta=current.delta) if current else None,
-            history=history, created_at=_aware(row.created_at),
-            updated_at=_aware(row.updated_at))
+        return SessionPublic.model_construct(
+            id=rec.id, name=rec.name, demonstration_id=rec.demonstration_id, robot=rec.robot,
+            state=rec.state, iteration=search.iteration, max_iterations=rec.max_iterations,
+            delta0=rec.delta0, delta_min=search.delta_min, delta_max=search.delta_max,
+            best_proposal_id=best.n if best else None, demo_roughness=rec.demo_roughness,
+            best_roughness=best.roughness if best else rec.demo_roughness,
+            current_proposal=(ProposalRef.model_construct(n=current.n, delta=current.delta)
+                              if current else None),
+            history=history, created_at=_aware(rec.created_at),
+            updated_at=_aware(rec.updated_at))
 
     def list_sessions(self) -> list[SessionPublic]:
         with self.db.read() as s:
-            rows = s.scalars(select(SessionRow).order_by(SessionRow.id.desc())).all()
-            return [self._session_view(s, r) for r in rows]
+            recs = s.execute(self._SESSION.order_by(SessionRow.id.desc())).all()
+            return [self._session_view(s, r) for r in recs]
 
     def get_session(self, session_id: int) -> SessionPublic:
         with self.db.read() as s:
-            return self._session_view(s, self._session_row(s, session_id))
+            return self._session_view(s, self._session_record(s, session_id))
 
     # -- proposals --------------------------------------------------------------
     def list_proposals(self, session_id: int) -> list[ProposalSummary]:
         with self.db.read() as s:
-            self._session_row(s, session_id)
+            self._session_record(s, session_id)
             return self._summaries(s, session_id)
 
-    def _proposal_row(self, s: Session, session_id: int, n: int) -> ProposalRow:
-        row = s.scalar(select(ProposalRow).where(ProposalRow.session_id == session_id,
-                                                 ProposalRow.n == n))
-        if row is None:
+    def _proposal_record(self, s: Session | Connection, session_id: int, n: int,
+                         with_samples: bool = False) -> Any:
+        columns = [ProposalRow.id, ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
+                   ProposalRow.distance, ProposalRow.lam, LabelRow.success,
+                   LabelRow.failure_intervals, LabelRow.note, LabelRow.reason,
+                   LabelRow.created_at.label("labelled_at")]
+        if with_samples:
+            columns.append(ProposalRow.positions)
+        rec = s.execute(select(*columns).outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+                        .where(ProposalRow.session_id == session_id, ProposalRow.n == n)
+                        ).one_or_none()
+        if rec is None:
             last = s.scalar(select(ProposalRow.n).where(ProposalRow.session_id == session_id)
                             .order_by(ProposalRow.n.desc()).limit(1))
             raise NotFoundError(f"session {session_id} has no proposal {n}; proposals are "
                                 f"numbered 0..{last}")
-        return row
+        return rec
 
     @staticmethod
-    def _proposal_public(row: ProposalRow, demo: Trajectory) -> ProposalPublic:
-        label = row.label
-        return ProposalPublic(
-            n=row.n, delta=row.delta, roughness=row.roughness, distance=row.distance,
-            label=None if label is None else label.success,
-            failure_intervals=[] if label is None else label.failure_intervals,
-            note="" if label is None else label.note,
-            reason="" if label is None else label.reason,
-            labelled_at=None if label is None else _aware(label.created_at),
+    def _proposal_public(rec: Any, demo: Trajectory, positions: np.ndarray) -> ProposalPublic:
+        # Built without validation: the values come from the store or the solver, and
+        # validating 10^4 floats per request would cost more than computing them.
+        return ProposalPublic.model_construct(
+            n=rec.n, delta=rec.delta, roughness=rec.roughness, distance=rec.distance,
+            label=rec.success, failure_intervals=rec.failure_intervals or [],
+            note=rec.note or "", reason=rec.reason or "",
+            labelled_at=_aware(rec.labelled_at) if rec.labelled_at else None,
             joint_names=list(demo.names), times=demo.times.tolist(),
-            positions=decode_array(row.positions, (demo.n, demo.dof)).tolist())
+            positions=positions.tolist())
+
+    @classmethod
+    def _proposal_from(cls, p: Proposal, demo: Trajectory) -> ProposalPublic:
+        """A freshly computed (unlabelled) proposal, straight from the solver's arrays."""
+        rec = SimpleNamespace(n=p.n, delta=p.delta, roughness=p.cost, distance=p.distance,
+                              success=None, failure_intervals=[], note="", reason="",
+                              labelled_at=None)
+        return cls._proposal_public(rec, demo, p.trajectory.positions)
 
     def get_proposal(self, session_id: int, n: int) -> ProposalPublic:
         with self.db.read() as s:
-            row = self._session_row(s, session_id)
-            demo = self._trajectory(row.demonstration)
-            return self._proposal_public(self._proposal_row(s, session_id, n), demo)
+            rec = self._session_record(s, session_id)
+            demo = self._demo_by_id(s, rec.demonstration_id)
+            prop = self._proposal_record(s, session_id, n, with_samples=True)
+            return self._proposal_public(prop, demo,
+                                         decode_array(prop.positions, (demo.n, demo.dof)))
 
     def proposal_positions(self, session_id: int, n: int) -> np.ndarray:
         """A proposal's joint positions (n, dof) [rad]."""
-        with self.db.read() as s:
-            row = self._session_row(s, session_id)
-            prop = self._proposal_row(s, session_id, n)
-            return decode_array(prop.positions, (row.demonstration.n, row.demonstration.dof))
+        proposal = self.get_proposal(session_id, n)
+        return np.asarray(proposal.positions, dtype=float)
+
+    def _demo_by_id(self, s: Session | Connection, demo_id: int) -> Trajectory:
+        with self._demos_guard:
+            cached = self._demos.get(demo_id)
+        if cached is not None:
+            return cached
+        with self.db.read() as orm:  # a cache miss: load it once through the ORM
+            return self._trajectory(self._demo_row(orm, demo_id))
 
     # -- labels -----------------------------------------------------------------
     def _lock(self, session_id: int) -> threading.Lock:
@@ -281,60 +308,84 @@ class TeachingService:
 
     def label(self, session_id: int, n: int, body: LabelCreate, token_id: int | None = None,
               reason: str = "teacher") -> LabelResult:
-        """Record the teacher's answer for proposal ``n`` and compute what comes next."""
+        """Record the teacher's answer for proposal ``n`` and compute what comes next.
+
+        The next proposal is computed before the write transaction (under the session's
+        own lock), so the store is held only for the inserts and the commit.
+        """
         intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
-        with self._lock(session_id), self.db.write() as s:
-            row = self._session_row(s, session_id, lock=True)
-            prop = self._proposal_row(s, session_id, n)
-            demo = self._trajectory(row.demonstration)
-            if prop.label is not None:
-                if prop.label.success != body.success:
-                    said = "success" if prop.label.success else "failure"
-                    raise ConflictError(f"proposal {n} of session {session_id} is already "
-                                        f"labelled {said}; a label cannot be changed")
-                return self._label_result(s, row, demo, n, replayed=True)
-            search = DeltaSearch.from_dict(row.search)
-            run = PSPS(demo, row.delta0, row.endpoint_weight, row.failure_weight, search)
-            search.report(body.success, intervals)
-            s.add(LabelRow(proposal_id=prop.id, success=body.success, failure_intervals=intervals,
-                           note=body.note or "", reason=reason, token_id=token_id))
-            row.search = search.to_dict()
-            row.updated_at = utcnow()
-            if search.iteration >= row.max_iterations:
-                row.state = "done"
-            else:
-                self._add_proposal(s, row, demo, run, n + 1)
-            s.flush()
-            s.expire(prop)
-            result = self._label_result(s, row, demo, n, replayed=False)
+        with self._lock(session_id):
+            with self.db.read_connection() as s:
+                rec = self._session_record(s, session_id)
+                prop = self._proposal_record(s, session_id, n)
+                demo = self._demo_by_id(s, rec.demonstration_id)
+                if prop.success is not None:
+                    return self._replay(s, rec, demo, n, prop.success, body)
+                search = DeltaSearch.from_dict(rec.search)
+                run = PSPS(demo, rec.delta0, rec.endpoint_weight, rec.failure_weight, search,
+                           demo_cost=rec.demo_roughness)
+                search.report(body.success, intervals)
+                done = search.iteration >= rec.max_iterations
+                nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
+                                                lam0=prop.lam)
+            with self.db.write_connection() as s:
+                if not self.db.is_sqlite:  # SQLite's writers are already one at a time
+                    # FOR UPDATE orders labellers of one session across server processes.
+                    s.execute(select(SessionRow.id).where(SessionRow.id == session_id)
+                              .with_for_update())
+                again = s.scalar(select(LabelRow.success).where(LabelRow.proposal_id == prop.id))
+                if again is not None:  # another process labelled it meanwhile
+                    return self._replay(s, self._session_record(s, session_id), demo, n,
+                                        again, body)
+                s.execute(insert(LabelRow).values(
+                    proposal_id=prop.id, success=body.success, failure_intervals=intervals,
+                    note=body.note or "", reason=reason, token_id=token_id,
+                    created_at=utcnow()))
+                changes = {"search": search.to_dict(), "updated_at": utcnow(),
+                           "state": "done" if done else "active"}
+                s.execute(update(SessionRow).where(SessionRow.id == session_id).values(changes))
+                if nxt is not None:
+                    s.execute(insert(ProposalRow).values(**self._proposal_values(session_id,
+                                                                                  nxt)))
+                view = self._session_view(s, SimpleNamespace(**{**rec._asdict(), **changes}))
+        result = LabelResult.model_construct(
+            done=nxt is None, session=view, replayed=False,
+            next_proposal=None if nxt is None else self._proposal_from(nxt, demo))
         self.broker.publish(session_id, "label", {
-            "session": result.session.model_dump(mode="json", exclude={"history"}),
+            "session": view.model_dump(mode="json", exclude={"history"}),
             "labelled": n, "success": body.success})
         return result
 
-    def _label_result(self, s: Session, row: SessionRow, demo: Trajectory, n: int,
-                      replayed: bool) -> LabelResult:
-        nxt = s.scalar(select(ProposalRow).where(ProposalRow.session_id == row.id,
-                                                 ProposalRow.n == n + 1))
-        session = self._session_view(s, row)
-        return LabelResult(done=nxt is None and session.state == "done", session=session,
-                           next_proposal=None if nxt is None else self._proposal_public(nxt, demo),
-                           replayed=replayed)
+    def _replay(self, s: Session | Connection, rec: Any, demo: Trajectory, n: int, recorded: bool,
+                body: LabelCreate) -> LabelResult:
+        """The same answer again is answered as the first time; a different one is refused."""
+        if recorded != body.success:
+            said = "success" if recorded else "failure"
+            raise ConflictError(f"proposal {n} of session {rec.id} is already labelled "
+                                f"{said}; a label cannot be changed")
+        view = self._session_view(s, rec)
+        nxt = None
+        if any(p.n == n + 1 for p in view.history):
+            prop = self._proposal_record(s, rec.id, n + 1, with_samples=True)
+            nxt = self._proposal_public(prop, demo,
+                                        decode_array(prop.positions, (demo.n, demo.dof)))
+        return LabelResult.model_construct(done=nxt is None and view.state == "done",
+                                           session=view, next_proposal=nxt, replayed=True)
 
     # -- export -----------------------------------------------------------------
     def export(self, session_id: int) -> dict[str, Any]:
         """The best trajectory (or the demonstration, if nothing succeeded) and the history."""
         with self.db.read() as s:
-            row = self._session_row(s, session_id)
-            demo = self._trajectory(row.demonstration)
-            session = self._session_view(s, row)
+            rec = self._session_record(s, session_id)
+            demo = self._demo_by_id(s, rec.demonstration_id)
+            session = self._session_view(s, rec)
             if session.best_proposal_id is not None:
-                best_row = self._proposal_row(s, session_id, session.best_proposal_id)
+                prop = self._proposal_record(s, session_id, session.best_proposal_id,
+                                             with_samples=True)
                 best = demo.replace(
-                    positions=decode_array(best_row.positions, (demo.n, demo.dof)),
-                    name=f"{demo.name} (PSPS best, δ={best_row.delta:g})",
-                    meta={"session": session_id, "proposal": best_row.n,
-                          "delta": best_row.delta})
+                    positions=decode_array(prop.positions, (demo.n, demo.dof)),
+                    name=f"{demo.name} (PSPS best, δ={prop.delta:g})",
+                    meta={"session": session_id, "proposal": prop.n, "delta": prop.delta})
             else:
                 best = demo
             return {"session": session.model_dump(mode="json", exclude={"history"}),

@@ -16,7 +16,7 @@ def _commands() -> list[str]:
 
 def test_readme_gives_exactly_two_setup_commands() -> None:
     main, tests = _commands()
-    assert main.endswith("forkful psps-demo")
+    assert main.endswith("forkful serve")
     assert "pytest" in tests
 
 

@@ -123,3 +123,9 @@ def _pin_model(name: str) -> pin.Model:
 def load_robot(name: str) -> RobotModel:
     """A fresh :class:`RobotModel` of ``name`` (its own Pinocchio data, shared model)."""
     return RobotModel(robot_spec(name), _pin_model(name))
+
+
+@cache
+def joint_names(name: str) -> tuple[str, ...]:
+    """The joint names of ``name`` in model order (cached; for validating trajectories)."""
+    return tuple(load_robot(name).joint_names)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Path, Request
+from fastapi import Depends, Path, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from pydantic import BaseModel
 
 from server.auth import Authenticator, TokenInfo
 from server.config import Settings
@@ -46,3 +47,9 @@ MAX_ID = 2**53
 DemoId = Annotated[int, Path(ge=1, le=MAX_ID, description="demonstration id")]
 SessionId = Annotated[int, Path(ge=1, le=MAX_ID, description="teaching session id")]
 ProposalN = Annotated[int, Path(ge=0, le=10_000, description="proposal number, from 0")]
+
+
+def rendered(model: BaseModel, status_code: int = 200) -> Response:
+    """``model`` as JSON, rendered once by pydantic (FastAPI would validate it again)."""
+    return Response(model.model_dump_json(), status_code=status_code,
+                    media_type="application/json")

@@ -1,8 +1,9 @@
-"""An ASGI guard that refuses request bodies over the configured size with HTTP 413."""
+"""ASGI middleware: the upload size limit (HTTP 413) and a ``Server-Timing`` header."""
 
 from __future__ import annotations
 
 import json
+import time
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -56,3 +57,26 @@ class BodySizeLimit:
         except _TooLarge:
             if not started:
                 await self._refuse(send)
+
+
+class ServerTiming:
+    """Adds ``Server-Timing: app;dur=<ms>``: time from request to response start."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        start = time.perf_counter()
+
+        async def timed_send(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                ms = (time.perf_counter() - start) * 1e3
+                headers = [*message.get("headers", []), (b"server-timing",
+                                                        f"app;dur={ms:.2f}".encode())]
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, timed_send)

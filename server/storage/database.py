@@ -8,11 +8,12 @@ on a lock upgrade; on PostgreSQL the session row is locked ``FOR UPDATE``.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -40,6 +41,9 @@ class Database:
             if parsed.drivername == "postgresql":  # use psycopg 3, which Forkful depends on
                 url = parsed.set(drivername="postgresql+psycopg").render_as_string(False)
             self.engine = create_engine(url, pool_size=10, max_overflow=20, pool_pre_ping=True)
+        # SQLite has one writer at a time; queueing writers here, rather than in SQLite's
+        # sleeping busy handler, keeps the wait short and fair under many clients.
+        self._write_lock = threading.Lock() if self.is_sqlite else None
         self._read = sessionmaker(self.engine, expire_on_commit=False)
         self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
                                    expire_on_commit=False)
@@ -74,8 +78,29 @@ class Database:
     @contextmanager
     def write(self) -> Iterator[Session]:
         """A write transaction, committed on success and rolled back on any error."""
-        with self._write() as session, session.begin():
+        if self._write_lock is None:
+            with self._write() as session, session.begin():
+                yield session
+            return
+        with self._write_lock, self._write() as session, session.begin():
             yield session
+
+    @contextmanager
+    def read_connection(self) -> Iterator[Connection]:
+        """A Core connection for reading (no ORM), closed at the end."""
+        with self.engine.connect() as conn:
+            yield conn
+
+    @contextmanager
+    def write_connection(self) -> Iterator[Connection]:
+        """A Core write transaction: committed on success, rolled back on any error."""
+        engine = self._write.kw["bind"]
+        if self._write_lock is None:
+            with engine.begin() as conn:
+                yield conn
+            return
+        with self._write_lock, engine.begin() as conn:
+            yield conn
 
     def dispose(self) -> None:
         """Close every pooled connection."""

@@ -67,8 +67,9 @@ class DemonstrationRow(Base):
     joint_names: Mapped[list[Any]] = mapped_column(JSON)
     n: Mapped[int] = mapped_column(Integer)
     dof: Mapped[int] = mapped_column(Integer)
-    times: Mapped[bytes] = mapped_column(LargeBinary)
-    positions: Mapped[bytes] = mapped_column(LargeBinary)
+    # Sample blobs load only when read (the service caches decoded demonstrations).
+    times: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    positions: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     roughness: Mapped[float] = mapped_column(Float)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     deleted_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
@@ -100,7 +101,7 @@ class ProposalRow(Base):
     roughness: Mapped[float] = mapped_column(Float)
     distance: Mapped[float] = mapped_column(Float)
     lam: Mapped[float | None] = mapped_column(Float, nullable=True)
-    positions: Mapped[bytes] = mapped_column(LargeBinary)
+    positions: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     label: Mapped[LabelRow | None] = relationship(back_populates="proposal", lazy="joined",
                                                   uselist=False)

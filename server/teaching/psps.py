@@ -155,9 +155,13 @@ class Proposal:
                 "reason": self.reason}
 
 
-def propose(demo: Trajectory, delta: float, weights: np.ndarray, n: int = 0) -> Proposal:
-    """The least-rough trajectory within ``delta`` of ``demo`` under ``weights``."""
-    step = smooth_to_distance(demo.times, demo.positions, weights, delta)
+def propose(demo: Trajectory, delta: float, weights: np.ndarray, n: int = 0,
+            lam0: float | None = None) -> Proposal:
+    """The least-rough trajectory within ``delta`` of ``demo`` under ``weights``.
+
+    ``lam0``: a first guess of the smoothing parameter, e.g. the previous proposal's.
+    """
+    step = smooth_to_distance(demo.times, demo.positions, weights, delta, lam0=lam0)
     traj = demo.replace(positions=step.values, source=demo.source,
                         name=f"{demo.name} (PSPS δ={delta:g})".strip(),
                         meta={"delta": delta, "lambda": step.lam, "status": step.status})
@@ -171,12 +175,12 @@ class PSPS:
     def __init__(self, demo: Trajectory, delta0: float,
                  endpoint_weight: float = ENDPOINT_WEIGHT,
                  failure_weight: float = FAILURE_WEIGHT,
-                 search: DeltaSearch | None = None) -> None:
+                 search: DeltaSearch | None = None, demo_cost: float | None = None) -> None:
         self.demo = demo
         self.search = search or DeltaSearch(delta0)
         self.base_weights = default_weights(demo.n, endpoint_weight)
         self.failure_weight = failure_weight
-        self.demo_cost = roughness(demo.times, demo.positions)
+        self.demo_cost = roughness(demo.times, demo.positions) if demo_cost is None else demo_cost
         self.proposals: list[Proposal] = []
 
     def weights(self) -> np.ndarray:
@@ -187,8 +191,9 @@ class PSPS:
     def current(self) -> Proposal:
         """The proposal awaiting a label (computed on first ask)."""
         if not self.proposals or self.proposals[-1].label is not None:
+            lam0 = self.proposals[-1].trajectory.meta["lambda"] if self.proposals else None
             self.proposals.append(propose(self.demo, self.search.next_delta(), self.weights(),
-                                          n=len(self.proposals)))
+                                          n=len(self.proposals), lam0=lam0))
         return self.proposals[-1]
 
     def label(self, success: bool, failure_intervals: Iterable[Iterable[float]] | None = None,

@@ -12,7 +12,8 @@ tridiagonal spline matrix (Green & Silverman 1994, section 2.3),
 
     (R + λ Qᵀ W⁻¹ Q) γ = Qᵀ y,        g = y − λ W⁻¹ Q γ,        ∫ g''² = γᵀ R γ,
 
-a pentadiagonal SPD solve: O(n) per λ, one factorisation shared by all k columns.
+a pentadiagonal SPD solve: O(n) per λ, one factorisation shared by all k columns
+(compiled kernels in :mod:`server.teaching.banded`).
 The weighted residual F(λ) = λ² γᵀ Qᵀ W⁻¹ Q γ rises monotonically from 0 (λ = 0: the
 demonstration) to the least-squares straight line's (λ → ∞). λ is found by Newton's
 method on F(λ)^(-1/2) = (nδ²)^(-1/2), started from a point that is provably left of
@@ -25,9 +26,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.linalg import cho_solve_banded, cholesky_banded, lapack
 
 from server.errors import SmoothingError
+from server.teaching.banded import PentaCholesky, second_differences, spread
 
 Status = Literal["demonstration", "exact", "line"]
 
@@ -76,52 +77,39 @@ class SplineSystem:
         self.m1 = d[1:-2] * q1[:-1] * q0[1:] + d[2:-1] * q2[:-1] * q1[1:]
         self.m2 = d[2:-2] * q2[:-2] * q0[2:]
 
-    # Internally columns are rows: arrays are (k, n) C-contiguous, which is exactly the
-    # Fortran (n, k) layout LAPACK takes, so the solves copy nothing.
+    # Internally columns are rows: arrays are (k, n) C-contiguous, so every column's
+    # recurrences in the banded solves run over contiguous memory.
 
     def qt(self, y: np.ndarray) -> np.ndarray:
         """Qᵀ y for yᵀ (k, n): the scaled second differences, (k, n-2)."""
-        return self.q0 * y[:, :-2] + self.q1 * y[:, 1:-1] + self.q2 * y[:, 2:]
+        return second_differences(self.q0, self.q1, self.q2, np.ascontiguousarray(y))
 
     def q(self, gamma: np.ndarray) -> np.ndarray:
         """Q γ for γᵀ (k, n-2), (k, n)."""
-        out = np.zeros((gamma.shape[0], self.n))
-        out[:, :-2] += self.q0 * gamma
-        out[:, 1:-1] += self.q1 * gamma
-        out[:, 2:] += self.q2 * gamma
-        return out
+        return spread(self.q0, self.q1, self.q2, np.ascontiguousarray(gamma))
 
-    def solve_factored(self, cb: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(R + λM)⁻¹ b for bᵀ (k, n-2), given the factor ``cb``; returns (k, n-2)."""
-        return cho_solve_banded((cb, False), b.T, check_finite=False).T
-
-    def factor(self, lam: float) -> np.ndarray:
-        """Upper banded Cholesky factor of R + λ M."""
-        m = self.n - 2
-        ab = np.zeros((3, m))
-        ab[2] = self.r0 + lam * self.m0
-        ab[1, 1:] = self.r1 + lam * self.m1
-        ab[0, 2:] = lam * self.m2
-        return cholesky_banded(ab, lower=False, check_finite=False)
+    def factor(self, lam: float) -> PentaCholesky:
+        """The Cholesky factor of R + λ M (pentadiagonal, SPD for every λ >= 0)."""
+        return PentaCholesky(self.r0 + lam * self.m0, self.r1 + lam * self.m1, lam * self.m2)
 
     def solve(self, lam: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Smoothing spline at λ for yᵀ (k, n): knot values gᵀ (k, n) and γᵀ (k, n-2)."""
-        gamma = self.solve_factored(self.factor(lam), self.qt(y))
+        gamma = self.factor(lam).solve(self.qt(y))
         return self.values(lam, y, gamma), gamma
 
     def residual(self, lam: float, b: np.ndarray) -> tuple[float, float, np.ndarray]:
         """F(λ) = Σ wᵢ‖rᵢ‖², dF/dλ and γ, for b = Qᵀ y.
 
-        With A = R + λM = UᵀU, F = λ² γᵀMγ and dF/dλ = 2λ γᵀMγ − 2λ² ‖U⁻ᵀ Mγ‖²: one
+        With A = R + λM = L Lᵀ, F = λ² γᵀMγ and dF/dλ = 2λ γᵀMγ − 2λ² ‖L⁻¹ Mγ‖²: one
         factorisation, one solve and one triangular half-solve.
         """
-        cb = self.factor(lam)
-        gamma = self.solve_factored(cb, b)
+        chol = self.factor(lam)
+        gamma = chol.solve(b)
         qg = self.q(gamma)
         gmg = float(np.sum(self.d * qg**2))  # γᵀ M γ as a sum of squares
         if lam == 0.0:
             return 0.0, 0.0, gamma
-        z, _ = lapack.dtbtrs(cb, self.qt(self.d * qg).T, uplo="U", trans="T")
+        z = chol.half_solve(self.qt(self.d * qg))
         return lam**2 * gmg, 2 * lam * gmg - 2 * lam**2 * float(np.sum(z * z)), gamma
 
     def values(self, lam: float, y: np.ndarray, gamma: np.ndarray) -> np.ndarray:
@@ -165,18 +153,19 @@ def spline_energy(times: np.ndarray, values: np.ndarray) -> float:
     """
     system = SplineSystem(times)
     b = system.qt(_columns(values))
-    gamma = system.solve_factored(system.factor(0.0), b)
+    gamma = system.factor(0.0).solve(b)
     return float(np.sum(gamma * b))  # γᵀ R γ with R γ = Qᵀ y
 
 
 def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarray | None,
                        delta: float, rtol: float = 1e-8, max_iterations: int = 100,
-                       ) -> SmoothingResult:
+                       lam0: float | None = None) -> SmoothingResult:
     """The exact PSPS step: least ∫‖g''‖² subject to sqrt(Σ wᵢ‖yᵢ − gᵢ‖² / n) ≤ δ.
 
     ``delta`` ≤ 0 returns the demonstration; a ``delta`` at or beyond the
     least-squares line's distance returns that line. Otherwise the distance equals
-    ``delta`` to ``rtol`` (relative, on the squared distance).
+    ``delta`` to ``rtol`` (relative, on the squared distance). ``lam0`` is an optional
+    first guess of λ (the previous proposal's): the answer is the same, only sooner.
     """
     shape = np.shape(values)
     y = _columns(values)
@@ -201,12 +190,14 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         return result(line if f_line > 0 else y.copy(), float("inf"), 0, status)
 
     b = system.qt(y)
-    # F(λ) <= λ² γ(0)ᵀ M γ(0) (γᵀMγ falls as λ grows), so this first guess is left of the root.
-    _, _, gamma0 = system.residual(0.0, b)
-    c0 = float(np.sum(system.d * system.q(gamma0) ** 2))
-    lam = float(np.sqrt(target / c0))
+    if lam0 is not None and np.isfinite(lam0) and lam0 > 0:
+        lam = float(lam0)
+    else:
+        # F(λ) <= λ² γ(0)ᵀ M γ(0) (γᵀMγ falls as λ grows): this guess is left of the root.
+        gamma0 = system.factor(0.0).solve(b)
+        lam = float(np.sqrt(target / float(np.sum(system.d * system.q(gamma0) ** 2))))
     lo, hi = 0.0, float("inf")
-    best = (float("inf"), lam, gamma0)
+    best: tuple[float, float, np.ndarray | None] = (float("inf"), lam, None)
     for iteration in range(1, max_iterations + 1):
         f, df, gamma = system.residual(lam, b)
         if abs(f - target) < best[0]:
@@ -217,8 +208,9 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
             hi = lam
         # Done when δ is met, or when the bracket is as tight as F's rounding allows.
         if abs(f - target) <= rtol * target or (np.isfinite(hi) and hi - lo <= 1e-11 * hi):
-            _, lam, gamma = best
-            return result(system.values(lam, y, gamma), lam, iteration, "exact")
+            _, lam, best_gamma = best
+            assert best_gamma is not None
+            return result(system.values(lam, y, best_gamma), lam, iteration, "exact")
         # Newton on log F against log λ, kept inside the bracket (else bisect in log λ).
         slope = lam * df / f if f > 0 else 0.0
         step = lam * float(np.exp(-np.log(f / target) / slope)) if slope > 0 else np.nan

@@ -15,7 +15,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from robots.models.registry import load_robot, robot_spec
+from robots.models.registry import joint_names as robot_joint_names
+from robots.models.registry import robot_spec
 from server.errors import TrajectoryError
 
 #: The fewest samples a trajectory may have (the smoothing step needs a cubic's worth).
@@ -119,7 +120,7 @@ class Trajectory:
         if self.robot is not None:
             robot_spec(self.robot)  # raises UnknownRobotError naming the choices
             if self.space == "joint":
-                joint_names = load_robot(self.robot).joint_names
+                joint_names = list(robot_joint_names(self.robot))
                 if dof != len(joint_names):
                     raise TrajectoryError(
                         f"{self.robot} has {len(joint_names)} joints "

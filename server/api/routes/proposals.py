@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
-from server.api.deps import ProposalN, ServiceDep, SessionId, TokenDep
+from server.api.deps import ProposalN, ServiceDep, SessionId, TokenDep, rendered
 from server.api.schemas import LabelCreate, LabelResult, ProposalPublic, ProposalSummary
 
 router = APIRouter(prefix="/sessions/{session_id}/proposals", tags=["proposals"])
@@ -16,18 +16,18 @@ def list_proposals(session_id: SessionId, service: ServiceDep) -> list[ProposalS
 
 
 @router.get("/{n}", response_model=ProposalPublic)
-def get_proposal(session_id: SessionId, n: ProposalN, service: ServiceDep) -> ProposalPublic:
+def get_proposal(session_id: SessionId, n: ProposalN, service: ServiceDep) -> Response:
     """One proposal with its trajectory, δ, roughness and distance."""
-    return service.get_proposal(session_id, n)
+    return rendered(service.get_proposal(session_id, n))
 
 
 @router.post("/{n}/label", response_model=LabelResult)
 def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
-                   token: TokenDep) -> LabelResult:
+                   token: TokenDep) -> Response:
     """Success or failure for proposal ``n``; returns the next proposal, or ``done``.
 
     The same answer twice is a replay (200, ``replayed: true``); a different answer
     for a labelled proposal is 409.
     """
     token.require_session(session_id)
-    return service.label(session_id, n, body, token_id=token.id)
+    return rendered(service.label(session_id, n, body, token_id=token.id))

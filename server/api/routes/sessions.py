@@ -8,11 +8,11 @@ from collections.abc import AsyncIterator
 from datetime import timedelta
 from typing import Literal
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Request, Response
 from fastapi.responses import PlainTextResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep
+from server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep, rendered
 from server.api.schemas import (
     ProposalPublic,
     SessionCreate,
@@ -33,10 +33,11 @@ class SessionCreated(SessionPublic):
 
 
 @router.post("", response_model=SessionCreated, status_code=201)
-def create_session(body: SessionCreate, service: ServiceDep, _admin: AdminDep) -> SessionCreated:
+def create_session(body: SessionCreate, service: ServiceDep, _admin: AdminDep) -> Response:
     """Start PSPS on a demonstration; the response carries the first proposal (δ0)."""
     session, proposal = service.create_session(body)
-    return SessionCreated(**session.model_dump(), proposal=proposal)
+    created = SessionCreated.model_construct(**dict(session), proposal=proposal)
+    return rendered(created, status_code=201)
 
 
 @router.get("", response_model=list[SessionPublic])
