@@ -82,7 +82,7 @@ def _serve(args: argparse.Namespace) -> int:
     first = bootstrap(db, settings)
     base = settings.base_url()
     print(f"Forkful {'(new store) ' if first.admin_token else ''}serving at {base}")
-    print(f"  tablet page {base}/   API docs {base}/docs   store {db.url}")
+    print(f"  tablet page {base}/   API docs {base}/docs   store {db.safe_url}")
     if first.sample_session_id is not None:
         print(f"  sample teaching session {first.sample_session_id}: {base}/?session="
               f"{first.sample_session_id}")

@@ -30,6 +30,8 @@ class Database:
         except Exception as exc:
             raise ForkfulError(f"cannot parse database URL {url!r}: {exc}") from None
         self.url = url
+        #: The URL with any password masked, for logs and banners.
+        self.safe_url = parsed.render_as_string(hide_password=True)
         self.is_sqlite = parsed.get_backend_name() == "sqlite"
         if self.is_sqlite:
             if parsed.database and parsed.database != ":memory:":

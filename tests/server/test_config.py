@@ -27,3 +27,11 @@ def test_environment_variables(monkeypatch, tmp_path: Path) -> None:
     monkeypatch.setenv("FORKFUL_MAX_UPLOAD_BYTES", "1234")
     s = Settings()
     assert s.data_dir == tmp_path and s.max_upload_bytes == 1234
+
+
+def test_database_banner_hides_the_password() -> None:
+    from server.storage.database import Database
+
+    db = Database("postgresql://forkful:s3cr3t@127.0.0.1:1/forkful")
+    assert "s3cr3t" not in db.safe_url and "***" in db.safe_url
+    db.dispose()
