@@ -10,9 +10,12 @@ deterministically from a seed.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from robots.models.registry import load_robot
+from robots.transforms import xyzw_to_wxyz
 from server.errors import TrajectoryError
+from server.teaching.pose_trajectory import PoseTrajectory
 from server.teaching.trajectory import MIN_SAMPLES, Source, Trajectory
 
 #: Encoder resolution of the generated recordings [rad] (about 0.02 degrees).
@@ -72,3 +75,34 @@ def kinesthetic_demo(n: int = 600, dof: int = 5, rate_hz: float = 20.0, seed: in
     q = np.clip(q, lower, upper)
     return Trajectory(times=t, positions=q, names=names, robot=robot, source=Source.KINESTHETIC,
                       space="joint", name=name)
+
+
+def fork_pickup(n: int = 100, rate_hz: float = 10.0, depth: float = 0.10,
+                lift: float = 0.12, final_pitch: float = 0.35,
+                name: str = "generated fork pickup") -> PoseTrajectory:
+    """A caprese pickup as in thesis Fig. 5.1, as fork-tip poses (x along the prongs).
+
+    The fork comes down from ``depth`` [m] above the slice with its prongs vertical,
+    pierces it, tilts towards world -x until the prongs are ``final_pitch`` [rad] below
+    level (the real recording ends about 0.35 rad below level), then lifts ``lift``
+    [m] holding that tilt. The pick point (lowest tip) is the origin.
+    """
+    if n < 3 * MIN_SAMPLES:
+        raise TrajectoryError(f"a pickup needs at least {3 * MIN_SAMPLES} samples")
+    t = np.arange(n) / rate_hz
+    a, b = n // 3, 2 * n // 3
+    s = np.linspace(0.0, 1.0, n)
+    pos = np.zeros((n, 3))
+    pos[:a, 2] = depth * (1.0 - _smoothstep(s[:a] / s[a - 1]))
+    pos[b:, 2] = lift * _smoothstep((s[b:] - s[b]) / (1.0 - s[b]))
+    pos[b:, 0] = -0.03 * _smoothstep((s[b:] - s[b]) / (1.0 - s[b]))  # drawn back a little
+    # Tilt from prongs down (x = -z_world) to prongs level along -x_world, about world y.
+    tilt = np.zeros(n)
+    tilt[a:b] = _smoothstep((s[a:b] - s[a]) / (s[b - 1] - s[a]))
+    tilt[b:] = 1.0
+    # rotation about world y applied to "prongs along -x": -pi/2 is straight down
+    angle = -np.pi / 2 + (np.pi / 2 - final_pitch) * tilt
+    rot = Rotation.from_euler("y", angle[:, None]) * Rotation.from_euler("z", np.pi)
+    quats = rot.as_quat()
+    return PoseTrajectory(times=t, positions=pos, quaternions=xyzw_to_wxyz(quats),
+                          frame="fork_tip", source=Source.GENERATED, name=name)

@@ -1,0 +1,121 @@
+"""Collision checks of an arm against itself, the table it stands on and a cutting board.
+
+Uses coal through Pinocchio (``buildGeomFromUrdf``) with every mesh replaced by its
+convex hull. That takes about 10-20 µs per configuration, against 65-110 µs for the
+same set of checks in PyBullet (see ``shared/reference/robots.md``). It matters when a
+workspace map checks millions of configurations. PyBullet also collides meshes as
+convex hulls, so the two agree on what touches.
+
+- Self-collision: every pair of links, except links joined directly and pairs the
+  robot's SRDF disables.
+- The table: a slab whose top is the plane z = ``table_z`` of the base frame. It is
+  not checked against the links bolted to it (those within ``mounted_links``).
+- The board: a box on the table under the food, moved with :meth:`place_board`.
+  The utensil touches the food on purpose, so only the arm's links are checked
+  against the board, not the tool frame's link.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from robots.models.robot_model import RobotModel
+
+
+@dataclass(frozen=True)
+class Board:
+    """A cutting board on the table: size (x, y, thickness) [m]."""
+
+    size: tuple[float, float, float] = (0.30, 0.30, 0.02)
+
+
+class CollisionChecker:
+    """Answers "does configuration q touch anything?" for one robot and scene."""
+
+    def __init__(self, robot: RobotModel, table_z: float = 0.0, board: Board | None = None,
+                 srdf: Path | None = None, mounted_links: int = 1) -> None:
+        self.robot = robot
+        package_dirs = [str(p) for p in robot.spec.mesh_search_paths]
+        geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path),
+                                     pin.GeometryType.COLLISION, package_dirs=package_dirs)
+        for obj in geom.geometryObjects:  # meshes -> convex hulls (what PyBullet collides)
+            if isinstance(obj.geometry, coal.BVHModelBase):
+                obj.geometry.buildConvexHull(True, "Qt")
+                obj.geometry = obj.geometry.convex
+        robot_ids = list(range(len(geom.geometryObjects)))
+        self.table_id = geom.addGeometryObject(pin.GeometryObject(
+            "table", 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, table_z - 0.05])),
+            coal.Box(4.0, 4.0, 0.1)))
+        self.board = board or Board()
+        self.table_z = table_z
+        self.board_id = geom.addGeometryObject(pin.GeometryObject(
+            "board", 0, pin.SE3.Identity(), coal.Box(*self.board.size)))
+        parents = robot.model.parents
+        tool_joint = robot.model.frames[robot.model.getFrameId(robot.tool_frame)].parentJoint
+
+        def related(a: int, b: int) -> bool:
+            return a == b or parents[a] == b or parents[b] == a
+
+        for i in robot_ids:
+            ji = geom.geometryObjects[i].parentJoint
+            for j in robot_ids[i + 1:]:
+                if not related(ji, geom.geometryObjects[j].parentJoint):
+                    geom.addCollisionPair(pin.CollisionPair(i, j))
+            if ji > mounted_links:
+                geom.addCollisionPair(pin.CollisionPair(i, self.table_id))
+            if ji > mounted_links and ji != tool_joint:
+                geom.addCollisionPair(pin.CollisionPair(i, self.board_id))
+        if srdf is not None and srdf.is_file():
+            pin.removeCollisionPairs(robot.model, geom, str(srdf))
+        self.geom = geom
+        self.data = robot.model.createData()
+        self.geom_data = pin.GeometryData(geom)
+        self.pair_names = [(geom.geometryObjects[p.first].name,
+                            geom.geometryObjects[p.second].name)
+                           for p in geom.collisionPairs]
+        self.place_board(np.array([10.0, 10.0]))  # out of the way until placed
+
+    def place_board(self, xy: Sequence[float]) -> None:
+        """Centre the board at (x, y) [m] on the table."""
+        z = self.table_z + self.board.size[2] / 2
+        self.geom.geometryObjects[self.board_id].placement = pin.SE3(
+            np.eye(3), np.array([float(xy[0]), float(xy[1]), z]))
+        self.geom_data = pin.GeometryData(self.geom)
+
+    @property
+    def board_top(self) -> float:
+        """Height of the board's top face [m]."""
+        return self.table_z + self.board.size[2]
+
+    def check(self, q: np.ndarray) -> str | None:
+        """None when q is free; else a reason: ``self_collision:a/b``, ``table:a``, ``board:a``."""
+        if not pin.computeCollisions(self.robot.model, self.data, self.geom, self.geom_data,
+                                     np.asarray(q, dtype=float), True):
+            return None
+        for k, result in enumerate(self.geom_data.collisionResults):
+            if result.isCollision():
+                a, b = self.pair_names[k]
+                if b == "table":
+                    return f"table:{a}"
+                if b == "board":
+                    return f"board:{a}"
+                return f"self_collision:{a}/{b}"
+        return "collision"  # pragma: no cover
+
+    def first_collision(self, path: np.ndarray, stride: int = 1) -> tuple[int, str] | None:
+        """The first waypoint of ``path`` (n, dof) that collides, checked every ``stride``."""
+        for i in range(0, len(path), stride):
+            reason = self.check(path[i])
+            if reason is not None:
+                return i, reason
+        if stride > 1 and (len(path) - 1) % stride:
+            reason = self.check(path[-1])
+            if reason is not None:
+                return len(path) - 1, reason
+        return None

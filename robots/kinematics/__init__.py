@@ -1,0 +1,1 @@
+"""Inverse kinematics: closed-form UR5 (vectorised) and damped least squares (Pinocchio)."""

@@ -1,0 +1,49 @@
+from __future__ import annotations
+
+import numpy as np
+
+from robots import load_robot
+from robots.collision import CollisionChecker
+from robots.models.registry import example_robot_data_share
+
+SRDF = example_robot_data_share() / "example-robot-data/robots/ur_description/srdf/ur5.srdf"
+
+
+def test_ur5_self_table_and_free() -> None:
+    robot = load_robot("ur5")
+    checker = CollisionChecker(robot, srdf=SRDF)
+    assert checker.check(robot.home) is None
+    folded = np.array([0.0, -1.57, 2.9, 0.0, 0.0, 0.0])
+    assert checker.check(folded).startswith("self_collision:")
+    down = robot.home.copy()
+    down[1] = 0.3  # shoulder lifted down past the horizontal: the forearm meets the table
+    assert checker.check(down).startswith("table:")
+    path = np.array([robot.home, robot.home, down, robot.home])
+    assert checker.first_collision(path) == (2, checker.check(down))
+    assert checker.first_collision(path[:2]) is None
+
+
+def test_board_moves_with_the_food() -> None:
+    """A configuration free with the board far away collides once the board is under it."""
+    robot = load_robot("ur5")
+    checker = CollisionChecker(robot, srdf=SRDF)
+    rng = np.random.default_rng(3)
+    for _ in range(5000):
+        q = robot.random_configuration(rng)
+        wrist = robot.frame_pose(q, "wrist_2_link")[:3, 3]
+        if not 0.0 < wrist[2] < 0.06:
+            continue
+        checker.place_board([wrist[0] + 3.0, wrist[1]])
+        if checker.check(q) is not None:
+            continue
+        checker.place_board(wrist[:2])
+        if checker.check(q) is not None:
+            assert checker.check(q).startswith("board:")
+            return
+    raise AssertionError("no low free configuration met the board")
+
+
+def test_primitive_robots_have_pairs() -> None:
+    checker = CollisionChecker(load_robot("kinova_mico"))
+    assert len(checker.pair_names) > 10
+    assert checker.check(load_robot("kinova_mico").home) is None
