@@ -98,3 +98,15 @@ def test_real_niryo_fork_recording_on_the_ur5(shared_data: Path, ur5: Transfer) 
                             kind="pose", arm=1)
     result = ur5.transfer(poses, np.array([0.4, 0.1]))
     assert result.best is not None and result.trajectory.n == 95
+
+
+def test_transferred_trajectory_enters_a_psps_session(ur5: Transfer, tmp_path: Path) -> None:
+    from server.teaching.psps import PSPS
+    from server.teaching.trajectory_io import save_trajectory
+
+    result = ur5.transfer(fork_pickup(), np.array([0.45, 0.2]))
+    path = save_trajectory(result.trajectory, tmp_path / "ur5.json")
+    stored = load_trajectory(path)  # what POST /api/demonstrations (format json) reads
+    assert stored.robot == "ur5" and stored.source is Source.RETARGETED
+    proposal = PSPS(stored, delta0=0.01).current()
+    assert proposal.distance == pytest.approx(0.01, rel=1e-6)
