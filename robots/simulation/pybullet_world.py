@@ -72,11 +72,18 @@ class PyBulletWorld:
         """Load ``model``'s URDF with a fixed base at the world origin."""
         for path in model.spec.mesh_search_paths:
             pb.setAdditionalSearchPath(str(path), physicsClientId=self.client)
-        flags = pb.URDF_USE_SELF_COLLISION if self_collision else 0
+        flags = (pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+                 if self_collision else 0)
         body = pb.loadURDF(str(model.urdf_path), useFixedBase=True, flags=flags,
                            physicsClientId=self.client)
         arm = SimulatedArm(self, model, body)
         arm.reset(model.home)
+        if self_collision:
+            # Link pairs already touching in the home pose meet at a joint (primitive links
+            # overlap there); they are structure, not collisions, and would fling the arm.
+            pb.performCollisionDetection(physicsClientId=self.client)
+            for c in pb.getContactPoints(body, body, physicsClientId=self.client):
+                pb.setCollisionFilterPair(body, body, c[3], c[4], 0, physicsClientId=self.client)
         self.arms.append(arm)
         return arm
 

@@ -1,0 +1,151 @@
+"""The one interface every robot speaks: the PyBullet simulation and the real drivers.
+
+Modelled on lerobot's ``Robot`` ABC: ``connect`` / ``disconnect`` / ``read_state`` /
+``send`` / ``stop``, a context manager, a config dataclass per kind, and a factory
+keyed by the config's ``type``. Unlike lerobot, the simulation implements the same
+interface, so recording, replay and safety code cannot tell a simulated arm from a
+real one.
+
+``send`` never forwards a command unchecked. It clips the target to the joint limits
+and to the distance each joint may travel in one control period at its velocity limit
+(scaled), then returns what it actually sent.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from types import TracebackType
+from typing import ClassVar
+
+import numpy as np
+
+from robots.errors import ForkfulError
+from robots.models.registry import load_robot
+from robots.models.robot_model import RobotModel
+
+
+class RobotConnectionError(ForkfulError):
+    """The robot is not connected, or the connection failed."""
+
+
+@dataclass
+class RobotConfig:
+    """What every robot needs: its model name (a ``load_robot`` name) and control limits."""
+
+    type: ClassVar[str] = ""
+    model: str = "ur5"
+    control_period: float = 1 / 50  # [s] time between two ``send`` calls
+    velocity_scale: float = 0.5  # fraction of the velocity limits ``send`` allows
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """A snapshot: time [s], joint positions [rad] and velocities [rad/s], teach mode."""
+
+    time: float
+    q: np.ndarray
+    dq: np.ndarray
+    teach_mode: bool = False
+
+
+class Robot(ABC):
+    """A robot arm behind the shared interface. Use as a context manager."""
+
+    config_class: ClassVar[type[RobotConfig]] = RobotConfig
+
+    def __init__(self, config: RobotConfig) -> None:
+        self.config = config
+        self.model: RobotModel = load_robot(config.model)
+        self._last_sent: np.ndarray | None = None
+
+    # -- what each kind implements --------------------------------------------------
+    @property
+    @abstractmethod
+    def is_connected(self) -> bool: ...
+
+    @abstractmethod
+    def connect(self) -> None:
+        """Open the connection (start the simulation, open the port)."""
+
+    @abstractmethod
+    def disconnect(self) -> None:
+        """Close the connection; safe to call twice."""
+
+    @abstractmethod
+    def read_state(self) -> RobotState:
+        """The current joint state."""
+
+    @abstractmethod
+    def _command(self, q: np.ndarray) -> None:
+        """Command joint positions [rad] that ``send`` has already made safe."""
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Hold still where the arm is now."""
+
+    @abstractmethod
+    def set_teach_mode(self, enabled: bool) -> None:
+        """Let a person move the arm by hand (motors compliant) or take control back."""
+
+    # -- shared behaviour -------------------------------------------------------------
+    def _require_connection(self) -> None:
+        if not self.is_connected:
+            raise RobotConnectionError(f"{type(self).__name__} ({self.config.model}) is not "
+                                       "connected; call connect() or use it in a with-block")
+
+    def safe_target(self, q: np.ndarray) -> np.ndarray:
+        """``q`` [rad] clipped to the joint limits and to one period's travel at the
+        scaled velocity limits from the last command (or the current state)."""
+        q = self.model.clip(np.asarray(q, dtype=float))
+        previous = self._last_sent if self._last_sent is not None else self.read_state().q
+        reach = self.model.velocity_limits * self.config.velocity_scale * self.config.control_period
+        return np.clip(q, previous - reach, previous + reach)
+
+    def send(self, q: np.ndarray) -> np.ndarray:
+        """Command joint positions [rad]; returns what was actually sent after clipping."""
+        self._require_connection()
+        target = self.safe_target(q)
+        self._command(target)
+        self._last_sent = target
+        return target
+
+    def __enter__(self) -> Robot:
+        self.connect()
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        try:
+            if self.is_connected:
+                self.stop()
+        finally:
+            self.disconnect()
+
+
+_KINDS: dict[str, type[Robot]] = {}
+
+
+def register(cls: type[Robot]) -> type[Robot]:
+    """Class decorator: make ``cls`` buildable by :func:`make_robot` under its config type."""
+    kind = cls.config_class.type
+    if not kind:
+        raise ForkfulError(f"{cls.__name__}.config_class needs a type name")
+    _KINDS[kind] = cls
+    return cls
+
+
+def robot_types() -> list[str]:
+    """The registered kinds (``sim`` and the drivers), sorted."""
+    import robots.simulation.sim_robot  # noqa: F401 - registers "sim"
+
+    return sorted(_KINDS)
+
+
+def make_robot(config: RobotConfig) -> Robot:
+    """The robot for ``config``, by its ``type``; the error names the valid kinds."""
+    kinds = robot_types()
+    if config.type not in _KINDS:
+        raise ForkfulError(f"unknown robot type {config.type!r}; choose one of: "
+                           f"{', '.join(kinds)}")
+    return _KINDS[config.type](config)
