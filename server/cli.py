@@ -5,7 +5,8 @@ and needs no running server.
     forkful token create [--role admin|labeler] [--session ID] [--expires 8h]
     forkful psps-demo [--iterations 6] [--delta0 5] [--json] [--plot PATH]
     forkful workspace --robot ur5 [--trajectory FILE] [--rotations 16] [--resolution 0.02]
-    forkful transfer --robot ur5 --food X,Y [--trajectory FILE] [--out FILE]
+    forkful transfer --robot ur5 --food X Y [--trajectory FILE] [--out FILE]
+    forkful detect IMAGE --sample tomato=PATH --background PATH [--roi x,y;...] [--overlay OUT]
 """
 
 from __future__ import annotations
@@ -201,6 +202,56 @@ def _transfer(args: argparse.Namespace) -> int:
     return 0 if result.best is not None else 1
 
 
+def _detect(args: argparse.Namespace) -> int:
+    import cv2
+
+    from server.perception.segmentation import (
+        ColorSegmenter,
+        largest_per_class,
+        overlay,
+        polygon_mask,
+        read_image,
+    )
+
+    samples: dict[str, list] = {}
+    for item in args.sample or []:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise ForkfulError(f"--sample takes CLASS=PATH, got {item!r}")
+        samples.setdefault(name, []).append(read_image(path))
+    if not args.background:
+        raise ForkfulError("give at least one --background PATH sample of the table")
+    segmenter = ColorSegmenter(samples, [read_image(p) for p in args.background],
+                               kernel=args.kernel, min_area=args.min_area)
+    image = read_image(args.image)
+    roi = None
+    if args.roi:
+        try:
+            corners = [tuple(float(v) for v in c.split(",")) for c in args.roi.split(";")]
+            assert all(len(c) == 2 for c in corners)
+        except (ValueError, AssertionError):
+            raise ForkfulError(f"--roi takes x,y;x,y;... pixel corners, got {args.roi!r}") from None
+        roi = polygon_mask(image.shape[:2], np.array(corners))
+    found = segmenter.instances(image, roi)
+    targets = largest_per_class(found)
+    if args.overlay:
+        cv2.imwrite(str(args.overlay), overlay(image, segmenter, found, roi))
+    if args.json:
+        print(json.dumps({"image": str(args.image), "size": [image.shape[1], image.shape[0]],
+                          "instances": [i.to_dict() for i in found],
+                          "targets": {k: v.to_dict() for k, v in targets.items()},
+                          "overlay": str(args.overlay) if args.overlay else None}))
+        return 0
+    print(f"{args.image}: {len(found)} instance(s)")
+    for inst in found:
+        star = "*" if targets[inst.label] is inst else " "
+        print(f" {star} {inst.label:<12} centre ({inst.center[0]:.1f}, {inst.center[1]:.1f}) px"
+              f"  area {inst.area} px  box {inst.box}")
+    if args.overlay:
+        print(f"overlay written to {args.overlay}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--data-dir", default=None,
@@ -265,6 +316,20 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-rotation", action="store_true", help="only the recorded heading")
     tr.add_argument("--out", default=None, help="write the joint trajectory (.json/.csv/.txt)")
     tr.set_defaults(func=_transfer)
+
+    det = sub.add_parser("detect", parents=[common],
+                         help="find food in an image by colour, from taught sample images")
+    det.add_argument("image", help="the camera image")
+    det.add_argument("--sample", action="append", metavar="CLASS=PATH",
+                     help="a tiny image of one food class (repeat for more classes/images)")
+    det.add_argument("--background", action="append", metavar="PATH",
+                     help="a tiny image of the table or board (repeatable)")
+    det.add_argument("--roi", default=None, help="region of interest: x,y;x,y;... [px]")
+    det.add_argument("--kernel", type=int, default=3, help="erode/dilate kernel size (3)")
+    det.add_argument("--min-area", type=int, default=20, help="smallest instance [px] (20)")
+    det.add_argument("--json", action="store_true", help="print JSON")
+    det.add_argument("--overlay", default=None, help="write a PNG showing what was found")
+    det.set_defaults(func=_detect)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Perception (thesis chapter 2): cameras and the table plane, colour segmentation."""

@@ -1,0 +1,56 @@
+"""PyBullet camera renders with known intrinsics and pose, for perception tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+
+from server.perception.camera import PinholeCamera
+
+
+def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """``T_world_camera`` in OpenCV axes (z forward, y down) looking from eye at target."""
+    z = np.asarray(target, float) - np.asarray(eye, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    if np.linalg.norm(x) < 1e-6:
+        x = np.array([1.0, 0.0, 0.0]) if abs(z[2]) > 0 else np.cross(z, [0, 1, 0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, eye
+    return T
+
+
+def render(cid: int, camera: PinholeCamera, T_world_camera: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """RGB (H, W, 3) uint8 and PyBullet's per-pixel body ids (H, W)."""
+    T_gl = T_world_camera @ np.diag([1.0, -1.0, -1.0, 1.0])  # OpenGL looks along -z, y up
+    view = np.linalg.inv(T_gl).T.flatten().tolist()
+    fov = np.degrees(2 * np.arctan(camera.height / (2 * camera.K[1, 1])))
+    proj = pb.computeProjectionMatrixFOV(fov, camera.width / camera.height, 0.01, 5.0)
+    _, _, rgba, _, seg = pb.getCameraImage(camera.width, camera.height, view, proj,
+                                           renderer=pb.ER_TINY_RENDERER, physicsClientId=cid)
+    rgba = np.reshape(rgba, (camera.height, camera.width, 4)).astype(np.uint8)
+    return rgba[..., :3][..., ::-1].copy(), np.reshape(seg, (camera.height, camera.width))
+
+
+def add_table(cid: int, color=(0.1, 0.25, 0.8, 1)) -> int:
+    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[1, 1, 0.01], physicsClientId=cid)
+    vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[1, 1, 0.01], rgbaColor=color,
+                               physicsClientId=cid)
+    return pb.createMultiBody(0, col, vis, basePosition=[0, 0, -0.01], physicsClientId=cid)
+
+
+def add_disc(cid: int, xy, radius=0.02, thickness=0.002, color=(0.9, 0.15, 0.1, 1)) -> int:
+    vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=radius, length=thickness,
+                               rgbaColor=color, physicsClientId=cid)
+    return pb.createMultiBody(0, -1, vis, basePosition=[xy[0], xy[1], thickness / 2],
+                              physicsClientId=cid)
+
+
+def add_sphere(cid: int, xy, radius=0.03, color=(0.95, 0.6, 0.1, 1)) -> int:
+    vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=radius, rgbaColor=color,
+                               physicsClientId=cid)
+    return pb.createMultiBody(0, -1, vis, basePosition=[xy[0], xy[1], radius],
+                              physicsClientId=cid)
