@@ -10,7 +10,10 @@ seen before keep arriving as in a live stream. Baseline, in the same run: the sa
 labels by brute-force nearest neighbour over every sample colour (one frame, timed in
 full). Goal: >= 100 frames/s.
 
-Not measured yet, because issue 5 has not built them: ICP registration rate, spoon check time.
+Also, in the same run: the ICP registration rate, tracking a head model against
+noisy partial clouds of it (a 15-iteration warm start per frame, as the tracker runs)
+and from a cold start 20 degrees and 5 cm off; and the time of one spoon check
+(score + decision) on a 160 x 120 spoon image.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from server.perception.camera import PinholeCamera, locate_on_table
+from server.perception.registration import coarse_start, make_head_model, register
 from server.perception.segmentation import (
     ColorSegmenter,
     label_brute_force,
@@ -34,8 +38,11 @@ from server.perception.segmentation import (
     polygon_mask,
     read_image,
 )
+from server.perception.spoon_check import SpoonChecker, calibrate
+from server.perception.spoon_images import spoon_image
 
 GOAL_FPS = 100.0
+GOAL_TRACK_HZ = 15.0
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "food_images"
 
 
@@ -78,13 +85,74 @@ def run(frames: int) -> dict:
     reference = label_brute_force(stream[0], seg.samples)
     brute = time.perf_counter() - t0
     same = bool(np.array_equal(reference, seg.label(stream[0])))
+    icp = _icp()
+    spoon_ms = _spoon()
     return {"benchmark": "perception", "source": source, "frames": frames,
+            **icp, "spoon_check_ms": spoon_ms,
             "frame": [image.shape[1], image.shape[0]], "fps": 1.0 / ours,
             "ms_per_frame": ours * 1e3, "baseline_labels_ms": brute * 1e3,
             "ratio": brute / ours, "labels_equal_brute_force": same,
             "target_located_frames": located, "goal_fps": GOAL_FPS, "met": 1.0 / ours >= GOAL_FPS,
-            "ambiguous_lut_cells": seg.ambiguous_fraction,
-            "not_measured_yet": ["icp_registration_rate", "spoon_check_time"]}
+            "ambiguous_lut_cells": seg.ambiguous_fraction}
+
+
+def _partial_cloud(model, T: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The model's camera-facing side (camera along -x of the world), with 2 mm noise."""
+    world = model.points @ T[:3, :3].T + T[:3, 3]
+    normals = model.normals @ T[:3, :3].T
+    front = normals[:, 0] < -0.2
+    pts = world[front][::2]
+    return pts + rng.normal(0, 0.002, pts.shape)
+
+
+def _icp() -> dict:
+    from scipy.spatial.transform import Rotation
+
+    model = make_head_model()
+    rng = np.random.default_rng(2)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("z", np.pi).as_matrix()
+    T[:3, 3] = [0.6, 0.0, 0.35]
+    eye = np.array([0.0, 0.0, 0.35])
+    clouds = []
+    poses = []
+    for k in range(30):
+        Tk = T.copy()
+        Tk[:3, :3] = Rotation.from_euler("z", np.pi + 0.01 * k).as_matrix()
+        Tk[0, 3] += 0.002 * k
+        poses.append(Tk)
+        clouds.append(_partial_cloud(model, Tk, rng))
+    current = poses[0]
+    errors = []
+    t0 = time.perf_counter()
+    for Tk, cloud in zip(poses, clouds, strict=True):
+        result = register(model, cloud, current, iterations=15, gate=(0.03, 0.01))
+        current = result.T_world_head
+        errors.append(np.linalg.norm(result.mouth - (Tk[:3, :3] @ model.mouth + Tk[:3, 3])))
+    track_hz = len(poses) / (time.perf_counter() - t0)
+    off = T.copy()
+    off[:3, :3] = off[:3, :3] @ Rotation.from_rotvec(np.radians(20) * np.array([0, 0.6, 0.8])
+                                                     ).as_matrix()
+    off[:3, 3] += [0.03, -0.03, 0.028]
+    t0 = time.perf_counter()
+    cold = register(model, clouds[0], coarse_start(model, clouds[0], off, eye))
+    cold_ms = (time.perf_counter() - t0) * 1e3
+    cold_err = np.linalg.norm(cold.mouth - (T[:3, :3] @ model.mouth + T[:3, 3]))
+    return {"icp_tracking_hz": track_hz, "icp_tracking_max_mouth_error_mm": max(errors) * 1e3,
+            "icp_cold_start_ms": cold_ms, "icp_cold_start_mouth_error_mm": cold_err * 1e3,
+            "icp_cloud_points": len(clouds[0]), "goal_tracking_hz": GOAL_TRACK_HZ}
+
+
+def _spoon() -> float:
+    rng = np.random.default_rng(0)
+    checker = SpoonChecker(calibrate([spoon_image(rng)[0] for _ in range(5)]))
+    images, grams = zip(*[spoon_image(rng, "rice", int(rng.integers(0, 40)))
+                          for _ in range(60)], strict=True)
+    checker.tune_enough(images, grams, 2.0)
+    t0 = time.perf_counter()
+    for image in images:
+        checker.has_enough(image)
+    return (time.perf_counter() - t0) / len(images) * 1e3
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=60)
     args = parser.parse_args(argv)
     r = run(args.frames)
+    r["met"] = bool(r["met"] and r["icp_tracking_hz"] >= GOAL_TRACK_HZ)
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
@@ -106,7 +175,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ratio {r['ratio']:.0f}x; labels identical to brute force: "
           f"{r['labels_equal_brute_force']}")
     print(f"goal: >= {GOAL_FPS:g} frames/s: {'met' if r['met'] else 'NOT met'}")
-    print("not measured yet: ICP registration rate, spoon check time (issue 5 is still open)")
+    print(f"ICP mouth tracking: {r['icp_tracking_hz']:.0f} Hz on {r['icp_cloud_points']}-point "
+          f"clouds (goal >= {GOAL_TRACK_HZ:g} Hz), worst mouth error "
+          f"{r['icp_tracking_max_mouth_error_mm']:.1f} mm; cold start 20 deg / 5 cm: "
+          f"{r['icp_cold_start_ms']:.0f} ms, {r['icp_cold_start_mouth_error_mm']:.1f} mm")
+    print(f"spoon check: {r['spoon_check_ms']:.2f} ms per image")
     return 0
 
 

@@ -54,3 +54,38 @@ def add_sphere(cid: int, xy, radius=0.03, color=(0.95, 0.6, 0.1, 1)) -> int:
                                physicsClientId=cid)
     return pb.createMultiBody(0, -1, vis, basePosition=[xy[0], xy[1], radius],
                               physicsClientId=cid)
+
+
+def add_mesh(cid: int, vertices: np.ndarray, indices: np.ndarray, T_world: np.ndarray,
+             color=(0.85, 0.7, 0.6, 1)) -> int:
+    """A visual-only triangle mesh at pose ``T_world``."""
+    from robots.transforms import matrix_to_pose, wxyz_to_xyzw
+
+    vis = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices.tolist(),
+                               indices=indices.astype(int).ravel().tolist(), rgbaColor=color,
+                               physicsClientId=cid)
+    pos, quat = matrix_to_pose(T_world)
+    return pb.createMultiBody(0, -1, vis, basePosition=pos.tolist(),
+                              baseOrientation=wxyz_to_xyzw(quat).tolist(), physicsClientId=cid)
+
+
+def depth_cloud(cid: int, camera: PinholeCamera, T_world_camera: np.ndarray,
+                body: int | None = None, near: float = 0.05, far: float = 3.0) -> np.ndarray:
+    """World points (m, 3) [m] of a depth render (only ``body``'s pixels if given)."""
+    T_gl = T_world_camera @ np.diag([1.0, -1.0, -1.0, 1.0])
+    view = np.linalg.inv(T_gl).T.flatten().tolist()
+    fov = np.degrees(2 * np.arctan(camera.height / (2 * camera.K[1, 1])))
+    proj = pb.computeProjectionMatrixFOV(fov, camera.width / camera.height, near, far)
+    _, _, _, depth, seg = pb.getCameraImage(camera.width, camera.height, view, proj,
+                                            renderer=pb.ER_TINY_RENDERER,
+                                            physicsClientId=cid)
+    depth = np.reshape(depth, (camera.height, camera.width))
+    seg = np.reshape(seg, (camera.height, camera.width))
+    z = far * near / (far - (far - near) * depth)
+    keep = (seg == body) if body is not None else (depth < 1.0)
+    v, u = np.nonzero(keep)
+    zz = z[v, u]
+    x = (u - camera.K[0, 2]) / camera.K[0, 0] * zz
+    y = (v - camera.K[1, 2]) / camera.K[1, 1] * zz
+    pts = np.column_stack([x, y, zz])
+    return pts @ T_world_camera[:3, :3].T + T_world_camera[:3, 3]

@@ -1,0 +1,156 @@
+"""Find the user's mouth by registering a depth point cloud to a head model (thesis §2.5).
+
+A stored head-model point cloud carries its mouth point. A new RGB-D cloud, already
+in the robot's frame through the calibrated camera, is aligned to the model by
+point-to-plane ICP. The head pose then puts the mouth point in the robot frame.
+
+Why point-to-plane ICP rather than Discriminative Optimisation: DO learns its update
+from training perturbations of one model. That is a training step per user, and
+bounded to the perturbations it was trained on. Point-to-plane ICP needs only the
+model and a coarse start. From the starts the feeding loop has (the last pose while
+tracking, or a rough guess), it converges in a few iterations on this 2-core machine.
+The coarse start is improved before ICP by matching the centroid of the model's
+camera-facing side to the centroid of the cloud. Correspondences are pruned by a
+shrinking distance gate and a trimmed share of the worst matches.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from server.perception.segmentation import PerceptionError
+
+
+@dataclass(frozen=True)
+class HeadModel:
+    """Model points (n, 3) [m] with unit normals, and the mouth point, in the head frame."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    mouth: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_tree", cKDTree(self.points))
+
+    @property
+    def tree(self) -> cKDTree:
+        return self.__dict__["_tree"]
+
+
+def head_surface(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """A head-like surface (head frame: x towards the face, z up) at angles u (azimuth),
+    v (elevation) [rad]: an ellipsoid with a nose and a mouth dimple."""
+    a, b, c = 0.095, 0.075, 0.115  # [m] half depth, half width, half height
+    x = a * np.cos(v) * np.cos(u)
+    y = b * np.cos(v) * np.sin(u)
+    z = c * np.sin(v)
+    front = np.clip(np.cos(u), 0, None) ** 4
+    nose = 0.025 * np.exp(-((u / 0.22) ** 2 + ((v - 0.05) / 0.22) ** 2))
+    dimple = -0.008 * np.exp(-((u / 0.35) ** 2 + ((v + 0.42) / 0.10) ** 2))
+    chin = 0.012 * np.exp(-((u / 0.4) ** 2 + ((v + 0.7) / 0.15) ** 2))
+    bump = (nose + dimple + chin) * front
+    return np.stack([x + bump * np.cos(v), y, z], axis=-1)
+
+
+def make_head_model(samples: int = 120) -> HeadModel:
+    """The default model: the head surface sampled on a grid, normals from the grid."""
+    u = np.linspace(-np.pi, np.pi, 2 * samples, endpoint=False)
+    v = np.linspace(-np.pi / 2 + 0.05, np.pi / 2 - 0.05, samples)
+    U, V = np.meshgrid(u, v)
+    P = head_surface(U, V)
+    du = np.gradient(P, axis=1)
+    dv = np.gradient(P, axis=0)
+    n = np.cross(du, dv)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    outward = np.sign(np.sum(n * P, axis=-1, keepdims=True))
+    mouth = head_surface(np.array(0.0), np.array(-0.42))
+    return HeadModel(P.reshape(-1, 3), (n * outward).reshape(-1, 3), mouth)
+
+
+@dataclass(frozen=True)
+class Registration:
+    """``T_world_head`` (4x4), the mouth in the world [m], fit error [m], inlier share."""
+
+    T_world_head: np.ndarray
+    mouth: np.ndarray
+    rmse: float
+    fitness: float
+    iterations: int
+
+
+def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    return p @ T[:3, :3].T + T[:3, 3]
+
+
+def coarse_start(model: HeadModel, cloud: np.ndarray, T_guess: np.ndarray,
+                 viewpoint: np.ndarray) -> np.ndarray:
+    """``T_guess`` moved so the model's side facing ``viewpoint`` [m] meets the cloud."""
+    T = np.array(T_guess, dtype=float)
+    world_n = model.normals @ T[:3, :3].T
+    world_p = _apply(T, model.points)
+    facing = np.sum(world_n * (viewpoint - world_p), axis=1) > 0
+    if facing.sum() < 10:
+        return T
+    T[:3, 3] += cloud.mean(axis=0) - world_p[facing].mean(axis=0)
+    return T
+
+
+def register(model: HeadModel, cloud: np.ndarray, T_init: np.ndarray,
+             iterations: int = 30, gate: tuple[float, float] = (0.05, 0.01),
+             trim: float = 0.9, tolerance: float = 1e-5) -> Registration:
+    """Point-to-plane ICP of a world cloud (m, 3) [m] to the model, from ``T_init``."""
+    cloud = np.asarray(cloud, dtype=float)
+    if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) < 50:
+        raise PerceptionError(f"need a point cloud of at least 50 points (m, 3), got "
+                              f"{cloud.shape}")
+    T_head_world = np.linalg.inv(np.asarray(T_init, dtype=float))
+    it = 0
+    rmse = fitness = float("nan")
+    for it in range(1, iterations + 1):
+        limit = gate[0] + (gate[1] - gate[0]) * min(1.0, (it - 1) / max(1, iterations // 2))
+        src = _apply(T_head_world, cloud)  # the cloud in the head frame
+        dist, idx = model.tree.query(src, distance_upper_bound=limit)
+        ok = np.isfinite(dist)
+        if ok.sum() < 30:
+            raise PerceptionError("the cloud does not overlap the head model from this start")
+        keep = np.flatnonzero(ok)
+        keep = keep[np.argsort(dist[keep])[: max(30, int(trim * keep.size))]]
+        s, q, n = src[keep], model.points[idx[keep]], model.normals[idx[keep]]
+        A = np.hstack([np.cross(s, n), n])  # d/d(ω, t) of ((Rs + t - q)·n)
+        r = np.sum((s - q) * n, axis=1)
+        delta = np.linalg.lstsq(A, -r, rcond=None)[0]
+        step = np.eye(4)
+        step[:3, :3] = Rotation.from_rotvec(delta[:3]).as_matrix()
+        step[:3, 3] = delta[3:]
+        T_head_world = step @ T_head_world
+        rmse = float(np.sqrt(np.mean(r**2)))
+        fitness = float(ok.mean())
+        if np.linalg.norm(delta) < tolerance:
+            break
+    T_world_head = np.linalg.inv(T_head_world)
+    return Registration(T_world_head, _apply(T_world_head, model.mouth[None])[0], rmse,
+                        fitness, it)
+
+
+class HeadTracker:
+    """Follows a moving head: each frame starts ICP from the last pose."""
+
+    def __init__(self, model: HeadModel, T_start: np.ndarray, viewpoint: np.ndarray,
+                 iterations: int = 15) -> None:
+        self.model = model
+        self.T = np.asarray(T_start, dtype=float)
+        self.viewpoint = np.asarray(viewpoint, dtype=float)
+        self.iterations = iterations
+        self._started = False
+
+    def update(self, cloud: np.ndarray) -> Registration:
+        start = self.T if self._started else coarse_start(self.model, cloud, self.T,
+                                                          self.viewpoint)
+        result = register(self.model, cloud, start, iterations=self.iterations,
+                          gate=(0.03, 0.01) if self._started else (0.05, 0.01))
+        self.T, self._started = result.T_world_head, True
+        return result
