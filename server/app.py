@@ -18,7 +18,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server import __version__
 from server.api.limits import BodySizeLimit, ServerTiming
-from server.api.routes import demonstrations, health, proposals, robots, sessions
+from server.api.routes import demonstrations, health, perception, proposals, robots, sessions
 from server.auth import Authenticator
 from server.config import Settings
 from server.errors import (
@@ -89,7 +89,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.service = service
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     api = APIRouter(prefix="/api")
-    for module in (health, robots, demonstrations, sessions, proposals):
+    for module in (health, robots, demonstrations, sessions, proposals, perception):
         api.include_router(module.router)
     app.include_router(api)
     app.add_exception_handler(ForkfulError, _error_response)

@@ -32,7 +32,9 @@ def test_no_5xx_and_auth_is_enforced(server) -> None:
     assert "Traceback" not in log, log[-4000:]
 
 
-def test_every_mutating_operation_refuses_anonymous_requests(server) -> None:
+def test_every_mutating_operation_refuses_anonymous_requests(fresh_server) -> None:
+    # A server of its own: the fuzzing above trips the failed-auth limiter (429) by design.
+    server = fresh_server.start()
     spec = httpx.get(f"{server.base_url}/openapi.json").json()
     mutating = [(m, p) for p, ops in spec["paths"].items() for m in ops if m in MUTATING]
     assert len(mutating) >= 5
