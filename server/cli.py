@@ -7,6 +7,9 @@ and needs no running server.
     forkful workspace --robot ur5 [--trajectory FILE] [--rotations 16] [--resolution 0.02]
     forkful transfer --robot ur5 --food X Y [--trajectory FILE] [--out FILE]
     forkful detect IMAGE --sample tomato=PATH --background PATH [--roi x,y;...] [--overlay OUT]
+    forkful spoon IMAGE... --empty PATH... [--threshold T]
+    forkful proxy-classes FILE.json
+    forkful mouth CLOUD --guess X Y Z YAW --viewpoint X Y Z
 """
 
 from __future__ import annotations
@@ -252,6 +255,88 @@ def _detect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _spoon(args: argparse.Namespace) -> int:
+    from server.perception.segmentation import read_image
+    from server.perception.spoon_check import calibrate, food_score
+
+    calibration = calibrate([read_image(p) for p in args.empty])
+    rows = []
+    for path in args.images:
+        score = food_score(calibration, read_image(path))
+        enough = None if args.threshold is None else score >= args.threshold
+        rows.append({"image": path, "score": score, "enough": enough})
+    if args.json:
+        print(json.dumps({"spoon_pixels": calibration.area, "images": rows}))
+        return 0
+    print(f"spoon mask: {calibration.area} px")
+    for r in rows:
+        verdict = "" if r["enough"] is None else ("  enough" if r["enough"] else "  not enough")
+        print(f"{r['image']}: food score {r['score']:.3f}{verdict}")
+    return 0
+
+
+def _proxy(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from server.perception.proxy_classes import ProxyClassLearner
+
+    try:
+        spec = json.loads(Path(args.file).read_text())
+        names = list(spec["class_names"])
+        objects = {k: np.asarray(v, dtype=float) for k, v in spec["objects"].items()}
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise ForkfulError(f"{args.file}: needs JSON with class_names and objects "
+                           f"({type(exc).__name__}: {exc})") from None
+    learner = ProxyClassLearner(names)
+    signatures = learner.fit(objects)
+    found = [learner.identify(np.asarray(d, dtype=float)) for d in spec.get("detections", [])]
+    if args.json:
+        print(json.dumps({"signatures": {k: {"classes": list(s.classes), "margin": s.margin,
+                                             "threshold": s.threshold, "rival": s.rival}
+                                         for k, s in signatures.items()},
+                          "unresolved": learner.unresolved,
+                          "identified": [{"object": f.object, "margin": f.margin}
+                                         for f in found]}))
+        return 0
+    for name, sig in signatures.items():
+        print(f"{name:<14} looks like {' + '.join(sig.classes):<24} margin {sig.margin:.3f} "
+              f"(closest: {sig.rival})")
+    for message in learner.unresolved.values():
+        print(f"cannot separate: {message}")
+    for k, f in enumerate(found):
+        print(f"detection {k}: {f.object or 'unknown'} (margin {f.margin:.3f})")
+    return 0 if not learner.unresolved else 1
+
+
+def _mouth(args: argparse.Namespace) -> int:
+    from scipy.spatial.transform import Rotation
+
+    from server.perception.registration import coarse_start, make_head_model, register
+
+    try:
+        cloud = (np.load(args.cloud) if str(args.cloud).endswith(".npy")
+                 else np.loadtxt(args.cloud, ndmin=2))
+    except (OSError, ValueError) as exc:
+        raise ForkfulError(f"cannot read point cloud {args.cloud}: {exc}") from None
+    x, y, z, yaw = args.guess
+    guess = np.eye(4)
+    guess[:3, :3] = Rotation.from_euler("z", yaw).as_matrix()
+    guess[:3, 3] = [x, y, z]
+    model = make_head_model()
+    start = coarse_start(model, np.asarray(cloud, dtype=float)[:, :3], guess,
+                         np.asarray(args.viewpoint, dtype=float))
+    result = register(model, np.asarray(cloud, dtype=float)[:, :3], start)
+    if args.json:
+        print(json.dumps({"mouth": result.mouth.tolist(),
+                          "T_world_head": result.T_world_head.tolist(), "rmse": result.rmse,
+                          "fitness": result.fitness}))
+    else:
+        m = result.mouth
+        print(f"mouth at ({m[0]:.4f}, {m[1]:.4f}, {m[2]:.4f}) m; fit {result.rmse * 1000:.1f} mm "
+              f"RMS over {result.fitness:.0%} of the cloud")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--data-dir", default=None,
@@ -330,6 +415,29 @@ def build_parser() -> argparse.ArgumentParser:
     det.add_argument("--json", action="store_true", help="print JSON")
     det.add_argument("--overlay", default=None, help="write a PNG showing what was found")
     det.set_defaults(func=_detect)
+
+    sp = sub.add_parser("spoon", parents=[common],
+                        help="food score of spoon-camera images against the empty spoon")
+    sp.add_argument("images", nargs="+", help="spoon-camera images to check")
+    sp.add_argument("--empty", nargs="+", required=True,
+                    help="images of the empty spoon before a light background")
+    sp.add_argument("--threshold", type=float, default=None, help="'enough food' score")
+    sp.add_argument("--json", action="store_true", help="print JSON")
+    sp.set_defaults(func=_spoon)
+    px = sub.add_parser("proxy-classes", parents=[common],
+                        help="learn which detector classes stand for novel objects")
+    px.add_argument("file", help="JSON: class_names, objects {name: [scores...]}, detections")
+    px.add_argument("--json", action="store_true", help="print JSON")
+    px.set_defaults(func=_proxy)
+    mo = sub.add_parser("mouth", parents=[common],
+                        help="the mouth point from a depth point cloud (ICP to the head model)")
+    mo.add_argument("cloud", help="points x y z [m] in the robot frame: .npy or text")
+    mo.add_argument("--guess", nargs=4, type=float, required=True, metavar=("X", "Y", "Z", "YAW"),
+                    help="rough head position [m] and heading [rad] (head +x = face)")
+    mo.add_argument("--viewpoint", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
+                    help="where the depth camera is [m]")
+    mo.add_argument("--json", action="store_true", help="print JSON")
+    mo.set_defaults(func=_mouth)
     return parser
 
 

@@ -82,6 +82,19 @@ class Registration:
     iterations: int
 
 
+def rigid(T: np.ndarray, what: str = "pose") -> np.ndarray:
+    """``T`` as a 4x4 float array, checked to be a rigid transform."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise PerceptionError(f"{what} must be a finite 4x4 transform")
+    R = T[:3, :3]
+    if (not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0
+            or not np.allclose(T[3], [0, 0, 0, 1])):
+        raise PerceptionError(f"{what} must be a rigid transform (a rotation and a "
+                              "translation, last row 0 0 0 1)")
+    return T
+
+
 def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ T[:3, :3].T + T[:3, 3]
 
@@ -89,7 +102,7 @@ def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
 def coarse_start(model: HeadModel, cloud: np.ndarray, T_guess: np.ndarray,
                  viewpoint: np.ndarray) -> np.ndarray:
     """``T_guess`` moved so the model's side facing ``viewpoint`` [m] meets the cloud."""
-    T = np.array(T_guess, dtype=float)
+    T = rigid(T_guess, "the guess").copy()
     world_n = model.normals @ T[:3, :3].T
     world_p = _apply(T, model.points)
     facing = np.sum(world_n * (viewpoint - world_p), axis=1) > 0
@@ -107,7 +120,7 @@ def register(model: HeadModel, cloud: np.ndarray, T_init: np.ndarray,
     if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) < 50:
         raise PerceptionError(f"need a point cloud of at least 50 points (m, 3), got "
                               f"{cloud.shape}")
-    T_head_world = np.linalg.inv(np.asarray(T_init, dtype=float))
+    T_head_world = np.linalg.inv(rigid(T_init, "T_init"))
     it = 0
     rmse = fitness = float("nan")
     for it in range(1, iterations + 1):

@@ -123,3 +123,96 @@ def locate(body: LocateRequest, _token: TokenDep) -> dict[str, Any]:
     if not np.all(np.isfinite(points)):
         raise PerceptionError("these pixels do not meet the table with this camera model")
     return {"points": points.tolist()}
+
+
+Point = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
+
+
+class MouthRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    points: list[Point] = Field(min_length=50, max_length=200_000,
+                                description="the depth cloud in the robot frame [m]")
+    guess: list[Row4] = Field(min_length=4, max_length=4,
+                              description="rough T_world_head, 4x4 (head x towards the face)")
+    viewpoint: Point = Field(description="where the depth camera is [m]")
+
+
+@router.post("/mouth")
+def mouth(body: MouthRequest, _token: TokenDep) -> dict[str, Any]:
+    """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
+    from server.perception.registration import coarse_start, make_head_model, register
+
+    model = make_head_model()
+    cloud = np.array(body.points, dtype=float)
+    start = coarse_start(model, cloud, np.array(body.guess, dtype=float),
+                         np.array(body.viewpoint, dtype=float))
+    result = register(model, cloud, start)
+    return {"mouth": result.mouth.tolist(), "T_world_head": result.T_world_head.tolist(),
+            "rmse": result.rmse, "fitness": result.fitness, "iterations": result.iterations}
+
+
+class ProxyRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    class_names: list[str] = Field(min_length=1, max_length=1000)
+    objects: dict[str, list[list[FiniteFloat]]] = Field(
+        description="per known object, its detector score vectors (many images)")
+    detections: list[list[FiniteFloat]] = Field(default_factory=list, max_length=1000)
+
+
+@router.post("/proxy-classes")
+def proxy_classes(body: ProxyRequest, _token: TokenDep) -> dict[str, Any]:
+    """Learn each object's proxy classes; identify the given detections."""
+    from server.perception.proxy_classes import ProxyClassLearner
+
+    width = len(body.class_names)
+    if len(body.objects) > 1000:
+        raise PerceptionError("at most 1000 objects")
+    for name, rows in body.objects.items():
+        if len(rows) > 10_000 or any(len(r) != width for r in rows):
+            raise PerceptionError(f"{name!r}: every score vector needs {width} scores "
+                                  "(one per class name), at most 10000 vectors")
+    learner = ProxyClassLearner(body.class_names)
+    observations = {k: np.array(v, dtype=float).reshape(-1, width)
+                    for k, v in body.objects.items()}
+    signatures = learner.fit(observations)
+    found = []
+    for d in body.detections:
+        if len(d) != len(body.class_names):
+            raise PerceptionError(f"a detection needs {len(body.class_names)} scores")
+        i = learner.identify(np.array(d))
+        found.append({"object": i.object, "score": i.score, "margin": i.margin})
+    return {"signatures": {k: {"classes": list(s.classes), "threshold": s.threshold,
+                               "margin": s.margin, "rival": s.rival}
+                           for k, s in signatures.items()},
+            "unresolved": learner.unresolved, "identified": found}
+
+
+@router.post("/spoon", openapi_extra={"requestBody": {"required": True, "content": {
+    "multipart/form-data": {"schema": {"type": "object", "required": ["empty", "image"],
+                                       "properties": {
+        "empty": {"type": "string", "format": "binary",
+                  "description": "the empty spoon before a light background (repeatable)"},
+        "image": {"type": "string", "format": "binary"},
+        "threshold": {"type": "number", "description": "a tuned 'enough food' score"}}}}}}})
+async def spoon(request: Request, _token: TokenDep) -> dict[str, Any]:
+    """Food score of a spoon image against empty-spoon calibration images."""
+    from server.perception.spoon_check import calibrate, food_score
+
+    form = await request.form()
+    empty = [await _image(v, "empty") for k, v in form.multi_items()
+             if k == "empty" and isinstance(v, UploadFile)]
+    image_field = form.get("image")
+    if not empty or not isinstance(image_field, UploadFile):
+        raise PerceptionError("send one or more 'empty' spoon images and the 'image' to check")
+    image = await _image(image_field, "image")
+    raw = form.get("threshold")
+    try:
+        threshold = float(raw) if isinstance(raw, str) and raw.strip() else None
+    except ValueError:
+        raise PerceptionError("threshold must be a number") from None
+    if threshold is not None and not np.isfinite(threshold):
+        raise PerceptionError("threshold must be a finite number")
+    calibration = await run_in_threadpool(calibrate, empty)
+    score = food_score(calibration, image)
+    return {"score": score, "spoon_pixels": calibration.area,
+            "enough": None if threshold is None else score >= threshold}

@@ -50,3 +50,64 @@ def test_locate_pixels_on_the_table(server) -> None:
     sky[2, 3] = 0.5  # half a metre up, looking at the ceiling
     up = {**body, "T_world_camera": sky.tolist()}
     assert server.admin().post("/api/perception/locate", json=up).status_code == 422
+
+
+def test_mouth_endpoint(server) -> None:
+    from scipy.spatial.transform import Rotation
+
+    from server.perception.registration import make_head_model
+
+    model = make_head_model(60)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("z", np.pi).as_matrix()
+    T[:3, 3] = [0.6, 0.0, 0.35]
+    world = model.points @ T[:3, :3].T + T[:3, 3]
+    front = (model.normals @ T[:3, :3].T)[:, 0] < -0.2
+    guess = T.copy()
+    guess[:3, 3] += [0.03, 0.02, -0.02]
+    r = server.admin().post("/api/perception/mouth", json={
+        "points": world[front].tolist(), "guess": guess.tolist(), "viewpoint": [0, 0, 0.35]})
+    assert r.status_code == 200, r.text
+    truth = T[:3, :3] @ model.mouth + T[:3, 3]
+    assert np.linalg.norm(np.array(r.json()["mouth"]) - truth) < 0.01
+    few = server.admin().post("/api/perception/mouth", json={
+        "points": [[0, 0, 0]] * 10, "guess": guess.tolist(), "viewpoint": [0, 0, 0]})
+    assert few.status_code == 422
+
+
+def test_proxy_classes_endpoint(server) -> None:
+    rng = np.random.default_rng(0)
+    names = ["cup", "bottle", "toothbrush", "remote"]
+
+    def obs(strong: dict[str, float]) -> list[list[float]]:
+        x = rng.uniform(0, 0.1, (20, 4))
+        for k, v in strong.items():
+            x[:, names.index(k)] = rng.normal(v, 0.04, 20)
+        return x.tolist()
+
+    body = {"class_names": names,
+            "objects": {"mug": obs({"cup": 0.8}), "marker": obs({"toothbrush": 0.4}),
+                        "can": obs({"bottle": 0.5, "cup": 0.5}), "bottle": obs({"bottle": 0.8})},
+            "detections": [[0.5, 0.5, 0.05, 0.05]]}
+    r = server.admin().post("/api/perception/proxy-classes", json=body)
+    assert r.status_code == 200, r.text
+    data = r.json()
+    assert data["signatures"]["marker"]["classes"] == ["toothbrush"]
+    assert sorted(data["signatures"]["can"]["classes"]) == ["bottle", "cup"]
+    assert data["identified"][0]["object"] == "can"
+
+
+def test_spoon_endpoint(server) -> None:
+    from server.perception.spoon_images import spoon_image
+
+    rng = np.random.default_rng(0)
+    empty = [("empty", (f"e{i}.png", _png(spoon_image(rng)[0]))) for i in range(3)]
+    full = ("image", ("full.png", _png(spoon_image(rng, "rice", 30)[0])))
+    r = server.admin().post("/api/perception/spoon", files=[*empty, full],
+                            data={"threshold": "0.05"})
+    assert r.status_code == 200, r.text
+    assert r.json()["score"] > 0.05 and r.json()["enough"] is True
+    bare = ("image", ("bare.png", _png(spoon_image(rng)[0])))
+    r = server.admin().post("/api/perception/spoon", files=[*empty, bare])
+    assert r.json()["score"] < 0.01 and r.json()["enough"] is None
+    assert server.admin().post("/api/perception/spoon", files=[bare]).status_code == 422

@@ -15,7 +15,20 @@ SCHEMATHESIS = Path(sys.executable).with_name("schemathesis")
 MUTATING = {"post", "put", "patch", "delete"}
 
 
-def test_no_5xx_and_auth_is_enforced(server) -> None:
+def test_no_5xx_and_auth_is_enforced(tmp_path: Path) -> None:
+    # Its own server, with the failed-auth limiter opened wide: the unauthenticated probes
+    # would otherwise get every later request answered 429 and leave routes untested.
+    from server_process import LiveServer
+
+    server = LiveServer(tmp_path / "data", env={"FORKFUL_AUTH_FAILURES_PER_MINUTE": "1000000"})
+    server.start()
+    try:
+        _fuzz(server)
+    finally:
+        server.stop()
+
+
+def _fuzz(server) -> None:
     exe = str(SCHEMATHESIS) if SCHEMATHESIS.is_file() else shutil.which("schemathesis")
     assert exe, "schemathesis is a test dependency: pip install -e '.[test]'"
     out = subprocess.run(
