@@ -30,7 +30,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from server.perception.camera import PinholeCamera, locate_on_table
-from server.perception.registration import coarse_start, make_head_model, register
+from server.perception.registration import (
+    coarse_start,
+    make_head_model,
+    register,
+)
 from server.perception.segmentation import (
     ColorSegmenter,
     label_brute_force,

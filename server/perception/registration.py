@@ -99,16 +99,24 @@ def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ T[:3, :3].T + T[:3, 3]
 
 
+def facing_points(model: HeadModel, T_world_head: np.ndarray, viewpoint: np.ndarray,
+                  ) -> np.ndarray:
+    """The model's points (world frame) whose surface faces ``viewpoint`` [m]: roughly
+    what a depth camera there sees of the head."""
+    T = rigid(T_world_head, "T_world_head")
+    world_n = model.normals @ T[:3, :3].T
+    world_p = _apply(T, model.points)
+    return world_p[np.sum(world_n * (np.asarray(viewpoint) - world_p), axis=1) > 0]
+
+
 def coarse_start(model: HeadModel, cloud: np.ndarray, T_guess: np.ndarray,
                  viewpoint: np.ndarray) -> np.ndarray:
     """``T_guess`` moved so the model's side facing ``viewpoint`` [m] meets the cloud."""
     T = rigid(T_guess, "the guess").copy()
-    world_n = model.normals @ T[:3, :3].T
-    world_p = _apply(T, model.points)
-    facing = np.sum(world_n * (viewpoint - world_p), axis=1) > 0
-    if facing.sum() < 10:
+    facing = facing_points(model, T, viewpoint)
+    if len(facing) < 10:
         return T
-    T[:3, 3] += cloud.mean(axis=0) - world_p[facing].mean(axis=0)
+    T[:3, 3] += cloud.mean(axis=0) - facing.mean(axis=0)
     return T
 
 

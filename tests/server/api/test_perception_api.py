@@ -55,18 +55,17 @@ def test_locate_pixels_on_the_table(server) -> None:
 def test_mouth_endpoint(server) -> None:
     from scipy.spatial.transform import Rotation
 
-    from server.perception.registration import make_head_model
+    from server.perception.registration import facing_points, make_head_model
 
     model = make_head_model(60)
     T = np.eye(4)
     T[:3, :3] = Rotation.from_euler("z", np.pi).as_matrix()
     T[:3, 3] = [0.6, 0.0, 0.35]
-    world = model.points @ T[:3, :3].T + T[:3, 3]
-    front = (model.normals @ T[:3, :3].T)[:, 0] < -0.2
+    seen = facing_points(model, T, np.array([0.0, 0.0, 0.35]))
     guess = T.copy()
     guess[:3, 3] += [0.03, 0.02, -0.02]
     r = server.admin().post("/api/perception/mouth", json={
-        "points": world[front].tolist(), "guess": guess.tolist(), "viewpoint": [0, 0, 0.35]})
+        "points": seen.tolist(), "guess": guess.tolist(), "viewpoint": [0, 0, 0.35]})
     assert r.status_code == 200, r.text
     truth = T[:3, :3] @ model.mouth + T[:3, 3]
     assert np.linalg.norm(np.array(r.json()["mouth"]) - truth) < 0.01

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from server.perception.registration import make_head_model
+from server.perception.registration import facing_points, make_head_model
 from server.perception.spoon_images import spoon_image
 
 FORKFUL = Path(sys.executable).with_name("forkful")
@@ -61,9 +61,8 @@ def test_mouth_command(tmp_path: Path) -> None:
     T = np.eye(4)
     T[:3, :3] = Rotation.from_euler("z", np.pi).as_matrix()
     T[:3, 3] = [0.6, 0.0, 0.35]
-    world = model.points @ T[:3, :3].T + T[:3, 3]
-    front = (model.normals @ T[:3, :3].T)[:, 0] < -0.2
-    np.save(tmp_path / "cloud.npy", world[front])
+    seen = facing_points(model, T, np.array([0.0, 0.0, 0.35]))
+    np.save(tmp_path / "cloud.npy", seen)
     out = _run("mouth", str(tmp_path / "cloud.npy"), "--guess", "0.63", "0.02", "0.33", "3.3",
                "--viewpoint", "0", "0", "0.35", "--json")
     assert out.returncode == 0, out.stderr
