@@ -288,11 +288,6 @@ class TeachingService:
             return self._proposal_public(prop, demo,
                                          decode_array(prop.positions, (demo.n, demo.dof)))
 
-    def proposal_positions(self, session_id: int, n: int) -> np.ndarray:
-        """A proposal's joint positions (n, dof) [rad]."""
-        proposal = self.get_proposal(session_id, n)
-        return np.asarray(proposal.positions, dtype=float)
-
     def _demo_by_id(self, s: Session | Connection, demo_id: int) -> Trajectory:
         with self._demos_guard:
             cached = self._demos.get(demo_id)

@@ -23,7 +23,7 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 
 def utcnow() -> datetime:
@@ -88,7 +88,6 @@ class SessionRow(Base):
     search: Mapped[dict[str, Any]] = mapped_column(JSON)  # DeltaSearch.to_dict()
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    demonstration: Mapped[DemonstrationRow] = relationship(lazy="joined", innerjoin=True)
 
 
 class ProposalRow(Base):
@@ -103,8 +102,6 @@ class ProposalRow(Base):
     lam: Mapped[float | None] = mapped_column(Float, nullable=True)
     positions: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    label: Mapped[LabelRow | None] = relationship(back_populates="proposal", lazy="joined",
-                                                  uselist=False)
 
 
 class LabelRow(Base):
@@ -117,7 +114,6 @@ class LabelRow(Base):
     reason: Mapped[str] = mapped_column(String(32), default="teacher")
     token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
-    proposal: Mapped[ProposalRow] = relationship(back_populates="label")
 
 
 class TokenRow(Base):
