@@ -1,0 +1,104 @@
+"""The studio's scene parts, drawn by viser and rendered in headless Chromium."""
+
+from __future__ import annotations
+
+import socket
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import viser
+
+from robots import load_robot
+from robots.simulation.scene import layout_for
+from server.bootstrap import sample_demonstration
+from server.teaching.psps import PSPS
+from web.studio.scene import PATH_COLORS, PathView, RobotView, TableView, tool_path
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def server() -> Iterator[viser.ViserServer]:
+    srv = viser.ViserServer(host="127.0.0.1", port=_port(), verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.mark.parametrize("name", ["ur5", "niryo_one", "kinova_mico", "pepper_left_arm"])
+def test_every_robot_is_drawn_and_posed(server: viser.ViserServer, name: str) -> None:
+    model = load_robot(name)
+    view = RobotView(server, model, name=f"/{name}")
+    q = model.clip(model.home + 0.1)
+    view.update_joints(q)
+    np.testing.assert_allclose(view.q, q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # viser may remove a shared node twice
+        view.remove()
+
+
+def test_paths_update_and_refuse_bad_input(server: viser.ViserServer) -> None:
+    path = PathView(server, "/paths/p", np.random.default_rng(0).normal(size=(20, 3)))
+    assert path.label == "pending" and len(path._segments()) == 19
+    path.update_label("success")
+    dotted = PathView(server, "/paths/d", np.zeros((21, 3)), "demonstration", dotted=True)
+    assert len(dotted._segments()) == 10
+    with pytest.raises(ValueError, match="choose one of"):
+        path.update_label("maybe")
+    with pytest.raises(ValueError, match="points"):
+        path.update_points(np.zeros((1, 3)))
+    path.remove()
+    assert path.handle is None
+
+
+def test_scene_renders_in_a_browser(server: viser.ViserServer, artifacts: Path) -> None:
+    if not CHROMIUM.exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    from playwright.sync_api import sync_playwright
+
+    model = load_robot("pepper_left_arm")
+    demo = sample_demonstration()
+    RobotView(server, model)
+    TableView(server, layout_for(model.name))
+    PathView(server, "/paths/demo", tool_path(model, demo.positions), "demonstration",
+             dotted=True)
+    run = PSPS(demo, 0.1)
+    for label in ("success", "failure"):
+        PathView(server, f"/paths/{label}", tool_path(model, run.current().trajectory.positions),
+                 label)
+        run.label(label == "success")
+    server.scene.set_up_direction("+z")
+    server.initial_camera.position = (1.2, -0.9, 0.7)
+    server.initial_camera.look_at = (0.2, 0.1, 0.05)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        page = browser.new_page(viewport={"width": 1100, "height": 750})
+        page.goto(f"http://127.0.0.1:{server.get_port()}/")
+        page.wait_for_selector("canvas", timeout=30000)
+        page.wait_for_timeout(4000)  # software WebGL: a few frames per second
+        shot = artifacts / "studio-scene.png"
+        page.screenshot(path=str(shot))
+        browser.close()
+    image = cv2.imread(str(shot))
+    assert image is not None and image.std() > 10  # not a blank page
+    near = lambda rgb: np.all(np.abs(image.astype(int) - rgb[::-1]) < 40, axis=2)  # noqa: E731
+    # Lit from above, the table top shows lighter than its base colour: warm beige.
+    rgb = image[..., ::-1].astype(int)
+    table = (rgb[..., 0] - rgb[..., 2] > 15) & (rgb[..., 0] - rgb[..., 2] < 60) & (
+        rgb[..., 0] > 180)
+    assert table.mean() > 0.03, "the table is not drawn"
+    rice = (rgb[..., 2] - rgb[..., 0] > 60) & (rgb[..., 2] > 150)
+    assert rice.sum() > 300, "the blue rice container is not drawn"
+    for label in ("success", "failure"):
+        assert near(np.array(PATH_COLORS[label])).sum() > 20, f"no {label} path on screen"
