@@ -59,7 +59,7 @@ def _free_port() -> int:
 def start_server(data_dir: Path, database_url: str | None) -> tuple[subprocess.Popen, str, str]:
     port = _free_port()
     cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "serve", "--data-dir",
-           str(data_dir), "--port", str(port), "--log-level", "warning"]
+           str(data_dir), "--port", str(port), "--log-level", "warning", "--viser-port", "0"]
     if database_url:
         cmd += ["--database-url", database_url]
     log = data_dir / "server.log"

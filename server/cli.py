@@ -85,7 +85,8 @@ def _serve(args: argparse.Namespace) -> int:
     from server.app import create_app
     from server.bootstrap import bootstrap, open_database
 
-    settings = _settings(args, host=args.host, port=args.port)
+    studio_port = None if args.viser_port == 0 else args.viser_port
+    settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port)
     db = open_database(settings)
     first = bootstrap(db, settings)
     base = settings.base_url()
@@ -97,9 +98,24 @@ def _serve(args: argparse.Namespace) -> int:
     if first.admin_token and not first.admin_token_from_settings:
         print("  admin token (shown only this once; `forkful token create` makes more):")
         print(f"  {first.admin_token}")
+    app = create_app(settings, db)
+    studio = viser_server = None
+    if studio_port:
+        import viser
+
+        from web.studio.studio import Studio
+
+        viser_server = viser.ViserServer(host=settings.host, port=studio_port, verbose=False)
+        studio = Studio(viser_server, app.state.service)
+        print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()
-    uvicorn.run(create_app(settings, db), host=settings.host, port=settings.port,
-                log_level=args.log_level)
+    try:
+        uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
+    finally:
+        if studio is not None:
+            studio.close()
+        if viser_server is not None:
+            viser_server.stop()
     return 0
 
 
@@ -352,6 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
                            help="run the teaching server (REST API + tablet page)")
     serve.add_argument("--host", default=None, help="address to listen on (127.0.0.1)")
     serve.add_argument("--port", type=int, default=None, help="port (8000)")
+    serve.add_argument("--viser-port", type=int, default=8080,
+                       help="port of the 3D studio (8080; 0 turns it off)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

@@ -35,6 +35,7 @@ class Settings(BaseSettings):
     share_expires_hours: float = Field(default=8.0, gt=0)
     auth_failures_per_minute: int = Field(default=20, gt=0)
     seed: bool = Field(default=True, description="seed sample data into an empty database")
+    studio_port: int | None = Field(default=None, description="the 3D studio's port, if running")
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
 
@@ -56,6 +57,13 @@ class Settings(BaseSettings):
             return self.public_url.rstrip("/")
         host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
         return f"http://{host}:{self.port}"
+
+    def studio_url(self) -> str | None:
+        """Where the 3D studio is, when ``forkful serve`` started it."""
+        if not self.studio_port:
+            return None
+        base = self.base_url().rsplit(":", 1)[0]
+        return f"{base}:{self.studio_port}"
 
     def initial_admin_token(self) -> str | None:
         """The admin token given by the deployment (a compose secret), if any."""

@@ -26,19 +26,22 @@ class LiveServer:
     """One ``forkful serve`` process over a data dir; restartable, killable."""
 
     def __init__(self, data_dir: Path, env: dict[str, str] | None = None,
-                 database_url: str | None = None) -> None:
+                 database_url: str | None = None, studio: bool = False) -> None:
         self.data_dir = data_dir
         self.env = {**os.environ, **(env or {})}
         self.database_url = database_url
         self.port = free_port()
         self.base_url = f"http://127.0.0.1:{self.port}"
+        self.studio_port = free_port() if studio else 0
+        self.studio_url = f"http://127.0.0.1:{self.studio_port}" if studio else None
         self.proc: subprocess.Popen[bytes] | None = None
         self.admin_token: str | None = None
         self.log = data_dir / "server.log"
 
     def start(self, timeout: float = 60.0) -> LiveServer:
         cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "serve", "--data-dir",
-               str(self.data_dir), "--port", str(self.port), "--log-level", "warning"]
+               str(self.data_dir), "--port", str(self.port), "--log-level", "warning",
+               "--viser-port", str(self.studio_port)]
         if self.database_url:
             cmd += ["--database-url", self.database_url]
         self.data_dir.mkdir(parents=True, exist_ok=True)

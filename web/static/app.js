@@ -290,5 +290,8 @@
     try { render(await api("/sessions")); } catch (err) { $("sessions").textContent = err.message; }
   }
 
+  api("/studio").then((s) => {
+    if (s.url) { $("studio-link").href = s.url; $("studio-link").hidden = false; }
+  }).catch(() => {});
   if (sessionId) showSession(); else showList();
 })();

@@ -4,7 +4,7 @@ from fastapi import APIRouter
 from sqlalchemy import text
 
 from server import __version__
-from server.api.deps import ServiceDep
+from server.api.deps import ServiceDep, SettingsDep
 from server.api.schemas import Health
 
 router = APIRouter(tags=["health"])
@@ -17,3 +17,9 @@ def health(service: ServiceDep) -> Health:
         s.execute(text("SELECT 1"))
     return Health(database="sqlite" if service.db.is_sqlite else "postgresql",
                   version=__version__)
+
+
+@router.get("/studio")
+def studio(settings: SettingsDep) -> dict[str, str | None]:
+    """The 3D studio's address (``url`` is null when it is not running)."""
+    return {"url": settings.studio_url()}

@@ -1,0 +1,200 @@
+"""The 3D teaching studio: the robot, the scene, every proposal, and Success / Failure.
+
+It runs in the ``forkful serve`` process on the same :class:`TeachingService` as the
+REST API, so a label given in either place shows in both (the studio polls the store
+twice a second). The current proposal replays in PyBullet under position control
+(240 Hz) and is streamed to the browser at 30 frames per second, at 1/5 speed by
+default, as the thesis replays were. The viser server is passed in explicitly.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import viser
+
+from robots.models.registry import load_robot
+from robots.robot import make_robot
+from robots.simulation.replay import Replay
+from robots.simulation.scene import layout_for
+from robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from server.api.schemas import LabelCreate, SessionPublic
+from server.errors import ForkfulError
+from server.teaching_service import TeachingService
+from web.studio.scene import PathView, RobotView, TableView, tool_path
+
+FRAME_RATE = 30.0  # [Hz] updates streamed to the browser
+
+
+class Studio:
+    """One studio over a viser server; every browser tab sees the same state."""
+
+    def __init__(self, server: viser.ViserServer, service: TeachingService,
+                 poll_s: float = 0.5) -> None:
+        self.server, self.service, self.poll_s = server, service, poll_s
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self.session: SessionPublic | None = None
+        self.robot_view: RobotView | None = None
+        self.table: TableView | None = None
+        self.paths: dict[str, PathView] = {}
+        self.sim: SimRobot | None = None
+        self.replay: Replay | None = None
+        self._shown: tuple[int, str] | None = None  # (session id, updated_at) drawn
+        server.scene.set_up_direction("+z")
+        server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
+        server.initial_camera.look_at = (0.2, 0.05, 0.1)
+        gui = server.gui
+        sessions = service.list_sessions()
+        options = [self._option(s) for s in sessions] or ["(no sessions)"]
+        self.picker = gui.add_dropdown("Session", options=options, initial_value=options[0])
+        self.info = gui.add_markdown("")
+        self.success = gui.add_button("Success", color="green")
+        self.failure = gui.add_button("Failure", color="red")
+        with gui.add_folder("Failed between (s)"):
+            self.fail_from = gui.add_number("from", initial_value=0.0, step=0.1)
+            self.fail_to = gui.add_number("to", initial_value=0.0, step=0.1)
+        with gui.add_folder("Replay"):
+            self.playing = gui.add_checkbox("Play", initial_value=True)
+            self.speed = gui.add_slider("Speed", min=0.05, max=1.0, step=0.05,
+                                        initial_value=0.2)
+            self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01,
+                                           initial_value=0.0)
+        self.message = gui.add_markdown("")
+        self.picker.on_update(lambda _: self.refresh(force=True))
+        self.success.on_click(lambda _: self.label(True))
+        self.failure.on_click(lambda _: self.label(False))
+        self.timeline.on_update(self._scrub)
+        self.refresh(force=True)
+        self._threads = [threading.Thread(target=self._poll_loop, daemon=True),
+                         threading.Thread(target=self._replay_loop, daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    @staticmethod
+    def _option(s: SessionPublic) -> str:
+        return f"{s.id}: {s.name or 'session'}"
+
+    def _selected_id(self) -> int | None:
+        value = self.picker.value
+        return int(value.split(":", 1)[0]) if value and value[0].isdigit() else None
+
+    # -- drawing ----------------------------------------------------------------
+    def refresh(self, force: bool = False) -> None:
+        """Redraw when the selected session changed (by anyone) or on request."""
+        sid = self._selected_id()
+        if sid is None:
+            return
+        with self._lock:
+            session = self.service.get_session(sid)
+            stamp = (sid, session.updated_at.isoformat())
+            if not force and stamp == self._shown:
+                return
+            self._shown, self.session = stamp, session
+            self._draw(session)
+
+    def _draw(self, s: SessionPublic) -> None:
+        model_name = s.robot or "pepper_left_arm"
+        if self.robot_view is None or self.robot_view.model.name != model_name:
+            for part in (self.robot_view, self.table):
+                if part is not None:
+                    part.remove()
+            model = load_robot(model_name)
+            self.robot_view = RobotView(self.server, model)
+            self.table = TableView(self.server, layout_for(model_name))
+            if self.sim is not None:
+                self.sim.disconnect()
+            self.sim = make_robot(SimRobotConfig(model=model_name))  # type: ignore[assignment]
+            self.sim.connect()
+        model = self.robot_view.model
+        for path in self.paths.values():
+            path.remove()
+        self.paths = {}
+        demo = self.service.get_demonstration(s.demonstration_id)
+        self.paths["demo"] = PathView(self.server, "/paths/demonstration",
+                                      tool_path(model, np.array(demo.positions)),
+                                      "demonstration", dotted=True)
+        current = None
+        for p in s.history:
+            label = ("pending" if p.label is None else "best" if p.n == s.best_proposal_id
+                     else "success" if p.label else "failure")
+            full = self.service.get_proposal(s.id, p.n)
+            self.paths[str(p.n)] = PathView(self.server, f"/paths/proposal_{p.n}",
+                                            tool_path(model, np.array(full.positions)), label)
+            if p.label is None:
+                current = full
+        shown = current or (self.service.get_proposal(s.id, s.best_proposal_id)
+                            if s.best_proposal_id is not None else None)
+        if shown is not None and self.sim is not None:
+            self.replay = Replay(self.sim, np.array(shown.times), np.array(shown.positions),
+                                 speed=float(self.speed.value), frame_rate=FRAME_RATE)
+            self.replay.seek(0.0)
+            self.timeline.max = max(0.01, self.replay.duration)
+        cur = s.current_proposal
+        bounds = f"[{s.delta_min:g}, {'?' if s.delta_max is None else f'{s.delta_max:g}'}]"
+        self.info.content = (
+            f"**{s.name}** ({s.robot})  \n"
+            f"proposal {cur.n + 1 if cur else s.iteration} of {s.max_iterations}, "
+            f"δ = {cur.delta:g}  \n" if cur else f"**{s.name}**: done  \n") + (
+            f"δ bounds {bounds}  \nroughness: demonstration {s.demo_roughness:.3g}, "
+            f"best {s.best_roughness:.3g} rad²/s³")
+        ready = s.state == "active" and cur is not None
+        self.success.disabled = self.failure.disabled = not ready
+
+    # -- labelling --------------------------------------------------------------
+    def label(self, success: bool) -> None:
+        """What the Success / Failure buttons do: label the current proposal."""
+        with self._lock:
+            s = self.session
+            if s is None or s.current_proposal is None:
+                return
+            t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
+            intervals = [[t0, t1]] if not success and t1 > t0 else None
+            try:
+                self.service.label(s.id, s.current_proposal.n,
+                                   LabelCreate(success=success, failure_intervals=intervals),
+                                   reason="teacher")
+                self.message.content = (f"Recorded {'success' if success else 'failure'} "
+                                        f"for δ = {s.current_proposal.delta:g}.")
+            except ForkfulError as exc:
+                self.message.content = f"Could not record the label: {exc}"
+            self.fail_from.value = self.fail_to.value = 0.0
+            self.refresh(force=True)
+
+    # -- background loops ---------------------------------------------------------
+    def _scrub(self, _event: object) -> None:
+        with self._lock:
+            if self.replay is not None and not self.playing.value:
+                self.replay.seek(float(self.timeline.value))
+                if self.robot_view is not None and self.sim is not None:
+                    self.robot_view.update_joints(self.sim.read_state().q)
+
+    def _poll_loop(self) -> None:
+        while not self._stop.wait(self.poll_s):
+            try:
+                self.refresh()
+            except Exception:
+                time.sleep(self.poll_s)
+
+    def _replay_loop(self) -> None:
+        period = 1.0 / FRAME_RATE
+        while not self._stop.wait(period):
+            with self._lock:
+                replay, view, sim = self.replay, self.robot_view, self.sim
+                if replay is None or view is None or sim is None or not self.playing.value:
+                    continue
+                replay.speed = float(self.speed.value)
+                replay.advance(period)
+                view.update_joints(sim.read_state().q)
+                if replay.done:
+                    replay.seek(0.0)  # loop the replay
+                self.timeline.value = round(replay.t, 2)
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=2)
+        if self.sim is not None:
+            self.sim.disconnect()
