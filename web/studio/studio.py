@@ -20,12 +20,15 @@ from robots.robot import make_robot
 from robots.simulation.replay import Replay
 from robots.simulation.scene import layout_for
 from robots.simulation.sim_robot import SimRobot, SimRobotConfig
-from server.api.schemas import LabelCreate, SessionPublic
+from robots.transforms import matrix_to_pose, pose_to_matrix
+from server.api.schemas import LabelCreate, SessionCreate, SessionPublic
 from server.errors import ForkfulError
 from server.teaching_service import TeachingService
+from web.studio.recorder import Recorder
 from web.studio.scene import PathView, RobotView, TableView, tool_path
 
 FRAME_RATE = 30.0  # [Hz] updates streamed to the browser
+RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
 
 
 class Studio:
@@ -62,14 +65,27 @@ class Studio:
                                         initial_value=0.2)
             self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01,
                                            initial_value=0.0)
+        with gui.add_folder("Record (kinesthetic, in simulation)", expand_by_default=False):
+            self.record_name = gui.add_text("Name", initial_value="studio recording")
+            self.record_start = gui.add_button("Start recording")
+            self.record_stop = gui.add_button("Stop")
+            self.record_save = gui.add_button("Save as demonstration")
+            self.record_session = gui.add_checkbox("Start a session with it", True)
         self.message = gui.add_markdown("")
+        self.recorder: Recorder | None = None
+        self.gizmo = None
+        self.sliders: list = []
+        self.record_start.on_click(lambda _: self.start_recording())
+        self.record_stop.on_click(lambda _: self.stop_recording())
+        self.record_save.on_click(lambda _: self.save_recording())
         self.picker.on_update(lambda _: self.refresh(force=True))
         self.success.on_click(lambda _: self.label(True))
         self.failure.on_click(lambda _: self.label(False))
         self.timeline.on_update(self._scrub)
         self.refresh(force=True)
         self._threads = [threading.Thread(target=self._poll_loop, daemon=True),
-                         threading.Thread(target=self._replay_loop, daemon=True)]
+                         threading.Thread(target=self._replay_loop, daemon=True),
+                         threading.Thread(target=self._record_loop, daemon=True)]
         for t in self._threads:
             t.start()
 
@@ -162,6 +178,103 @@ class Studio:
                 self.message.content = f"Could not record the label: {exc}"
             self.fail_from.value = self.fail_to.value = 0.0
             self.refresh(force=True)
+
+    # -- recording --------------------------------------------------------------
+    def start_recording(self) -> None:
+        """Stop the replay, free the arm (teach mode), show the gizmo and sliders."""
+        with self._lock:
+            if self.sim is None or self.robot_view is None:
+                return
+            self.playing.value = False
+            self.replay = None
+            self.recorder = Recorder(self.sim, rate_hz=RECORD_RATE_HZ)
+            self.recorder.set_joints(self.sim.read_state().q)
+            model = self.robot_view.model
+            T = model.fk(self.sim.read_state().q)
+            pos, quat = matrix_to_pose(T)
+            self.gizmo = self.server.scene.add_transform_controls(
+                "/gizmo", scale=0.15, position=tuple(pos), wxyz=tuple(quat))
+            self.gizmo.on_update(lambda _: self.on_gizmo(self._gizmo_pose()))
+            with self.server.gui.add_folder("Joints") as folder:
+                self._slider_folder = folder
+                self.sliders = [self.server.gui.add_slider(
+                    name, min=float(lo), max=float(hi), step=0.001, initial_value=float(q))
+                    for name, lo, hi, q in zip(model.joint_names, model.lower, model.upper,
+                                               self.sim.read_state().q, strict=True)]
+            for slider in self.sliders:
+                slider.on_update(lambda _: self.on_sliders([s.value for s in self.sliders]))
+            self.recorder.start()
+            self.message.content = "Recording: drag the gizmo or the joint sliders."
+
+    def _gizmo_pose(self) -> np.ndarray:
+        assert self.gizmo is not None
+        return pose_to_matrix(np.array(self.gizmo.position), np.array(self.gizmo.wxyz))
+
+    def on_gizmo(self, T_base_tool: np.ndarray) -> np.ndarray | None:
+        """The gizmo callback: IK to the dragged pose, move the arm, redraw."""
+        with self._lock:
+            if self.recorder is None or self.robot_view is None:
+                return None
+            q = self.recorder.drag_to(T_base_tool)
+            self.robot_view.update_joints(q)
+            return q
+
+    def on_sliders(self, values: list[float]) -> None:
+        with self._lock:
+            if self.recorder is not None and self.robot_view is not None:
+                self.robot_view.update_joints(self.recorder.set_joints(np.array(values)))
+
+    def stop_recording(self) -> None:
+        with self._lock:
+            if self.recorder is not None:
+                self.recorder.stop()
+                self.message.content = f"Stopped: {self.recorder.samples} samples."
+
+    def save_recording(self) -> int | None:
+        """Store the recording as a demonstration (and start a session on it)."""
+        with self._lock:
+            if self.recorder is None:
+                return None
+            self.recorder.stop()
+            try:
+                demo = self.service.add_demonstration(
+                    self.recorder.trajectory(str(self.record_name.value)))
+            except ForkfulError as exc:
+                self.message.content = f"Not saved: {exc}"
+                return None
+            text = f"Saved demonstration {demo.id} ({demo.n} samples)."
+            if self.record_session.value:
+                session, _ = self.service.create_session(SessionCreate(
+                    demonstration_id=demo.id, delta0=0.05, max_iterations=8))
+                option = self._option(session)
+                self.picker.options = [option, *self.picker.options]
+                self.picker.value = option
+                text += f" Session {session.id} started."
+            self._end_recording()
+            self.message.content = text
+            self.refresh(force=True)
+            return demo.id
+
+    def _end_recording(self) -> None:
+        if self.gizmo is not None:
+            self.gizmo.remove()
+            self.gizmo = None
+        for slider in self.sliders:
+            slider.remove()
+        self.sliders = []
+        if getattr(self, "_slider_folder", None) is not None:
+            self._slider_folder.remove()
+            self._slider_folder = None
+        if self.sim is not None and self.sim.teach_mode:
+            self.sim.set_teach_mode(False)
+        self.recorder = None
+        self.playing.value = True
+
+    def _record_loop(self) -> None:
+        while not self._stop.wait(1.0 / RECORD_RATE_HZ):
+            with self._lock:
+                if self.recorder is not None:
+                    self.recorder.sample()
 
     # -- background loops ---------------------------------------------------------
     def _scrub(self, _event: object) -> None:

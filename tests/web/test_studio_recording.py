@@ -1,0 +1,62 @@
+"""Recording in the studio, through the same callbacks its buttons and gizmo call."""
+
+from __future__ import annotations
+
+import socket
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import viser
+
+from server.bootstrap import bootstrap, open_database
+from server.config import Settings
+from server.teaching_service import TeachingService
+from web.studio.studio import Studio
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_record_save_and_start_a_session(tmp_path: Path) -> None:
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    bootstrap(db, settings)
+    service = TeachingService(db)
+    server = viser.ViserServer(host="127.0.0.1", port=_port(), verbose=False)
+    studio = Studio(server, service)
+    try:
+        studio.start_recording()
+        assert studio.sim is not None and studio.sim.teach_mode and studio.gizmo is not None
+        assert len(studio.sliders) == 5  # Pepper's arm
+        model = studio.robot_view.model
+        start = model.fk(studio.sim.read_state().q)
+        for k in range(12):  # drag the gizmo 6 cm forwards over about half a second
+            target = start.copy()
+            target[0, 3] += 0.005 * k
+            studio.on_gizmo(target)
+            time.sleep(0.05)
+        studio.on_sliders(list(studio.sim.read_state().q + 0.01))
+        studio.stop_recording()
+        samples = studio.recorder.samples
+        assert samples >= 6  # 20 Hz for ~0.6 s
+        demo_id = studio.save_recording()
+        assert demo_id is not None
+        demo = service.get_demonstration(demo_id)
+        assert demo.source == "kinesthetic" and demo.robot == "pepper_left_arm"
+        assert demo.n == samples
+        moved = np.array(demo.positions)
+        assert np.abs(moved[-1] - moved[0]).max() > 0.01  # the arm really moved
+        sessions = service.list_sessions()
+        assert sessions[0].demonstration_id == demo_id  # a session started on it
+        assert studio.session.demonstration_id == demo_id  # and the studio shows it
+        assert studio.gizmo is None and studio.sliders == [] and not studio.sim.teach_mode
+    finally:
+        studio.close()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            server.stop()
