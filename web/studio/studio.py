@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import viser
+from viser import uplot
 
 from robots.models.registry import load_robot
 from robots.robot import make_robot
@@ -29,6 +30,7 @@ from web.studio.scene import PathView, RobotView, TableView, tool_path
 
 FRAME_RATE = 30.0  # [Hz] updates streamed to the browser
 RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
+JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
 
 class Studio:
@@ -54,6 +56,7 @@ class Studio:
         options = [self._option(s) for s in sessions] or ["(no sessions)"]
         self.picker = gui.add_dropdown("Session", options=options, initial_value=options[0])
         self.info = gui.add_markdown("")
+        self.plot = None  # joints against time, made when a session is drawn
         self.success = gui.add_button("Success", color="green")
         self.failure = gui.add_button("Failure", color="red")
         with gui.add_folder("Failed between (s)"):
@@ -143,6 +146,8 @@ class Studio:
                 current = full
         shown = current or (self.service.get_proposal(s.id, s.best_proposal_id)
                             if s.best_proposal_id is not None else None)
+        self._plot(np.array(demo.times), np.array(demo.positions),
+                   None if shown is None else np.array(shown.positions), model.joint_names)
         if shown is not None and self.sim is not None:
             self.replay = Replay(self.sim, np.array(shown.times), np.array(shown.positions),
                                  speed=float(self.speed.value), frame_rate=FRAME_RATE)
@@ -158,6 +163,30 @@ class Studio:
             f"best {s.best_roughness:.3g} rad²/s³")
         ready = s.state == "active" and cur is not None
         self.success.disabled = self.failure.disabled = not ready
+
+    def _plot(self, t: np.ndarray, demo: np.ndarray, proposal: np.ndarray | None,
+              names: list[str]) -> None:
+        """Joints against time: the demonstration dashed, the proposal solid (Fig. 4.6)."""
+        step = max(1, len(t) // 400)  # a few hundred points are plenty on screen
+        t = t[::step] - t[0]
+        data = [t]
+        series: list[uplot.Series] = [uplot.Series(label="t [s]")]
+        for j, name in enumerate(names):
+            color = JOINT_COLORS[j % len(JOINT_COLORS)]
+            data.append(demo[::step, j])
+            series.append(uplot.Series(label=f"{name} demo", stroke=color, width=1,
+                                       dash=[4, 4]))
+            if proposal is not None:
+                data.append(proposal[::step, j])
+                series.append(uplot.Series(label=name, stroke=color, width=2))
+        if self.plot is not None:
+            self.plot.remove()
+        self.plot = self.server.gui.add_uplot(tuple(np.asarray(d, dtype=np.float64)
+                                                    for d in data),
+                                              tuple(series), title="joints [rad] against t [s]",
+                                              scales={"x": uplot.Scale(time=False)},
+                                              legend=uplot.Legend(show=False),
+                                              aspect=1.6, order=self.info.order + 0.5)
 
     # -- labelling --------------------------------------------------------------
     def label(self, success: bool) -> None:
