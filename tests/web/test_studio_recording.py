@@ -60,3 +60,26 @@ def test_record_save_and_start_a_session(tmp_path: Path) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             server.stop()
+
+
+def test_demonstration_ghost_follows_the_replay(tmp_path: Path) -> None:
+    from robots.simulation.replay import sample
+
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    bootstrap(db, settings)
+    server = viser.ViserServer(host="127.0.0.1", port=_port(), verbose=False)
+    studio = Studio(server, TeachingService(db))
+    try:
+        studio.ghost_box.value = True
+        studio._update_ghost(3.0)
+        assert studio.ghost is not None
+        np.testing.assert_allclose(studio.ghost.q, sample(*studio.demo_samples, 3.0))
+        studio.ghost_box.value = False
+        studio._update_ghost(3.0)
+        assert studio.ghost is None
+    finally:
+        studio.close()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            server.stop()

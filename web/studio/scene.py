@@ -28,10 +28,12 @@ PATH_COLORS: dict[str, tuple[int, int, int]] = {
 class RobotView:
     """The robot model, drawn from its URDF and posed by joint angles [rad]."""
 
-    def __init__(self, server: viser.ViserServer, model: RobotModel, name: str = "/robot"
-                 ) -> None:
+    def __init__(self, server: viser.ViserServer, model: RobotModel, name: str = "/robot",
+                 color: tuple[float, float, float, float] | None = None) -> None:
+        """``color`` (RGBA 0-1) paints every link, e.g. a translucent ghost."""
         self.model = model
-        self.urdf = ViserUrdf(server, Path(model.urdf_path), root_node_name=name)
+        self.urdf = ViserUrdf(server, Path(model.urdf_path), root_node_name=name,
+                              mesh_color_override=color)
         viser_names = list(self.urdf.get_actuated_joint_names())
         missing = set(model.joint_names) - set(viser_names)
         if missing:

@@ -3,7 +3,7 @@
 It runs in the ``forkful serve`` process on the same :class:`TeachingService` as the
 REST API, so a label given in either place shows in both (the studio polls the store
 twice a second). The current proposal replays in PyBullet under position control
-(240 Hz) and is streamed to the browser at 30 frames per second, at 1/5 speed by
+(240 Hz) and is streamed to the browser at 40 frames per second, at 1/5 speed by
 default, as the thesis replays were. The viser server is passed in explicitly.
 """
 
@@ -18,7 +18,7 @@ from viser import uplot
 
 from robots.models.registry import load_robot
 from robots.robot import make_robot
-from robots.simulation.replay import Replay
+from robots.simulation.replay import Replay, sample
 from robots.simulation.scene import layout_for
 from robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from robots.transforms import matrix_to_pose, pose_to_matrix
@@ -28,7 +28,7 @@ from server.teaching_service import TeachingService
 from web.studio.recorder import Recorder
 from web.studio.scene import PathView, RobotView, TableView, tool_path
 
-FRAME_RATE = 30.0  # [Hz] updates streamed to the browser
+FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
@@ -43,6 +43,8 @@ class Studio:
         self._stop = threading.Event()
         self.session: SessionPublic | None = None
         self.robot_view: RobotView | None = None
+        self.ghost: RobotView | None = None
+        self.demo_samples: tuple[np.ndarray, np.ndarray] | None = None
         self.table: TableView | None = None
         self.paths: dict[str, PathView] = {}
         self.sim: SimRobot | None = None
@@ -64,6 +66,7 @@ class Studio:
             self.fail_to = gui.add_number("to", initial_value=0.0, step=0.1)
         with gui.add_folder("Replay"):
             self.playing = gui.add_checkbox("Play", initial_value=True)
+            self.ghost_box = gui.add_checkbox("Demonstration ghost", initial_value=False)
             self.speed = gui.add_slider("Speed", min=0.05, max=1.0, step=0.05,
                                         initial_value=0.2)
             self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01,
@@ -132,6 +135,7 @@ class Studio:
             path.remove()
         self.paths = {}
         demo = self.service.get_demonstration(s.demonstration_id)
+        self.demo_samples = (np.array(demo.times) - demo.times[0], np.array(demo.positions))
         self.paths["demo"] = PathView(self.server, "/paths/demonstration",
                                       tool_path(model, np.array(demo.positions)),
                                       "demonstration", dotted=True)
@@ -313,6 +317,23 @@ class Studio:
                 if self.robot_view is not None and self.sim is not None:
                     self.robot_view.update_joints(self.sim.read_state().q)
 
+    def _update_ghost(self, t: float) -> None:
+        """The demonstration at the same moment, drawn translucent over the proposal."""
+        wanted = bool(self.ghost_box.value) and self.robot_view is not None
+        if not wanted:
+            if self.ghost is not None:
+                self.ghost.remove()
+                self.ghost = None
+            return
+        assert self.robot_view is not None
+        if self.ghost is None or self.ghost.model.name != self.robot_view.model.name:
+            if self.ghost is not None:
+                self.ghost.remove()
+            self.ghost = RobotView(self.server, self.robot_view.model, name="/ghost",
+                                   color=(0.55, 0.55, 0.6, 0.35))
+        if self.demo_samples is not None:
+            self.ghost.update_joints(sample(*self.demo_samples, t))
+
     def _poll_loop(self) -> None:
         while not self._stop.wait(self.poll_s):
             try:
@@ -330,6 +351,7 @@ class Studio:
                 replay.speed = float(self.speed.value)
                 replay.advance(period)
                 view.update_joints(sim.read_state().q)
+                self._update_ghost(replay.t)
                 if replay.done:
                     replay.seek(0.0)  # loop the replay
                 self.timeline.value = round(replay.t, 2)
