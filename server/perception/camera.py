@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from robots.models.robot_model import RobotModel
-from server.perception.segmentation import PerceptionError, polygon_mask
+from server.perception.segmentation import PerceptionError
 
 
 @dataclass(frozen=True)
@@ -113,5 +113,4 @@ def table_roi_mask(camera: PinholeCamera, T_world_camera: np.ndarray, polygon: n
     return mask
 
 
-__all__ = ["FixedMount", "PinholeCamera", "WristMount", "locate_on_table", "polygon_mask",
-           "table_roi_mask"]
+__all__ = ["FixedMount", "PinholeCamera", "WristMount", "locate_on_table", "table_roi_mask"]

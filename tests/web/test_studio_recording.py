@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import socket
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 import viser
+from server_process import free_port
 
 from server.bootstrap import bootstrap, open_database
 from server.config import Settings
@@ -16,18 +16,12 @@ from server.teaching_service import TeachingService
 from web.studio.studio import Studio
 
 
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def test_record_save_and_start_a_session(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)
     bootstrap(db, settings)
     service = TeachingService(db)
-    server = viser.ViserServer(host="127.0.0.1", port=_port(), verbose=False)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     studio = Studio(server, service)
     try:
         studio.start_recording()
@@ -68,7 +62,7 @@ def test_demonstration_ghost_follows_the_replay(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)
     bootstrap(db, settings)
-    server = viser.ViserServer(host="127.0.0.1", port=_port(), verbose=False)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     studio = Studio(server, TeachingService(db))
     try:
         studio.ghost_box.value = True

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -11,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 import viser
+from server_process import free_port
 
 from robots import load_robot
 from robots.simulation.scene import layout_for
@@ -18,20 +18,10 @@ from server.bootstrap import sample_demonstration
 from server.teaching.psps import PSPS
 from web.studio.scene import PATH_COLORS, PathView, RobotView, TableView, tool_path
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]
-
-
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
 
 @pytest.fixture
 def server() -> Iterator[viser.ViserServer]:
-    srv = viser.ViserServer(host="127.0.0.1", port=_port(), verbose=False)
+    srv = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     yield srv
     srv.stop()
 
@@ -62,11 +52,8 @@ def test_paths_update_and_refuse_bad_input(server: viser.ViserServer) -> None:
     assert path.handle is None
 
 
-def test_scene_renders_in_a_browser(server: viser.ViserServer, artifacts: Path) -> None:
-    if not CHROMIUM.exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
-    from playwright.sync_api import sync_playwright
-
+def test_scene_renders_in_a_browser(server: viser.ViserServer, browser,
+                                    artifacts: Path) -> None:
     model = load_robot("pepper_left_arm")
     demo = sample_demonstration()
     RobotView(server, model)
@@ -81,15 +68,13 @@ def test_scene_renders_in_a_browser(server: viser.ViserServer, artifacts: Path) 
     server.scene.set_up_direction("+z")
     server.initial_camera.position = (1.2, -0.9, 0.7)
     server.initial_camera.look_at = (0.2, 0.1, 0.05)
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        page = browser.new_page(viewport={"width": 1100, "height": 750})
-        page.goto(f"http://127.0.0.1:{server.get_port()}/")
-        page.wait_for_selector("canvas", timeout=30000)
-        page.wait_for_timeout(4000)  # software WebGL: a few frames per second
-        shot = artifacts / "studio-scene.png"
-        page.screenshot(path=str(shot))
-        browser.close()
+    page = browser.new_page(viewport={"width": 1100, "height": 750})
+    page.goto(f"http://127.0.0.1:{server.get_port()}/")
+    page.wait_for_selector("canvas", timeout=30000)
+    page.wait_for_timeout(4000)  # software WebGL: a few frames per second
+    shot = artifacts / "studio-scene.png"
+    page.screenshot(path=str(shot))
+    page.close()
     image = cv2.imread(str(shot))
     assert image is not None and image.std() > 10  # not a blank page
     near = lambda rgb: np.all(np.abs(image.astype(int) - rgb[::-1]) < 40, axis=2)  # noqa: E731
