@@ -47,6 +47,7 @@ class Studio:
         self.demo_samples: tuple[np.ndarray, np.ndarray] | None = None
         self.table: TableView | None = None
         self.paths: dict[str, PathView] = {}
+        self._tool_paths: dict[tuple, np.ndarray] = {}  # tool-tip paths of immutable proposals
         self.sim: SimRobot | None = None
         self.replay: Replay | None = None
         self._shown: tuple[int, str] | None = None  # (session id, updated_at) drawn
@@ -136,20 +137,26 @@ class Studio:
         self.paths = {}
         demo = self.service.get_demonstration(s.demonstration_id)
         self.demo_samples = (np.array(demo.times) - demo.times[0], np.array(demo.positions))
-        self.paths["demo"] = PathView(self.server, "/paths/demonstration",
-                                      tool_path(model, np.array(demo.positions)),
+        key = ("demo", demo.id, model.name)
+        if key not in self._tool_paths:
+            self._tool_paths[key] = tool_path(model, np.array(demo.positions))
+        self.paths["demo"] = PathView(self.server, "/paths/demonstration", self._tool_paths[key],
                                       "demonstration", dotted=True)
-        current = None
+        # A proposal never changes once made (only its label does): read each one once.
+        shown_n = s.current_proposal.n if s.current_proposal else s.best_proposal_id
+        shown = None
         for p in s.history:
             label = ("pending" if p.label is None else "best" if p.n == s.best_proposal_id
                      else "success" if p.label else "failure")
-            full = self.service.get_proposal(s.id, p.n)
+            key = (s.id, p.n, model.name)
+            full = None
+            if key not in self._tool_paths or p.n == shown_n:
+                full = self.service.get_proposal(s.id, p.n)
+                self._tool_paths[key] = tool_path(model, np.array(full.positions))
+            if p.n == shown_n:
+                shown = full
             self.paths[str(p.n)] = PathView(self.server, f"/paths/proposal_{p.n}",
-                                            tool_path(model, np.array(full.positions)), label)
-            if p.label is None:
-                current = full
-        shown = current or (self.service.get_proposal(s.id, s.best_proposal_id)
-                            if s.best_proposal_id is not None else None)
+                                            self._tool_paths[key], label)
         self._plot(np.array(demo.times), np.array(demo.positions),
                    None if shown is None else np.array(shown.positions), model.joint_names)
         if shown is not None and self.sim is not None:
