@@ -132,7 +132,7 @@ def client_group(base: str, token: str, sessions: list[int], labels: int,
 
 
 def run(clients: int, labels: int, database_url: str | None,
-        think: tuple[float, float]) -> dict:
+        think: tuple[float, float], safety_check: str = "auto") -> dict:
     with tempfile.TemporaryDirectory(prefix="forkful-bench-") as tmp:
         proc, base, token = start_server(Path(tmp), database_url)
         try:
@@ -144,7 +144,8 @@ def run(clients: int, labels: int, database_url: str | None,
                     "positions": demo.positions.tolist(), "name": "bench 5x2000"}).json()["id"]
                 sessions = [c.post("/api/sessions", json={
                     "demonstration_id": demo_id, "delta0": 0.01,
-                    "max_iterations": labels + 1}).json()["id"] for _ in range(clients)]
+                    "max_iterations": labels + 1, "safety_check": safety_check}).json()["id"]
+                    for _ in range(clients)]
             start_at = time.time() + 2.0
             groups = [sessions[i::CLIENT_PROCESSES] for i in range(CLIENT_PROCESSES)]
             with multiprocessing.get_context("spawn").Pool(CLIENT_PROCESSES) as pool:
@@ -161,7 +162,7 @@ def run(clients: int, labels: int, database_url: str | None,
         raise SystemExit(f"{len(errors)} labels failed, first: {errors[0]}")
     p99 = percentile(latencies, 0.99)
     return {
-        "pass": "teaching" if think[1] > 0 else "saturation",
+        "pass": "teaching" if think[1] > 0 else "saturation", "safety_check": safety_check,
         "think_s": list(think), "clients": clients, "labels": len(latencies),
         "demonstration": "5 joints x 2000 samples", "database": database_url or "sqlite",
         "p50_ms": percentile(latencies, 0.50), "p95_ms": percentile(latencies, 0.95),
@@ -185,15 +186,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--think", type=_think, default=(0.5, 1.5),
                         help="pause between a client's labels, MIN:MAX seconds (0.5:1.5)")
     parser.add_argument("--database-url", default=None, help="default: a fresh SQLite file")
+    parser.add_argument("--safety-check", choices=("auto", "warn", "off"), default="auto",
+                        help="the sessions' simulation check (auto, the default, checks "
+                             "every proposal in a worker process)")
     args = parser.parse_args(argv)
-    passes = [run(args.clients, args.labels, args.database_url, args.think),
-              run(args.clients, args.labels, args.database_url, (0.0, 0.0))]
+    passes = [run(args.clients, args.labels, args.database_url, args.think, args.safety_check),
+              run(args.clients, args.labels, args.database_url, (0.0, 0.0), args.safety_check)]
     if args.json:
         print(json.dumps({"benchmark": "server", "goal_p99_ms": GOAL_P99_MS,
                           "met": passes[0]["met"], "passes": passes}, indent=2))
         return 0
     print(f"label -> next proposal: {args.clients} concurrent clients x {args.labels} labels, "
-          f"5 joints x 2000 samples, {args.database_url or 'SQLite'}")
+          f"5 joints x 2000 samples, {args.database_url or 'SQLite'}, "
+          f"safety check {args.safety_check}")
     head = (f"{'pass':<11} {'think s':>9} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
             f"{'max ms':>8} {'server p50':>11} {'server p99':>11} {'labels/s':>9} "
             f"{'p99/goal':>9}")

@@ -30,6 +30,7 @@ from server.errors import (
     RateLimitedError,
 )
 from server.events import EventBroker
+from server.safety_service import SafetyService
 from server.storage.database import Database
 from server.teaching_service import TeachingService
 
@@ -66,6 +67,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     db.create_all()
     broker = EventBroker()
     service = TeachingService(db, broker)
+    safety = SafetyService(service, settings.safety_config())
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -80,13 +82,16 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.worker_threads
         gc.collect()
         gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
+        safety.resume()  # proposals an earlier run left unchecked
         yield
+        safety.close()
         db.dispose()
 
     app = FastAPI(title="Forkful", version=__version__, lifespan=lifespan,
                   description="Teach feeding robots by demonstration; improve them with PSPS.")
     app.state.settings = settings
     app.state.service = service
+    app.state.safety = safety
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     api = APIRouter(prefix="/api")
     for module in (health, robots, demonstrations, sessions, proposals, perception):

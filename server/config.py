@@ -3,6 +3,7 @@
 - data dir: ``FORKFUL_DATA_DIR``, default ``./forkful-data``
 - database: ``FORKFUL_DATABASE_URL``, default ``sqlite:///<data dir>/forkful.db``
 - upload limit: ``FORKFUL_MAX_UPLOAD_BYTES``, default 10 MiB
+- safety check: ``FORKFUL_SAFETY_VELOCITY_SCALE`` / ``..._ACCELERATION_SCALE`` (1.0)
 - database password: ``FORKFUL_DATABASE_PASSWORD_FILE`` (a compose secret), if any
 - initial admin token: ``FORKFUL_ADMIN_TOKEN`` or ``FORKFUL_ADMIN_TOKEN_FILE`` (a compose
   secret); otherwise one is generated and printed once
@@ -11,9 +12,13 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+if TYPE_CHECKING:
+    from robots.simulation.safety import SafetyConfig
 
 
 class Settings(BaseSettings):
@@ -38,6 +43,17 @@ class Settings(BaseSettings):
     studio_port: int | None = Field(default=None, description="the 3D studio's port, if running")
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
+    safety_velocity_scale: float = Field(
+        default=1.0, gt=0, le=1, description="share of each joint's velocity limit allowed")
+    safety_acceleration_scale: float = Field(
+        default=1.0, gt=0, le=1, description="share of each joint's acceleration limit allowed")
+
+    def safety_config(self) -> SafetyConfig:
+        """The simulation check's limits, scaled as configured."""
+        from robots.simulation.safety import SafetyConfig
+
+        return SafetyConfig(velocity_scale=self.safety_velocity_scale,
+                            acceleration_scale=self.safety_acceleration_scale)
 
     def resolved_database_url(self) -> str:
         """The database URL, defaulting to a SQLite file in the data dir."""

@@ -11,8 +11,10 @@ conflict.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 from datetime import UTC, datetime
 from types import SimpleNamespace
 from typing import Any
@@ -33,6 +35,7 @@ from server.api.schemas import (
     RobotPublic,
     SessionCreate,
     SessionPublic,
+    SessionUpdate,
 )
 from server.errors import ConflictError, NotFoundError
 from server.events import EventBroker
@@ -51,6 +54,13 @@ from server.teaching.costs import roughness
 from server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
 from server.teaching.trajectory import Trajectory
 
+#: Half-width [s] of the failure interval put around each simulated violation.
+SIM_FAILURE_HALF_WIDTH_S = 0.5
+
+
+def _initial_safety(mode: str) -> str:
+    return "skipped" if mode == "off" else "checking"
+
 
 def _aware(dt: datetime) -> datetime:
     return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
@@ -66,6 +76,8 @@ class TeachingService:
         self._locks_guard = threading.Lock()
         self._demos: OrderedDict[int, Trajectory] = OrderedDict()
         self._demos_guard = threading.Lock()
+        #: Called with (session id, n) after a proposal to be safety-checked is stored.
+        self.on_proposal: Callable[[int, int], None] | None = None
 
     # -- robots -----------------------------------------------------------------
     def seed_robots(self) -> None:
@@ -161,7 +173,8 @@ class TeachingService:
     _SESSION = (
         select(SessionRow.id, SessionRow.name, SessionRow.demonstration_id, SessionRow.delta0,
                SessionRow.max_iterations, SessionRow.endpoint_weight, SessionRow.failure_weight,
-               SessionRow.state, SessionRow.search, SessionRow.created_at, SessionRow.updated_at,
+               SessionRow.state, SessionRow.search, SessionRow.safety_check,
+               SessionRow.created_at, SessionRow.updated_at,
                DemonstrationRow.robot, DemonstrationRow.roughness.label("demo_roughness"))
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
 
@@ -179,17 +192,26 @@ class TeachingService:
                 demonstration_id=body.demonstration_id, name=body.name or name,
                 delta0=body.delta0, max_iterations=body.max_iterations,
                 endpoint_weight=body.endpoint_weight, failure_weight=body.failure_weight,
-                state="active", search=search.to_dict(), created_at=utcnow(),
-                updated_at=utcnow())).inserted_primary_key[0]
-            s.execute(insert(ProposalRow).values(**self._proposal_values(session_id, first)))
+                state="active", search=search.to_dict(), safety_check=body.safety_check,
+                created_at=utcnow(), updated_at=utcnow())).inserted_primary_key[0]
+            safety = _initial_safety(body.safety_check)
+            s.execute(insert(ProposalRow).values(**self._proposal_values(session_id, first,
+                                                                          safety)))
             view = self._session_view(s, self._session_record(s, session_id))
-        return view, self._proposal_from(first, demo)
+        self._announce(session_id, first.n, safety)
+        return view, self._proposal_from(first, demo, safety)
 
     @staticmethod
-    def _proposal_values(session_id: int, p: Proposal) -> dict[str, Any]:
+    def _proposal_values(session_id: int, p: Proposal, safety: str) -> dict[str, Any]:
         return {"session_id": session_id, "n": p.n, "delta": p.delta, "roughness": p.cost,
                 "distance": p.distance, "lam": float(p.trajectory.meta["lambda"]),
-                "positions": encode_array(p.trajectory.positions), "created_at": utcnow()}
+                "positions": encode_array(p.trajectory.positions), "created_at": utcnow(),
+                "safety": safety, "safety_reason": ""}
+
+    def _announce(self, session_id: int, n: int, safety: str) -> None:
+        """Hand a new proposal to the safety checker (when it is to be checked)."""
+        if safety == "checking" and self.on_proposal is not None:
+            self.on_proposal(session_id, n)
 
     def _session_record(self, s: Session | Connection, session_id: int) -> Any:
         rec = s.execute(self._SESSION.where(SessionRow.id == session_id)).one_or_none()
@@ -200,14 +222,16 @@ class TeachingService:
     def _summaries(self, s: Session | Connection, session_id: int) -> list[ProposalSummary]:
         rows = s.execute(
             select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
-                   ProposalRow.distance, LabelRow.success, LabelRow.failure_intervals,
+                   ProposalRow.distance, ProposalRow.safety, ProposalRow.safety_reason,
+                   LabelRow.success, LabelRow.failure_intervals,
                    LabelRow.note, LabelRow.reason, LabelRow.created_at)
             .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
             .where(ProposalRow.session_id == session_id).order_by(ProposalRow.n)).all()
         return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
-            reason=r.reason or "", labelled_at=_aware(r.created_at) if r.created_at else None)
+            reason=r.reason or "", labelled_at=_aware(r.created_at) if r.created_at else None,
+            safety=r.safety, safety_reason=r.safety_reason or "")
             for r in rows]
 
     def _session_view(self, s: Session | Connection, rec: Any) -> SessionPublic:
@@ -222,8 +246,10 @@ class TeachingService:
             delta0=rec.delta0, delta_min=search.delta_min, delta_max=search.delta_max,
             best_proposal_id=best.n if best else None, demo_roughness=rec.demo_roughness,
             best_roughness=best.roughness if best else rec.demo_roughness,
-            current_proposal=(ProposalRef.model_construct(n=current.n, delta=current.delta)
+            current_proposal=(ProposalRef.model_construct(n=current.n, delta=current.delta,
+                                                          safety=current.safety)
                               if current else None),
+            safety_check=rec.safety_check,
             history=history, created_at=_aware(rec.created_at),
             updated_at=_aware(rec.updated_at))
 
@@ -245,7 +271,8 @@ class TeachingService:
     def _proposal_record(self, s: Session | Connection, session_id: int, n: int,
                          with_samples: bool = False) -> Any:
         columns = [ProposalRow.id, ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
-                   ProposalRow.distance, ProposalRow.lam, LabelRow.success,
+                   ProposalRow.distance, ProposalRow.lam, ProposalRow.safety,
+                   ProposalRow.safety_reason, LabelRow.success,
                    LabelRow.failure_intervals, LabelRow.note, LabelRow.reason,
                    LabelRow.created_at.label("labelled_at")]
         if with_samples:
@@ -269,15 +296,16 @@ class TeachingService:
             label=rec.success, failure_intervals=rec.failure_intervals or [],
             note=rec.note or "", reason=rec.reason or "",
             labelled_at=_aware(rec.labelled_at) if rec.labelled_at else None,
+            safety=rec.safety, safety_reason=rec.safety_reason or "",
             joint_names=list(demo.names), times=demo.times.tolist(),
             positions=positions.tolist())
 
     @classmethod
-    def _proposal_from(cls, p: Proposal, demo: Trajectory) -> ProposalPublic:
+    def _proposal_from(cls, p: Proposal, demo: Trajectory, safety: str) -> ProposalPublic:
         """A freshly computed (unlabelled) proposal, straight from the solver's arrays."""
         rec = SimpleNamespace(n=p.n, delta=p.delta, roughness=p.cost, distance=p.distance,
                               success=None, failure_intervals=[], note="", reason="",
-                              labelled_at=None)
+                              labelled_at=None, safety=safety, safety_reason="")
         return cls._proposal_public(rec, demo, p.trajectory.positions)
 
     def get_proposal(self, session_id: int, n: int) -> ProposalPublic:
@@ -339,13 +367,16 @@ class TeachingService:
                 changes = {"search": search.to_dict(), "updated_at": utcnow(),
                            "state": "done" if done else "active"}
                 s.execute(update(SessionRow).where(SessionRow.id == session_id).values(changes))
+                safety = _initial_safety(rec.safety_check)
                 if nxt is not None:
-                    s.execute(insert(ProposalRow).values(**self._proposal_values(session_id,
-                                                                                  nxt)))
+                    s.execute(insert(ProposalRow).values(**self._proposal_values(
+                        session_id, nxt, safety)))
                 view = self._session_view(s, SimpleNamespace(**{**rec._asdict(), **changes}))
+        if nxt is not None:
+            self._announce(session_id, nxt.n, safety)
         result = LabelResult.model_construct(
             done=nxt is None, session=view, replayed=False,
-            next_proposal=None if nxt is None else self._proposal_from(nxt, demo))
+            next_proposal=None if nxt is None else self._proposal_from(nxt, demo, safety))
         self.broker.publish(session_id, "label", {
             "session": view.model_dump(mode="json", exclude={"history"}),
             "labelled": n, "success": body.success})
@@ -366,6 +397,85 @@ class TeachingService:
                                         decode_array(prop.positions, (demo.n, demo.dof)))
         return LabelResult.model_construct(done=nxt is None and view.state == "done",
                                            session=view, next_proposal=nxt, replayed=True)
+
+    # -- sessions: changes, and the simulation safety check -----------------------
+    def update_session(self, session_id: int, body: SessionUpdate) -> SessionPublic:
+        """Rename, or switch the safety check; a switch applies to the current proposal."""
+        with self._lock(session_id), self.db.write_connection() as s:
+            rec = self._session_record(s, session_id)
+            changes: dict[str, Any] = {"updated_at": utcnow()}
+            if body.name is not None:
+                changes["name"] = body.name
+            if body.safety_check is not None:
+                changes["safety_check"] = body.safety_check
+            s.execute(update(SessionRow).where(SessionRow.id == session_id)
+                      .values(changes))
+            current = self._session_view(s, rec).current_proposal
+            recheck = (current is not None and body.safety_check not in (None, "off")
+                       and current.safety == "skipped")
+            if recheck:
+                assert current is not None
+                s.execute(update(ProposalRow).where(ProposalRow.session_id == session_id,
+                                                    ProposalRow.n == current.n)
+                          .values(safety="checking"))
+        if recheck:
+            assert current is not None
+            self._announce(session_id, current.n, "checking")
+        elif (body.safety_check == "auto" and current is not None
+              and current.safety == "unsafe"):
+            prop = self.get_proposal(session_id, current.n)
+            self._fail_in_simulation(session_id, current.n, prop.safety_reason, [])
+        view = self.get_session(session_id)
+        self.broker.publish(session_id, "session",
+                            {"session": view.model_dump(mode="json", exclude={"history"})})
+        return view
+
+    def pending_checks(self) -> list[tuple[int, int]]:
+        """(session id, n) of every proposal still waiting for its safety check."""
+        with self.db.read_connection() as s:
+            return [(r.session_id, r.n) for r in s.execute(
+                select(ProposalRow.session_id, ProposalRow.n)
+                .where(ProposalRow.safety == "checking").order_by(ProposalRow.id))]
+
+    def check_input(self, session_id: int, n: int) -> tuple[str, np.ndarray, np.ndarray]:
+        """What the checker needs: robot model, times [s], joint positions [rad]."""
+        with self.db.read_connection() as s:
+            rec = self._session_record(s, session_id)
+            demo = self._demo_by_id(s, rec.demonstration_id)
+            prop = self._proposal_record(s, session_id, n, with_samples=True)
+            return (rec.robot or "", demo.times,
+                    decode_array(prop.positions, (demo.n, demo.dof)))
+
+    def record_safety(self, session_id: int, n: int, safe: bool | None, reason: str = "",
+                      violation_times: list[float] | None = None) -> None:
+        """Store a check's outcome (None: skipped); ``auto`` mode labels unsafe as failure.
+
+        ``violation_times`` [s, from the trajectory's start] become failure intervals,
+        so the next proposal stays closer to the demonstration there.
+        """
+        state = "skipped" if safe is None else "safe" if safe else "unsafe"
+        with self.db.write_connection() as s:
+            rec = self._session_record(s, session_id)
+            s.execute(update(ProposalRow).where(ProposalRow.session_id == session_id,
+                                                ProposalRow.n == n,
+                                                ProposalRow.safety == "checking")
+                      .values(safety=state, safety_reason=reason))
+            s.execute(update(SessionRow).where(SessionRow.id == session_id)
+                      .values(updated_at=utcnow()))  # watchers redraw on this stamp
+        self.broker.publish(session_id, "safety", {"n": n, "safety": state, "reason": reason})
+        if state == "unsafe" and rec.safety_check == "auto":
+            self._fail_in_simulation(session_id, n, reason, violation_times or [])
+
+    def _fail_in_simulation(self, session_id: int, n: int, reason: str,
+                            violation_times: list[float]) -> None:
+        demo = self.get_demonstration(self.get_session(session_id).demonstration_id)
+        t0, t1 = demo.times[0], demo.times[-1]
+        intervals = [[max(t0, t0 + t - SIM_FAILURE_HALF_WIDTH_S),
+                      min(t1, t0 + t + SIM_FAILURE_HALF_WIDTH_S)] for t in violation_times]
+        with contextlib.suppress(ConflictError):  # a caretaker said success first: it stands
+            self.label(session_id, n, LabelCreate(success=False, note=reason,
+                                                  failure_intervals=intervals or None),
+                       reason="simulation")
 
     # -- export -----------------------------------------------------------------
     def export(self, session_id: int) -> dict[str, Any]:

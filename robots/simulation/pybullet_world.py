@@ -34,11 +34,19 @@ class SimulatedArm:
         if missing:
             raise RobotModelError(f"{model.name}: PyBullet body lacks joints {missing}")
         self.joint_indices = [joint_index[n] for n in model.joint_names]
+        self._zero_velocities = [[0.0] for _ in self.joint_indices]
 
     def reset(self, q: np.ndarray) -> None:
         """Teleport the joints to ``q`` [rad] (no dynamics), in the model's joint order."""
-        for index, value in zip(self.joint_indices, np.asarray(q, dtype=float), strict=True):
-            pb.resetJointState(self.body, index, float(value), physicsClientId=self.world.client)
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(self.joint_indices),):
+            raise ValueError(f"{self.model.name} takes {len(self.joint_indices)} joint values, "
+                             f"got shape {q.shape}")
+        # One call for all joints: 4-5x faster than a resetJointState per joint, which
+        # matters when the safety check teleports the arm to every sample.
+        pb.resetJointStatesMultiDof(self.body, self.joint_indices, [[v] for v in q.tolist()],
+                                    targetVelocities=self._zero_velocities,
+                                    physicsClientId=self.world.client)
 
     def joint_positions(self) -> np.ndarray:
         """Current joint angles [rad] in the model's joint order."""

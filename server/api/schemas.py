@@ -67,6 +67,13 @@ class DemonstrationPublic(DemonstrationSummary):
     positions: list[list[float]]
 
 
+SafetyMode = Literal["auto", "warn", "off"]
+SAFETY_MODE_HELP = ("simulation safety check of each proposal: auto = check, and label "
+                    "a failing proposal failure (reason: simulation) without asking; "
+                    "warn = check and show the reason, the caretaker decides; off = no check")
+Safety = Literal["checking", "safe", "unsafe", "skipped"]
+
+
 class SessionCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     demonstration_id: int = Field(ge=1, le=2**53)
@@ -76,11 +83,21 @@ class SessionCreate(BaseModel):
     endpoint_weight: float = Field(default=100.0, gt=0, allow_inf_nan=False)
     failure_weight: float = Field(default=10.0, ge=1, allow_inf_nan=False)
     name: str = Field(default="", max_length=200)
+    safety_check: SafetyMode = Field(default="auto", description=SAFETY_MODE_HELP)
+
+
+class SessionUpdate(BaseModel):
+    """What can change in a running session."""
+
+    model_config = ConfigDict(extra="forbid")
+    safety_check: SafetyMode | None = Field(default=None, description=SAFETY_MODE_HELP)
+    name: str | None = Field(default=None, max_length=200)
 
 
 class ProposalRef(BaseModel):
     n: int
     delta: float
+    safety: Safety = "skipped"
 
 
 class ProposalSummary(BaseModel):
@@ -91,8 +108,12 @@ class ProposalSummary(BaseModel):
     label: bool | None = Field(description="None until labelled")
     failure_intervals: list[list[float]] = Field(default_factory=list)
     note: str = ""
-    reason: str = ""
+    reason: str = Field(default="", description="who labelled: teacher | simulation")
     labelled_at: datetime | None = None
+    safety: Safety = Field(default="skipped", description=(
+        "simulation check: checking until done, then safe or unsafe; skipped when off"))
+    safety_reason: str = Field(default="", description=(
+        "why it is unsafe, e.g. 'joint_3 exceeds 2.0 rad/s at t = 3.4 s'"))
 
 
 class ProposalPublic(ProposalSummary):
@@ -117,6 +138,7 @@ class SessionPublic(BaseModel):
     demo_roughness: float
     best_roughness: float = Field(description="best success's roughness, or the demo's")
     current_proposal: ProposalRef | None
+    safety_check: SafetyMode = Field(default="auto", description=SAFETY_MODE_HELP)
     history: list[ProposalSummary] = Field(default_factory=list)
     created_at: datetime
     updated_at: datetime

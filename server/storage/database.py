@@ -18,7 +18,7 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
 from server.errors import ForkfulError
-from server.storage.models import Base
+from server.storage.migrations import migrate
 
 
 class Database:
@@ -67,9 +67,9 @@ class Database:
             write = conn.get_execution_options().get("forkful_write", False)
             conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
 
-    def create_all(self) -> None:
-        """Create any missing tables."""
-        Base.metadata.create_all(self.engine)
+    def create_all(self) -> list[int]:
+        """Create any missing tables and migrate old ones; returns migrations applied."""
+        return migrate(self.engine)
 
     @contextmanager
     def read(self) -> Iterator[Session]:

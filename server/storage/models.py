@@ -86,6 +86,10 @@ class SessionRow(Base):
     failure_weight: Mapped[float] = mapped_column(Float)
     state: Mapped[str] = mapped_column(String(16), default="active")  # active | done
     search: Mapped[dict[str, Any]] = mapped_column(JSON)  # DeltaSearch.to_dict()
+    # auto: simulation failures are labelled without asking; warn: shown, not labelled;
+    # off: not checked. (Schema version 2, see migrations.py.)
+    safety_check: Mapped[str] = mapped_column(String(8), default="auto",
+                                              server_default="auto")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
@@ -102,6 +106,11 @@ class ProposalRow(Base):
     lam: Mapped[float | None] = mapped_column(Float, nullable=True)
     positions: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    # checking -> safe | unsafe; skipped when the session does not check (or the row
+    # predates the check). safety_reason is the caretaker's sentence for unsafe.
+    safety: Mapped[str] = mapped_column(String(16), default="skipped",
+                                        server_default="skipped")
+    safety_reason: Mapped[str] = mapped_column(Text, default="", server_default="")
 
 
 class LabelRow(Base):
@@ -114,6 +123,13 @@ class LabelRow(Base):
     reason: Mapped[str] = mapped_column(String(32), default="teacher")
     token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class SchemaVersionRow(Base):
+    """One row: the schema version the store is at (:mod:`server.storage.migrations`)."""
+
+    __tablename__ = "schema_version"
+    version: Mapped[int] = mapped_column(Integer, primary_key=True)
 
 
 class TokenRow(Base):

@@ -65,6 +65,7 @@ def test_demonstration_ghost_follows_the_replay(tmp_path: Path) -> None:
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     studio = Studio(server, TeachingService(db))
     try:
+        studio.playing.value = False  # else the replay loop moves the ghost on meanwhile
         studio.ghost_box.value = True
         studio._update_ghost(3.0)
         assert studio.ghost is not None

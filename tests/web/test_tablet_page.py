@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 
 def _painted(page, selector: str) -> int:
     """How many pixels of a canvas are not transparent."""
@@ -42,6 +44,8 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     tablet.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + 90, steps=6)
     tablet.mouse.up()
     assert "Marked" in tablet.locator("#drag-text").inner_text()
+    tablet.wait_for_selector("#safety.safe")  # answers wait for the simulation check
+    assert "Passed the simulation check" in tablet.locator("#safety").inner_text()
     tablet.get_by_role("button", name="Failure").click()
     tablet.wait_for_function("document.querySelector('#message').textContent.includes('failure')")
     tablet.wait_for_function("document.querySelector('#s-delta').textContent === '0.05'")
@@ -53,7 +57,9 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     assert [p["label"] for p in state["history"]] == [False, True, None]
     (t0, t1), = state["history"][0]["failure_intervals"]
     assert 0 < t0 < t1
-    assert state["current_proposal"] == {"n": 2, "delta": 0.075}
+    assert {k: state["current_proposal"][k] for k in ("n", "delta")} == {"n": 2, "delta": 0.075}
+    assert [p["safety"] for p in state["history"][:2]] == ["safe", "safe"]
+    assert tablet.locator("#history li").count() == 3
 
     # The other open page followed along through Server-Sent Events.
     watcher.wait_for_function("document.querySelector('#s-iter').textContent.startsWith('3 of')",
@@ -74,3 +80,25 @@ def test_session_list_links_to_sessions(server, browser, artifacts: Path) -> Non
     cards.last.click()
     page.wait_for_selector("#session-view:not([hidden])")
     page.wait_for_function("document.querySelector('#legend').children.length === 5")
+
+
+def test_an_unsafe_proposal_is_shown_red_with_its_reason(server, browser, artifacts: Path) -> None:
+    admin = server.admin()
+    t = np.arange(200) / 50.0
+    q = np.tile([1.2, 0.3, -1.2, -0.6, 0.0], (200, 1))
+    q[:, 0] = 1.2 - 1.2 * np.clip((t - 1.0) / 0.3, 0, 1)  # far past 2 rad/s²
+    demo = admin.post("/api/demonstrations", json={
+        "robot": "pepper_left_arm", "times": t.tolist(), "positions": q.tolist(),
+        "name": "too fast"}).json()["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo,
+                                            "safety_check": "warn"}).json()["id"]
+    link = admin.post(f"/api/sessions/{sid}/share").json()["url"]
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.goto(link)
+    page.wait_for_selector("#safety.unsafe", timeout=60000)
+    banner = page.locator("#safety").inner_text()
+    assert "Unsafe in simulation: LShoulderPitch exceeds 2.0 rad/s²" in banner
+    item = page.locator("#history li.failure")
+    assert item.count() == 1 and "exceeds" in item.inner_text()
+    assert page.get_by_role("button", name="Failure").is_enabled()  # warn: the caretaker decides
+    page.screenshot(path=str(artifacts / "tablet-unsafe.png"), full_page=True)

@@ -162,7 +162,7 @@
     hist.forEach((p) => {
       const kind = p.label === null ? "pending" : p.label ? "success" : "failure";
       const best = state.session.best_proposal_id === p.n;
-      ctx.fillStyle = best ? OUT.best : OUT[kind];
+      ctx.fillStyle = best ? OUT.best : p.label === null && p.safety === "unsafe" ? OUT.failure : OUT[kind];
       ctx.beginPath(); ctx.arc(X(p.delta), Y(lanes[kind]), best ? 9 : 7, 0, 2 * Math.PI); ctx.fill();
       ctx.fillStyle = "#1d2430"; ctx.textAlign = "center";
       ctx.fillText(String(p.n + 1), X(p.delta), Y(lanes[kind]) - 12);
@@ -201,7 +201,11 @@
     $("s-delta").textContent = s.current_proposal ? fmt(s.current_proposal.delta) : "–";
     $("s-bounds").textContent = `[${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]`;
     $("s-state").textContent = s.state;
-    const canLabel = !!token() && s.state === "active" && !!s.current_proposal && !state.busy;
+    const cur = s.current_proposal;
+    const checking = !!cur && cur.safety === "checking";
+    const canLabel = !!token() && s.state === "active" && !!cur && !state.busy && !checking;
+    renderSafety(s, cur);
+    renderHistory(s);
     $("btn-success").disabled = !canLabel;
     $("btn-failure").disabled = !canLabel;
     $("auth-note").hidden = !!token();
@@ -214,6 +218,32 @@
     drawJoints(); drawDeltas(); drawRough();
   }
 
+  function renderSafety(s, cur) {
+    const el = $("safety");
+    el.hidden = !cur || s.state !== "active" || cur.safety === "skipped";
+    if (el.hidden) return;
+    el.className = `safety ${cur.safety}`;
+    const reason = state.proposal && state.proposal.n === cur.n ? state.proposal.safety_reason : "";
+    el.textContent = cur.safety === "checking"
+      ? "Checking this proposal in simulation first (limits, speed, collisions)…"
+      : cur.safety === "safe" ? "Passed the simulation check: watch it on the robot, then answer."
+        : `Unsafe in simulation: ${reason || "see the studio"}. It is safer to answer Failure.`;
+  }
+
+  function renderHistory(s) {
+    const list = $("history");
+    list.replaceChildren(...s.history.map((p) => {
+      const li = document.createElement("li");
+      const outcome = p.label === null ? (p.safety === "checking" ? "checking in simulation" : "waiting for you")
+        : p.label ? "success" : p.reason === "simulation" ? "failure (simulation)" : "failure";
+      const kind = p.label === null ? (p.safety === "unsafe" ? "failure" : "pending") : p.label ? "success" : "failure";
+      li.className = `${kind}${s.best_proposal_id === p.n ? " best" : ""}`;
+      li.textContent = `δ = ${fmt(p.delta)} · ${outcome}` + (p.safety_reason ? ` · ${p.safety_reason}` : "")
+        + (p.note && p.note !== p.safety_reason ? ` · “${p.note}”` : "");
+      return li;
+    }));
+  }
+
   async function refresh() {
     state.session = await api(`/sessions/${sessionId}`);
     if (!state.demo || state.demo.id !== state.session.demonstration_id) {
@@ -222,7 +252,9 @@
     const cur = state.session.current_proposal;
     const n = cur ? cur.n : state.session.best_proposal_id;
     if (n === null || n === undefined) state.proposal = null;
-    else if (!state.proposal || state.proposal.n !== n) state.proposal = await api(`/sessions/${sessionId}/proposals/${n}`);
+    else if (!state.proposal || state.proposal.n !== n || state.proposal.safety !== (cur ? cur.safety : state.proposal.safety)) {
+      state.proposal = await api(`/sessions/${sessionId}/proposals/${n}`);
+    }
     render();
   }
 
@@ -256,6 +288,8 @@
     const update = () => refresh().catch((e) => { $("message").textContent = e.message; });
     source.addEventListener("label", update);
     source.addEventListener("state", update);
+    source.addEventListener("safety", update);
+    source.addEventListener("session", update);
   }
 
   async function showSession() {

@@ -3,11 +3,13 @@
 Each part takes the viser server (or one client) explicitly and owns its scene nodes
 under a name prefix; ``update_*()`` changes it in place and ``remove()`` takes it away.
 Colours follow thesis Fig. 4.3: the demonstration dotted black, pending proposals
-yellow, successes green, failures red, the best success blue.
+yellow, successes green, failures (and proposals unsafe in simulation) red, the best
+success blue; a marked failure interval is a thick orange piece of the path.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +23,7 @@ from robots.simulation.scene import SceneLayout
 #: Path colours by label (RGB 0-255).
 PATH_COLORS: dict[str, tuple[int, int, int]] = {
     "demonstration": (20, 20, 20), "pending": (230, 184, 0), "success": (46, 157, 58),
-    "failure": (214, 39, 40), "best": (31, 95, 214),
+    "failure": (214, 39, 40), "best": (31, 95, 214), "marked": (255, 90, 0),
 }
 
 
@@ -48,7 +50,9 @@ class RobotView:
         self.urdf.update_cfg(q[self._order])
 
     def remove(self) -> None:
-        self.urdf.remove()
+        with warnings.catch_warnings():  # viser warns for each child the root took along
+            warnings.filterwarnings("ignore", message="Attempted to remove already removed")
+            self.urdf.remove()
 
 
 class TableView:

@@ -16,13 +16,19 @@ import numpy as np
 import viser
 from viser import uplot
 
-from robots.models.registry import load_robot
+from robots.models.registry import load_robot, robot_names
 from robots.robot import make_robot
 from robots.simulation.replay import Replay, sample
 from robots.simulation.scene import layout_for
 from robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from robots.transforms import matrix_to_pose, pose_to_matrix
-from server.api.schemas import LabelCreate, SessionCreate, SessionPublic
+from server.api.schemas import (
+    LabelCreate,
+    ProposalPublic,
+    SessionCreate,
+    SessionPublic,
+    SessionUpdate,
+)
 from server.errors import ForkfulError
 from server.teaching_service import TeachingService
 from web.studio.recorder import Recorder
@@ -30,6 +36,7 @@ from web.studio.scene import PathView, RobotView, TableView, tool_path
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
+SAFETY_MODES = ("auto", "warn", "off")
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
 
@@ -51,20 +58,34 @@ class Studio:
         self.sim: SimRobot | None = None
         self.replay: Replay | None = None
         self._shown: tuple[int, str] | None = None  # (session id, updated_at) drawn
+        self.shown_tool_path: np.ndarray | None = None  # (n, 3) [m] of the shown proposal
         server.scene.set_up_direction("+z")
         server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
         server.initial_camera.look_at = (0.2, 0.05, 0.1)
+        self.marked: PathView | None = None
+        self._syncing = False  # set while the studio itself changes a picker
         gui = server.gui
         sessions = service.list_sessions()
-        options = [self._option(s) for s in sessions] or ["(no sessions)"]
+        first_robot = sessions[0].robot if sessions and sessions[0].robot else robot_names()[0]
+        self.robot_picker = gui.add_dropdown("Robot", options=robot_names(),
+                                             initial_value=first_robot)
+        options = self._session_options(first_robot, sessions)
         self.picker = gui.add_dropdown("Session", options=options, initial_value=options[0])
+        self.safety_mode = gui.add_dropdown("Safety check", options=SAFETY_MODES,
+                                            initial_value="auto",
+                                            hint="auto: unsafe proposals fail without "
+                                                 "asking; warn: shown only; off: unchecked")
         self.info = gui.add_markdown("")
+        self.safety = gui.add_markdown("")
         self.plot = None  # joints against time, made when a session is drawn
         self.success = gui.add_button("Success", color="green")
         self.failure = gui.add_button("Failure", color="red")
         with gui.add_folder("Failed between (s)"):
             self.fail_from = gui.add_number("from", initial_value=0.0, step=0.1)
             self.fail_to = gui.add_number("to", initial_value=0.0, step=0.1)
+            self.mark_from = gui.add_button("Mark start at the playhead")
+            self.mark_to = gui.add_button("Mark end at the playhead")
+            self.mark_clear = gui.add_button("Clear the mark")
         with gui.add_folder("Replay"):
             self.playing = gui.add_checkbox("Play", initial_value=True)
             self.ghost_box = gui.add_checkbox("Demonstration ghost", initial_value=False)
@@ -85,7 +106,14 @@ class Studio:
         self.record_start.on_click(lambda _: self.start_recording())
         self.record_stop.on_click(lambda _: self.stop_recording())
         self.record_save.on_click(lambda _: self.save_recording())
-        self.picker.on_update(lambda _: self.refresh(force=True))
+        self.picker.on_update(lambda _: self._picked(force=True))
+        self.robot_picker.on_update(lambda _: self._robot_picked())
+        self.safety_mode.on_update(lambda _: self._safety_picked())
+        self.mark_from.on_click(lambda _: self.mark("from"))
+        self.mark_to.on_click(lambda _: self.mark("to"))
+        self.mark_clear.on_click(lambda _: self.mark("clear"))
+        self.fail_from.on_update(lambda _: self._draw_mark())
+        self.fail_to.on_update(lambda _: self._draw_mark())
         self.success.on_click(lambda _: self.label(True))
         self.failure.on_click(lambda _: self.label(False))
         self.timeline.on_update(self._scrub)
@@ -100,6 +128,48 @@ class Studio:
     def _option(s: SessionPublic) -> str:
         return f"{s.id}: {s.name or 'session'}"
 
+    def _session_options(self, robot: str, sessions: list[SessionPublic] | None = None
+                         ) -> list[str]:
+        """The picker's entries: the sessions of ``robot``, newest first."""
+        sessions = self.service.list_sessions() if sessions is None else sessions
+        return ([self._option(s) for s in sessions if s.robot == robot]
+                or [f"(no sessions for {robot} yet)"])
+
+    def _picked(self, force: bool = False) -> None:
+        if not self._syncing:
+            self.refresh(force=force)
+
+    def _robot_picked(self) -> None:
+        """Show the chosen robot and its sessions (or the robot alone, to record on)."""
+        if self._syncing:
+            return
+        with self._lock:
+            robot = str(self.robot_picker.value)
+            options = self._session_options(robot)
+            self._syncing = True
+            try:
+                self.picker.options = options
+                self.picker.value = options[0]
+            finally:
+                self._syncing = False
+            if self._selected_id() is None:
+                self._show_robot(robot)
+                self._clear_session()
+                self.info.content = (f"No teaching session on **{robot}** yet. Record a "
+                                     "demonstration below (Record folder) to start one.")
+            else:
+                self.refresh(force=True)
+
+    def _safety_picked(self) -> None:
+        if self._syncing or self.session is None:
+            return
+        mode = str(self.safety_mode.value)
+        try:
+            self.service.update_session(self.session.id, SessionUpdate(safety_check=mode))
+            self.message.content = f"Safety check for this session: **{mode}**."
+        except ForkfulError as exc:
+            self.message.content = f"Could not change the safety check: {exc}"
+        self.refresh(force=True)
     def _selected_id(self) -> int | None:
         value = self.picker.value
         return int(value.split(":", 1)[0]) if value and value[0].isdigit() else None
@@ -118,19 +188,51 @@ class Studio:
             self._shown, self.session = stamp, session
             self._draw(session)
 
+    def _show_robot(self, model_name: str) -> None:
+        """Load ``model_name``'s drawing, table and simulation (when not shown already)."""
+        if self.robot_view is not None and self.robot_view.model.name == model_name:
+            return
+        if self.recorder is not None:
+            self._end_recording()
+        for part in (self.robot_view, self.table):
+            if part is not None:
+                part.remove()
+        model = load_robot(model_name)
+        self.robot_view = RobotView(self.server, model)
+        self.table = TableView(self.server, layout_for(model_name))
+        if self.sim is not None:
+            self.sim.disconnect()
+        self.sim = make_robot(SimRobotConfig(model=model_name))  # type: ignore[assignment]
+        self.sim.connect()
+
+    def _clear_session(self) -> None:
+        for path in self.paths.values():
+            path.remove()
+        self.paths = {}
+        if self.marked is not None:
+            self.marked.remove()
+            self.marked = None
+        if self.plot is not None:
+            self.plot.remove()
+            self.plot = None
+        self.session, self._shown, self.replay, self.demo_samples = None, None, None, None
+        self.shown_tool_path = None
+        self.safety.content = ""
+        self.success.disabled = self.failure.disabled = True
+
     def _draw(self, s: SessionPublic) -> None:
         model_name = s.robot or "pepper_left_arm"
-        if self.robot_view is None or self.robot_view.model.name != model_name:
-            for part in (self.robot_view, self.table):
-                if part is not None:
-                    part.remove()
-            model = load_robot(model_name)
-            self.robot_view = RobotView(self.server, model)
-            self.table = TableView(self.server, layout_for(model_name))
-            if self.sim is not None:
-                self.sim.disconnect()
-            self.sim = make_robot(SimRobotConfig(model=model_name))  # type: ignore[assignment]
-            self.sim.connect()
+        self._syncing = True
+        try:  # the pickers follow the session (chosen here or by anyone else)
+            if self.robot_picker.value != model_name:
+                self.robot_picker.value = model_name
+                self.picker.options = self._session_options(model_name)
+                self.picker.value = self._option(s)
+            self.safety_mode.value = s.safety_check
+        finally:
+            self._syncing = False
+        self._show_robot(model_name)
+        assert self.robot_view is not None
         model = self.robot_view.model
         for path in self.paths.values():
             path.remove()
@@ -146,8 +248,9 @@ class Studio:
         shown_n = s.current_proposal.n if s.current_proposal else s.best_proposal_id
         shown = None
         for p in s.history:
-            label = ("pending" if p.label is None else "best" if p.n == s.best_proposal_id
-                     else "success" if p.label else "failure")
+            label = ("best" if p.n == s.best_proposal_id else "success" if p.label
+                     else "failure" if p.label is False or p.safety == "unsafe"
+                     else "pending")
             key = (s.id, p.n, model.name)
             full = None
             if key not in self._tool_paths or p.n == shown_n:
@@ -155,6 +258,7 @@ class Studio:
                 self._tool_paths[key] = tool_path(model, np.array(full.positions))
             if p.n == shown_n:
                 shown = full
+                self.shown_tool_path = self._tool_paths[key]
             self.paths[str(p.n)] = PathView(self.server, f"/paths/proposal_{p.n}",
                                             self._tool_paths[key], label)
         self._plot(np.array(demo.times), np.array(demo.positions),
@@ -164,6 +268,7 @@ class Studio:
                                  speed=float(self.speed.value), frame_rate=FRAME_RATE)
             self.replay.seek(0.0)
             self.timeline.max = max(0.01, self.replay.duration)
+        self._draw_mark()
         cur = s.current_proposal
         bounds = f"[{s.delta_min:g}, {'?' if s.delta_max is None else f'{s.delta_max:g}'}]"
         self.info.content = (
@@ -172,8 +277,27 @@ class Studio:
             f"δ = {cur.delta:g}  \n" if cur else f"**{s.name}**: done  \n") + (
             f"δ bounds {bounds}  \nroughness: demonstration {s.demo_roughness:.3g}, "
             f"best {s.best_roughness:.3g} rad²/s³")
-        ready = s.state == "active" and cur is not None
+        checking = cur is not None and cur.safety == "checking"
+        ready = s.state == "active" and cur is not None and not checking
         self.success.disabled = self.failure.disabled = not ready
+        self.safety.content = self._safety_text(s, shown)
+
+    @staticmethod
+    def _safety_text(s: SessionPublic, shown: ProposalPublic | None) -> str:
+        """The current proposal's simulation check, and the simulation failures so far."""
+        lines = []
+        cur = s.current_proposal
+        if cur is not None and cur.safety == "checking":
+            lines.append("⏳ **Checking this proposal in simulation** (limits, speed, "
+                         "collisions) before you are asked.")
+        elif cur is not None and cur.safety == "safe":
+            lines.append("✅ Passed the simulation check.")
+        elif cur is not None and cur.safety == "unsafe" and shown is not None:
+            lines.append(f"⛔ **Unsafe in simulation:** {shown.safety_reason}")
+        for p in s.history:
+            if p.reason == "simulation":
+                lines.append(f"⛔ δ = {p.delta:g} failed in simulation: {p.safety_reason}")
+        return "  \n".join(lines)
 
     def _plot(self, t: np.ndarray, demo: np.ndarray, proposal: np.ndarray | None,
               names: list[str]) -> None:
@@ -200,6 +324,36 @@ class Studio:
                                               aspect=1.6, order=self.info.order + 0.5)
 
     # -- labelling --------------------------------------------------------------
+    def mark(self, which: str) -> None:
+        """Mark where the replay failed: ``from`` / ``to`` the playhead, or ``clear``."""
+        with self._lock:
+            t = round(float(self.timeline.value), 2)
+            if which == "clear":
+                self.fail_from.value = self.fail_to.value = 0.0
+            elif which == "from":
+                self.fail_from.value = t
+                if float(self.fail_to.value) < t:
+                    self.fail_to.value = t
+            else:
+                self.fail_to.value = t
+                if float(self.fail_from.value) > t:
+                    self.fail_from.value = t
+            self._draw_mark()
+
+    def _draw_mark(self) -> None:
+        """The marked interval as a thick piece of the shown proposal's tool path."""
+        if self.marked is not None:
+            self.marked.remove()
+            self.marked = None
+        t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
+        path, demo = self.shown_tool_path, self.demo_samples
+        if path is None or demo is None or t1 <= t0:
+            return
+        inside = (demo[0] >= t0) & (demo[0] <= t1)
+        if inside.sum() >= 2:
+            self.marked = PathView(self.server, "/paths/marked", path[inside], "marked",
+                                   thickness=0.012)
+
     def label(self, success: bool) -> None:
         """What the Success / Failure buttons do: label the current proposal."""
         with self._lock:
@@ -207,7 +361,8 @@ class Studio:
             if s is None or s.current_proposal is None:
                 return
             t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
-            intervals = [[t0, t1]] if not success and t1 > t0 else None
+            start = float(self.service.get_demonstration(s.demonstration_id).times[0])
+            intervals = [[start + t0, start + t1]] if not success and t1 > t0 else None
             try:
                 self.service.label(s.id, s.current_proposal.n,
                                    LabelCreate(success=success, failure_intervals=intervals),
@@ -286,9 +441,12 @@ class Studio:
             if self.record_session.value:
                 session, _ = self.service.create_session(SessionCreate(
                     demonstration_id=demo.id, delta0=0.05, max_iterations=8))
-                option = self._option(session)
-                self.picker.options = [option, *self.picker.options]
-                self.picker.value = option
+                self._syncing = True
+                try:
+                    self.picker.options = self._session_options(session.robot or "")
+                    self.picker.value = self._option(session)
+                finally:
+                    self._syncing = False
                 text += f" Session {session.id} started."
             self._end_recording()
             self.message.content = text
@@ -341,9 +499,21 @@ class Studio:
         if self.demo_samples is not None:
             self.ghost.update_joints(sample(*self.demo_samples, t))
 
+    def _sync_options(self) -> None:
+        """Sessions made elsewhere (the API, another tab) appear in the picker."""
+        with self._lock:
+            options = tuple(self._session_options(str(self.robot_picker.value)))
+            if options != tuple(self.picker.options):
+                self._syncing = True
+                try:
+                    self.picker.options = options
+                finally:
+                    self._syncing = False
+
     def _poll_loop(self) -> None:
         while not self._stop.wait(self.poll_s):
             try:
+                self._sync_options()
                 self.refresh()
             except Exception:
                 time.sleep(self.poll_s)

@@ -17,6 +17,7 @@ from server.api.schemas import (
     ProposalPublic,
     SessionCreate,
     SessionPublic,
+    SessionUpdate,
     ShareCreate,
     SharePublic,
 )
@@ -49,6 +50,17 @@ def list_sessions(service: ServiceDep) -> list[SessionPublic]:
 def get_session(session_id: SessionId, service: ServiceDep) -> SessionPublic:
     """State, iteration, δ bounds, the best proposal and the current one."""
     return service.get_session(session_id)
+
+
+@router.patch("/{session_id}", response_model=SessionPublic)
+def update_session(session_id: SessionId, body: SessionUpdate, service: ServiceDep,
+                   _admin: AdminDep) -> SessionPublic:
+    """Rename, or switch the simulation safety check (``auto`` | ``warn`` | ``off``).
+
+    Switching to ``auto`` labels an already-unsafe current proposal failure; switching
+    on from ``off`` checks the current proposal first.
+    """
+    return service.update_session(session_id, body)
 
 
 @router.get("/{session_id}/export", response_model=None,

@@ -173,25 +173,29 @@ def test_export_json_and_csv(server) -> None:
 
 def test_events_stream_a_label(server) -> None:
     sid = _new_session(server)["id"]
-    received: list[str] = []
+    received: list[tuple[str, str]] = []  # (event, data)
     ready = threading.Event()
 
     def listen() -> None:
+        event = ""
         with server.client().stream("GET", f"/api/sessions/{sid}/events", timeout=20) as r:
             assert r.headers["content-type"].startswith("text/event-stream")
             for line in r.iter_lines():
                 if line.startswith("event:"):
-                    received.append(line.split(":", 1)[1].strip())
+                    event = line.split(":", 1)[1].strip()
                     ready.set()
-                if line.startswith("data:") and "label" in received:
-                    received.append(line)
-                    return
+                if line.startswith("data:"):
+                    received.append((event, line[len("data:"):]))
+                    if event == "label":
+                        return
 
     thread = threading.Thread(target=listen, daemon=True)
     thread.start()
     assert ready.wait(10)
     server.admin().post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
     thread.join(10)
-    assert received[:2] == ["state", "label"]
-    payload = json.loads(received[2][len("data:"):])
+    events = [e for e, _ in received]
+    assert events[0] == "state" and events[-1] == "label"
+    assert set(events[1:-1]) <= {"safety"}  # the simulation check may report meanwhile
+    payload = json.loads(received[-1][1])
     assert payload["labelled"] == 0 and payload["session"]["iteration"] == 1

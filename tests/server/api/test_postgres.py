@@ -76,3 +76,28 @@ def test_kill9_resumes_on_postgres(pg_server: LiveServer) -> None:
     after = pg_server.client().get(f"/api/sessions/{sid}").json()
     assert after["iteration"] == before["iteration"] + 1
     assert after["history"][n]["label"] is True
+
+
+def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
+    from sqlalchemy import create_engine, text
+    from sqlalchemy.engine import make_url
+
+    from server.storage.database import Database
+    from server.storage.migrations import current_version
+
+    admin = create_engine(pg_url.replace("postgresql://", "postgresql+psycopg://", 1),
+                          isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text("CREATE DATABASE forkful_migration"))
+    admin.dispose()
+    db = Database(make_url(pg_url).set(database="forkful_migration").render_as_string(False))
+    db.create_all()
+    with db.engine.begin() as conn:
+        conn.execute(text("DROP TABLE schema_version"))
+        for table, column in (("teaching_sessions", "safety_check"), ("proposals", "safety"),
+                              ("proposals", "safety_reason")):
+            conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {column}"))
+    assert current_version(db.engine) == 1
+    assert db.create_all() == [2]
+    assert current_version(db.engine) == 2
+    db.dispose()

@@ -1,0 +1,133 @@
+"""Check every new proposal in simulation before anyone is asked to watch it.
+
+A proposal is stored as ``checking``; this service runs
+:class:`robots.simulation.safety.SafetyChecker` on it and records ``safe`` or
+``unsafe`` with the reason. In a session's ``auto`` mode an unsafe proposal is then
+labelled failure with ``reason: simulation`` and the δ search moves on, which makes
+the next proposal, which is checked in turn.
+
+The checks run in a separate worker process, at a lower CPU priority. A check is
+10–40 ms of PyBullet work that holds the GIL; in the server's process it would stall
+every request behind it, and at the same priority it would take CPU from them. One
+dispatcher thread hands the checks to the worker one at a time, in the order the
+proposals were made. Proposals still ``checking`` when the server stopped
+are checked again at the next start.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import queue
+import threading
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from robots.simulation.safety import SafetyChecker, SafetyConfig
+from server.teaching_service import TeachingService
+
+log = logging.getLogger(__name__)
+
+WORKER_NICENESS = 10  # added to the worker process's nice value
+_CHECKERS: dict[tuple[str, SafetyConfig], SafetyChecker] = {}
+
+
+def check_trajectory(model: str, times: np.ndarray, positions: np.ndarray,
+                     config: SafetyConfig) -> dict[str, Any]:
+    """One check (in the worker process); checkers are kept per robot model."""
+    key = (model, config)
+    if key not in _CHECKERS:
+        _CHECKERS[key] = SafetyChecker(model, config)
+    report = _CHECKERS[key].check(times, positions)
+    return {"safe": report.ok, "reason": report.reason, "seconds": report.seconds,
+            "violations": [asdict(v) for v in report.violations]}
+
+
+def _lower_priority() -> None:
+    """The worker yields the CPU to the server: a label reply must not wait for a check."""
+    os.nice(WORKER_NICENESS)
+
+
+class SafetyService:
+    """Queue of proposals to check, and the worker process that checks them."""
+
+    def __init__(self, service: TeachingService, config: SafetyConfig | None = None,
+                 executor: Executor | None = None) -> None:
+        self.service, self.config = service, config or SafetyConfig()
+        self._executor = executor
+        self._queue: queue.Queue[tuple[int, int] | None] = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self._guard = threading.Lock()
+        self._idle = threading.Condition(self._guard)
+        self._outstanding = 0
+        self.checked = 0
+        service.on_proposal = self.submit
+
+    def submit(self, session_id: int, n: int) -> None:
+        """Check proposal ``n`` of a session (soon, in order)."""
+        with self._guard:
+            self._outstanding += 1
+            self._queue.put((session_id, n))
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="forkful-safety",
+                                                daemon=True)
+                self._thread.start()
+
+    def resume(self) -> int:
+        """Queue the proposals left ``checking`` by an earlier run; returns how many."""
+        pending = self.service.pending_checks()
+        for session_id, n in pending:
+            self.submit(session_id, n)
+        return len(pending)
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until every queued check is recorded (for tests and the CLI)."""
+        with self._guard:
+            return self._idle.wait_for(lambda: self._outstanding == 0, timeout)
+
+    def _worker(self) -> Executor:
+        if self._executor is None:
+            # spawn, not fork: the server process has threads (and PyBullet clients).
+            self._executor = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_lower_priority)
+        return self._executor
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            try:
+                self._check(*item)
+            except Exception:  # a check must never take the server down
+                log.exception("safety check of proposal %s failed", item)
+            finally:
+                with self._guard:
+                    self.checked += 1
+                    self._outstanding -= 1
+                    self._idle.notify_all()
+
+    def _check(self, session_id: int, n: int) -> None:
+        robot, times, positions = self.service.check_input(session_id, n)
+        if not robot:  # a demonstration of no known robot: nothing to simulate
+            self.service.record_safety(session_id, n, None, "no robot model to simulate")
+            return
+        result = self._worker().submit(check_trajectory, robot, times, positions,
+                                       self.config).result()
+        self.service.record_safety(session_id, n, result["safe"], result["reason"],
+                                   [v["t"] for v in result["violations"]])
+
+    def close(self) -> None:
+        with self._guard:
+            thread, self._thread = self._thread, None
+        if thread is not None:
+            self._queue.put(None)
+            thread.join(timeout=10)
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None

@@ -1,0 +1,63 @@
+"""Schema migrations keep an existing store's data (a real SQLite file)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from sqlalchemy import inspect, text
+
+from server.api.schemas import LabelCreate, SessionCreate
+from server.errors import ForkfulError
+from server.storage.database import Database
+from server.storage.migrations import LATEST, current_version, migrate
+from server.teaching.synthetic import kinesthetic_demo
+from server.teaching_service import TeachingService
+
+
+def _downgrade_to_v1(db: Database) -> None:
+    """Make the store look like one written before schema version 2."""
+    with db.engine.begin() as conn:
+        conn.execute(text("DROP TABLE schema_version"))
+        conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN safety_check"))
+        conn.execute(text("ALTER TABLE proposals DROP COLUMN safety"))
+        conn.execute(text("ALTER TABLE proposals DROP COLUMN safety_reason"))
+
+
+def test_a_new_store_starts_at_the_latest_version(tmp_path: Path) -> None:
+    db = Database(f"sqlite:///{tmp_path / 'new.db'}")
+    assert current_version(db.engine) is None
+    assert db.create_all() == []
+    assert current_version(db.engine) == LATEST
+    assert db.create_all() == []  # idempotent
+
+
+def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Path) -> None:
+    db = Database(f"sqlite:///{tmp_path / 'old.db'}")
+    db.create_all()
+    service = TeachingService(db)
+    demo = service.add_demonstration(kinesthetic_demo(n=80, robot="pepper_left_arm", seed=1))
+    session, _ = service.create_session(SessionCreate(demonstration_id=demo.id))
+    service.label(session.id, 0, LabelCreate(success=False, note="spilled"))
+    _downgrade_to_v1(db)
+    db.dispose()
+
+    db = Database(f"sqlite:///{tmp_path / 'old.db'}")
+    assert current_version(db.engine) == 1
+    assert db.create_all() == [2]
+    columns = {c["name"] for c in inspect(db.engine).get_columns("proposals")}
+    assert {"safety", "safety_reason"} <= columns
+    s = TeachingService(db).get_session(session.id)
+    assert s.iteration == 1 and s.history[0].note == "spilled"
+    assert s.safety_check == "auto"  # old sessions get the default mode
+    assert [p.safety for p in s.history] == ["skipped", "skipped"]  # never checked
+    assert migrate(db.engine) == []
+
+
+def test_a_store_from_a_newer_forkful_is_refused(tmp_path: Path) -> None:
+    db = Database(f"sqlite:///{tmp_path / 'future.db'}")
+    db.create_all()
+    with db.engine.begin() as conn:
+        conn.execute(text("UPDATE schema_version SET version = :v"), {"v": LATEST + 1})
+    with pytest.raises(ForkfulError, match="newer than this Forkful"):
+        db.create_all()

@@ -1,0 +1,122 @@
+"""The studio's robot picker, timeline marking and safety display, through its callbacks."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+from server_process import free_port
+
+from server.api.schemas import SessionCreate
+from server.bootstrap import bootstrap, open_database
+from server.config import Settings
+from server.safety_service import SafetyService
+from server.teaching.trajectory import Source, Trajectory
+from server.teaching_service import TeachingService
+from web.studio.studio import Studio
+
+
+@pytest.fixture
+def studio(tmp_path: Path) -> Iterator[tuple[Studio, SafetyService]]:
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    bootstrap(db, settings)
+    service = TeachingService(db)
+    safety = SafetyService(service)
+    safety.resume()  # the seeded session's first proposal
+    assert safety.wait_idle(120)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    st = Studio(server, service)
+    st.playing.value = False
+    yield st, safety
+    st.close()
+    safety.close()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        server.stop()
+
+
+def test_the_robot_picker_records_on_another_robot(studio) -> None:
+    st, _ = studio
+    assert st.robot_picker.value == "pepper_left_arm"
+    st.robot_picker.value = "ur5"
+    assert st.robot_view is not None and st.robot_view.model.name == "ur5"
+    assert st.sim is not None and st.sim.config.model == "ur5"
+    assert st.picker.value == "(no sessions for ur5 yet)" and st.session is None
+    assert st.paths == {} and st.success.disabled
+    st.start_recording()
+    assert len(st.sliders) == 6
+    for k in range(1, 8):
+        st.on_sliders([0.05 * k, -1.2, 1.0, -1.4, -1.57, 0.0])
+        st.recorder.sample()
+    demo_id = st.save_recording()
+    assert demo_id is not None
+    assert st.service.get_demonstration(demo_id).robot == "ur5"
+    assert st.session is not None and st.session.robot == "ur5"
+    assert st.picker.value == f"{st.session.id}: {st.session.name}"
+    st.robot_picker.value = "pepper_left_arm"  # back: the seeded session again
+    assert st.session is not None and st.session.robot == "pepper_left_arm"
+    assert st.robot_view.model.name == "pepper_left_arm"
+
+
+def test_marking_the_failure_interval_on_the_timeline(studio) -> None:
+    st, _ = studio
+    assert st.session is not None and not st.success.disabled  # checked, safe
+    st.timeline.value = 2.0
+    st.mark("from")
+    st.timeline.value = 4.5
+    st.mark("to")
+    assert (st.fail_from.value, st.fail_to.value) == (2.0, 4.5)
+    t = st.demo_samples[0]
+    assert st.marked is not None
+    assert len(st.marked.points) == int(((t >= 2.0) & (t <= 4.5)).sum())
+    np.testing.assert_allclose(st.marked.points, st.shown_tool_path[(t >= 2.0) & (t <= 4.5)],
+                               atol=1e-6)
+    sid = st.session.id
+    st.label(False)
+    stored = st.service.get_session(sid).history[0]
+    assert stored.label is False and stored.failure_intervals == [[2.0, 4.5]]
+    assert st.marked is None  # cleared with the answer
+
+
+def test_an_unsafe_proposal_is_red_with_its_reason_and_auto_fails(studio) -> None:
+    st, safety = studio
+    t = np.arange(200) / 50.0
+    q = np.tile([1.2, 0.3, -1.2, -0.6, 0.0], (200, 1))
+    q[:, 0] = 1.2 - 1.2 * np.clip((t - 1.0) / 0.3, 0, 1)
+    demo = st.service.add_demonstration(Trajectory(times=t, positions=q, name="too fast",
+                                                   robot="pepper_left_arm",
+                                                   source=Source.UPLOAD))
+    session, _ = st.service.create_session(SessionCreate(demonstration_id=demo.id,
+                                                         safety_check="warn"))
+    assert safety.wait_idle(120)
+    st._sync_options()
+    st.picker.value = f"{session.id}: {session.name}"
+    assert st.session.id == session.id and st.safety_mode.value == "warn"
+    assert st.paths["0"].label == "failure"  # red, though nobody labelled it
+    assert "Unsafe in simulation:** LShoulderPitch exceeds 2.0 rad/s²" in st.safety.content
+    assert not st.failure.disabled  # warn: the caretaker decides
+    st.safety_mode.value = "auto"
+    assert safety.wait_idle(120)
+    st.refresh(force=True)
+    assert st.session.history[0].reason == "simulation"
+    assert "δ = 0.1 failed in simulation" in st.safety.content
+
+
+def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
+    st, safety = studio
+    held, st.service.on_proposal = st.service.on_proposal, None  # hold the check back
+    demo = st.service.list_demonstrations()[0]
+    session, _ = st.service.create_session(SessionCreate(demonstration_id=demo.id))
+    st._sync_options()
+    st.picker.value = f"{session.id}: {session.name}"
+    assert st.success.disabled and st.failure.disabled
+    assert "Checking this proposal in simulation" in st.safety.content
+    st.service.on_proposal = held
+    assert safety.resume() == 1 and safety.wait_idle(120)
+    st.refresh()  # what the poll loop does: the check moved the session's stamp
+    assert not st.success.disabled and "Passed the simulation check" in st.safety.content
