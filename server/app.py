@@ -18,7 +18,15 @@ from fastapi.staticfiles import StaticFiles
 
 from server import __version__
 from server.api.limits import BodySizeLimit, ServerTiming
-from server.api.routes import demonstrations, health, perception, proposals, robots, sessions
+from server.api.routes import (
+    demonstrations,
+    feeding,
+    health,
+    perception,
+    proposals,
+    robots,
+    sessions,
+)
 from server.auth import Authenticator
 from server.config import Settings
 from server.errors import (
@@ -30,6 +38,7 @@ from server.errors import (
     RateLimitedError,
 )
 from server.events import EventBroker
+from server.feeding.service import FeedingService
 from server.safety_service import SafetyService
 from server.storage.database import Database
 from server.teaching_service import TeachingService
@@ -68,6 +77,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     broker = EventBroker()
     service = TeachingService(db, broker)
     safety = SafetyService(service, settings.safety_config())
+    feeding_service = FeedingService(broker)
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -84,6 +94,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
         safety.resume()  # proposals an earlier run left unchecked
         yield
+        feeding_service.close()
         safety.close()
         db.dispose()
 
@@ -92,9 +103,10 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.service = service
     app.state.safety = safety
+    app.state.feeding = feeding_service
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     api = APIRouter(prefix="/api")
-    for module in (health, robots, demonstrations, sessions, proposals, perception):
+    for module in (health, robots, demonstrations, sessions, proposals, perception, feeding):
         api.include_router(module.router)
     app.include_router(api)
     app.add_exception_handler(ForkfulError, _error_response)

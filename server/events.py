@@ -10,18 +10,20 @@ import asyncio
 import json
 import threading
 from collections import defaultdict
+from collections.abc import Hashable
 from typing import Any
 
 
 class EventBroker:
-    """Per-session fan-out of JSON events to SSE subscribers."""
+    """Per-channel fan-out of JSON events to SSE subscribers (a session id, or a name
+    such as ``"feeding"``)."""
 
     def __init__(self) -> None:
-        self._subscribers: dict[int, set[asyncio.Queue[str]]] = defaultdict(set)
+        self._subscribers: dict[Hashable, set[asyncio.Queue[str]]] = defaultdict(set)
         self._lock = threading.Lock()
         self.loop: asyncio.AbstractEventLoop | None = None
 
-    def subscribe(self, session_id: int) -> asyncio.Queue[str]:
+    def subscribe(self, session_id: Hashable) -> asyncio.Queue[str]:
         """A queue that receives every event of ``session_id`` (call from the loop)."""
         self.loop = asyncio.get_running_loop()
         queue: asyncio.Queue[str] = asyncio.Queue(maxsize=100)
@@ -29,15 +31,15 @@ class EventBroker:
             self._subscribers[session_id].add(queue)
         return queue
 
-    def unsubscribe(self, session_id: int, queue: asyncio.Queue[str]) -> None:
+    def unsubscribe(self, session_id: Hashable, queue: asyncio.Queue[str]) -> None:
         with self._lock:
             self._subscribers[session_id].discard(queue)
 
-    def subscriber_count(self, session_id: int) -> int:
+    def subscriber_count(self, session_id: Hashable) -> int:
         with self._lock:
             return len(self._subscribers[session_id])
 
-    def publish(self, session_id: int, event: str, data: dict[str, Any]) -> None:
+    def publish(self, session_id: Hashable, event: str, data: dict[str, Any]) -> None:
         """Send ``event`` to every subscriber of the session (safe from any thread)."""
         message = f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"
         with self._lock:

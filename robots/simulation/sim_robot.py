@@ -91,6 +91,10 @@ class SimRobot(Robot):
             pb.stepSimulation(physicsClientId=self.world.client)
         self.time += steps * self.config.time_step
 
+    def advance(self, seconds: float) -> None:
+        """Advance the physics by ``seconds`` [s] (whole time steps)."""
+        self.step(max(1, round(seconds / self.config.time_step)))
+
     def stop(self) -> None:
         self._require_connection()
         q, _ = self._joint_states()

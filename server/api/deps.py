@@ -10,6 +10,7 @@ from pydantic import BaseModel
 
 from server.auth import Authenticator, TokenInfo
 from server.config import Settings
+from server.feeding.service import FeedingService
 from server.teaching_service import TeachingService
 
 _bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
@@ -17,6 +18,10 @@ _bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
 
 def get_service(request: Request) -> TeachingService:
     return request.app.state.service
+
+
+def get_feeding(request: Request) -> FeedingService:
+    return request.app.state.feeding
 
 
 def get_settings(request: Request) -> Settings:
@@ -38,6 +43,7 @@ def get_admin(token: Annotated[TokenInfo, Depends(get_token)]) -> TokenInfo:
 
 
 ServiceDep = Annotated[TeachingService, Depends(get_service)]
+FeedingDep = Annotated[FeedingService, Depends(get_feeding)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 TokenDep = Annotated[TokenInfo, Depends(get_token)]
 AdminDep = Annotated[TokenInfo, Depends(get_admin)]

@@ -173,3 +173,57 @@ class SharePublic(BaseModel):
 
 class ErrorBody(BaseModel):
     detail: str
+
+
+Position = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3,
+                                              description="[x, y, z] in the base frame [m]")]
+
+
+class FeedingStart(BaseModel):
+    """A feeding run on a simulated arm (thesis chapter 3)."""
+
+    model_config = ConfigDict(extra="forbid")
+    robot: Literal["ur5", "niryo_one", "niryo_one_v2", "kinova_mico"] = "ur5"
+    food: Literal["rice", "nuts"] = "rice"
+    bites: int = Field(default=3, ge=1, le=50)
+    location: Literal["fixed", "random"] = Field(
+        default="random", description="scoop at the plate's centre, or uniformly in 6 x 3 cm")
+    feedback: bool = Field(default=True, description="re-scoop when the spoon is not full enough")
+    required_grams: float = Field(default=3.5, gt=0, le=20, allow_inf_nan=False)
+    seed: int = Field(default=0, ge=0, le=2**31)
+    speed: float = Field(default=0.08, gt=0, le=0.15, allow_inf_nan=False,
+                         description="tool speed between plate and mouth [m/s]")
+    mouth: Position | None = Field(default=None, description="default: the robot's usual")
+    realtime: bool = Field(default=True, description="run at wall-clock speed (to watch it)")
+
+
+class FeedingStop(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    emergency: bool = Field(default=False, description="hold the arm at once (e-stop)")
+
+
+class MouthUpdate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    position: Position
+
+
+class FeedingTransition(BaseModel):
+    t: float = Field(description="robot time [s]")
+    state: str
+    note: str = ""
+
+
+class FeedingPublic(BaseModel):
+    running: bool
+    robot: str | None
+    state: str = Field(description="idle, move_to_plate, scoop, check_spoon, move_to_mouth, "
+                                   "wait_for_bite, return, done, stopped, estopped or failed")
+    bite: int
+    bites: int
+    scoops: int
+    grams_fed: float = Field(description="[g] eaten so far")
+    grams_on_spoon: float = Field(description="[g]")
+    target: list[float] = Field(description="tool target [m]")
+    mouth: list[float] = Field(description="[m]")
+    q: list[float] = Field(description="joint positions [rad]")
+    log: list[FeedingTransition]

@@ -13,8 +13,12 @@ _SPOON_BGR = (40, 120, 225)
 
 
 def spoon_image(rng: np.random.Generator, food: str | None = None, pieces: int = 0,
-                size: tuple[int, int] = (160, 120)) -> tuple[np.ndarray, float]:
-    """An image and the grams of food on the spoon in it."""
+                size: tuple[int, int] = (160, 120), grams: float | None = None
+                ) -> tuple[np.ndarray, float]:
+    """An image and the grams of food on the spoon in it.
+
+    With ``grams`` [g], pieces are added until the drawn food weighs that much (or the
+    spoon is covered), instead of drawing ``pieces`` of them."""
     w, h = size
     shade = rng.uniform(215, 245)
     image = np.full((h, w, 3), shade, np.float64)
@@ -24,14 +28,19 @@ def spoon_image(rng: np.random.Generator, food: str | None = None, pieces: int =
     cv2.rectangle(spoon, (100, 54), (159, 66), 1, -1)  # the handle
     image[spoon > 0] = np.array(_SPOON_BGR) + rng.normal(0, 4, 3)
     area = 0
-    if food is not None and pieces > 0:
+    wanted = None if grams is None else grams / GRAMS_PER_PIXEL[food or "rice"]  # [px]
+    if food is not None and (pieces > 0 or (wanted is not None and wanted > 0)):
         layer = np.zeros((h, w), np.uint8)
-        for _ in range(pieces):
+        drawn = 0
+        while (drawn < pieces) if wanted is None else (drawn < 400):
             cx, cy = rng.normal(70, 12), rng.normal(60, 8)
             axes = (int(rng.uniform(3, 6)), int(rng.uniform(2, 4))) if food == "rice" else (
                 int(rng.uniform(5, 8)), int(rng.uniform(4, 6)))
             cv2.ellipse(layer, (int(cx), int(cy)), axes, rng.uniform(0, 180), 0, 360, 1, -1)
-        layer &= spoon
+            layer &= spoon
+            drawn += 1
+            if wanted is not None and layer.sum() >= wanted:
+                break
         area = int(layer.sum())
         color = np.array(_FOOD_BGR[food], np.float64)
         image[layer > 0] = color + rng.normal(0, 6, (area, 3))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -48,12 +49,12 @@ def test_the_robot_picker_records_on_another_robot(studio) -> None:
     assert st.sim is not None and st.sim.config.model == "ur5"
     assert st.picker.value == "(no sessions for ur5 yet)" and st.session is None
     assert st.paths == {} and st.success.disabled
-    st.start_recording()
-    assert len(st.sliders) == 6
+    st.recording.start()
+    assert len(st.recording.sliders) == 6
     for k in range(1, 8):
-        st.on_sliders([0.05 * k, -1.2, 1.0, -1.4, -1.57, 0.0])
-        st.recorder.sample()
-    demo_id = st.save_recording()
+        st.recording.on_sliders([0.05 * k, -1.2, 1.0, -1.4, -1.57, 0.0])
+        st.recording.recorder.sample()
+    demo_id = st.recording.save()
     assert demo_id is not None
     assert st.service.get_demonstration(demo_id).robot == "ur5"
     assert st.session is not None and st.session.robot == "ur5"
@@ -120,3 +121,38 @@ def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
     assert safety.resume() == 1 and safety.wait_idle(120)
     st.refresh()  # what the poll loop does: the check moved the session's stamp
     assert not st.success.disabled and "Passed the simulation check" in st.safety.content
+
+
+def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> None:
+    from server.feeding.service import FeedingService
+
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    bootstrap(db, settings)
+    feeding = FeedingService()
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    st = Studio(server, TeachingService(db), feeding=feeding)
+    try:
+        assert st.feeding is not None and not st.feeding.update()  # nothing to show yet
+        st.feeding.bites.value = 2
+        assert st.feeding.start_run() == "Starting…"
+        assert "already going" in st.feeding.start_run()  # one run at a time
+        deadline = time.monotonic() + 30
+        while feeding.status()["state"] != "scoop" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        with st._lock:
+            assert st.feeding.update()
+            status = feeding.status()
+            assert st.robot_picker.value == "ur5" and st.robot_view.model.name == "ur5"
+            np.testing.assert_allclose(st.robot_view.q, status["q"], atol=0.05)
+            assert st.feeding.target is not None and st.feeding.mouth is not None
+            assert "**scoop**, bite 1 of 2" in st.feeding.status.content
+        st.feeding.stop_run()
+        assert feeding.status()["state"] == "estopped" and not feeding.status()["running"]
+        assert st.feeding.target is None  # markers gone with the run
+    finally:
+        st.close()
+        feeding.close()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            server.stop()

@@ -24,21 +24,22 @@ def test_record_save_and_start_a_session(tmp_path: Path) -> None:
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     studio = Studio(server, service)
     try:
-        studio.start_recording()
-        assert studio.sim is not None and studio.sim.teach_mode and studio.gizmo is not None
-        assert len(studio.sliders) == 5  # Pepper's arm
+        studio.recording.start()
+        assert studio.sim is not None and studio.sim.teach_mode
+        assert studio.recording.gizmo is not None
+        assert len(studio.recording.sliders) == 5  # Pepper's arm
         model = studio.robot_view.model
         start = model.fk(studio.sim.read_state().q)
         for k in range(12):  # drag the gizmo 6 cm forwards over about half a second
             target = start.copy()
             target[0, 3] += 0.005 * k
-            studio.on_gizmo(target)
+            studio.recording.on_gizmo(target)
             time.sleep(0.05)
-        studio.on_sliders(list(studio.sim.read_state().q + 0.01))
-        studio.stop_recording()
-        samples = studio.recorder.samples
+        studio.recording.on_sliders(list(studio.sim.read_state().q + 0.01))
+        studio.recording.stop()
+        samples = studio.recording.recorder.samples
         assert samples >= 6  # 20 Hz for ~0.6 s
-        demo_id = studio.save_recording()
+        demo_id = studio.recording.save()
         assert demo_id is not None
         demo = service.get_demonstration(demo_id)
         assert demo.source == "kinesthetic" and demo.robot == "pepper_left_arm"
@@ -48,7 +49,8 @@ def test_record_save_and_start_a_session(tmp_path: Path) -> None:
         sessions = service.list_sessions()
         assert sessions[0].demonstration_id == demo_id  # a session started on it
         assert studio.session.demonstration_id == demo_id  # and the studio shows it
-        assert studio.gizmo is None and studio.sliders == [] and not studio.sim.teach_mode
+        assert studio.recording.gizmo is None and studio.recording.sliders == []
+        assert not studio.sim.teach_mode
     finally:
         studio.close()
         with warnings.catch_warnings():

@@ -21,21 +21,20 @@ from robots.robot import make_robot
 from robots.simulation.replay import Replay, sample
 from robots.simulation.scene import layout_for
 from robots.simulation.sim_robot import SimRobot, SimRobotConfig
-from robots.transforms import matrix_to_pose, pose_to_matrix
 from server.api.schemas import (
     LabelCreate,
     ProposalPublic,
-    SessionCreate,
     SessionPublic,
     SessionUpdate,
 )
 from server.errors import ForkfulError
+from server.feeding.service import FeedingService
 from server.teaching_service import TeachingService
-from web.studio.recorder import Recorder
+from web.studio.feeding_panel import FeedingPanel
+from web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from web.studio.scene import PathView, RobotView, TableView, tool_path
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
-RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
 SAFETY_MODES = ("auto", "warn", "off")
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
@@ -44,9 +43,10 @@ class Studio:
     """One studio over a viser server; every browser tab sees the same state."""
 
     def __init__(self, server: viser.ViserServer, service: TeachingService,
-                 poll_s: float = 0.5) -> None:
+                 poll_s: float = 0.5, feeding: FeedingService | None = None) -> None:
         self.server, self.service, self.poll_s = server, service, poll_s
         self._lock = threading.RLock()
+        self.lock = self._lock  # for the panels
         self._stop = threading.Event()
         self.session: SessionPublic | None = None
         self.robot_view: RobotView | None = None
@@ -93,19 +93,9 @@ class Studio:
                                         initial_value=0.2)
             self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01,
                                            initial_value=0.0)
-        with gui.add_folder("Record (kinesthetic, in simulation)", expand_by_default=False):
-            self.record_name = gui.add_text("Name", initial_value="studio recording")
-            self.record_start = gui.add_button("Start recording")
-            self.record_stop = gui.add_button("Stop")
-            self.record_save = gui.add_button("Save as demonstration")
-            self.record_session = gui.add_checkbox("Start a session with it", True)
+        self.recording = RecordingPanel(server, self)
         self.message = gui.add_markdown("")
-        self.recorder: Recorder | None = None
-        self.gizmo = None
-        self.sliders: list = []
-        self.record_start.on_click(lambda _: self.start_recording())
-        self.record_stop.on_click(lambda _: self.stop_recording())
-        self.record_save.on_click(lambda _: self.save_recording())
+        self.feeding = None if feeding is None else FeedingPanel(server, feeding, self)
         self.picker.on_update(lambda _: self._picked(force=True))
         self.robot_picker.on_update(lambda _: self._robot_picked())
         self.safety_mode.on_update(lambda _: self._safety_picked())
@@ -192,8 +182,8 @@ class Studio:
         """Load ``model_name``'s drawing, table and simulation (when not shown already)."""
         if self.robot_view is not None and self.robot_view.model.name == model_name:
             return
-        if self.recorder is not None:
-            self._end_recording()
+        if self.recording.active:
+            self.recording.end()
         for part in (self.robot_view, self.table):
             if part is not None:
                 part.remove()
@@ -374,105 +364,24 @@ class Studio:
             self.fail_from.value = self.fail_to.value = 0.0
             self.refresh(force=True)
 
-    # -- recording --------------------------------------------------------------
-    def start_recording(self) -> None:
-        """Stop the replay, free the arm (teach mode), show the gizmo and sliders."""
-        with self._lock:
-            if self.sim is None or self.robot_view is None:
-                return
-            self.playing.value = False
-            self.replay = None
-            self.recorder = Recorder(self.sim, rate_hz=RECORD_RATE_HZ)
-            self.recorder.set_joints(self.sim.read_state().q)
-            model = self.robot_view.model
-            T = model.fk(self.sim.read_state().q)
-            pos, quat = matrix_to_pose(T)
-            self.gizmo = self.server.scene.add_transform_controls(
-                "/gizmo", scale=0.15, position=tuple(pos), wxyz=tuple(quat))
-            self.gizmo.on_update(lambda _: self.on_gizmo(self._gizmo_pose()))
-            with self.server.gui.add_folder("Joints") as folder:
-                self._slider_folder = folder
-                self.sliders = [self.server.gui.add_slider(
-                    name, min=float(lo), max=float(hi), step=0.001, initial_value=float(q))
-                    for name, lo, hi, q in zip(model.joint_names, model.lower, model.upper,
-                                               self.sim.read_state().q, strict=True)]
-            for slider in self.sliders:
-                slider.on_update(lambda _: self.on_sliders([s.value for s in self.sliders]))
-            self.recorder.start()
-            self.message.content = "Recording: drag the gizmo or the joint sliders."
+    def pause_replay(self) -> None:
+        self.playing.value = False
+        self.replay = None
 
-    def _gizmo_pose(self) -> np.ndarray:
-        assert self.gizmo is not None
-        return pose_to_matrix(np.array(self.gizmo.position), np.array(self.gizmo.wxyz))
-
-    def on_gizmo(self, T_base_tool: np.ndarray) -> np.ndarray | None:
-        """The gizmo callback: IK to the dragged pose, move the arm, redraw."""
-        with self._lock:
-            if self.recorder is None or self.robot_view is None:
-                return None
-            q = self.recorder.drag_to(T_base_tool)
-            self.robot_view.update_joints(q)
-            return q
-
-    def on_sliders(self, values: list[float]) -> None:
-        with self._lock:
-            if self.recorder is not None and self.robot_view is not None:
-                self.robot_view.update_joints(self.recorder.set_joints(np.array(values)))
-
-    def stop_recording(self) -> None:
-        with self._lock:
-            if self.recorder is not None:
-                self.recorder.stop()
-                self.message.content = f"Stopped: {self.recorder.samples} samples."
-
-    def save_recording(self) -> int | None:
-        """Store the recording as a demonstration (and start a session on it)."""
-        with self._lock:
-            if self.recorder is None:
-                return None
-            self.recorder.stop()
-            try:
-                demo = self.service.add_demonstration(
-                    self.recorder.trajectory(str(self.record_name.value)))
-            except ForkfulError as exc:
-                self.message.content = f"Not saved: {exc}"
-                return None
-            text = f"Saved demonstration {demo.id} ({demo.n} samples)."
-            if self.record_session.value:
-                session, _ = self.service.create_session(SessionCreate(
-                    demonstration_id=demo.id, delta0=0.05, max_iterations=8))
-                self._syncing = True
-                try:
-                    self.picker.options = self._session_options(session.robot or "")
-                    self.picker.value = self._option(session)
-                finally:
-                    self._syncing = False
-                text += f" Session {session.id} started."
-            self._end_recording()
-            self.message.content = text
-            self.refresh(force=True)
-            return demo.id
-
-    def _end_recording(self) -> None:
-        if self.gizmo is not None:
-            self.gizmo.remove()
-            self.gizmo = None
-        for slider in self.sliders:
-            slider.remove()
-        self.sliders = []
-        if getattr(self, "_slider_folder", None) is not None:
-            self._slider_folder.remove()
-            self._slider_folder = None
-        if self.sim is not None and self.sim.teach_mode:
-            self.sim.set_teach_mode(False)
-        self.recorder = None
-        self.playing.value = True
+    def select_session(self, session: SessionPublic) -> None:
+        """Show ``session`` (e.g. one just started from a recording)."""
+        self._syncing = True
+        try:
+            self.picker.options = self._session_options(session.robot or "")
+            self.picker.value = self._option(session)
+        finally:
+            self._syncing = False
+        self.refresh(force=True)
 
     def _record_loop(self) -> None:
         while not self._stop.wait(1.0 / RECORD_RATE_HZ):
             with self._lock:
-                if self.recorder is not None:
-                    self.recorder.sample()
+                self.recording.sample()
 
     # -- background loops ---------------------------------------------------------
     def _scrub(self, _event: object) -> None:
@@ -518,10 +427,19 @@ class Studio:
             except Exception:
                 time.sleep(self.poll_s)
 
+    def show_feeding(self, model_name: str, q: list[float]) -> None:
+        """Draw the feeding run's arm (the replay pauses meanwhile)."""
+        if self.robot_picker.value != model_name:
+            self.robot_picker.value = model_name  # loads that robot and its sessions
+        if self.robot_view is not None and self.robot_view.model.name == model_name:
+            self.robot_view.update_joints(np.array(q))
+
     def _replay_loop(self) -> None:
         period = 1.0 / FRAME_RATE
         while not self._stop.wait(period):
             with self._lock:
+                if self.feeding is not None and self.feeding.update():
+                    continue  # a feeding run owns the drawn robot
                 replay, view, sim = self.replay, self.robot_view, self.sim
                 if replay is None or view is None or sim is None or not self.playing.value:
                     continue

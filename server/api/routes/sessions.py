@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import asyncio
 import json
-from collections.abc import AsyncIterator
 from datetime import timedelta
 from typing import Literal
 
@@ -21,12 +19,12 @@ from server.api.schemas import (
     ShareCreate,
     SharePublic,
 )
+from server.api.sse import event_stream
 from server.auth import create_token
 from server.teaching.trajectory import Trajectory
 from server.teaching.trajectory_io import dump_trajectory
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
-HEARTBEAT_S = 15.0
 
 
 class SessionCreated(SessionPublic):
@@ -107,19 +105,6 @@ async def session_events(session_id: SessionId, request: Request,
                          service: ServiceDep) -> StreamingResponse:
     """Server-Sent Events: ``state`` at once, then ``label`` whenever anyone labels."""
     first = await run_in_threadpool(service.get_session, session_id)
-    queue = service.broker.subscribe(session_id)
-
-    async def stream() -> AsyncIterator[str]:
-        try:
-            state = first.model_dump(mode="json", exclude={"history"})
-            yield f"event: state\ndata: {json.dumps({'session': state})}\n\n"
-            while not await request.is_disconnected():
-                try:
-                    yield await asyncio.wait_for(queue.get(), timeout=HEARTBEAT_S)
-                except TimeoutError:
-                    yield ": keep-alive\n\n"
-        finally:
-            service.broker.unsubscribe(session_id, queue)
-
-    return StreamingResponse(stream(), media_type="text/event-stream",
-                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+    state = first.model_dump(mode="json", exclude={"history"})
+    return event_stream(service.broker, session_id, request,
+                        f"event: state\ndata: {json.dumps({'session': state})}\n\n")

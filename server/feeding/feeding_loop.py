@@ -1,0 +1,270 @@
+"""The feeding state machine of thesis §3.1 and appendix A.6, driving any robot.
+
+    move to plate -> scoop -> check spoon -> (re-scoop) -> move to mouth
+      -> wait for the bite -> return -> (next bite) ... -> done
+
+Every move goes through the pose tracker, one cycle per control period, and every
+joint command goes through the robot's ``send``. The scoop replays a recorded spoon
+trajectory (:class:`robots.control.trajectory_player.TrajectoryPlayer`) at the
+chosen place on the plate. The simulated plate then loses what the spoon's real tip
+path swept. The spoon camera and the spoon check decide "enough?" and, at the
+mouth, "eaten?". Moving to the mouth tracks wherever the mouth is located at each
+cycle (``set_mouth``).
+
+``stop()`` ends the run at the next cycle and holds the arm. ``estop()`` also holds
+the arm at once, from the caller's thread. Every transition is logged, with the
+simulated time and the reason.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from robots.control.pose_tracker import PoseTracker, TrackerConfig
+from robots.control.trajectory_player import PoseRecording, TrajectoryPlayer
+from robots.robot import Robot
+from robots.simulation.scene import layout_for
+from server.errors import ForkfulError
+from server.feeding.ablation import RECTANGLE
+from server.feeding.food import Plate, Spoon, food, scoop_stroke
+from server.feeding.spoon_camera import SpoonCamera, tuned_checker
+
+STATES = ("idle", "move_to_plate", "scoop", "check_spoon", "move_to_mouth", "wait_for_bite",
+          "return", "done", "stopped", "estopped", "failed")
+
+
+#: Where the user's mouth is by default [m, base frame], per robot (reachable, away from
+#: the plate).
+MOUTHS = {"ur5": (0.30, -0.45, 0.40), "kinova_mico": (0.30, -0.40, 0.35),
+          "niryo_one": (0.20, -0.18, 0.30), "niryo_one_v2": (0.20, -0.18, 0.30)}
+
+
+@dataclass
+class FeedingConfig:
+    food: str = "rice"
+    bites: int = 3
+    location: Literal["fixed", "random"] = "random"
+    seed: int = 0
+    feedback: bool = True  # re-scoop when the spoon check says "not enough"
+    required_grams: float = 3.5  # [g]
+    max_rescoops: int = 2
+    speed: float = 0.08  # [m/s] tool speed between plate and mouth
+    slowdown: float = 5.0  # the scoop recording replays this many times slower
+    bite_delay: float = 1.5  # [s] the (simulated) user takes the bite after this long
+    bite_timeout: float = 10.0  # [s] give up waiting for the bite
+    mouth: tuple[float, float, float] | None = None  # [m] base frame; None: the robot's
+    realtime: bool = False  # pace cycles to the wall clock (for watching)
+
+
+@dataclass
+class Transition:
+    t: float  # [s] robot time
+    state: str
+    note: str = ""
+
+
+@dataclass
+class FeedingStatus:
+    state: str = "idle"
+    bite: int = 0
+    scoops: int = 0
+    grams_fed: float = 0.0  # [g] eaten by the user so far
+    grams_on_spoon: float = 0.0  # [g]
+    target: list[float] = field(default_factory=list)  # [m] tool target position
+    mouth: list[float] = field(default_factory=list)  # [m]
+    log: list[Transition] = field(default_factory=list)
+
+
+class _Halt(Exception):
+    pass
+
+
+def scoop_recording(thickness: float = 0.05) -> PoseRecording:
+    """The default scoop: the stroke of :func:`scoop_stroke`, the spoon pitching from
+    -0.35 to +0.35 rad as it drags (recorded over 2 s)."""
+    stroke = scoop_stroke(top=thickness + 0.01)
+    t = np.linspace(0.0, 2.0, len(stroke))
+    pitch = np.linspace(-0.35, 0.35, len(stroke))
+    return PoseRecording(t, stroke, Rotation.from_rotvec(np.outer(pitch, [0, 1, 0])),
+                         name="scoop stroke")
+
+
+class FeedingLoop:
+    """One feeding run of ``config.bites`` bites on a connected ``robot``."""
+
+    def __init__(self, robot: Robot, config: FeedingConfig | None = None,
+                 on_event: Callable[[str, dict[str, Any]], None] | None = None,
+                 step_physics: Callable[[], None] | None = None) -> None:
+        self.robot, self.config = robot, config or FeedingConfig()
+        c = self.config
+        self.model = robot.model
+        self.rate = 1.0 / robot.config.control_period  # [Hz]
+        self.tracker = PoseTracker(self.model, TrackerConfig(
+            translation_step=c.speed / self.rate, rotation_step=0.6 / self.rate))
+        self.on_event = on_event or (lambda _kind, _data: None)
+        advance = getattr(robot, "advance", None)  # a simulation moves on by itself
+        self.step_physics = step_physics or (
+            (lambda: advance(robot.config.control_period)) if advance else None)
+        layout = layout_for(self.model.name)
+        plate = next((o for o in layout.objects if o.kind == "plate"), layout.objects[0])
+        self.plate_origin = np.array([*plate.xy, layout.table_z + plate.height])
+        self.plate = Plate(food(c.food), rng=np.random.default_rng(c.seed))
+        self.spoon = Spoon()
+        self.camera = SpoonCamera(c.food, np.random.default_rng(c.seed + 1))
+        self.checker = tuned_checker(c.food, c.required_grams, seed=c.seed)
+        self._locations = np.random.default_rng(c.seed + 2)
+        self.recording = scoop_recording()
+        self.mouth = np.array(c.mouth if c.mouth is not None else MOUTHS.get(
+            self.model.name, (0.30, -0.45, 0.40)), dtype=float)
+        self.status = FeedingStatus(mouth=self.mouth.tolist())
+        self._halt = threading.Event()
+        self._estop = False
+        self._lock = threading.Lock()
+        self.q = robot.read_state().q
+        self.carry = self.model.fk(self.q)[:3, :3]  # the spoon's orientation while carrying
+        self.clock = 0.0  # [s] control time since the start
+
+    # -- control from outside ----------------------------------------------------------
+    def stop(self) -> None:
+        """End the run at the next control cycle; the arm holds where it is."""
+        self._halt.set()
+
+    def estop(self) -> None:
+        """Emergency stop: hold the arm now (from this thread) and end the run."""
+        self._estop = True
+        self._halt.set()
+        with self._lock:
+            self.robot.stop()
+
+    def set_mouth(self, position: np.ndarray) -> None:
+        """Where the mouth is now [m, base frame]; tracked from the next cycle on."""
+        p = np.asarray(position, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ForkfulError(f"a mouth position is 3 finite numbers [m], got {position!r}")
+        self.mouth = p
+        self.status.mouth = p.tolist()
+
+    # -- the run ---------------------------------------------------------------------
+    def _enter(self, state: str, note: str = "") -> None:
+        self.status.state = state
+        entry = Transition(round(self.clock, 3), state, note)
+        self.status.log.append(entry)
+        self.on_event("state", {"state": state, "t": entry.t, "note": note,
+                                "bite": self.status.bite, "grams_fed": self.status.grams_fed})
+
+    def _cycle(self, T_target: np.ndarray) -> str:
+        """One control period toward ``T_target``: track, send, advance; returns status."""
+        if self._halt.is_set():
+            raise _Halt
+        step = self.tracker.step(self.q, T_target)
+        with self._lock:
+            if self._halt.is_set():
+                raise _Halt
+            self.q = self.robot.send(step.q)
+            if self.step_physics is not None:
+                self.step_physics()
+        self.clock += 1.0 / self.rate
+        self.status.target = T_target[:3, 3].round(4).tolist()
+        if int(self.clock * self.rate) % max(1, int(self.rate / 10)) == 0:
+            self.on_event("tick", {"t": round(self.clock, 2), "q": self.q.tolist(),
+                                   "target": self.status.target,
+                                   "grams_on_spoon": self.status.grams_on_spoon})
+        if self.config.realtime:
+            time.sleep(1.0 / self.rate)
+        if step.status == "stuck":
+            raise ForkfulError(f"the arm cannot get there: {step.reason}")
+        return step.status
+
+    def _pose(self, position: np.ndarray) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.carry, position
+        return T
+
+    def _move_to(self, position_fn: Callable[[], np.ndarray], limit_s: float = 60.0) -> None:
+        for _ in range(int(limit_s * self.rate)):
+            if self._cycle(self._pose(position_fn())) == "reached":
+                return
+        raise ForkfulError(f"did not arrive within {limit_s:.0f} s")
+
+    def _scoop(self) -> None:
+        c = self.config
+        centre = (self._locations.uniform(-0.5, 0.5, 2) * RECTANGLE
+                  if c.location == "random" else np.zeros(2))
+        offset = np.r_[centre, 0.0]
+        start = self.plate_origin + offset + self.recording.positions[0]
+        self._move_to(lambda: start)
+        player = TrajectoryPlayer(self.recording, self._pose(start - offset), offset=offset,
+                                  slowdown=c.slowdown)
+        tip = []
+        for k in range(int(player.duration * self.rate) + 1):
+            self._cycle(player.target(k / self.rate))
+            measured = self.robot.read_state().q  # where the spoon really is
+            tip.append(self.model.fk(measured)[:3, 3] - self.plate_origin)
+        self.status.scoops += 1
+        self.status.grams_on_spoon += self.plate.scoop(np.array(tip), self.spoon,
+                                                       self.status.grams_on_spoon)
+
+    def _wait(self, seconds: float) -> None:
+        hold = self.model.fk(self.q)
+        for _ in range(int(seconds * self.rate)):
+            self._cycle(hold)
+
+    def run(self) -> FeedingStatus:
+        """Feed until done, stopped or failed; returns the final status."""
+        c, s = self.config, self.status
+        above_plate = self.plate_origin + np.array([0.0, 0.0, 0.12])
+        try:
+            for bite in range(c.bites):
+                s.bite = bite + 1
+                self._enter("move_to_plate")
+                self._move_to(lambda: above_plate)
+                self._enter("scoop", f"at {c.location} location")
+                self._scoop()
+                for attempt in range(c.max_rescoops + 1):
+                    self._enter("check_spoon")
+                    self._wait(0.3)
+                    enough = self.checker.has_enough(self.camera.image(s.grams_on_spoon))
+                    if enough or not c.feedback or attempt == c.max_rescoops:
+                        break
+                    self._enter("scoop", "re-scoop: not enough food on the spoon")
+                    self._scoop()
+                self._enter("move_to_mouth", f"{s.grams_on_spoon:.1f} g on the spoon")
+                self._move_to(lambda: self.mouth)
+                self._enter("wait_for_bite")
+                self._wait_for_bite()
+                self._enter("return")
+                self._move_to(lambda: above_plate)
+            self._enter("done", f"{s.grams_fed:.1f} g in {c.bites} bites")
+        except _Halt:
+            with self._lock:
+                self.robot.stop()
+            self._enter("estopped" if self._estop else "stopped")
+        except ForkfulError as exc:
+            with self._lock:
+                self.robot.stop()
+            self._enter("failed", str(exc))
+        return s
+
+    def _wait_for_bite(self) -> None:
+        """The simulated user eats after ``bite_delay``; the spoon camera notices."""
+        c, s = self.config, self.status
+        hold = self.model.fk(self.q)
+        waited = 0.0
+        while waited < c.bite_timeout:
+            for _ in range(int(0.2 * self.rate)):
+                self._cycle(hold)
+            waited += 0.2
+            if waited >= c.bite_delay and s.grams_on_spoon > 0:
+                s.grams_fed += s.grams_on_spoon
+                s.grams_on_spoon = 0.0
+            if not self.checker.has_food(self.camera.image(s.grams_on_spoon)):
+                return
+        self.status.log.append(Transition(round(self.clock, 3), "wait_for_bite",
+                                          f"no bite within {c.bite_timeout:g} s"))

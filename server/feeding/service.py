@@ -1,0 +1,99 @@
+"""One feeding run at a time, on a simulated arm, for the REST API and the studio.
+
+``start`` connects a simulated robot (the ``sim`` kind of :mod:`robots.robot`) and runs
+a :class:`FeedingLoop` in a thread. A second start while one runs is a conflict.
+``stop`` and ``estop`` always win. Every transition and a 10 Hz tick go to the event
+broker on the ``feeding`` channel, which ``GET /api/feeding/events`` streams.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import asdict
+from typing import Any
+
+from robots.robot import make_robot
+from robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from server.errors import ConflictError
+from server.events import EventBroker
+from server.feeding.feeding_loop import FeedingConfig, FeedingLoop, FeedingStatus
+
+CHANNEL = "feeding"
+CONTROL_RATE_HZ = 120.0  # [Hz] tracker cycles (two 240 Hz physics steps each)
+
+
+class FeedingService:
+    def __init__(self, broker: EventBroker | None = None) -> None:
+        self.broker = broker or EventBroker()
+        self._guard = threading.Lock()
+        self.loop: FeedingLoop | None = None
+        self.robot: SimRobot | None = None
+        self.robot_name: str | None = None
+        self._thread: threading.Thread | None = None
+        self.last: FeedingStatus | None = None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(self, robot: str, config: FeedingConfig) -> dict[str, Any]:
+        """Start feeding on a simulated ``robot``; ConflictError if a run is going."""
+        with self._guard:
+            if self.running:
+                raise ConflictError("a feeding run is already going; stop it first "
+                                    "(POST /api/feeding/stop)")
+            if self.robot is not None:  # the previous run's simulation
+                self.robot.disconnect()
+            sim = make_robot(SimRobotConfig(model=robot, control_period=1 / CONTROL_RATE_HZ,
+                                            velocity_scale=1.0))
+            assert isinstance(sim, SimRobot)
+            sim.connect()
+            self.robot, self.robot_name = sim, robot
+            self.loop = FeedingLoop(sim, config, on_event=self._publish)
+            self._thread = threading.Thread(target=self._run, name="forkful-feeding",
+                                            daemon=True)
+            self._thread.start()
+            return self.status()
+
+    def _run(self) -> None:
+        assert self.loop is not None and self.robot is not None
+        try:
+            self.last = self.loop.run()
+        finally:
+            self._publish("status", self.status())
+
+    def _publish(self, kind: str, data: dict[str, Any]) -> None:
+        self.broker.publish(CHANNEL, kind, data)
+
+    def stop(self, emergency: bool = False) -> dict[str, Any]:
+        """Stop the run (hold the arm); ``emergency`` holds it at once. Idempotent."""
+        loop, thread = self.loop, self._thread
+        if loop is not None and thread is not None and thread.is_alive():
+            loop.estop() if emergency else loop.stop()
+            thread.join(timeout=5)
+        return self.status()
+
+    def set_mouth(self, position: list[float]) -> dict[str, Any]:
+        if self.loop is None:
+            raise ConflictError("no feeding run: start one first (POST /api/feeding/start)")
+        self.loop.set_mouth(position)  # type: ignore[arg-type]
+        return self.status()
+
+    def status(self) -> dict[str, Any]:
+        """The run's state, bite, grams, target and mouth, and its transition log."""
+        loop = self.loop
+        if loop is None:
+            return {"running": False, "robot": None, "state": "idle", "bite": 0, "bites": 0,
+                    "scoops": 0, "grams_fed": 0.0, "grams_on_spoon": 0.0, "target": [],
+                    "mouth": [], "q": [], "log": []}
+        s = loop.status
+        return {"running": self.running, "robot": self.robot_name, "state": s.state,
+                "bite": s.bite, "bites": loop.config.bites, "scoops": s.scoops,
+                "grams_fed": round(s.grams_fed, 3), "grams_on_spoon": round(s.grams_on_spoon, 3),
+                "target": s.target, "mouth": s.mouth, "q": loop.q.tolist(),
+                "log": [asdict(e) for e in s.log]}
+
+    def close(self) -> None:
+        self.stop(emergency=True)
+        if self.robot is not None:
+            self.robot.disconnect()

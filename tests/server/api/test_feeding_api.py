@@ -1,0 +1,82 @@
+"""The feeding loop through the REST API and SSE, on a real server on loopback."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import httpx
+
+
+def _wait(client: httpx.Client, until, limit_s: float = 60.0) -> dict:
+    deadline = time.monotonic() + limit_s
+    while True:
+        status = client.get("/api/feeding").json()
+        if until(status) or time.monotonic() > deadline:
+            return status
+        time.sleep(0.05)
+
+
+def test_a_quick_run_finishes_and_logs_every_transition(server) -> None:
+    admin = server.admin()
+    assert admin.get("/api/feeding").json()["state"] == "idle"
+    started = admin.post("/api/feeding/start", json={"bites": 1, "realtime": False})
+    assert started.status_code == 201, started.text
+    status = _wait(admin, lambda s: not s["running"])
+    assert status["state"] == "done" and status["grams_fed"] > 3.0
+    assert [e["state"] for e in status["log"]] == [
+        "move_to_plate", "scoop", "check_spoon", "move_to_mouth", "wait_for_bite", "return",
+        "done"]
+
+
+def test_start_conflict_mouth_sse_and_stop(server) -> None:
+    admin = server.admin()
+    events: list[tuple[str, dict]] = []
+    ready = threading.Event()
+
+    def listen() -> None:
+        kind = ""
+        with server.client().stream("GET", "/api/feeding/events", timeout=30) as r:
+            for line in r.iter_lines():
+                if line.startswith("event:"):
+                    kind = line.split(":", 1)[1].strip()
+                elif line.startswith("data:"):
+                    events.append((kind, json.loads(line[5:])))
+                    ready.set()
+                    if kind == "state" and events[-1][1]["state"] == "stopped":
+                        return
+
+    thread = threading.Thread(target=listen, daemon=True)
+    thread.start()
+    assert ready.wait(10)
+    assert admin.post("/api/feeding/start", json={"bites": 3}).status_code == 201
+    again = admin.post("/api/feeding/start", json={"bites": 3})
+    assert again.status_code == 409 and "already going" in again.json()["detail"]
+    moved = admin.post("/api/feeding/mouth", json={"position": [0.28, -0.42, 0.42]})
+    assert moved.status_code == 200 and moved.json()["mouth"] == [0.28, -0.42, 0.42]
+    status = _wait(admin, lambda s: s["state"] == "scoop", 30)
+    assert status["running"] and status["target"]
+    assert server.client().post("/api/feeding/stop").status_code == 401  # needs a token
+    stopped = admin.post("/api/feeding/stop").json()
+    assert stopped["state"] == "stopped" and not stopped["running"]
+    q = stopped["q"]
+    time.sleep(0.3)
+    assert admin.get("/api/feeding").json()["q"] == q  # held
+    thread.join(10)
+    kinds = {k for k, _ in events}
+    assert {"status", "state", "tick"} <= kinds
+    assert [d["state"] for k, d in events if k == "state"][:2] == ["move_to_plate", "scoop"]
+
+
+def test_estop_and_bad_requests(server) -> None:
+    admin = server.admin()
+    assert admin.post("/api/feeding/start", json={"bites": 2}).status_code == 201
+    _wait(admin, lambda s: s["state"] == "scoop", 30)
+    assert admin.post("/api/feeding/stop", json={"emergency": True}).json()["state"] == (
+        "estopped")
+    bad = admin.post("/api/feeding/start", json={"robot": "pepper_left_arm"})
+    assert bad.status_code == 422 and "'ur5'" in bad.json()["detail"]
+    assert admin.post("/api/feeding/start", json={"bites": 0}).status_code == 422
+    assert admin.post("/api/feeding/mouth", json={"position": [1, 2]}).status_code == 422
+    assert admin.post("/api/feeding/start", json={"speed": 0.5}).status_code == 422
