@@ -15,8 +15,9 @@ into it. The straight line in (r, θ, z) keeps the tool at least as far from the
 as the nearer end point, where joint limits would trap a Cartesian straight line.
 
 The target may change at every cycle (a moving mouth is tracked without replanning).
-When the error stops shrinking, the tracker says it is stuck, why (a joint at its limit,
-or a local minimum), and holds still until the target moves. It does not spin.
+When the error stops shrinking while the target stands still, the tracker says it is
+stuck and why (a joint at its limit, or a local minimum). It then holds still until
+the target moves. It does not spin.
 """
 
 from __future__ import annotations
@@ -62,12 +63,14 @@ class PoseTracker:
         self._pin, self._data = model.model, model.model.createData()
         self._frame = model.model.getFrameId(model.tool_frame)
         self._history: list[float] = []
+        self._targets: list[np.ndarray] = []
         self._stuck_target: np.ndarray | None = None
         self._stuck_reason = ""
 
     def reset(self) -> None:
         """Forget progress history (e.g. after a stop)."""
-        self._history, self._stuck_target, self._stuck_reason = [], None, ""
+        self._history, self._targets = [], []
+        self._stuck_target, self._stuck_reason = None, ""
 
     def _jacobian_and_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         J = pin.computeFrameJacobian(self._pin, self._data, q, self._frame,
@@ -105,6 +108,7 @@ class PoseTracker:
         pos_err, rot_err = float(np.linalg.norm(p_t - p)), float(np.linalg.norm(rot))
         if pos_err < c.position_tolerance and rot_err < c.rotation_tolerance:
             self._history.clear()
+            self._targets.clear()
             return TrackerStep(q.copy(), "reached", pos_err, rot_err)
         if self._stuck_target is not None:
             if np.abs(T_target - self._stuck_target).max() < c.position_tolerance:
@@ -159,9 +163,14 @@ class PoseTracker:
         c, m = self.config, self.model
         error = pos_err + 0.1 * rot_err  # [m], 0.1 m per radian
         self._history.append(error)
+        self._targets.append(T_target[:3, 3].copy())
         if len(self._history) > c.stall_cycles:
             self._history.pop(0)
-            if self._history[0] - min(self._history) < c.stall_progress:
+            self._targets.pop(0)
+            target_moved = float(np.linalg.norm(self._targets[-1] - self._targets[0]))
+            # A target on the move (a mouth) keeps a steady lag: that is tracking, not stuck.
+            if (self._history[0] - min(self._history) < c.stall_progress
+                    and target_moved < c.stall_progress):
                 at_limit = [name for name, qi, lo, hi in zip(
                     m.joint_names, q_new, m.lower, m.upper, strict=True)
                     if qi - lo < c.limit_margin or hi - qi < c.limit_margin]

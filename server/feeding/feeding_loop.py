@@ -36,14 +36,21 @@ from server.feeding.ablation import RECTANGLE
 from server.feeding.food import Plate, Spoon, food, scoop_stroke
 from server.feeding.spoon_camera import SpoonCamera, tuned_checker
 
-STATES = ("idle", "move_to_plate", "scoop", "check_spoon", "move_to_mouth", "wait_for_bite",
-          "return", "done", "stopped", "estopped", "failed")
+STATES = ("idle", "move_to_ready", "move_to_plate", "scoop", "check_spoon", "move_to_mouth",
+          "wait_for_bite", "return", "done", "stopped", "estopped", "failed")
 
 
 #: Where the user's mouth is by default [m, base frame], per robot (reachable, away from
 #: the plate).
-MOUTHS = {"ur5": (0.30, -0.45, 0.40), "kinova_mico": (0.30, -0.40, 0.35),
+MOUTHS = {"ur5": (0.30, -0.45, 0.40), "kinova_mico": (0.35, -0.25, 0.30),
           "niryo_one": (0.20, -0.18, 0.30), "niryo_one_v2": (0.20, -0.18, 0.30)}
+
+
+#: Joint poses [rad] to start feeding from, for arms whose home is a singular "candle"
+#: (the tracker cannot leave a singularity). Well-conditioned, tool over the table.
+READY_POSES = {"kinova_mico": (-0.207, 2.621, 4.382, 2.645, 1.651, -2.275),
+               "niryo_one": (-0.691, -0.347, -0.766, -0.745, 1.223, 0.304),
+               "niryo_one_v2": (-0.691, -0.347, -0.766, -0.745, 1.223, 0.304)}
 
 
 @dataclass
@@ -56,6 +63,7 @@ class FeedingConfig:
     required_grams: float = 3.5  # [g]
     max_rescoops: int = 2
     speed: float = 0.08  # [m/s] tool speed between plate and mouth
+    cylindrical: bool = True  # plan moves in (r, θ, z) about the base (appendix A.6)
     slowdown: float = 5.0  # the scoop recording replays this many times slower
     bite_delay: float = 1.5  # [s] the (simulated) user takes the bite after this long
     bite_timeout: float = 10.0  # [s] give up waiting for the bite
@@ -107,7 +115,8 @@ class FeedingLoop:
         self.model = robot.model
         self.rate = 1.0 / robot.config.control_period  # [Hz]
         self.tracker = PoseTracker(self.model, TrackerConfig(
-            translation_step=c.speed / self.rate, rotation_step=0.6 / self.rate))
+            translation_step=c.speed / self.rate, rotation_step=0.6 / self.rate,
+            cylindrical=c.cylindrical))
         self.on_event = on_event or (lambda _kind, _data: None)
         advance = getattr(robot, "advance", None)  # a simulation moves on by itself
         self.step_physics = step_physics or (
@@ -128,7 +137,8 @@ class FeedingLoop:
         self._estop = False
         self._lock = threading.Lock()
         self.q = robot.read_state().q
-        self.carry = self.model.fk(self.q)[:3, :3]  # the spoon's orientation while carrying
+        self.ready = np.array(READY_POSES.get(self.model.name, self.q), dtype=float)
+        self.carry = self.model.fk(self.ready)[:3, :3]  # the spoon's orientation carrying
         self.clock = 0.0  # [s] control time since the start
 
     # -- control from outside ----------------------------------------------------------
@@ -211,6 +221,22 @@ class FeedingLoop:
         self.status.grams_on_spoon += self.plate.scoop(np.array(tip), self.spoon,
                                                        self.status.grams_on_spoon)
 
+    def _joint_move(self, q_goal: np.ndarray, limit_s: float = 30.0) -> None:
+        """Straight to ``q_goal`` in joint space (``send`` caps each period's travel)."""
+        for _ in range(int(limit_s * self.rate)):
+            if self._halt.is_set():
+                raise _Halt
+            with self._lock:
+                self.q = self.robot.send(q_goal)
+                if self.step_physics is not None:
+                    self.step_physics()
+            self.clock += 1.0 / self.rate
+            if self.config.realtime:
+                time.sleep(1.0 / self.rate)
+            if np.abs(self.q - q_goal).max() < 1e-6:
+                return
+        raise ForkfulError(f"did not reach the ready pose within {limit_s:.0f} s")
+
     def _wait(self, seconds: float) -> None:
         hold = self.model.fk(self.q)
         for _ in range(int(seconds * self.rate)):
@@ -221,6 +247,9 @@ class FeedingLoop:
         c, s = self.config, self.status
         above_plate = self.plate_origin + np.array([0.0, 0.0, 0.12])
         try:
+            if np.abs(self.ready - self.q).max() > 0.01:
+                self._enter("move_to_ready", "joint move out of the home pose")
+                self._joint_move(self.ready)
             for bite in range(c.bites):
                 s.bite = bite + 1
                 self._enter("move_to_plate")

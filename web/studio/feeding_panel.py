@@ -28,8 +28,8 @@ class FeedingPanel:
         self.server, self.feeding, self.studio = server, feeding, studio
         gui = server.gui
         with gui.add_folder("Feeding (simulated)", expand_by_default=False):
-            self.robot = gui.add_dropdown("Feeding robot", options=("ur5", "niryo_one"),
-                                          initial_value="ur5")
+            self.robot = gui.add_dropdown("Feeding robot", initial_value="ur5",
+                                          options=("ur5", "niryo_one", "kinova_mico"))
             self.food = gui.add_dropdown("Food", options=("rice", "nuts"), initial_value="rice")
             self.bites = gui.add_slider("Bites", min=1, max=10, step=1, initial_value=3)
             self.start = gui.add_button("Start feeding")

@@ -101,3 +101,14 @@ def test_no_bite_times_out_and_the_spoon_comes_back(robot: SimRobot) -> None:
     status = loop.run()
     assert status.state == "done" and status.grams_fed == 0.0
     assert any("no bite within 1 s" in e.note for e in status.log)
+
+
+@pytest.mark.parametrize("model", ["niryo_one", "kinova_mico"])
+def test_the_other_arms_feed_from_a_ready_pose(model: str) -> None:
+    """Their homes are singular candles: the run first moves to a ready pose."""
+    sim = make_robot(SimRobotConfig(model=model, control_period=1 / 120, velocity_scale=1.0))
+    with sim:
+        loop = FeedingLoop(sim, FeedingConfig(bites=1, bite_delay=0.5))
+        status = loop.run()
+    assert status.state == "done", status.log[-1]
+    assert _states(loop)[0] == "move_to_ready" and status.grams_fed > 3.0
