@@ -27,3 +27,15 @@ class UnknownRobotError(ForkfulError, KeyError):
 
 class RobotModelError(ForkfulError):
     """A robot model could not be built or used (missing file, wrong joint count...)."""
+
+
+class MotionError(ForkfulError):
+    """A motion on a robot was refused or ended early; the message says why."""
+
+
+class MotionConflictError(MotionError):
+    """A second motion was started while one runs (one motion at a time)."""
+
+
+class MotionAbortedError(MotionError):
+    """The running motion was stopped: by a person, the watchdog, or an overrun."""

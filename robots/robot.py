@@ -14,9 +14,9 @@ and to the distance each joint may travel in one control period at its velocity 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import TracebackType
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -47,6 +47,16 @@ class RobotState:
     q: np.ndarray
     dq: np.ndarray
     teach_mode: bool = False
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a robot can report and do beyond the basic interface."""
+
+    velocities: bool = True  # read_state().dq is measured (else NaN)
+    timestamps: bool = True  # read_state().time is the robot's own clock (else the host's)
+    teach_mode: bool = True  # set_teach_mode(True) frees the arm for kinesthetic teaching
+    streaming_hz: float = 50.0  # [Hz] the highest rate send() is meant to be called at
 
 
 class Robot(ABC):
@@ -87,6 +97,11 @@ class Robot(ABC):
     @abstractmethod
     def set_teach_mode(self, enabled: bool) -> None:
         """Let a person move the arm by hand (motors compliant) or take control back."""
+
+    @property
+    def capabilities(self) -> Capabilities:
+        """What this kind of robot reports and supports (defaults: everything, 50 Hz)."""
+        return Capabilities(streaming_hz=1.0 / self.config.control_period)
 
     # -- shared behaviour -------------------------------------------------------------
     def _require_connection(self) -> None:
@@ -137,9 +152,27 @@ def register(cls: type[Robot]) -> type[Robot]:
 
 def robot_types() -> list[str]:
     """The registered kinds (``sim`` and the drivers), sorted."""
+    import robots.drivers
     import robots.simulation.sim_robot  # noqa: F401 - registers "sim"
 
     return sorted(_KINDS)
+
+
+def make_config(kind: str, model: str, **options: Any) -> RobotConfig:
+    """The config of kind ``kind`` for ``model``; errors name the valid kinds and options."""
+    kinds = robot_types()
+    if kind not in _KINDS:
+        raise ForkfulError(f"unknown robot type {kind!r}; choose one of: {', '.join(kinds)}")
+    config_class = _KINDS[kind].config_class
+    valid = sorted(f.name for f in fields(config_class))
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ForkfulError(f"{kind} has no option {', '.join(map(repr, unknown))}; its "
+                           f"options are: {', '.join(valid)}")
+    try:
+        return config_class(model=model, **options)
+    except TypeError as exc:
+        raise ForkfulError(f"bad {kind} options: {exc}") from None
 
 
 def make_robot(config: RobotConfig) -> Robot:

@@ -16,6 +16,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from robots.errors import MotionError
+from robots.robot import RobotConnectionError
 from server import __version__
 from server.api.limits import BodySizeLimit, ServerTiming
 from server.api.routes import (
@@ -26,9 +28,11 @@ from server.api.routes import (
     proposals,
     robots,
     sessions,
+    stop,
 )
 from server.auth import Authenticator
 from server.config import Settings
+from server.drivers_service import DriverService
 from server.errors import (
     AuthenticationError,
     ConflictError,
@@ -46,7 +50,8 @@ from server.teaching_service import TeachingService
 STATIC_DIR = Path(__file__).resolve().parents[1] / "web" / "static"
 
 _STATUS: list[tuple[type[ForkfulError], int]] = [
-    (NotFoundError, 404), (ConflictError, 409), (AuthenticationError, 401),
+    (NotFoundError, 404), (ConflictError, 409), (MotionError, 409), (AuthenticationError, 401),
+    (RobotConnectionError, 503),
     (PermissionDeniedError, 403), (RateLimitedError, 429), (ForkfulError, 422),
 ]
 
@@ -78,6 +83,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     service = TeachingService(db, broker)
     safety = SafetyService(service, settings.safety_config())
     feeding_service = FeedingService(broker)
+    drivers = DriverService(service)
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -95,6 +101,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         safety.resume()  # proposals an earlier run left unchecked
         yield
         feeding_service.close()
+        drivers.close()
         safety.close()
         db.dispose()
 
@@ -104,9 +111,11 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.service = service
     app.state.safety = safety
     app.state.feeding = feeding_service
+    app.state.drivers = drivers
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     api = APIRouter(prefix="/api")
-    for module in (health, robots, demonstrations, sessions, proposals, perception, feeding):
+    for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,
+                   stop):
         api.include_router(module.router)
     app.include_router(api)
     app.add_exception_handler(ForkfulError, _error_response)

@@ -107,7 +107,8 @@ def _serve(args: argparse.Namespace) -> int:
         from web.studio.studio import Studio
 
         viser_server = viser.ViserServer(host=settings.host, port=studio_port, verbose=False)
-        studio = Studio(viser_server, app.state.service, feeding=app.state.feeding)
+        studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
+                        drivers=app.state.drivers)
         print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()
     try:

@@ -10,6 +10,7 @@ from pydantic import BaseModel
 
 from server.auth import Authenticator, TokenInfo
 from server.config import Settings
+from server.drivers_service import DriverService
 from server.feeding.service import FeedingService
 from server.teaching_service import TeachingService
 
@@ -22,6 +23,10 @@ def get_service(request: Request) -> TeachingService:
 
 def get_feeding(request: Request) -> FeedingService:
     return request.app.state.feeding
+
+
+def get_drivers(request: Request) -> DriverService:
+    return request.app.state.drivers
 
 
 def get_settings(request: Request) -> Settings:
@@ -44,6 +49,7 @@ def get_admin(token: Annotated[TokenInfo, Depends(get_token)]) -> TokenInfo:
 
 ServiceDep = Annotated[TeachingService, Depends(get_service)]
 FeedingDep = Annotated[FeedingService, Depends(get_feeding)]
+DriversDep = Annotated[DriverService, Depends(get_drivers)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 TokenDep = Annotated[TokenInfo, Depends(get_token)]
 AdminDep = Annotated[TokenInfo, Depends(get_admin)]

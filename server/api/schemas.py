@@ -227,3 +227,57 @@ class FeedingPublic(BaseModel):
     mouth: list[float] = Field(description="[m]")
     q: list[float] = Field(description="joint positions [rad]")
     log: list[FeedingTransition]
+
+
+class DriverConnect(BaseModel):
+    """Which driver to connect for a robot model, and its options (the config fields)."""
+
+    model_config = ConfigDict(extra="forbid")
+    type: str = Field(default="sim", max_length=32,
+                      description="sim, niryo_serial, ur_rtde, pepper_naoqi or ros_bridge")
+    options: dict[str, str | float | int | bool | list[str] | list[float]] = Field(
+        default_factory=dict, description="e.g. {\"port\": \"/dev/ttyACM0\"} or {\"host\": ...}")
+
+
+class DriverPublic(BaseModel):
+    type: str
+    connected: bool
+    q: list[float] = Field(description="joint positions [rad]")
+    time: float = Field(description="the robot's clock [s]")
+    teach_mode: bool
+    error: str = ""
+    estopped: bool
+    capabilities: dict[str, float | bool]
+    motion: dict[str, str] | None
+    recording: dict[str, str | int] | None
+
+
+class RobotStatus(RobotPublic):
+    driver: DriverPublic | None = Field(default=None, description="the connected driver, if any")
+
+
+class TeachMode(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    enabled: bool
+
+
+class RecordStart(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(default="", max_length=200)
+    rate_hz: float = Field(default=20.0, ge=1, le=250, allow_inf_nan=False)
+
+
+class ExecuteRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    robot: str | None = Field(default=None, description="default: the session's robot")
+    confirm: bool = Field(default=False, description="must be true: the real robot moves")
+
+
+class StopRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    emergency: bool = Field(default=False, description="latch an e-stop on every driver")
+
+
+class StopResult(BaseModel):
+    stopped: list[str] = Field(description="robots told to stop")
+    feeding: str = Field(description="the feeding run's state afterwards")

@@ -147,8 +147,9 @@ def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> No
             np.testing.assert_allclose(st.robot_view.q, status["q"], atol=0.05)
             assert st.feeding.target is not None and st.feeding.mouth is not None
             assert "**scoop**, bite 1 of 2" in st.feeding.status.content
-        st.feeding.stop_run()
+        assert st.stop_everything() == "**STOPPED** feeding."
         assert feeding.status()["state"] == "estopped" and not feeding.status()["running"]
+        st.feeding.update()
         assert st.feeding.target is None  # markers gone with the run
     finally:
         st.close()

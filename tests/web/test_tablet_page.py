@@ -102,3 +102,33 @@ def test_an_unsafe_proposal_is_shown_red_with_its_reason(server, browser, artifa
     assert item.count() == 1 and "exceeds" in item.inner_text()
     assert page.get_by_role("button", name="Failure").is_enabled()  # warn: the caretaker decides
     page.screenshot(path=str(artifacts / "tablet-unsafe.png"), full_page=True)
+
+
+def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Path) -> None:
+    import time
+
+    admin = server.admin()
+    t = np.arange(200) / 20.0
+    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (200, 1))
+    q[:, 0] = 0.3 * np.sin(0.5 * t)
+    demo = admin.post("/api/demonstrations", json={"robot": "ur5", "times": t.tolist(),
+                                                   "positions": q.tolist()}).json()["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo}).json()["id"]
+    deadline = time.monotonic() + 60
+    while admin.get(f"/api/sessions/{sid}").json()["current_proposal"]["safety"] == "checking":
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
+    try:
+        assert admin.post(f"/api/sessions/{sid}/proposals/0/execute",
+                          json={"confirm": True}).status_code == 202
+        page = browser.new_page(viewport={"width": 1024, "height": 768})
+        page.goto(admin.post(f"/api/sessions/{sid}/share").json()["url"])
+        page.get_by_role("button", name="STOP").click()
+        page.wait_for_function(
+            "document.querySelector('#stop-message').textContent.startsWith('STOPPED: ur5')")
+        motion = admin.get("/api/robots/ur5").json()["driver"]["motion"]
+        assert motion["state"] == "stopped" and "STOP button" in motion["reason"]
+        page.screenshot(path=str(artifacts / "tablet-stop.png"))
+    finally:
+        admin.post("/api/robots/ur5/disconnect")

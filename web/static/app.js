@@ -324,6 +324,23 @@
     try { render(await api("/sessions")); } catch (err) { $("sessions").textContent = err.message; }
   }
 
+  // ---------- the big STOP (every page) ----------
+  async function stopEverything() {
+    const box = $("stop-message");
+    box.hidden = false;
+    if (!token()) {
+      box.textContent = "STOP needs a token: open a share link, or paste a token below. Use the robot's own e-stop now.";
+      return;
+    }
+    try {
+      const res = await api("/stop", { method: "POST", body: JSON.stringify({ emergency: false }) });
+      box.textContent = `STOPPED: ${res.stopped.length ? res.stopped.join(", ") : "no robot was connected"}; feeding ${res.feeding}.`;
+    } catch (err) {
+      box.textContent = `STOP failed (${err.message}). Use the robot's own e-stop.`;
+    }
+  }
+  $("stop-all").addEventListener("click", stopEverything);
+
   api("/studio").then((s) => {
     if (s.url) { $("studio-link").href = s.url; $("studio-link").hidden = false; }
   }).catch(() => {});

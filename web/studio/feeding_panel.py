@@ -3,7 +3,7 @@
 While a run goes (started here or through ``POST /api/feeding/start``), the studio's
 robot shows the feeding arm's joints. A red sphere marks the tracker's target and a
 pink one the mouth. The panel shows the state, the bite, the grams fed and the grams
-on the spoon, with a big STOP.
+on the spoon. The studio's STOP button stops it with everything else.
 """
 
 from __future__ import annotations
@@ -34,9 +34,7 @@ class FeedingPanel:
             self.bites = gui.add_slider("Bites", min=1, max=10, step=1, initial_value=3)
             self.start = gui.add_button("Start feeding")
             self.status = gui.add_markdown("Not feeding.")
-        self.stop = gui.add_button("STOP", color="red", hint="stop the feeding arm now")
         self.start.on_click(lambda _: self.start_run())
-        self.stop.on_click(lambda _: self.stop_run())
         self.target = self.mouth = None
         self._shown_state = ""
 
@@ -48,10 +46,6 @@ class FeedingPanel:
         except ForkfulError as exc:
             self.status.content = f"Could not start: {exc}"
         return str(self.status.content)
-
-    def stop_run(self) -> None:
-        self.feeding.stop(emergency=True)
-        self.update()
 
     def update(self) -> bool:
         """Refresh the panel and markers; True while a run moves the robot shown."""
@@ -94,5 +88,5 @@ class FeedingPanel:
 
     def remove(self) -> None:
         self.remove_markers()
-        for handle in (self.robot, self.food, self.bites, self.start, self.status, self.stop):
+        for handle in (self.robot, self.food, self.bites, self.start, self.status):
             handle.remove()

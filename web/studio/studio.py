@@ -27,6 +27,7 @@ from server.api.schemas import (
     SessionPublic,
     SessionUpdate,
 )
+from server.drivers_service import DriverService
 from server.errors import ForkfulError
 from server.feeding.service import FeedingService
 from server.teaching_service import TeachingService
@@ -43,7 +44,8 @@ class Studio:
     """One studio over a viser server; every browser tab sees the same state."""
 
     def __init__(self, server: viser.ViserServer, service: TeachingService,
-                 poll_s: float = 0.5, feeding: FeedingService | None = None) -> None:
+                 poll_s: float = 0.5, feeding: FeedingService | None = None,
+                 drivers: DriverService | None = None) -> None:
         self.server, self.service, self.poll_s = server, service, poll_s
         self._lock = threading.RLock()
         self.lock = self._lock  # for the panels
@@ -63,8 +65,12 @@ class Studio:
         server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
         server.initial_camera.look_at = (0.2, 0.05, 0.1)
         self.marked: PathView | None = None
+        self.drivers, self.feeding_service = drivers, feeding
         self._syncing = False  # set while the studio itself changes a picker
         gui = server.gui
+        self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
+                                          hint="stop every robot and the feeding run now")
+        self.stop_button.on_click(lambda _: self.stop_everything())
         sessions = service.list_sessions()
         first_robot = sessions[0].robot if sessions and sessions[0].robot else robot_names()[0]
         self.robot_picker = gui.add_dropdown("Robot", options=robot_names(),
@@ -363,6 +369,19 @@ class Studio:
                 self.message.content = f"Could not record the label: {exc}"
             self.fail_from.value = self.fail_to.value = 0.0
             self.refresh(force=True)
+
+    def stop_everything(self) -> str:
+        """The STOP button: feeding, every connected driver, and the replay."""
+        stopped = []
+        if self.feeding_service is not None and self.feeding_service.running:
+            self.feeding_service.stop(emergency=True)
+            stopped.append("feeding")
+        if self.drivers is not None:
+            stopped += self.drivers.stop_all()
+        self.playing.value = False
+        text = f"**STOPPED** {', '.join(stopped) or 'the replay'}."
+        self.message.content = text
+        return text
 
     def pause_replay(self) -> None:
         self.playing.value = False

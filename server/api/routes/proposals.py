@@ -4,8 +4,23 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from server.api.deps import ProposalN, ServiceDep, SessionId, TokenDep, rendered
-from server.api.schemas import LabelCreate, LabelResult, ProposalPublic, ProposalSummary
+from server.api.deps import (
+    AdminDep,
+    DriversDep,
+    ProposalN,
+    ServiceDep,
+    SessionId,
+    TokenDep,
+    rendered,
+)
+from server.api.schemas import (
+    DriverPublic,
+    ExecuteRequest,
+    LabelCreate,
+    LabelResult,
+    ProposalPublic,
+    ProposalSummary,
+)
 
 router = APIRouter(prefix="/sessions/{session_id}/proposals", tags=["proposals"])
 
@@ -31,3 +46,15 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     """
     token.require_session(session_id)
     return rendered(service.label(session_id, n, body, token_id=token.id))
+
+
+@router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
+def execute_proposal(session_id: SessionId, n: ProposalN, body: ExecuteRequest,
+                     service: ServiceDep, drivers: DriversDep, _admin: AdminDep) -> dict:
+    """Run proposal ``n`` on the connected robot (202: the motion has started).
+
+    Only a proposal that passed the simulation check (``safety: safe``) runs, and only
+    with ``"confirm": true``. One motion at a time (409 while one runs).
+    """
+    robot = body.robot or service.get_session(session_id).robot or ""
+    return drivers.execute(session_id, n, robot, body.confirm)

@@ -1,24 +1,79 @@
+"""Robot models, their connected drivers, teach mode and recording from a real arm."""
+
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
-from server.api.deps import ServiceDep
-from server.api.schemas import RobotPublic
+from server.api.deps import AdminDep, DriversDep, ServiceDep
+from server.api.schemas import (
+    DemonstrationSummary,
+    DriverConnect,
+    DriverPublic,
+    RecordStart,
+    RobotPublic,
+    RobotStatus,
+    TeachMode,
+)
 from server.errors import NotFoundError
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 
 
-@router.get("", response_model=list[RobotPublic])
-def list_robots(service: ServiceDep) -> list[RobotPublic]:
-    """Every robot model: joint names and limits."""
-    return service.list_robots()
-
-
-@router.get("/{name}", response_model=RobotPublic)
-def get_robot(name: str, service: ServiceDep) -> RobotPublic:
+def _model(service: ServiceDep, name: str) -> RobotPublic:
     robots = service.list_robots()
     for robot in robots:
         if robot.name == name:
             return robot
     raise NotFoundError(f"no robot {name!r}; choose one of: {', '.join(r.name for r in robots)}")
+
+
+@router.get("", response_model=list[RobotStatus])
+def list_robots(service: ServiceDep, drivers: DriversDep) -> list[RobotStatus]:
+    """Every robot model (joint names, limits) and its connected driver's state."""
+    status = drivers.all_status()
+    return [RobotStatus(**r.model_dump(), driver=status.get(r.name))
+            for r in service.list_robots()]
+
+
+@router.get("/{name}", response_model=RobotStatus)
+def get_robot(name: str, service: ServiceDep, drivers: DriversDep) -> RobotStatus:
+    model = _model(service, name)
+    return RobotStatus(**model.model_dump(), driver=drivers.all_status().get(name))
+
+
+@router.post("/{name}/connect", response_model=DriverPublic, status_code=201)
+def connect_driver(name: str, body: DriverConnect, service: ServiceDep, drivers: DriversDep,
+                   _admin: AdminDep) -> dict:
+    """Connect a driver (``sim`` or a real arm's) for this robot model."""
+    _model(service, name)
+    return drivers.connect(name, body.type, dict(body.options))
+
+
+@router.post("/{name}/disconnect", status_code=204)
+def disconnect_driver(name: str, drivers: DriversDep, _admin: AdminDep) -> Response:
+    drivers.disconnect(name)
+    return Response(status_code=204)
+
+
+@router.post("/{name}/teach-mode", response_model=DriverPublic)
+def set_teach_mode(name: str, body: TeachMode, drivers: DriversDep, _admin: AdminDep) -> dict:
+    """Free the arm for kinesthetic teaching (or take control back)."""
+    return drivers.teach_mode(name, body.enabled)
+
+
+@router.post("/{name}/record/start", response_model=DriverPublic)
+def record_start(name: str, body: RecordStart, drivers: DriversDep, _admin: AdminDep) -> dict:
+    """Record joint states at ``rate_hz`` until ``.../record/stop``."""
+    return drivers.record_start(name, body.name, body.rate_hz)
+
+
+@router.post("/{name}/record/stop", response_model=DemonstrationSummary, status_code=201)
+def record_stop(name: str, drivers: DriversDep, _admin: AdminDep) -> DemonstrationSummary:
+    """Stop recording and store the samples as a kinesthetic demonstration."""
+    return drivers.record_stop(name)
+
+
+@router.post("/{name}/reset-estop", response_model=DriverPublic)
+def reset_estop(name: str, drivers: DriversDep, _admin: AdminDep) -> dict:
+    """Release a latched e-stop (after checking the arm is clear)."""
+    return drivers.reset_estop(name)

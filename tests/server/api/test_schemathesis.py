@@ -10,6 +10,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from server_process import LiveServer
 
 SCHEMATHESIS = Path(sys.executable).with_name("schemathesis")
 MUTATING = {"post", "put", "patch", "delete"}
@@ -45,9 +46,18 @@ def _fuzz(server) -> None:
     assert "Traceback" not in log, log[-4000:]
 
 
-def test_every_mutating_operation_refuses_anonymous_requests(fresh_server) -> None:
-    # A server of its own: the fuzzing above trips the failed-auth limiter (429) by design.
-    server = fresh_server.start()
+def test_every_mutating_operation_refuses_anonymous_requests(tmp_path) -> None:
+    # A server of its own: the fuzzing above trips the failed-auth limiter (429) by design,
+    # and there are more mutating operations than the default 20 failures a minute.
+    server = LiveServer(tmp_path / "data",
+                        env={"FORKFUL_AUTH_FAILURES_PER_MINUTE": "1000"}).start()
+    try:
+        _every_mutating_operation_refuses_anonymous_requests(server)
+    finally:
+        server.stop()
+
+
+def _every_mutating_operation_refuses_anonymous_requests(server) -> None:
     spec = httpx.get(f"{server.base_url}/openapi.json").json()
     mutating = [(m, p) for p, ops in spec["paths"].items() for m in ops if m in MUTATING]
     assert len(mutating) >= 5

@@ -1,0 +1,158 @@
+"""The safety layer: each fault injected, on the PyBullet arm and on the Niryo emulator."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robots.drivers.niryo_emulator import NiryoFirmwareEmulator
+from robots.drivers.niryo_serial import NiryoSerialConfig, NiryoSerialRobot
+from robots.errors import MotionAbortedError, MotionConflictError
+from robots.robot import make_robot
+from robots.safety_layer import SafetyLayer, SafetyLimits
+from robots.simulation.sim_robot import SimRobot, SimRobotConfig
+
+
+class StopRecorder(SimRobot):
+    """The simulated arm, noting when it was told to stop."""
+
+    def __init__(self, config: SimRobotConfig) -> None:
+        super().__init__(config)
+        self.stopped_at: list[float] = []
+
+    def stop(self) -> None:
+        self.stopped_at.append(time.monotonic())
+        super().stop()
+
+
+@pytest.fixture
+def arm() -> Iterator[tuple[StopRecorder, SafetyLayer]]:
+    robot = StopRecorder(SimRobotConfig(model="ur5", control_period=0.02, velocity_scale=1.0))
+    robot.connect()
+    layer = SafetyLayer(robot)
+    yield robot, layer
+    layer.close()
+    robot.disconnect()
+
+
+def test_joint_position_velocity_and_acceleration_are_capped(arm) -> None:
+    robot, layer = arm
+    m, c, dt = robot.model, layer.limits, layer.dt
+    with layer.begin(5.0):
+        q0 = robot.read_state().q
+        sent = layer.send(q0 + 1.0)  # a 1 rad jump on every joint
+        step = sent - q0
+        assert np.all(np.abs(step) <= m.acceleration_limits * c.acceleration_scale * dt * dt
+                      + 1e-12)  # from rest, acceleration binds first
+        far = m.upper + 1.0
+        for _ in range(400):
+            sent = layer.send(far)
+        assert np.all(sent <= m.upper - c.position_margin + 1e-12)
+        speeds = []
+        prev = sent
+        for _ in range(50):
+            now = layer.send(m.lower)
+            speeds.append(np.abs(now - prev) / dt)
+            prev = now
+        assert np.max(speeds) <= np.max(m.velocity_limits * c.velocity_scale) + 1e-9
+
+
+def test_the_tool_slows_near_the_mouth(arm) -> None:
+    robot, layer = arm
+    m, dt = robot.model, layer.dt
+    q0 = robot.read_state().q
+    p0 = m.fk(q0)[:3, 3]
+    goal = q0 + np.array([0.6, 0, 0, 0, 0, 0])
+    for mouth, limit in ((None, 0.15), (p0, 0.06)):
+        layer.mouth = mouth
+        with layer.begin(10.0):
+            prev = m.fk(robot.read_state().q)[:3, 3]
+            fastest = 0.0
+            for _ in range(60):
+                sent = layer.send(goal)
+                p = m.fk(sent)[:3, 3]
+                fastest = max(fastest, float(np.linalg.norm(p - prev)) / dt)
+                prev = p
+        assert limit * 0.5 < fastest <= limit * 1.002
+        for _ in range(120):  # back home for the next round
+            robot.send(q0)
+            robot.advance(0.02)
+
+
+def test_one_motion_at_a_time_and_stop_wins(arm) -> None:
+    robot, layer = arm
+    with layer.begin(1.0, name="replay") as motion:
+        with pytest.raises(MotionConflictError, match="'replay' is running"):
+            layer.begin(1.0)
+        layer.send(robot.read_state().q)
+        layer.stop()
+        assert motion.state == "stopped" and robot.stopped_at
+        with pytest.raises(MotionAbortedError, match="stopped by request"):
+            layer.send(robot.read_state().q)
+    with layer.begin(1.0):  # a new motion may start after a stop
+        layer.send(robot.read_state().q)
+    layer.estop()
+    with pytest.raises(MotionAbortedError, match="e-stop is latched"):
+        layer.begin(1.0)
+    layer.reset_estop()
+    with layer.begin(1.0):
+        layer.send(robot.read_state().q)
+
+
+def test_a_stalled_controller_is_stopped_by_the_watchdog_within_a_period(arm) -> None:
+    robot, layer = arm
+    with layer.begin(10.0) as motion:
+        layer.send(robot.read_state().q)
+        last = time.monotonic()
+        time.sleep(layer.limits.heartbeat_s + 3 * layer.dt)  # the controller hangs
+        assert motion.state == "aborted" and "watchdog" in motion.reason
+        assert len(robot.stopped_at) == 1
+        assert robot.stopped_at[0] - (last + layer.limits.heartbeat_s) <= layer.dt
+
+
+def test_an_overrun_is_aborted_within_a_period(arm) -> None:
+    robot, layer = arm
+    with layer.begin(0.2) as motion:
+        deadline = motion.deadline
+        q = robot.read_state().q
+        while motion.state == "running" and time.monotonic() < deadline + 1.0:
+            layer.send(q)  # keeps the heartbeat alive: only the overrun can end it
+            time.sleep(layer.dt)
+        assert motion.state == "aborted" and "overrun" in motion.reason
+        assert robot.stopped_at[0] - deadline <= layer.dt
+
+
+def test_the_watchdog_stops_the_niryo_emulator_within_a_period(tmp_path: Path) -> None:
+    emulator = NiryoFirmwareEmulator(link=str(tmp_path / "tty")).start()
+    robot = make_robot(NiryoSerialConfig(port=emulator.tty_path, velocity_scale=1.0))
+    assert isinstance(robot, NiryoSerialRobot)
+    robot.connect()
+    layer = SafetyLayer(robot, SafetyLimits(velocity_scale=1.0, acceleration_scale=1.0,
+                                            tool_speed=1.0))
+    try:
+        with layer.begin(10.0) as motion:
+            goal = np.full(6, 0.5)
+            for _ in range(10):
+                layer.send(goal)
+                time.sleep(robot.config.control_period)
+            last = time.monotonic()
+            stop_seen = threading.Event()
+            while not stop_seen.is_set() and time.monotonic() < last + 2:
+                if emulator.stops:
+                    stop_seen.set()
+                    seen = time.monotonic()
+                time.sleep(0.001)
+            assert stop_seen.is_set() and "watchdog" in motion.reason
+            assert seen - (last + layer.limits.heartbeat_s) <= robot.config.control_period
+        held = emulator.state()[0]
+        time.sleep(0.1)
+        np.testing.assert_allclose(emulator.state()[0], held, atol=1e-9)
+    finally:
+        layer.close()
+        robot.disconnect()
+        emulator.close()
