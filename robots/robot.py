@@ -99,6 +99,11 @@ class Robot(ABC):
         """Let a person move the arm by hand (motors compliant) or take control back."""
 
     @property
+    def last_command(self) -> np.ndarray | None:
+        """What ``send`` last commanded [rad] (None before the first, or after a stop)."""
+        return self._last_sent
+
+    @property
     def capabilities(self) -> Capabilities:
         """What this kind of robot reports and supports (defaults: everything, 50 Hz)."""
         return Capabilities(streaming_hz=1.0 / self.config.control_period)

@@ -4,8 +4,10 @@ A motion is begun with its planned duration and ends when its ``with`` block doe
 Inside it, every ``send`` is limited, in this order:
 
 1. Joint positions within the limits, less ``position_margin`` [rad].
-2. Joint speed within ``velocity_scale`` × the limits, and joint acceleration within
-   ``acceleration_scale`` × the limits, from one control period to the next.
+2. Joint speed within ``velocity_scale`` × the limits, and speeding up within
+   ``acceleration_scale`` × the acceleration limits, from one control period to the
+   next. Slowing down is never held back: a stop must always be possible. A step too
+   big is shortened as a whole, so the tool keeps its direction.
 3. Tool speed by forward kinematics: at most ``tool_speed`` (0.15 m/s), and at most
    ``tool_speed_near_mouth`` (0.06 m/s) within ``mouth_radius`` of the located
    mouth. A faster step is shortened along its own direction.
@@ -43,6 +45,16 @@ class SafetyLimits:
     heartbeat_s: float = 0.5  # [s]
     overrun_factor: float = 1.1
     overrun_grace_s: float = 0.5  # [s]
+
+
+def _scale_into(dq: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """The largest s in [0, 1] with lo <= s·dq <= hi (lo <= 0 <= hi): shortening the whole
+    step keeps the tool on its way, where clipping joints one by one would bend it."""
+    s = 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for bound in (np.where(dq > hi, hi / dq, 1.0), np.where(dq < lo, lo / dq, 1.0)):
+            s = min(s, float(np.min(bound)))
+    return max(0.0, s)
 
 
 class Motion:
@@ -97,8 +109,10 @@ class SafetyLayer:
                 raise MotionConflictError(f"{self.motion.name!r} is running on "
                                           f"{self.model.name}; one motion at a time")
             self.motion = Motion(self, plan_s, name)
-            state = self.robot.read_state()
-            self._q_prev, self._dq_prev = state.q.copy(), np.zeros(self.model.dof)
+            # Continue from the last command (the measured joints lag it a little).
+            last = self.robot.last_command
+            q = last if last is not None else self.robot.read_state().q
+            self._q_prev, self._dq_prev = np.array(q, dtype=float), np.zeros(self.model.dof)
             return self.motion
 
     def _end(self, motion: Motion) -> None:
@@ -146,8 +160,11 @@ class SafetyLayer:
         dq_prev = self._dq_prev if self._dq_prev is not None else np.zeros(m.dof)
         v_max = m.velocity_limits * c.velocity_scale * dt
         a_max = m.acceleration_limits * c.acceleration_scale * dt * dt
-        dq = np.clip(q - q_prev, dq_prev - a_max, dq_prev + a_max)
-        dq = np.clip(dq, -v_max, v_max)
+        # Speeding up is capped; slowing down is not, so a stop can always win and a step
+        # command lands on its target instead of overshooting and circling it.
+        lo = np.maximum(np.where(dq_prev >= 0, -a_max, dq_prev - a_max), -v_max)
+        hi = np.minimum(np.where(dq_prev >= 0, dq_prev + a_max, a_max), v_max)
+        dq = (q - q_prev) * _scale_into(q - q_prev, lo, hi)
         p_prev = m.fk(q_prev)[:3, 3]
         for _ in range(3):  # FK is not linear: shorten, then check again
             p = m.fk(q_prev + dq)[:3, 3]

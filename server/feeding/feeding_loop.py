@@ -4,7 +4,9 @@
       -> wait for the bite -> return -> (next bite) ... -> done
 
 Every move goes through the pose tracker, one cycle per control period, and every
-joint command goes through the robot's ``send``. The scoop replays a recorded spoon
+joint command goes through the safety layer (:mod:`robots.safety_layer`): each move is
+one motion with a planned duration, under the watchdog, with the tool slowed near
+the mouth. The scoop replays a recorded spoon
 trajectory (:class:`robots.control.trajectory_player.TrajectoryPlayer`) at the
 chosen place on the plate. The simulated plate then loses what the spoon's real tip
 path swept. The spoon camera and the spoon check decide "enough?" and, at the
@@ -29,7 +31,9 @@ from scipy.spatial.transform import Rotation
 
 from robots.control.pose_tracker import PoseTracker, TrackerConfig
 from robots.control.trajectory_player import PoseRecording, TrajectoryPlayer
+from robots.errors import MotionAbortedError
 from robots.robot import Robot
+from robots.safety_layer import Motion, SafetyLayer, SafetyLimits
 from robots.simulation.scene import layout_for
 from server.errors import ForkfulError
 from server.feeding.ablation import RECTANGLE
@@ -109,7 +113,8 @@ class FeedingLoop:
 
     def __init__(self, robot: Robot, config: FeedingConfig | None = None,
                  on_event: Callable[[str, dict[str, Any]], None] | None = None,
-                 step_physics: Callable[[], None] | None = None) -> None:
+                 step_physics: Callable[[], None] | None = None,
+                 limits: SafetyLimits | None = None) -> None:
         self.robot, self.config = robot, config or FeedingConfig()
         c = self.config
         self.model = robot.model
@@ -136,6 +141,8 @@ class FeedingLoop:
         self._halt = threading.Event()
         self._estop = False
         self._lock = threading.Lock()
+        self.layer = SafetyLayer(robot, limits)
+        self.layer.mouth = self.mouth
         self.q = robot.read_state().q
         self.ready = np.array(READY_POSES.get(self.model.name, self.q), dtype=float)
         self.carry = self.model.fk(self.ready)[:3, :3]  # the spoon's orientation carrying
@@ -150,8 +157,7 @@ class FeedingLoop:
         """Emergency stop: hold the arm now (from this thread) and end the run."""
         self._estop = True
         self._halt.set()
-        with self._lock:
-            self.robot.stop()
+        self.layer.stop("emergency stop")
 
     def set_mouth(self, position: np.ndarray) -> None:
         """Where the mouth is now [m, base frame]; tracked from the next cycle on."""
@@ -159,6 +165,7 @@ class FeedingLoop:
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ForkfulError(f"a mouth position is 3 finite numbers [m], got {position!r}")
         self.mouth = p
+        self.layer.mouth = p
         self.status.mouth = p.tolist()
 
     # -- the run ---------------------------------------------------------------------
@@ -174,12 +181,7 @@ class FeedingLoop:
         if self._halt.is_set():
             raise _Halt
         step = self.tracker.step(self.q, T_target)
-        with self._lock:
-            if self._halt.is_set():
-                raise _Halt
-            self.q = self.robot.send(step.q)
-            if self.step_physics is not None:
-                self.step_physics()
+        self._send(step.q)
         self.clock += 1.0 / self.rate
         self.status.target = T_target[:3, 3].round(4).tolist()
         if int(self.clock * self.rate) % max(1, int(self.rate / 10)) == 0:
@@ -192,15 +194,38 @@ class FeedingLoop:
             raise ForkfulError(f"the arm cannot get there: {step.reason}")
         return step.status
 
+    def _send(self, q: np.ndarray) -> None:
+        """Through the safety layer; then the simulation (if any) moves on a period."""
+        with self._lock:
+            if self._halt.is_set():
+                raise _Halt
+            try:
+                self.q = self.layer.send(q)
+            except MotionAbortedError as exc:
+                raise _Halt if self._halt.is_set() else ForkfulError(str(exc)) from None
+            if self.step_physics is not None:
+                self.step_physics()
+
+    def _motion(self, plan_s: float, name: str) -> Motion:
+        """One safety-layer motion (one at a time, watchdog, overrun limit)."""
+        return self.layer.begin(plan_s, name=name)
+
     def _pose(self, position: np.ndarray) -> np.ndarray:
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self.carry, position
         return T
 
     def _move_to(self, position_fn: Callable[[], np.ndarray], limit_s: float = 60.0) -> None:
-        for _ in range(int(limit_s * self.rate)):
-            if self._cycle(self._pose(position_fn())) == "reached":
-                return
+        here, there = self.model.fk(self.q)[:3, 3], position_fn()
+        r = max(np.hypot(*here[:2]), np.hypot(*there[:2]))
+        turn = abs(np.angle(np.exp(1j * (np.arctan2(there[1], there[0])
+                                          - np.arctan2(here[1], here[0])))))
+        length = abs(np.hypot(*there[:2]) - np.hypot(*here[:2])) + r * turn + abs(
+            there[2] - here[2])  # [m] the cylindrical path, at most
+        with self._motion(2.0 * length / self.config.speed + 2.0, "move"):
+            for _ in range(int(limit_s * self.rate)):
+                if self._cycle(self._pose(position_fn())) == "reached":
+                    return
         raise ForkfulError(f"did not arrive within {limit_s:.0f} s")
 
     def _scoop(self) -> None:
@@ -213,34 +238,37 @@ class FeedingLoop:
         player = TrajectoryPlayer(self.recording, self._pose(start - offset), offset=offset,
                                   slowdown=c.slowdown)
         tip = []
-        for k in range(int(player.duration * self.rate) + 1):
-            self._cycle(player.target(k / self.rate))
-            measured = self.robot.read_state().q  # where the spoon really is
-            tip.append(self.model.fk(measured)[:3, 3] - self.plate_origin)
+        with self._motion(1.2 * player.duration + 2.0, "scoop"):
+            for k in range(int(player.duration * self.rate) + 1):
+                self._cycle(player.target(k / self.rate))
+                measured = self.robot.read_state().q  # where the spoon really is
+                tip.append(self.model.fk(measured)[:3, 3] - self.plate_origin)
         self.status.scoops += 1
         self.status.grams_on_spoon += self.plate.scoop(np.array(tip), self.spoon,
                                                        self.status.grams_on_spoon)
 
     def _joint_move(self, q_goal: np.ndarray, limit_s: float = 30.0) -> None:
-        """Straight to ``q_goal`` in joint space (``send`` caps each period's travel)."""
-        for _ in range(int(limit_s * self.rate)):
-            if self._halt.is_set():
-                raise _Halt
-            with self._lock:
-                self.q = self.robot.send(q_goal)
-                if self.step_physics is not None:
-                    self.step_physics()
-            self.clock += 1.0 / self.rate
-            if self.config.realtime:
-                time.sleep(1.0 / self.rate)
-            if np.abs(self.q - q_goal).max() < 1e-6:
-                return
+        """Straight to ``q_goal`` in joint space (the layer caps each period's travel)."""
+        limits = self.layer.limits
+        plan = float(np.max(np.abs(q_goal - self.q) / (
+            self.model.velocity_limits * limits.velocity_scale))) * 2.0 + 2.0
+        with self._motion(plan, "move_to_ready"):
+            for _ in range(int(limit_s * self.rate)):
+                if self._halt.is_set():
+                    raise _Halt
+                self._send(q_goal)
+                self.clock += 1.0 / self.rate
+                if self.config.realtime:
+                    time.sleep(1.0 / self.rate)
+                if np.abs(self.q - q_goal).max() < 1e-6:
+                    return
         raise ForkfulError(f"did not reach the ready pose within {limit_s:.0f} s")
 
     def _wait(self, seconds: float) -> None:
         hold = self.model.fk(self.q)
-        for _ in range(int(seconds * self.rate)):
-            self._cycle(hold)
+        with self._motion(seconds + 1.0, "hold"):
+            for _ in range(int(seconds * self.rate)):
+                self._cycle(hold)
 
     def run(self) -> FeedingStatus:
         """Feed until done, stopped or failed; returns the final status."""
@@ -272,13 +300,13 @@ class FeedingLoop:
                 self._move_to(lambda: above_plate)
             self._enter("done", f"{s.grams_fed:.1f} g in {c.bites} bites")
         except _Halt:
-            with self._lock:
-                self.robot.stop()
+            self.layer.stop("emergency stop" if self._estop else "stopped")
             self._enter("estopped" if self._estop else "stopped")
         except ForkfulError as exc:
-            with self._lock:
-                self.robot.stop()
+            self.layer.stop(str(exc))
             self._enter("failed", str(exc))
+        finally:
+            self.layer.close()
         return s
 
     def _wait_for_bite(self) -> None:
@@ -286,14 +314,15 @@ class FeedingLoop:
         c, s = self.config, self.status
         hold = self.model.fk(self.q)
         waited = 0.0
-        while waited < c.bite_timeout:
-            for _ in range(int(0.2 * self.rate)):
-                self._cycle(hold)
-            waited += 0.2
-            if waited >= c.bite_delay and s.grams_on_spoon > 0:
-                s.grams_fed += s.grams_on_spoon
-                s.grams_on_spoon = 0.0
-            if not self.checker.has_food(self.camera.image(s.grams_on_spoon)):
-                return
+        with self._motion(c.bite_timeout + 1.0, "wait_for_bite"):
+            while waited < c.bite_timeout:
+                for _ in range(int(0.2 * self.rate)):
+                    self._cycle(hold)
+                waited += 0.2
+                if waited >= c.bite_delay and s.grams_on_spoon > 0:
+                    s.grams_fed += s.grams_on_spoon
+                    s.grams_on_spoon = 0.0
+                if not self.checker.has_food(self.camera.image(s.grams_on_spoon)):
+                    return
         self.status.log.append(Transition(round(self.clock, 3), "wait_for_bite",
                                           f"no bite within {c.bite_timeout:g} s"))

@@ -112,3 +112,23 @@ def test_the_other_arms_feed_from_a_ready_pose(model: str) -> None:
         status = loop.run()
     assert status.state == "done", status.log[-1]
     assert _states(loop)[0] == "move_to_ready" and status.grams_fed > 3.0
+
+
+def test_every_command_goes_through_the_safety_layer(robot: SimRobot) -> None:
+    """Near the mouth the spoon moves at most 6 cm/s, elsewhere at most 15 cm/s."""
+
+    trace: list[np.ndarray] = []
+
+    class Traced(FeedingLoop):
+        def _send(self, q: np.ndarray) -> None:
+            super()._send(q)
+            trace.append(self.q.copy())
+
+    loop = Traced(robot, FeedingConfig(bites=1, bite_delay=0.5, speed=0.12))
+    assert loop.run().state == "done"
+    tips = np.array([robot.model.fk(q)[:3, 3] for q in trace])
+    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) * loop.rate  # [m/s]
+    near = np.linalg.norm(tips[1:] - loop.mouth, axis=1) < loop.layer.limits.mouth_radius
+    assert near.any() and speed[near].max() <= 0.06 * 1.01
+    assert speed.max() <= 0.15 * 1.01 and speed[~near].max() > 0.07  # fast elsewhere
+    assert loop.layer.motion is None  # every motion ended
