@@ -60,10 +60,14 @@ def _scale_into(dq: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
 class Motion:
     """One motion: its plan [s], when it started, and how it ended."""
 
-    def __init__(self, layer: SafetyLayer, plan_s: float, name: str) -> None:
+    def __init__(self, layer: SafetyLayer, plan_s: float, name: str,
+                 client_heartbeat: bool = False) -> None:
         self.layer, self.plan_s, self.name = layer, float(plan_s), name
         self.started = layer.clock()
         self.last_beat = self.started
+        #: A remote client must also beat (``client_beat``), e.g. a tablet holding "run".
+        self.client_heartbeat = client_heartbeat
+        self.last_client_beat = self.started
         self.state = "running"  # running | done | stopped | aborted
         self.reason = ""
 
@@ -100,15 +104,20 @@ class SafetyLayer:
         self._watchdog.start()
 
     # -- motions ----------------------------------------------------------------------
-    def begin(self, plan_s: float, name: str = "motion") -> Motion:
-        """Start a motion planned to last ``plan_s`` [s]; refused while one runs."""
+    def begin(self, plan_s: float, name: str = "motion", client_heartbeat: bool = False
+              ) -> Motion:
+        """Start a motion planned to last ``plan_s`` [s]; refused while one runs.
+
+        With ``client_heartbeat``, the remote client that asked for it must call
+        :meth:`client_beat` every ``heartbeat_s`` too, or the motion stops (its page
+        closed, its network went away)."""
         with self._guard:
             if self.estopped:
                 raise MotionAbortedError("the e-stop is latched: reset it before moving")
             if self.motion is not None:
                 raise MotionConflictError(f"{self.motion.name!r} is running on "
                                           f"{self.model.name}; one motion at a time")
-            self.motion = Motion(self, plan_s, name)
+            self.motion = Motion(self, plan_s, name, client_heartbeat)
             # Continue from the last command (the measured joints lag it a little).
             last = self.robot.last_command
             q = last if last is not None else self.robot.read_state().q
@@ -127,6 +136,15 @@ class SafetyLayer:
         with self._guard:
             if self.motion is not None:
                 self.motion.last_beat = self.clock()
+
+    def client_beat(self) -> bool:
+        """The remote client is still there; False when no motion waits for it."""
+        with self._guard:
+            motion = self.motion
+            if motion is None or motion.state != "running" or not motion.client_heartbeat:
+                return False
+            motion.last_client_beat = self.clock()
+            return True
 
     def _abort(self, state: str, reason: str) -> None:
         with self._guard:
@@ -202,6 +220,10 @@ class SafetyLayer:
                     continue
                 if now - motion.last_beat > self.limits.heartbeat_s:
                     self._abort("aborted", f"watchdog: no command for "
+                                           f"{self.limits.heartbeat_s:g} s")
+                elif (motion.client_heartbeat
+                      and now - motion.last_client_beat > self.limits.heartbeat_s):
+                    self._abort("aborted", f"watchdog: the client sent no heartbeat for "
                                            f"{self.limits.heartbeat_s:g} s")
                 elif now > motion.deadline:
                     self._abort("aborted", f"overrun: {now - motion.started:.2f} s against a "

@@ -164,7 +164,14 @@ class DriverService:
             source=Source.KINESTHETIC, name=entry.record_name))
 
     # -- executing a checked proposal ---------------------------------------------------
-    def execute(self, session_id: int, n: int, name: str, confirm: bool) -> dict[str, Any]:
+    def heartbeat(self, name: str) -> dict[str, Any]:
+        """A client holding a motion ("hold to run") is still there."""
+        if not self._get(name).layer.client_beat():
+            raise ConflictError(f"no motion on {name} is waiting for a client heartbeat")
+        return self.status(name)
+
+    def execute(self, session_id: int, n: int, name: str, confirm: bool,
+                hold_to_run: bool = False) -> dict[str, Any]:
         if not confirm:
             raise ForkfulError("the robot will really move: send \"confirm\": true to execute")
         entry = self._get(name)
@@ -184,7 +191,8 @@ class DriverService:
         approach = float(np.max(np.abs(positions[0] - q_now)
                                 / (m.velocity_limits * limits.velocity_scale * 0.5)))
         plan = approach + 0.5 + float(times[-1])
-        motion = entry.layer.begin(plan, name=f"session {session_id} proposal {n}")
+        motion = entry.layer.begin(plan, name=f"session {session_id} proposal {n}",
+                                   client_heartbeat=hold_to_run)
         entry.threads.append(self._spawn(entry, self._run_motion, motion, times, positions,
                                          approach + 0.5))
         return self.status(name)

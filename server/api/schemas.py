@@ -271,6 +271,8 @@ class ExecuteRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
     robot: str | None = Field(default=None, description="default: the session's robot")
     confirm: bool = Field(default=False, description="must be true: the real robot moves")
+    hold_to_run: bool = Field(default=False, description=(
+        "dead-man mode: POST /api/robots/{name}/heartbeat at least every 0.5 s, or it stops"))
 
 
 class StopRequest(BaseModel):

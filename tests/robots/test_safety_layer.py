@@ -156,3 +156,17 @@ def test_the_watchdog_stops_the_niryo_emulator_within_a_period(tmp_path: Path) -
         layer.close()
         robot.disconnect()
         emulator.close()
+
+
+def test_a_quiet_client_stops_a_hold_to_run_motion_within_a_period(arm) -> None:
+    robot, layer = arm
+    assert not layer.client_beat()  # no motion waits for one
+    with layer.begin(10.0, client_heartbeat=True) as motion:
+        q = robot.read_state().q
+        assert layer.client_beat()
+        last = time.monotonic()
+        while motion.state == "running" and time.monotonic() < last + 2:
+            layer.send(q)  # the controller runs on; only the client went away
+            time.sleep(layer.dt)
+        assert motion.state == "aborted" and "client sent no heartbeat" in motion.reason
+        assert robot.stopped_at[0] - (last + layer.limits.heartbeat_s) <= layer.dt

@@ -48,7 +48,7 @@ def test_the_robot_picker_records_on_another_robot(studio) -> None:
     assert st.robot_view is not None and st.robot_view.model.name == "ur5"
     assert st.sim is not None and st.sim.config.model == "ur5"
     assert st.picker.value == "(no sessions for ur5 yet)" and st.session is None
-    assert st.paths == {} and st.success.disabled
+    assert st.paths == {} and st.labels.success.disabled
     st.recording.start()
     assert len(st.recording.sliders) == 6
     for k in range(1, 8):
@@ -66,22 +66,22 @@ def test_the_robot_picker_records_on_another_robot(studio) -> None:
 
 def test_marking_the_failure_interval_on_the_timeline(studio) -> None:
     st, _ = studio
-    assert st.session is not None and not st.success.disabled  # checked, safe
+    assert st.session is not None and not st.labels.success.disabled  # checked, safe
     st.timeline.value = 2.0
-    st.mark("from")
+    st.labels.mark("from")
     st.timeline.value = 4.5
-    st.mark("to")
-    assert (st.fail_from.value, st.fail_to.value) == (2.0, 4.5)
+    st.labels.mark("to")
+    assert (st.labels.fail_from.value, st.labels.fail_to.value) == (2.0, 4.5)
     t = st.demo_samples[0]
-    assert st.marked is not None
-    assert len(st.marked.points) == int(((t >= 2.0) & (t <= 4.5)).sum())
-    np.testing.assert_allclose(st.marked.points, st.shown_tool_path[(t >= 2.0) & (t <= 4.5)],
+    assert st.labels.marked is not None
+    assert len(st.labels.marked.points) == int(((t >= 2.0) & (t <= 4.5)).sum())
+    np.testing.assert_allclose(st.labels.marked.points, st.shown_tool_path[(t >= 2.0) & (t <= 4.5)],
                                atol=1e-6)
     sid = st.session.id
-    st.label(False)
+    st.labels.label(False)
     stored = st.service.get_session(sid).history[0]
     assert stored.label is False and stored.failure_intervals == [[2.0, 4.5]]
-    assert st.marked is None  # cleared with the answer
+    assert st.labels.marked is None  # cleared with the answer
 
 
 def test_an_unsafe_proposal_is_red_with_its_reason_and_auto_fails(studio) -> None:
@@ -99,13 +99,13 @@ def test_an_unsafe_proposal_is_red_with_its_reason_and_auto_fails(studio) -> Non
     st.picker.value = f"{session.id}: {session.name}"
     assert st.session.id == session.id and st.safety_mode.value == "warn"
     assert st.paths["0"].label == "failure"  # red, though nobody labelled it
-    assert "Unsafe in simulation:** LShoulderPitch exceeds 2.0 rad/s²" in st.safety.content
-    assert not st.failure.disabled  # warn: the caretaker decides
+    assert "Unsafe in simulation:** LShoulderPitch exceeds 2.0 rad/s²" in st.labels.safety.content
+    assert not st.labels.failure.disabled  # warn: the caretaker decides
     st.safety_mode.value = "auto"
     assert safety.wait_idle(120)
     st.refresh(force=True)
     assert st.session.history[0].reason == "simulation"
-    assert "δ = 0.1 failed in simulation" in st.safety.content
+    assert "δ = 0.1 failed in simulation" in st.labels.safety.content
 
 
 def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
@@ -115,12 +115,13 @@ def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
     session, _ = st.service.create_session(SessionCreate(demonstration_id=demo.id))
     st._sync_options()
     st.picker.value = f"{session.id}: {session.name}"
-    assert st.success.disabled and st.failure.disabled
-    assert "Checking this proposal in simulation" in st.safety.content
+    assert st.labels.success.disabled and st.labels.failure.disabled
+    assert "Checking this proposal in simulation" in st.labels.safety.content
     st.service.on_proposal = held
     assert safety.resume() == 1 and safety.wait_idle(120)
     st.refresh()  # what the poll loop does: the check moved the session's stamp
-    assert not st.success.disabled and "Passed the simulation check" in st.safety.content
+    assert not st.labels.success.disabled
+    assert "Passed the simulation check" in st.labels.safety.content
 
 
 def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> None:

@@ -132,3 +132,36 @@ def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Pa
         page.screenshot(path=str(artifacts / "tablet-stop.png"))
     finally:
         admin.post("/api/robots/ur5/disconnect")
+
+
+def test_run_on_the_robot_holds_while_the_page_is_open(server, browser) -> None:
+    import time
+
+    admin = server.admin()
+    t = np.arange(400) / 20.0
+    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (400, 1))
+    q[:, 0] = 0.3 * np.sin(0.3 * t)
+    demo = admin.post("/api/demonstrations", json={"robot": "ur5", "times": t.tolist(),
+                                                   "positions": q.tolist()}).json()["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo}).json()["id"]
+    assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
+    try:
+        page = browser.new_page(viewport={"width": 1024, "height": 900})
+        page.on("dialog", lambda dialog: dialog.accept())  # the explicit confirm
+        page.goto(f"{server.base_url}/?session={sid}#token={server.admin_token}")
+        page.wait_for_selector("#run-box:not([hidden])", timeout=60000)  # after the check
+        page.get_by_role("button", name="Run on the robot").click()
+        page.wait_for_function(
+            "document.querySelector('#run-text').textContent.startsWith('Running')")
+        time.sleep(1.0)
+        driver = admin.get("/api/robots/ur5").json()["driver"]
+        assert driver["motion"]["state"] == "running"  # kept alive by the page's heartbeats
+        page.close()  # the tablet goes away mid-motion
+        deadline = time.monotonic() + 3
+        while admin.get("/api/robots/ur5").json()["driver"]["motion"]["state"] == "running":
+            assert time.monotonic() < deadline, "the arm kept moving without its client"
+            time.sleep(0.05)
+        motion = admin.get("/api/robots/ur5").json()["driver"]["motion"]
+        assert motion["state"] == "aborted" and "client sent no heartbeat" in motion["reason"]
+    finally:
+        admin.post("/api/robots/ur5/disconnect")

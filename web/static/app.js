@@ -6,7 +6,7 @@
   const $ = (id) => document.getElementById(id);
   const params = new URLSearchParams(location.search);
   const sessionId = params.get("session");
-  const state = { session: null, demo: null, proposal: null, interval: null, busy: false };
+  const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false };
 
   // A share link carries its token in the fragment (#token=...), which never reaches servers.
   const fragment = new URLSearchParams(location.hash.slice(1));
@@ -216,6 +216,7 @@
         <a href="/api/sessions/${s.id}/export?format=csv">CSV</a>`;
     }
     drawJoints(); drawDeltas(); drawRough();
+    updateRunBox();
   }
 
   function renderSafety(s, cur) {
@@ -281,6 +282,39 @@
     }
   }
 
+  // ---------- run the proposal on a connected robot (hold to run) ----------
+  async function updateRunBox() {
+    const s = state.session, cur = s && s.current_proposal;
+    let driver = null;
+    try { driver = s && s.robot ? (await api(`/robots/${s.robot}`)).driver : null; } catch (_) { driver = null; }
+    const show = !!driver && !!token() && !!cur && cur.safety === "safe";
+    $("run-box").hidden = !show;
+    $("btn-run").disabled = state.running;
+  }
+
+  async function runOnRobot() {
+    const s = state.session, cur = s.current_proposal;
+    if (!window.confirm(`The real ${s.robot} will move through proposal ${cur.n + 1} (δ = ${fmt(cur.delta)}). ` +
+                        "Keep this page open: closing it stops the arm. Go?")) return;
+    try {
+      await api(`/sessions/${s.id}/proposals/${cur.n}/execute`, { method: "POST",
+        body: JSON.stringify({ confirm: true, hold_to_run: true }) });
+    } catch (err) { $("run-text").textContent = `Not started: ${err.message}`; return; }
+    state.running = true; $("btn-run").disabled = true;
+    $("run-text").textContent = "Running: watch the robot. STOP stops it.";
+    const beat = setInterval(async () => {
+      try {
+        const status = await api(`/robots/${s.robot}/heartbeat`, { method: "POST" });
+        if (status.motion && status.motion.state !== "running") throw new Error(status.motion.reason);
+      } catch (err) {
+        clearInterval(beat); state.running = false; $("btn-run").disabled = false;
+        const done = await api(`/robots/${s.robot}`).catch(() => null);
+        const m = done && done.driver && done.driver.motion;
+        $("run-text").textContent = m ? `Finished: ${m.state}${m.reason ? ` (${m.reason})` : ""}. Now answer below.` : `${err.message}`;
+      }
+    }, 200);
+  }
+
   function listen() {
     const source = new EventSource(`/api/sessions/${sessionId}/events`);
     source.onopen = () => $("live").classList.add("on");
@@ -294,6 +328,7 @@
 
   async function showSession() {
     $("session-view").hidden = false;
+    $("btn-run").addEventListener("click", runOnRobot);
     $("btn-success").addEventListener("click", () => label(true));
     $("btn-failure").addEventListener("click", () => label(false));
     $("clear-interval").addEventListener("click", () => {

@@ -22,8 +22,6 @@ from robots.simulation.replay import Replay, sample
 from robots.simulation.scene import layout_for
 from robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from server.api.schemas import (
-    LabelCreate,
-    ProposalPublic,
     SessionPublic,
     SessionUpdate,
 )
@@ -32,6 +30,7 @@ from server.errors import ForkfulError
 from server.feeding.service import FeedingService
 from server.teaching_service import TeachingService
 from web.studio.feeding_panel import FeedingPanel
+from web.studio.label_panel import LabelPanel
 from web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from web.studio.scene import PathView, RobotView, TableView, tool_path
 
@@ -64,7 +63,6 @@ class Studio:
         server.scene.set_up_direction("+z")
         server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
         server.initial_camera.look_at = (0.2, 0.05, 0.1)
-        self.marked: PathView | None = None
         self.drivers, self.feeding_service = drivers, feeding
         self._syncing = False  # set while the studio itself changes a picker
         gui = server.gui
@@ -82,16 +80,8 @@ class Studio:
                                             hint="auto: unsafe proposals fail without "
                                                  "asking; warn: shown only; off: unchecked")
         self.info = gui.add_markdown("")
-        self.safety = gui.add_markdown("")
         self.plot = None  # joints against time, made when a session is drawn
-        self.success = gui.add_button("Success", color="green")
-        self.failure = gui.add_button("Failure", color="red")
-        with gui.add_folder("Failed between (s)"):
-            self.fail_from = gui.add_number("from", initial_value=0.0, step=0.1)
-            self.fail_to = gui.add_number("to", initial_value=0.0, step=0.1)
-            self.mark_from = gui.add_button("Mark start at the playhead")
-            self.mark_to = gui.add_button("Mark end at the playhead")
-            self.mark_clear = gui.add_button("Clear the mark")
+        self.labels = LabelPanel(server, self)
         with gui.add_folder("Replay"):
             self.playing = gui.add_checkbox("Play", initial_value=True)
             self.ghost_box = gui.add_checkbox("Demonstration ghost", initial_value=False)
@@ -105,13 +95,6 @@ class Studio:
         self.picker.on_update(lambda _: self._picked(force=True))
         self.robot_picker.on_update(lambda _: self._robot_picked())
         self.safety_mode.on_update(lambda _: self._safety_picked())
-        self.mark_from.on_click(lambda _: self.mark("from"))
-        self.mark_to.on_click(lambda _: self.mark("to"))
-        self.mark_clear.on_click(lambda _: self.mark("clear"))
-        self.fail_from.on_update(lambda _: self._draw_mark())
-        self.fail_to.on_update(lambda _: self._draw_mark())
-        self.success.on_click(lambda _: self.label(True))
-        self.failure.on_click(lambda _: self.label(False))
         self.timeline.on_update(self._scrub)
         self.refresh(force=True)
         self._threads = [threading.Thread(target=self._poll_loop, daemon=True),
@@ -205,16 +188,12 @@ class Studio:
         for path in self.paths.values():
             path.remove()
         self.paths = {}
-        if self.marked is not None:
-            self.marked.remove()
-            self.marked = None
         if self.plot is not None:
             self.plot.remove()
             self.plot = None
         self.session, self._shown, self.replay, self.demo_samples = None, None, None, None
         self.shown_tool_path = None
-        self.safety.content = ""
-        self.success.disabled = self.failure.disabled = True
+        self.labels.update(None, None)
 
     def _draw(self, s: SessionPublic) -> None:
         model_name = s.robot or "pepper_left_arm"
@@ -264,7 +243,6 @@ class Studio:
                                  speed=float(self.speed.value), frame_rate=FRAME_RATE)
             self.replay.seek(0.0)
             self.timeline.max = max(0.01, self.replay.duration)
-        self._draw_mark()
         cur = s.current_proposal
         bounds = f"[{s.delta_min:g}, {'?' if s.delta_max is None else f'{s.delta_max:g}'}]"
         self.info.content = (
@@ -273,27 +251,7 @@ class Studio:
             f"δ = {cur.delta:g}  \n" if cur else f"**{s.name}**: done  \n") + (
             f"δ bounds {bounds}  \nroughness: demonstration {s.demo_roughness:.3g}, "
             f"best {s.best_roughness:.3g} rad²/s³")
-        checking = cur is not None and cur.safety == "checking"
-        ready = s.state == "active" and cur is not None and not checking
-        self.success.disabled = self.failure.disabled = not ready
-        self.safety.content = self._safety_text(s, shown)
-
-    @staticmethod
-    def _safety_text(s: SessionPublic, shown: ProposalPublic | None) -> str:
-        """The current proposal's simulation check, and the simulation failures so far."""
-        lines = []
-        cur = s.current_proposal
-        if cur is not None and cur.safety == "checking":
-            lines.append("⏳ **Checking this proposal in simulation** (limits, speed, "
-                         "collisions) before you are asked.")
-        elif cur is not None and cur.safety == "safe":
-            lines.append("✅ Passed the simulation check.")
-        elif cur is not None and cur.safety == "unsafe" and shown is not None:
-            lines.append(f"⛔ **Unsafe in simulation:** {shown.safety_reason}")
-        for p in s.history:
-            if p.reason == "simulation":
-                lines.append(f"⛔ δ = {p.delta:g} failed in simulation: {p.safety_reason}")
-        return "  \n".join(lines)
+        self.labels.update(s, shown)
 
     def _plot(self, t: np.ndarray, demo: np.ndarray, proposal: np.ndarray | None,
               names: list[str]) -> None:
@@ -318,57 +276,6 @@ class Studio:
                                               scales={"x": uplot.Scale(time=False)},
                                               legend=uplot.Legend(show=False),
                                               aspect=1.6, order=self.info.order + 0.5)
-
-    # -- labelling --------------------------------------------------------------
-    def mark(self, which: str) -> None:
-        """Mark where the replay failed: ``from`` / ``to`` the playhead, or ``clear``."""
-        with self._lock:
-            t = round(float(self.timeline.value), 2)
-            if which == "clear":
-                self.fail_from.value = self.fail_to.value = 0.0
-            elif which == "from":
-                self.fail_from.value = t
-                if float(self.fail_to.value) < t:
-                    self.fail_to.value = t
-            else:
-                self.fail_to.value = t
-                if float(self.fail_from.value) > t:
-                    self.fail_from.value = t
-            self._draw_mark()
-
-    def _draw_mark(self) -> None:
-        """The marked interval as a thick piece of the shown proposal's tool path."""
-        if self.marked is not None:
-            self.marked.remove()
-            self.marked = None
-        t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
-        path, demo = self.shown_tool_path, self.demo_samples
-        if path is None or demo is None or t1 <= t0:
-            return
-        inside = (demo[0] >= t0) & (demo[0] <= t1)
-        if inside.sum() >= 2:
-            self.marked = PathView(self.server, "/paths/marked", path[inside], "marked",
-                                   thickness=0.012)
-
-    def label(self, success: bool) -> None:
-        """What the Success / Failure buttons do: label the current proposal."""
-        with self._lock:
-            s = self.session
-            if s is None or s.current_proposal is None:
-                return
-            t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
-            start = float(self.service.get_demonstration(s.demonstration_id).times[0])
-            intervals = [[start + t0, start + t1]] if not success and t1 > t0 else None
-            try:
-                self.service.label(s.id, s.current_proposal.n,
-                                   LabelCreate(success=success, failure_intervals=intervals),
-                                   reason="teacher")
-                self.message.content = (f"Recorded {'success' if success else 'failure'} "
-                                        f"for δ = {s.current_proposal.delta:g}.")
-            except ForkfulError as exc:
-                self.message.content = f"Could not record the label: {exc}"
-            self.fail_from.value = self.fail_to.value = 0.0
-            self.refresh(force=True)
 
     def stop_everything(self) -> str:
         """The STOP button: feeding, every connected driver, and the replay."""

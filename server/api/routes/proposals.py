@@ -57,4 +57,4 @@ def execute_proposal(session_id: SessionId, n: ProposalN, body: ExecuteRequest,
     with ``"confirm": true``. One motion at a time (409 while one runs).
     """
     robot = body.robot or service.get_session(session_id).robot or ""
-    return drivers.execute(session_id, n, robot, body.confirm)
+    return drivers.execute(session_id, n, robot, body.confirm, body.hold_to_run)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from server.api.deps import AdminDep, DriversDep, ServiceDep
+from server.api.deps import AdminDep, DriversDep, ServiceDep, TokenDep
 from server.api.schemas import (
     DemonstrationSummary,
     DriverConnect,
@@ -71,6 +71,12 @@ def record_start(name: str, body: RecordStart, drivers: DriversDep, _admin: Admi
 def record_stop(name: str, drivers: DriversDep, _admin: AdminDep) -> DemonstrationSummary:
     """Stop recording and store the samples as a kinesthetic demonstration."""
     return drivers.record_stop(name)
+
+
+@router.post("/{name}/heartbeat", response_model=DriverPublic)
+def heartbeat(name: str, drivers: DriversDep, _token: TokenDep) -> dict:
+    """Keep a hold-to-run motion going (it stops 0.5 s after the last heartbeat)."""
+    return drivers.heartbeat(name)
 
 
 @router.post("/{name}/reset-estop", response_model=DriverPublic)

@@ -155,3 +155,25 @@ def test_an_emergency_stop_latches_until_reset(server, emergency: bool) -> None:
                           json={"confirm": True}).status_code == 202
     finally:
         admin.post("/api/robots/ur5/disconnect")
+
+
+def test_hold_to_run_stops_when_the_client_goes_quiet(server) -> None:
+    admin = server.admin()
+    sid = _ur5_session(admin)
+    assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
+    try:
+        assert admin.post("/api/robots/ur5/heartbeat").status_code == 409  # nothing to hold
+        started = admin.post(f"/api/sessions/{sid}/proposals/0/execute",
+                             json={"confirm": True, "hold_to_run": True})
+        assert started.status_code == 202
+        for _ in range(6):  # the tablet holds "run" for ~0.6 s
+            assert admin.post("/api/robots/ur5/heartbeat").status_code == 200
+            time.sleep(0.1)
+        last = time.monotonic()
+        status = _until(admin, "/api/robots/ur5",
+                        lambda r: r["driver"]["motion"]["state"] != "running", 5)
+        motion = status["driver"]["motion"]
+        assert motion["state"] == "aborted" and "client sent no heartbeat" in motion["reason"]
+        assert time.monotonic() - last < 2.0  # it did not run on to the end
+    finally:
+        admin.post("/api/robots/ur5/disconnect")
