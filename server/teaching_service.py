@@ -11,7 +11,6 @@ conflict.
 
 from __future__ import annotations
 
-import contextlib
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
@@ -35,10 +34,10 @@ from server.api.schemas import (
     RobotPublic,
     SessionCreate,
     SessionPublic,
-    SessionUpdate,
 )
 from server.errors import ConflictError, NotFoundError
 from server.events import EventBroker
+from server.safety_records import SafetyRecords
 from server.storage.database import Database
 from server.storage.models import (
     DemonstrationRow,
@@ -54,9 +53,6 @@ from server.teaching.costs import roughness
 from server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
 from server.teaching.trajectory import Trajectory
 
-#: Half-width [s] of the failure interval put around each simulated violation.
-SIM_FAILURE_HALF_WIDTH_S = 0.5
-
 
 def _initial_safety(mode: str) -> str:
     return "skipped" if mode == "off" else "checking"
@@ -66,7 +62,7 @@ def _aware(dt: datetime) -> datetime:
     return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
 
 
-class TeachingService:
+class TeachingService(SafetyRecords):
     """The server's one way in and out of the store for teaching data."""
 
     def __init__(self, db: Database, broker: EventBroker | None = None) -> None:
@@ -397,85 +393,6 @@ class TeachingService:
                                         decode_array(prop.positions, (demo.n, demo.dof)))
         return LabelResult.model_construct(done=nxt is None and view.state == "done",
                                            session=view, next_proposal=nxt, replayed=True)
-
-    # -- sessions: changes, and the simulation safety check -----------------------
-    def update_session(self, session_id: int, body: SessionUpdate) -> SessionPublic:
-        """Rename, or switch the safety check; a switch applies to the current proposal."""
-        with self._lock(session_id), self.db.write_connection() as s:
-            rec = self._session_record(s, session_id)
-            changes: dict[str, Any] = {"updated_at": utcnow()}
-            if body.name is not None:
-                changes["name"] = body.name
-            if body.safety_check is not None:
-                changes["safety_check"] = body.safety_check
-            s.execute(update(SessionRow).where(SessionRow.id == session_id)
-                      .values(changes))
-            current = self._session_view(s, rec).current_proposal
-            recheck = (current is not None and body.safety_check not in (None, "off")
-                       and current.safety == "skipped")
-            if recheck:
-                assert current is not None
-                s.execute(update(ProposalRow).where(ProposalRow.session_id == session_id,
-                                                    ProposalRow.n == current.n)
-                          .values(safety="checking"))
-        if recheck:
-            assert current is not None
-            self._announce(session_id, current.n, "checking")
-        elif (body.safety_check == "auto" and current is not None
-              and current.safety == "unsafe"):
-            prop = self.get_proposal(session_id, current.n)
-            self._fail_in_simulation(session_id, current.n, prop.safety_reason, [])
-        view = self.get_session(session_id)
-        self.broker.publish(session_id, "session",
-                            {"session": view.model_dump(mode="json", exclude={"history"})})
-        return view
-
-    def pending_checks(self) -> list[tuple[int, int]]:
-        """(session id, n) of every proposal still waiting for its safety check."""
-        with self.db.read_connection() as s:
-            return [(r.session_id, r.n) for r in s.execute(
-                select(ProposalRow.session_id, ProposalRow.n)
-                .where(ProposalRow.safety == "checking").order_by(ProposalRow.id))]
-
-    def check_input(self, session_id: int, n: int) -> tuple[str, np.ndarray, np.ndarray]:
-        """What the checker needs: robot model, times [s], joint positions [rad]."""
-        with self.db.read_connection() as s:
-            rec = self._session_record(s, session_id)
-            demo = self._demo_by_id(s, rec.demonstration_id)
-            prop = self._proposal_record(s, session_id, n, with_samples=True)
-            return (rec.robot or "", demo.times,
-                    decode_array(prop.positions, (demo.n, demo.dof)))
-
-    def record_safety(self, session_id: int, n: int, safe: bool | None, reason: str = "",
-                      violation_times: list[float] | None = None) -> None:
-        """Store a check's outcome (None: skipped); ``auto`` mode labels unsafe as failure.
-
-        ``violation_times`` [s, from the trajectory's start] become failure intervals,
-        so the next proposal stays closer to the demonstration there.
-        """
-        state = "skipped" if safe is None else "safe" if safe else "unsafe"
-        with self.db.write_connection() as s:
-            rec = self._session_record(s, session_id)
-            s.execute(update(ProposalRow).where(ProposalRow.session_id == session_id,
-                                                ProposalRow.n == n,
-                                                ProposalRow.safety == "checking")
-                      .values(safety=state, safety_reason=reason))
-            s.execute(update(SessionRow).where(SessionRow.id == session_id)
-                      .values(updated_at=utcnow()))  # watchers redraw on this stamp
-        self.broker.publish(session_id, "safety", {"n": n, "safety": state, "reason": reason})
-        if state == "unsafe" and rec.safety_check == "auto":
-            self._fail_in_simulation(session_id, n, reason, violation_times or [])
-
-    def _fail_in_simulation(self, session_id: int, n: int, reason: str,
-                            violation_times: list[float]) -> None:
-        demo = self.get_demonstration(self.get_session(session_id).demonstration_id)
-        t0, t1 = demo.times[0], demo.times[-1]
-        intervals = [[max(t0, t0 + t - SIM_FAILURE_HALF_WIDTH_S),
-                      min(t1, t0 + t + SIM_FAILURE_HALF_WIDTH_S)] for t in violation_times]
-        with contextlib.suppress(ConflictError):  # a caretaker said success first: it stands
-            self.label(session_id, n, LabelCreate(success=False, note=reason,
-                                                  failure_intervals=intervals or None),
-                       reason="simulation")
 
     # -- export -----------------------------------------------------------------
     def export(self, session_id: int) -> dict[str, Any]:

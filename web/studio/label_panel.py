@@ -60,15 +60,15 @@ class LabelPanel:
         lines = []
         cur = s.current_proposal
         if cur is not None and cur.safety == "checking":
-            lines.append("⏳ **Checking this proposal in simulation** (limits, speed, "
+            lines.append("… **Checking this proposal in simulation** (limits, speed, "
                          "collisions) before you are asked.")
         elif cur is not None and cur.safety == "safe":
-            lines.append("✅ Passed the simulation check.")
+            lines.append("✓ Passed the simulation check.")
         elif cur is not None and cur.safety == "unsafe" and shown is not None:
-            lines.append(f"⛔ **Unsafe in simulation:** {shown.safety_reason}")
+            lines.append(f"✗ **Unsafe in simulation:** {shown.safety_reason}")
         for p in s.history:
             if p.reason == "simulation":
-                lines.append(f"⛔ δ = {p.delta:g} failed in simulation: {p.safety_reason}")
+                lines.append(f"✗ δ = {p.delta:g} failed in simulation: {p.safety_reason}")
         return "  \n".join(lines)
 
     def mark(self, which: str) -> None:
