@@ -157,7 +157,7 @@ def register(cls: type[Robot]) -> type[Robot]:
 
 def robot_types() -> list[str]:
     """The registered kinds (``sim`` and the drivers), sorted."""
-    import robots.drivers
+    import robots.drivers  # registers the real-arm drivers
     import robots.simulation.sim_robot  # noqa: F401 - registers "sim"
 
     return sorted(_KINDS)
