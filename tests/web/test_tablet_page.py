@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -104,20 +105,25 @@ def test_an_unsafe_proposal_is_shown_red_with_its_reason(server, browser, artifa
     page.screenshot(path=str(artifacts / "tablet-unsafe.png"), full_page=True)
 
 
-def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Path) -> None:
-    import time
-
-    admin = server.admin()
-    t = np.arange(200) / 20.0
-    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (200, 1))
-    q[:, 0] = 0.3 * np.sin(0.5 * t)
+def _ur5_wave_session(admin, seconds: float, wait_for_check: bool) -> int:
+    """A session on a slow UR5 base sweep (safe), optionally once its check is done."""
+    t = np.arange(int(seconds * 20)) / 20.0
+    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (len(t), 1))
+    q[:, 0] = 0.3 * np.sin(0.3 * t)
     demo = admin.post("/api/demonstrations", json={"robot": "ur5", "times": t.tolist(),
                                                    "positions": q.tolist()}).json()["id"]
     sid = admin.post("/api/sessions", json={"demonstration_id": demo}).json()["id"]
     deadline = time.monotonic() + 60
-    while admin.get(f"/api/sessions/{sid}").json()["current_proposal"]["safety"] == "checking":
+    while wait_for_check and admin.get(f"/api/sessions/{sid}").json()[
+            "current_proposal"]["safety"] == "checking":
         assert time.monotonic() < deadline
         time.sleep(0.1)
+    return sid
+
+
+def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Path) -> None:
+    admin = server.admin()
+    sid = _ur5_wave_session(admin, 10.0, wait_for_check=True)
     assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
     try:
         assert admin.post(f"/api/sessions/{sid}/proposals/0/execute",
@@ -135,15 +141,8 @@ def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Pa
 
 
 def test_run_on_the_robot_holds_while_the_page_is_open(server, browser) -> None:
-    import time
-
     admin = server.admin()
-    t = np.arange(400) / 20.0
-    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (400, 1))
-    q[:, 0] = 0.3 * np.sin(0.3 * t)
-    demo = admin.post("/api/demonstrations", json={"robot": "ur5", "times": t.tolist(),
-                                                   "positions": q.tolist()}).json()["id"]
-    sid = admin.post("/api/sessions", json={"demonstration_id": demo}).json()["id"]
+    sid = _ur5_wave_session(admin, 20.0, wait_for_check=False)  # the page waits for it
     assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
     try:
         page = browser.new_page(viewport={"width": 1024, "height": 900})
