@@ -103,6 +103,12 @@ class SafetyLayer:
         self._closing = threading.Event()
         self._watchdog.start()
 
+    @property
+    def lock(self) -> threading.RLock:
+        """Held while the layer talks to the robot: others sharing the robot take it too
+        (one user of a connection, or of a PyBullet client, at a time)."""
+        return self._guard
+
     # -- motions ----------------------------------------------------------------------
     def begin(self, plan_s: float, name: str = "motion", client_heartbeat: bool = False
               ) -> Motion:

@@ -83,7 +83,7 @@ class DriverService:
     def _physics(self, entry: Connected, robot: SimRobot) -> None:
         period = robot.config.control_period
         while not entry.stop_threads.wait(period):
-            with entry.layer._guard:
+            with entry.layer.lock:
                 robot.advance(period)
 
     def disconnect(self, name: str) -> None:
@@ -100,7 +100,7 @@ class DriverService:
     def status(self, name: str) -> dict[str, Any]:
         entry = self._get(name)
         try:
-            with entry.layer._guard:  # one user of the robot's connection at a time
+            with entry.layer.lock:  # one user of the robot's connection at a time
                 state = entry.robot.read_state()
             q, t, teach = state.q.tolist(), state.time, state.teach_mode
             error = ""
@@ -127,7 +127,7 @@ class DriverService:
         if entry.layer.motion is not None:
             raise MotionConflictError(f"{name} is moving ({entry.layer.motion.name}); stop it "
                                       "before switching teach mode")
-        with entry.layer._guard:
+        with entry.layer.lock:
             entry.robot.set_teach_mode(enabled)
         return self.status(name)
 
@@ -143,7 +143,7 @@ class DriverService:
         period, start = 1.0 / rate_hz, time.monotonic()
         k = 0
         while entry.recording is not None and not entry.stop_threads.is_set():
-            with entry.layer._guard:
+            with entry.layer.lock:
                 state = entry.robot.read_state()
             if entry.recording is not None:
                 entry.recording.append((time.monotonic() - start, state.q.copy()))
@@ -185,7 +185,7 @@ class DriverService:
                                 f"{proposal.safety}{why}); only checked proposals run")
         times = np.array(proposal.times) - proposal.times[0]
         positions = np.array(proposal.positions)
-        with entry.layer._guard:
+        with entry.layer.lock:
             q_now = entry.robot.read_state().q
         m, limits = entry.robot.model, self.limits
         approach = float(np.max(np.abs(positions[0] - q_now)
