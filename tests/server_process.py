@@ -9,7 +9,9 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import httpx
 
@@ -83,3 +85,17 @@ class LiveServer:
 
     def admin(self) -> httpx.Client:
         return self.client(self.admin_token)
+
+
+def poll_json(client: httpx.Client, path: str, until: Callable[[Any], bool],
+              limit_s: float = 60.0, every_s: float = 0.05) -> Any:
+    """GET ``path`` until ``until(body)`` holds or ``limit_s`` passes; the last body.
+
+    For state the server changes in the background (safety checks, feeding, motions);
+    the caller asserts on what comes back."""
+    deadline = time.monotonic() + limit_s
+    while True:
+        body = client.get(path).json()
+        if until(body) or time.monotonic() > deadline:
+            return body
+        time.sleep(every_s)

@@ -7,19 +7,11 @@ import time
 import httpx
 import numpy as np
 import pytest
+from server_process import poll_json
 
 from robots.drivers.niryo_emulator import NiryoFirmwareEmulator
 
 UR5_HOME = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
-
-
-def _until(client: httpx.Client, path: str, check, limit_s: float = 60.0) -> dict:
-    deadline = time.monotonic() + limit_s
-    while True:
-        body = client.get(path).json()
-        if check(body) or time.monotonic() > deadline:
-            return body
-        time.sleep(0.05)
 
 
 def _ur5_session(admin: httpx.Client, wave: float = 0.1) -> int:
@@ -30,7 +22,8 @@ def _ur5_session(admin: httpx.Client, wave: float = 0.1) -> int:
                                                    "positions": q.tolist(), "name": "ur5 wave"})
     assert demo.status_code == 201, demo.text
     sid = admin.post("/api/sessions", json={"demonstration_id": demo.json()["id"]}).json()["id"]
-    _until(admin, f"/api/sessions/{sid}", lambda s: s["current_proposal"]["safety"] != "checking")
+    poll_json(admin, f"/api/sessions/{sid}",
+              lambda s: s["current_proposal"]["safety"] != "checking")
     return sid
 
 
@@ -130,7 +123,8 @@ def test_an_unchecked_or_unsafe_proposal_does_not_run(server) -> None:
                                                    "positions": q.tolist()}).json()
     sid = admin.post("/api/sessions", json={"demonstration_id": demo["id"],
                                             "safety_check": "warn"}).json()["id"]
-    _until(admin, f"/api/sessions/{sid}", lambda s: s["current_proposal"]["safety"] != "checking")
+    poll_json(admin, f"/api/sessions/{sid}",
+              lambda s: s["current_proposal"]["safety"] != "checking")
     assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
     try:
         refused = admin.post(f"/api/sessions/{sid}/proposals/0/execute", json={"confirm": True})
@@ -170,8 +164,8 @@ def test_hold_to_run_stops_when_the_client_goes_quiet(server) -> None:
             assert admin.post("/api/robots/ur5/heartbeat").status_code == 200
             time.sleep(0.1)
         last = time.monotonic()
-        status = _until(admin, "/api/robots/ur5",
-                        lambda r: r["driver"]["motion"]["state"] != "running", 5)
+        status = poll_json(admin, "/api/robots/ur5",
+                           lambda r: r["driver"]["motion"]["state"] != "running", 5)
         motion = status["driver"]["motion"]
         assert motion["state"] == "aborted" and "client sent no heartbeat" in motion["reason"]
         assert time.monotonic() - last < 2.0  # it did not run on to the end

@@ -6,16 +6,7 @@ import json
 import threading
 import time
 
-import httpx
-
-
-def _wait(client: httpx.Client, until, limit_s: float = 60.0) -> dict:
-    deadline = time.monotonic() + limit_s
-    while True:
-        status = client.get("/api/feeding").json()
-        if until(status) or time.monotonic() > deadline:
-            return status
-        time.sleep(0.05)
+from server_process import poll_json
 
 
 def test_a_quick_run_finishes_and_logs_every_transition(server) -> None:
@@ -23,7 +14,7 @@ def test_a_quick_run_finishes_and_logs_every_transition(server) -> None:
     assert admin.get("/api/feeding").json()["state"] == "idle"
     started = admin.post("/api/feeding/start", json={"bites": 1, "realtime": False})
     assert started.status_code == 201, started.text
-    status = _wait(admin, lambda s: not s["running"])
+    status = poll_json(admin, "/api/feeding", lambda s: not s["running"])
     assert status["state"] == "done" and status["grams_fed"] > 3.0
     assert [e["state"] for e in status["log"]] == [
         "move_to_plate", "scoop", "check_spoon", "move_to_mouth", "wait_for_bite", "return",
@@ -55,7 +46,7 @@ def test_start_conflict_mouth_sse_and_stop(server) -> None:
     assert again.status_code == 409 and "already going" in again.json()["detail"]
     moved = admin.post("/api/feeding/mouth", json={"position": [0.28, -0.42, 0.42]})
     assert moved.status_code == 200 and moved.json()["mouth"] == [0.28, -0.42, 0.42]
-    status = _wait(admin, lambda s: s["state"] == "scoop", 30)
+    status = poll_json(admin, "/api/feeding", lambda s: s["state"] == "scoop", 30)
     assert status["running"] and status["target"]
     assert server.client().post("/api/feeding/stop").status_code == 401  # needs a token
     stopped = admin.post("/api/feeding/stop").json()
@@ -72,7 +63,7 @@ def test_start_conflict_mouth_sse_and_stop(server) -> None:
 def test_estop_and_bad_requests(server) -> None:
     admin = server.admin()
     assert admin.post("/api/feeding/start", json={"bites": 2}).status_code == 201
-    _wait(admin, lambda s: s["state"] == "scoop", 30)
+    poll_json(admin, "/api/feeding", lambda s: s["state"] == "scoop", 30)
     assert admin.post("/api/feeding/stop", json={"emergency": True}).json()["state"] == (
         "estopped")
     bad = admin.post("/api/feeding/start", json={"robot": "pepper_left_arm"})

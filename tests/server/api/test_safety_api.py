@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import time
-
-import httpx
 import numpy as np
+from server_process import poll_json
 
 HOME = [1.2, 0.3, -1.2, -0.6, 0.0]
 
@@ -19,16 +17,6 @@ def _jerk_body() -> dict:
             "name": "jerk"}
 
 
-def _wait(client: httpx.Client, sid: int, until, limit_s: float = 120.0) -> dict:
-    """Poll the session until ``until(session)`` holds (checks run in the background)."""
-    deadline = time.monotonic() + limit_s
-    while True:
-        session = client.get(f"/api/sessions/{sid}").json()
-        if until(session) or time.monotonic() > deadline:
-            return session
-        time.sleep(0.1)
-
-
 def test_unsafe_proposals_fail_in_simulation_without_asking(server) -> None:
     admin = server.admin()
     demo = admin.post("/api/demonstrations", json=_jerk_body()).json()
@@ -37,7 +25,8 @@ def test_unsafe_proposals_fail_in_simulation_without_asking(server) -> None:
     assert created.status_code == 201, created.text
     body = created.json()
     assert body["safety_check"] == "auto" and body["proposal"]["safety"] == "checking"
-    session = _wait(admin, body["id"], lambda s: s["state"] == "done")
+    session = poll_json(admin, f"/api/sessions/{body['id']}", lambda s: s["state"] == "done",
+                        limit_s=120)
     assert session["state"] == "done" and session["iteration"] == 2
     for p in session["history"]:
         assert p["label"] is False and p["reason"] == "simulation"
@@ -51,7 +40,8 @@ def test_warn_mode_and_switching_the_check(server) -> None:
     demo = admin.post("/api/demonstrations", json=_jerk_body()).json()
     sid = admin.post("/api/sessions", json={"demonstration_id": demo["id"],
                                             "safety_check": "warn"}).json()["id"]
-    session = _wait(admin, sid, lambda s: s["current_proposal"]["safety"] != "checking")
+    session = poll_json(admin, f"/api/sessions/{sid}",
+                        lambda s: s["current_proposal"]["safety"] != "checking", limit_s=120)
     assert session["current_proposal"]["safety"] == "unsafe" and session["iteration"] == 0
     assert server.client().patch(f"/api/sessions/{sid}",
                                  json={"safety_check": "off"}).status_code == 401
@@ -59,6 +49,7 @@ def test_warn_mode_and_switching_the_check(server) -> None:
     assert bad.status_code == 422 and "'auto', 'warn' or 'off'" in bad.json()["detail"]
     switched = admin.patch(f"/api/sessions/{sid}", json={"safety_check": "auto"})
     assert switched.status_code == 200 and switched.json()["safety_check"] == "auto"
-    session = _wait(admin, sid, lambda s: s["iteration"] >= 1)
+    session = poll_json(admin, f"/api/sessions/{sid}", lambda s: s["iteration"] >= 1,
+                        limit_s=120)
     assert session["history"][0]["reason"] == "simulation"
     assert admin.patch("/api/sessions/999999", json={"name": "x"}).status_code == 404
