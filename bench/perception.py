@@ -29,21 +29,21 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from server.perception.camera import PinholeCamera, locate_on_table
-from server.perception.registration import (
+from forkful.server.perception.camera import PinholeCamera, locate_on_table
+from forkful.server.perception.registration import (
     coarse_start,
     make_head_model,
     register,
 )
-from server.perception.segmentation import (
+from forkful.server.perception.segmentation import (
     ColorSegmenter,
     label_brute_force,
     largest_per_class,
     polygon_mask,
     read_image,
 )
-from server.perception.spoon_check import SpoonChecker, calibrate
-from server.perception.spoon_images import spoon_image
+from forkful.server.perception.spoon_check import SpoonChecker, calibrate
+from forkful.server.perception.spoon_images import spoon_image
 
 GOAL_FPS = 100.0
 GOAL_TRACK_HZ = 15.0

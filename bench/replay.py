@@ -27,14 +27,14 @@ import viser
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robots.robot import make_robot
-from robots.simulation.replay import Replay
-from robots.simulation.safety import SafetyChecker
-from robots.simulation.sim_robot import SimRobotConfig
-from server.teaching.psps import PSPS
-from server.teaching.synthetic import kinesthetic_demo
-from web.studio.scene import RobotView
-from web.studio.studio import FRAME_RATE
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.replay import Replay
+from forkful.robots.simulation.safety import SafetyChecker
+from forkful.robots.simulation.sim_robot import SimRobotConfig
+from forkful.server.teaching.psps import PSPS
+from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.web.studio.scene import RobotView
+from forkful.web.studio.studio import FRAME_RATE
 
 GOAL_UPDATES = 30.0
 GOAL_CHECK_SHARE = 0.10

@@ -42,7 +42,7 @@ except ImportError:  # pragma: no cover
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from server.teaching.synthetic import kinesthetic_demo
+from forkful.server.teaching.synthetic import kinesthetic_demo
 
 GOAL_P99_MS = 50.0
 #: Client threads are spread over processes, as 20 tablets do not share one interpreter.

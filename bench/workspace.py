@@ -2,7 +2,7 @@
 
     python bench/workspace.py [--json] [--resolution 0.02] [--baseline-cells 24]
 
-Ours: ``server.teaching.workspace.compute_maps``: 1.6 m x 1.6 m around the base at
+Ours: ``forkful.server.teaching.workspace.compute_maps``: 1.6 m x 1.6 m around the base at
 2 cm (6400 cells), 16 rotations, a 100-waypoint fork pickup, 2 worker processes;
 closed-form IK for every branch, collision checks (coal) only in cost order.
 
@@ -25,11 +25,11 @@ import pybullet as pb
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robots.models.registry import load_robot
-from robots.transforms import matrix_to_pose, wxyz_to_xyzw
-from server.teaching.retarget import TransferConfig, fork_on_flange, place
-from server.teaching.synthetic import fork_pickup
-from server.teaching.workspace import compute_maps
+from forkful.robots.models.registry import load_robot
+from forkful.robots.transforms import matrix_to_pose, wxyz_to_xyzw
+from forkful.server.teaching.retarget import TransferConfig, fork_on_flange, place
+from forkful.server.teaching.synthetic import fork_pickup
+from forkful.server.teaching.workspace import compute_maps
 
 GOAL_S = 60.0
 

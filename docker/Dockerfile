@@ -2,7 +2,8 @@
 #   docker compose -f docker/compose.yaml up --build
 FROM python:3.11-slim AS build
 WORKDIR /src
-COPY pyproject.toml README.md ./
+COPY pyproject.toml setup.py README.md ./
+COPY forkful ./forkful
 COPY robots ./robots
 COPY server ./server
 COPY web ./web

@@ -1,8 +1,8 @@
 """Robots: models (URDF + Pinocchio kinematics), the PyBullet world, the robot interface."""
 
-from robots.errors import ForkfulError, RobotModelError, UnknownRobotError
-from robots.models.registry import load_robot, robot_names, robot_spec
-from robots.models.robot_model import RobotModel
+from forkful.robots.errors import ForkfulError, RobotModelError, UnknownRobotError
+from forkful.robots.models.registry import load_robot, robot_names, robot_spec
+from forkful.robots.models.robot_model import RobotModel
 
 __all__ = [
     "ForkfulError",

@@ -25,7 +25,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from robots.models.robot_model import RobotModel
+from forkful.robots.models.robot_model import RobotModel
 
 
 @dataclass(frozen=True)

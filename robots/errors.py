@@ -3,7 +3,7 @@
 Every error Forkful raises on purpose derives from :class:`ForkfulError`, so a caller
 (the CLI, the REST API) can catch one type and show its message. The base lives in
 ``robots`` because that is the lowest layer; ``server`` and ``web`` import it from
-here (or through :mod:`server.errors`).
+here (or through :mod:`forkful.server.errors`).
 """
 
 from __future__ import annotations

@@ -20,9 +20,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from robots.errors import ForkfulError
-from robots.models.registry import load_robot
-from robots.models.robot_model import RobotModel
+from forkful.robots.errors import ForkfulError
+from forkful.robots.models.registry import load_robot
+from forkful.robots.models.robot_model import RobotModel
 
 
 class RobotConnectionError(ForkfulError):
@@ -157,8 +157,8 @@ def register(cls: type[Robot]) -> type[Robot]:
 
 def robot_types() -> list[str]:
     """The registered kinds (``sim`` and the drivers), sorted."""
-    import robots.drivers  # registers the real-arm drivers
-    import robots.simulation.sim_robot  # noqa: F401 - registers "sim"
+    import forkful.robots.drivers  # registers the real-arm drivers
+    import forkful.robots.simulation.sim_robot  # noqa: F401 - registers "sim"
 
     return sorted(_KINDS)
 

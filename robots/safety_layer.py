@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.errors import MotionAbortedError, MotionConflictError
-from robots.robot import Robot
+from forkful.robots.errors import MotionAbortedError, MotionConflictError
+from forkful.robots.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -16,11 +16,11 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from robots.errors import MotionError
-from robots.robot import RobotConnectionError
-from server import __version__
-from server.api.limits import BodySizeLimit, ServerTiming
-from server.api.routes import (
+from forkful import __version__
+from forkful.robots.errors import MotionError
+from forkful.robots.robot import RobotConnectionError
+from forkful.server.api.limits import BodySizeLimit, ServerTiming
+from forkful.server.api.routes import (
     demonstrations,
     feeding,
     health,
@@ -30,10 +30,10 @@ from server.api.routes import (
     sessions,
     stop,
 )
-from server.auth import Authenticator
-from server.config import Settings
-from server.drivers_service import DriverService
-from server.errors import (
+from forkful.server.auth import Authenticator
+from forkful.server.config import Settings
+from forkful.server.drivers_service import DriverService
+from forkful.server.errors import (
     AuthenticationError,
     ConflictError,
     ForkfulError,
@@ -41,11 +41,11 @@ from server.errors import (
     PermissionDeniedError,
     RateLimitedError,
 )
-from server.events import EventBroker
-from server.feeding.service import FeedingService
-from server.safety_service import SafetyService
-from server.storage.database import Database
-from server.teaching_service import TeachingService
+from forkful.server.events import EventBroker
+from forkful.server.feeding.service import FeedingService
+from forkful.server.safety_service import SafetyService
+from forkful.server.storage.database import Database
+from forkful.server.teaching_service import TeachingService
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "web" / "static"
 

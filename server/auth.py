@@ -18,14 +18,14 @@ from datetime import datetime, timedelta
 
 from sqlalchemy import select
 
-from server.errors import (
+from forkful.server.errors import (
     AuthenticationError,
     ForkfulError,
     PermissionDeniedError,
     RateLimitedError,
 )
-from server.storage.database import Database
-from server.storage.models import TokenRow, utcnow
+from forkful.server.storage.database import Database
+from forkful.server.storage.models import TokenRow, utcnow
 
 ROLES = ("admin", "labeler")
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*([smhd])\s*$")
@@ -83,7 +83,7 @@ def create_token(db: Database, role: str = "admin", session_id: int | None = Non
     expires = utcnow() + expires_in if expires_in is not None else None
     with db.write() as s:
         if session_id is not None:
-            from server.storage.models import SessionRow
+            from forkful.server.storage.models import SessionRow
 
             if s.get(SessionRow, session_id) is None:
                 raise ForkfulError(f"no teaching session {session_id}")

@@ -9,13 +9,13 @@ from dataclasses import dataclass
 
 from sqlalchemy import func, select
 
-from server.api.schemas import SessionCreate
-from server.auth import create_token
-from server.config import Settings
-from server.storage.database import Database
-from server.storage.models import DemonstrationRow, TokenRow
-from server.teaching.synthetic import kinesthetic_demo
-from server.teaching_service import TeachingService
+from forkful.server.api.schemas import SessionCreate
+from forkful.server.auth import create_token
+from forkful.server.config import Settings
+from forkful.server.storage.database import Database
+from forkful.server.storage.models import DemonstrationRow, TokenRow
+from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.server.teaching_service import TeachingService
 
 SAMPLE_DEMO_NAME = "Pepper serves rice (generated kinesthetic demonstration)"
 

@@ -22,13 +22,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robots.errors import ForkfulError
+from forkful.robots.errors import ForkfulError
 
 
 def _psps_demo(args: argparse.Namespace) -> int:
-    from server.plots import plot_rice_run
-    from server.teaching.psps import PSPS
-    from server.teaching.rice_world import RiceTeacher, demonstration
+    from forkful.server.plots import plot_rice_run
+    from forkful.server.teaching.psps import PSPS
+    from forkful.server.teaching.rice_world import RiceTeacher, demonstration
 
     if args.iterations < 1:
         raise ForkfulError(f"--iterations must be at least 1, got {args.iterations}")
@@ -74,7 +74,7 @@ def _psps_demo(args: argparse.Namespace) -> int:
 
 
 def _settings(args: argparse.Namespace, **extra: object):
-    from server.config import Settings
+    from forkful.server.config import Settings
 
     given = {"data_dir": args.data_dir, "database_url": args.database_url, **extra}
     return Settings(**{k: v for k, v in given.items() if v is not None})
@@ -83,8 +83,8 @@ def _settings(args: argparse.Namespace, **extra: object):
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from server.app import create_app
-    from server.bootstrap import bootstrap, open_database
+    from forkful.server.app import create_app
+    from forkful.server.bootstrap import bootstrap, open_database
 
     studio_port = None if args.viser_port == 0 else args.viser_port
     settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port)
@@ -104,7 +104,7 @@ def _serve(args: argparse.Namespace) -> int:
     if studio_port:
         import viser
 
-        from web.studio.studio import Studio
+        from forkful.web.studio.studio import Studio
 
         viser_server = viser.ViserServer(host=settings.host, port=studio_port, verbose=False)
         studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
@@ -122,8 +122,8 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _token_create(args: argparse.Namespace) -> int:
-    from server.auth import create_token, parse_duration
-    from server.bootstrap import open_database
+    from forkful.server.auth import create_token, parse_duration
+    from forkful.server.bootstrap import open_database
 
     settings = _settings(args)
     expires = None if args.expires in (None, "never") else parse_duration(args.expires)
@@ -138,14 +138,14 @@ def _token_create(args: argparse.Namespace) -> int:
 
 def _tool_path(args: argparse.Namespace):
     """The pickup to transfer: a file (poses, or joints of --source-robot), or a sample."""
-    from server.teaching.pose_trajectory import PoseTrajectory
-    from server.teaching.synthetic import fork_pickup
-    from server.teaching.trajectory_io import load_trajectory
+    from forkful.server.teaching.pose_trajectory import PoseTrajectory
+    from forkful.server.teaching.synthetic import fork_pickup
+    from forkful.server.teaching.trajectory_io import load_trajectory
 
     if not args.trajectory:
         return fork_pickup()
     if args.source_robot:
-        from robots.models.registry import load_robot
+        from forkful.robots.models.registry import load_robot
 
         joints = load_trajectory(args.trajectory, robot=args.source_robot)
         robot = load_robot(args.source_robot)
@@ -160,7 +160,7 @@ def _tool_path(args: argparse.Namespace):
 
 
 def _transfer_config(args: argparse.Namespace):
-    from server.teaching.retarget import TransferConfig
+    from forkful.server.teaching.retarget import TransferConfig
 
     if args.rotations < 1:
         raise ForkfulError(f"--rotations must be at least 1, got {args.rotations}")
@@ -168,7 +168,7 @@ def _transfer_config(args: argparse.Namespace):
 
 
 def _workspace(args: argparse.Namespace) -> int:
-    from server.teaching.workspace import compute_maps, plot_maps
+    from forkful.server.teaching.workspace import compute_maps, plot_maps
 
     if not 0 < args.resolution <= args.extent:
         raise ForkfulError(f"--resolution must be in (0, {args.extent}] m")
@@ -199,8 +199,8 @@ def _workspace(args: argparse.Namespace) -> int:
 
 
 def _transfer(args: argparse.Namespace) -> int:
-    from server.teaching.retarget import Transfer
-    from server.teaching.trajectory_io import save_trajectory
+    from forkful.server.teaching.retarget import Transfer
+    from forkful.server.teaching.trajectory_io import save_trajectory
 
     food = list(args.food)
     result = Transfer(args.robot, _transfer_config(args)).transfer(_tool_path(args), food,
@@ -226,7 +226,7 @@ def _transfer(args: argparse.Namespace) -> int:
 def _detect(args: argparse.Namespace) -> int:
     import cv2
 
-    from server.perception.segmentation import (
+    from forkful.server.perception.segmentation import (
         ColorSegmenter,
         largest_per_class,
         overlay,
@@ -274,8 +274,8 @@ def _detect(args: argparse.Namespace) -> int:
 
 
 def _spoon(args: argparse.Namespace) -> int:
-    from server.perception.segmentation import read_image
-    from server.perception.spoon_check import calibrate, food_score
+    from forkful.server.perception.segmentation import read_image
+    from forkful.server.perception.spoon_check import calibrate, food_score
 
     calibration = calibrate([read_image(p) for p in args.empty])
     rows = []
@@ -296,7 +296,7 @@ def _spoon(args: argparse.Namespace) -> int:
 def _proxy(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from server.perception.proxy_classes import ProxyClassLearner
+    from forkful.server.perception.proxy_classes import ProxyClassLearner
 
     try:
         spec = json.loads(Path(args.file).read_text())
@@ -329,7 +329,7 @@ def _proxy(args: argparse.Namespace) -> int:
 def _mouth(args: argparse.Namespace) -> int:
     from scipy.spatial.transform import Rotation
 
-    from server.perception.registration import coarse_start, make_head_model, register
+    from forkful.server.perception.registration import coarse_start, make_head_model, register
 
     try:
         cloud = (np.load(args.cloud) if str(args.cloud).endswith(".npy")
@@ -358,7 +358,13 @@ def _mouth(args: argparse.Namespace) -> int:
 def _ablation(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from server.feeding.ablation import CONDITIONS, AblationConfig, plot, public, run_ablation
+    from forkful.server.feeding.ablation import (
+        CONDITIONS,
+        AblationConfig,
+        plot,
+        public,
+        run_ablation,
+    )
 
     foods = ["rice", "nuts"] if args.food == "both" else [args.food]
     if args.bites < 2 or args.trials < 1:

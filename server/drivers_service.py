@@ -2,7 +2,7 @@
 executing a checked proposal.
 
 One driver per robot model, of any registered kind (``sim`` or a real driver). Each
-runs behind its own :class:`robots.safety_layer.SafetyLayer`.
+runs behind its own :class:`forkful.robots.safety_layer.SafetyLayer`.
 - **Record**: sample ``read_state`` at a fixed rate until stopped, then store the
   samples as a kinesthetic demonstration.
 - **Execute**: replay a proposal that passed the simulation check, after an explicit
@@ -24,15 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from robots.errors import MotionAbortedError, MotionConflictError
-from robots.robot import Robot, RobotConnectionError, make_config, make_robot
-from robots.safety_layer import SafetyLayer, SafetyLimits
-from robots.simulation.replay import sample
-from robots.simulation.sim_robot import SimRobot
-from server.api.schemas import DemonstrationSummary
-from server.errors import ConflictError, ForkfulError, NotFoundError
-from server.teaching.trajectory import Source, Trajectory
-from server.teaching_service import TeachingService
+from forkful.robots.errors import MotionAbortedError, MotionConflictError
+from forkful.robots.robot import Robot, RobotConnectionError, make_config, make_robot
+from forkful.robots.safety_layer import SafetyLayer, SafetyLimits
+from forkful.robots.simulation.replay import sample
+from forkful.robots.simulation.sim_robot import SimRobot
+from forkful.server.api.schemas import DemonstrationSummary
+from forkful.server.errors import ConflictError, ForkfulError, NotFoundError
+from forkful.server.teaching.trajectory import Source, Trajectory
+from forkful.server.teaching_service import TeachingService
 
 
 @dataclass

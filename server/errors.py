@@ -1,11 +1,11 @@
 """Errors raised by the server layer: trajectories, the PSPS engine, storage.
 
-All derive from :class:`robots.errors.ForkfulError`.
+All derive from :class:`forkful.robots.errors.ForkfulError`.
 """
 
 from __future__ import annotations
 
-from robots.errors import ForkfulError, RobotModelError, UnknownRobotError
+from forkful.robots.errors import ForkfulError, RobotModelError, UnknownRobotError
 
 __all__ = [
     "AuthenticationError",

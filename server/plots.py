@@ -15,9 +15,9 @@ matplotlib.use("Agg")  # headless: no display on robots' laptops' servers or in 
 import matplotlib.pyplot as plt
 from matplotlib.patches import Polygon, Rectangle
 
-from server.teaching import rice_world as world
-from server.teaching.psps import Proposal
-from server.teaching.trajectory import Trajectory
+from forkful.server.teaching import rice_world as world
+from forkful.server.teaching.psps import Proposal
+from forkful.server.teaching.trajectory import Trajectory
 
 SUCCESS, FAILURE, BEST, PENDING = "#2e9d3a", "#d62728", "#1f5fd6", "#e6b800"
 

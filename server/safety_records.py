@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from sqlalchemy import select, update
 
-from server.api.schemas import LabelCreate, SessionPublic, SessionUpdate
-from server.errors import ConflictError
-from server.storage.models import ProposalRow, SessionRow, decode_array, utcnow
+from forkful.server.api.schemas import LabelCreate, SessionPublic, SessionUpdate
+from forkful.server.errors import ConflictError
+from forkful.server.storage.models import ProposalRow, SessionRow, decode_array, utcnow
 
 #: Half-width [s] of the failure interval put around each simulated violation.
 SIM_FAILURE_HALF_WIDTH_S = 0.5

@@ -1,7 +1,7 @@
 """Check every new proposal in simulation before anyone is asked to watch it.
 
 A proposal is stored as ``checking``; this service runs
-:class:`robots.simulation.safety.SafetyChecker` on it and records ``safe`` or
+:class:`forkful.robots.simulation.safety.SafetyChecker` on it and records ``safe`` or
 ``unsafe`` with the reason. In a session's ``auto`` mode an unsafe proposal is then
 labelled failure with ``reason: simulation`` and the δ search moves on, which makes
 the next proposal, which is checked in turn.
@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from robots.simulation.safety import SafetyChecker, SafetyConfig
-from server.teaching_service import TeachingService
+from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
+from forkful.server.teaching_service import TeachingService
 
 log = logging.getLogger(__name__)
 

@@ -22,8 +22,8 @@ import numpy as np
 from sqlalchemy import Connection, insert, select, update
 from sqlalchemy.orm import Session
 
-from robots.models.registry import load_robot, robot_names
-from server.api.schemas import (
+from forkful.robots.models.registry import load_robot, robot_names
+from forkful.server.api.schemas import (
     DemonstrationPublic,
     DemonstrationSummary,
     LabelCreate,
@@ -35,11 +35,11 @@ from server.api.schemas import (
     SessionCreate,
     SessionPublic,
 )
-from server.errors import ConflictError, NotFoundError
-from server.events import EventBroker
-from server.safety_records import SafetyRecords
-from server.storage.database import Database
-from server.storage.models import (
+from forkful.server.errors import ConflictError, NotFoundError
+from forkful.server.events import EventBroker
+from forkful.server.safety_records import SafetyRecords
+from forkful.server.storage.database import Database
+from forkful.server.storage.models import (
     DemonstrationRow,
     LabelRow,
     ProposalRow,
@@ -49,9 +49,9 @@ from server.storage.models import (
     encode_array,
     utcnow,
 )
-from server.teaching.costs import roughness
-from server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
-from server.teaching.trajectory import Trajectory
+from forkful.server.teaching.costs import roughness
+from forkful.server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
+from forkful.server.teaching.trajectory import Trajectory
 
 
 def _initial_safety(mode: str) -> str:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from robots.models.robot_model import RobotModel
+from forkful.robots.models.robot_model import RobotModel
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from robots.control.pose_tracker import PoseTracker, TrackerStep
-from robots.errors import ForkfulError
+from forkful.robots.control.pose_tracker import PoseTracker, TrackerStep
+from forkful.robots.errors import ForkfulError
 
 DEFAULT_SLOWDOWN = 5.0
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-from robots.robot import RobotConnectionError
+from forkful.robots.robot import RobotConnectionError
 
 
 class MissingExtraError(RobotConnectionError):

@@ -8,7 +8,7 @@ joints arrive later than others. It keeps an estimate of the joints, reports it 
 holds on STOP. Servo commands closer than 10 ms to the previous one are queued, not
 dropped, as the firmware queues them.
 
-    python -m robots.drivers.niryo_emulator      # prints the tty to connect to
+    python -m forkful.robots.drivers.niryo_emulator      # prints the tty to connect to
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.drivers import niryo_protocol as proto
+from forkful.robots.drivers import niryo_protocol as proto
 
 ARRIVE_S = 0.150  # [s] a MOVE's joints arrive this long after it (speed caps allowing)
 SERVO_SPACING_S = 0.010  # [s] the firmware's gap between two servo commands

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.errors import ForkfulError
+from forkful.robots.errors import ForkfulError
 
 MOVE, STATE, STOP = 0x01, 0x02, 0x03
 STATE_REPLY = 0x80 | STATE

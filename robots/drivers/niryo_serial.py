@@ -25,9 +25,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from robots.drivers import niryo_protocol as proto
-from robots.drivers.extras import require
-from robots.robot import (
+from forkful.robots.drivers import niryo_protocol as proto
+from forkful.robots.drivers.extras import require
+from forkful.robots.robot import (
     Capabilities,
     Robot,
     RobotConfig,

@@ -24,8 +24,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from robots.drivers.extras import require
-from robots.robot import (
+from forkful.robots.drivers.extras import require
+from forkful.robots.robot import (
     Capabilities,
     Robot,
     RobotConfig,

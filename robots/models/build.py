@@ -1,13 +1,16 @@
-"""Write the generated URDFs into ``robots/models/urdf/``: ``python -m robots.models.build``."""
+"""Write the generated URDFs into ``robots/models/urdf/``.
+
+    python -m forkful.robots.models.build
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from robots.models.kinova_mico import MICO
-from robots.models.niryo_one import V1, V2
-from robots.models.pepper import pepper_left_arm_spec
-from robots.models.urdf_builder import ChainSpec, build_urdf
+from forkful.robots.models.kinova_mico import MICO
+from forkful.robots.models.niryo_one import V1, V2
+from forkful.robots.models.pepper import pepper_left_arm_spec
+from forkful.robots.models.urdf_builder import ChainSpec, build_urdf
 
 URDF_DIR = Path(__file__).with_name("urdf")
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from math import pi
 
-from robots.models.urdf_builder import ChainSpec, FrameSpec, JointSpec
+from forkful.robots.models.urdf_builder import ChainSpec, FrameSpec, JointSpec
 
 _LINKS = ("base_link", "link_1", "link_2", "link_3", "link_4", "link_5", "link_6")
 _XYZ = ((0, 0, 0.15675), (0, 0.0016, -0.11875), (0, -0.290, 0), (0, 0.1231, -0.0086),

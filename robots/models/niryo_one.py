@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from math import pi
 
-from robots.models.urdf_builder import ChainSpec, FrameSpec, JointSpec
+from forkful.robots.models.urdf_builder import ChainSpec, FrameSpec, JointSpec
 
 _LINKS = ("base_link", "shoulder_link", "arm_link", "elbow_link", "forearm_link", "wrist_link",
           "hand_link")

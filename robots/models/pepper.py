@@ -13,8 +13,8 @@ import xml.etree.ElementTree as ET
 from importlib.util import find_spec
 from pathlib import Path
 
-from robots.errors import RobotModelError
-from robots.models.urdf_builder import ChainSpec, FrameSpec, JointSpec
+from forkful.robots.errors import RobotModelError
+from forkful.robots.models.urdf_builder import ChainSpec, FrameSpec, JointSpec
 
 ARM_JOINTS = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw")
 

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from robots.errors import RobotModelError, UnknownRobotError
-from robots.models import niryo_one
-from robots.models.robot_model import RobotModel, RobotSpec
+from forkful.robots.errors import RobotModelError, UnknownRobotError
+from forkful.robots.models import niryo_one
+from forkful.robots.models.robot_model import RobotModel, RobotSpec
 
 URDF_DIR = Path(__file__).with_name("urdf")
 

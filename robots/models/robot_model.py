@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from robots.errors import RobotModelError
+from forkful.robots.errors import RobotModelError
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ mesh-free Pepper arm, so Forkful writes their URDFs from the kinematic tables in
 ``shared/reference/robots.md`` (and qibullet's ``pepper.urdf``). Each link gets a
 cylinder from its own origin to the origin of the next joint, sized by the chain's
 link radius, so PyBullet can collide the arm and viser can draw it. The generated
-files are committed under ``robots/models/urdf/``; ``python -m robots.models.build``
+files are committed under ``robots/models/urdf/``; ``python -m forkful.robots.models.build``
 writes them again, and a test checks the committed copies are current.
 """
 

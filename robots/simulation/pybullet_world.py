@@ -11,9 +11,9 @@ from types import TracebackType
 import numpy as np
 import pybullet as pb
 
-from robots.errors import RobotModelError
-from robots.models.robot_model import RobotModel
-from robots.transforms import pose_to_matrix, xyzw_to_wxyz
+from forkful.robots.errors import RobotModelError
+from forkful.robots.models.robot_model import RobotModel
+from forkful.robots.transforms import pose_to_matrix, xyzw_to_wxyz
 
 
 class SimulatedArm:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.simulation.sim_robot import SimRobot
+from forkful.robots.simulation.sim_robot import SimRobot
 
 
 @dataclass(frozen=True)

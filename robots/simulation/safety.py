@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
-from robots.models.registry import load_robot
-from robots.simulation.pybullet_world import PyBulletWorld
-from robots.simulation.scene import add_scene, layout_for
+from forkful.robots.models.registry import load_robot
+from forkful.robots.simulation.pybullet_world import PyBulletWorld
+from forkful.robots.simulation.scene import add_scene, layout_for
 
 
 @dataclass(frozen=True)

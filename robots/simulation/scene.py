@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
-from robots.errors import ForkfulError
-from robots.simulation.pybullet_world import PyBulletWorld
+from forkful.robots.errors import ForkfulError
+from forkful.robots.simulation.pybullet_world import PyBulletWorld
 
 
 @dataclass(frozen=True)

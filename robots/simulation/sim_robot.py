@@ -1,4 +1,4 @@
-"""The PyBullet simulation behind the shared :class:`robots.robot.Robot` interface.
+"""The PyBullet simulation behind the shared :class:`forkful.robots.robot.Robot` interface.
 
 Position control at ``time_step`` (240 Hz by default), the arm on its scene's table.
 In teach mode the motors go limp and :meth:`SimRobot.guide` moves the joints, standing
@@ -13,9 +13,9 @@ from typing import ClassVar
 import numpy as np
 import pybullet as pb
 
-from robots.robot import Robot, RobotConfig, RobotState, register
-from robots.simulation.pybullet_world import PyBulletWorld, SimulatedArm
-from robots.simulation.scene import add_scene, layout_for
+from forkful.robots.robot import Robot, RobotConfig, RobotState, register
+from forkful.robots.simulation.pybullet_world import PyBulletWorld, SimulatedArm
+from forkful.robots.simulation.scene import add_scene, layout_for
 
 
 @dataclass

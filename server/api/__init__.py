@@ -1,1 +1,1 @@
-"""The REST API: routers under ``server.api.routes``, dependencies in ``deps``."""
+"""The REST API: routers under ``forkful.server.api.routes``, dependencies in ``deps``."""

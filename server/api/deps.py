@@ -8,11 +8,11 @@ from fastapi import Depends, Path, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from pydantic import BaseModel
 
-from server.auth import Authenticator, TokenInfo
-from server.config import Settings
-from server.drivers_service import DriverService
-from server.feeding.service import FeedingService
-from server.teaching_service import TeachingService
+from forkful.server.auth import Authenticator, TokenInfo
+from forkful.server.config import Settings
+from forkful.server.drivers_service import DriverService
+from forkful.server.feeding.service import FeedingService
+from forkful.server.teaching_service import TeachingService
 
 _bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
 

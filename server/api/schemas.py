@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
-from server.teaching.trajectory import Source
+from forkful.server.teaching.trajectory import Source
 
 Interval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2,
                                               description="[t0, t1] in seconds, t0 <= t1")]

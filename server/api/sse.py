@@ -8,7 +8,7 @@ from collections.abc import AsyncIterator, Hashable
 from fastapi import Request
 from fastapi.responses import StreamingResponse
 
-from server.events import EventBroker
+from forkful.server.events import EventBroker
 
 HEARTBEAT_S = 15.0  # [s] a comment line keeps proxies from closing an idle stream
 

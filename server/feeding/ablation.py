@@ -2,7 +2,7 @@
 
 Four conditions, 2 × 2: re-scoop feedback on or off, and scooping at a fixed place or
 at a uniformly random one in a 6 cm × 3 cm rectangle. Each runs ``trials`` trials of
-``bites`` bites on a fresh plate of simulated food (:mod:`server.feeding.food`).
+``bites`` bites on a fresh plate of simulated food (:mod:`forkful.server.feeding.food`).
 
 One bite goes like this. Scoop at the location, which costs 32 cm of spoon-tip
 travel. With feedback, look at the spoon (the simulated camera and the real spoon
@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from server.feeding.food import FoodParams, Plate, Spoon, food, scoop_stroke
-from server.feeding.spoon_camera import SpoonCamera, tuned_checker
-from server.perception.spoon_check import SpoonChecker
+from forkful.server.feeding.food import FoodParams, Plate, Spoon, food, scoop_stroke
+from forkful.server.feeding.spoon_camera import SpoonCamera, tuned_checker
+from forkful.server.perception.spoon_check import SpoonChecker
 
 SCOOP_M = 0.32  # [m] spoon-tip travel of one scooping motion (thesis)
 TO_MOUTH_M = 0.49  # [m] from the plate to the mouth, each way (thesis)

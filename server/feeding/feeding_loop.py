@@ -4,10 +4,10 @@
       -> wait for the bite -> return -> (next bite) ... -> done
 
 Every move goes through the pose tracker, one cycle per control period, and every
-joint command goes through the safety layer (:mod:`robots.safety_layer`): each move is
+joint command goes through the safety layer (:mod:`forkful.robots.safety_layer`): each move is
 one motion with a planned duration, under the watchdog, with the tool slowed near
 the mouth. The scoop replays a recorded spoon
-trajectory (:class:`robots.control.trajectory_player.TrajectoryPlayer`) at the
+trajectory (:class:`forkful.robots.control.trajectory_player.TrajectoryPlayer`) at the
 chosen place on the plate. The simulated plate then loses what the spoon's real tip
 path swept. The spoon camera and the spoon check decide "enough?" and, at the
 mouth, "eaten?". Moving to the mouth tracks wherever the mouth is located at each
@@ -29,16 +29,16 @@ from typing import Any, Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from robots.control.pose_tracker import PoseTracker, TrackerConfig
-from robots.control.trajectory_player import PoseRecording, TrajectoryPlayer
-from robots.errors import MotionAbortedError
-from robots.robot import Robot
-from robots.safety_layer import Motion, SafetyLayer, SafetyLimits
-from robots.simulation.scene import layout_for
-from server.errors import ForkfulError
-from server.feeding.ablation import RECTANGLE
-from server.feeding.food import Plate, Spoon, food, scoop_stroke
-from server.feeding.spoon_camera import SpoonCamera, tuned_checker
+from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
+from forkful.robots.control.trajectory_player import PoseRecording, TrajectoryPlayer
+from forkful.robots.errors import MotionAbortedError
+from forkful.robots.robot import Robot
+from forkful.robots.safety_layer import Motion, SafetyLayer, SafetyLimits
+from forkful.robots.simulation.scene import layout_for
+from forkful.server.errors import ForkfulError
+from forkful.server.feeding.ablation import RECTANGLE
+from forkful.server.feeding.food import Plate, Spoon, food, scoop_stroke
+from forkful.server.feeding.spoon_camera import SpoonCamera, tuned_checker
 
 STATES = ("idle", "move_to_ready", "move_to_plate", "scoop", "check_spoon", "move_to_mouth",
           "wait_for_bite", "return", "done", "stopped", "estopped", "failed")

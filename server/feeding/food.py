@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from server.errors import ForkfulError
+from forkful.server.errors import ForkfulError
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """One feeding run at a time, on a simulated arm, for the REST API and the studio.
 
-``start`` connects a simulated robot (the ``sim`` kind of :mod:`robots.robot`) and runs
+``start`` connects a simulated robot (the ``sim`` kind of :mod:`forkful.robots.robot`) and runs
 a :class:`FeedingLoop` in a thread. A second start while one runs is a conflict.
 ``stop`` and ``estop`` always win. Every transition and a 10 Hz tick go to the event
 broker on the ``feeding`` channel, which ``GET /api/feeding/events`` streams.
@@ -12,11 +12,11 @@ import threading
 from dataclasses import asdict
 from typing import Any
 
-from robots.robot import make_robot
-from robots.simulation.sim_robot import SimRobot, SimRobotConfig
-from server.errors import ConflictError
-from server.events import EventBroker
-from server.feeding.feeding_loop import FeedingConfig, FeedingLoop, FeedingStatus
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.server.errors import ConflictError
+from forkful.server.events import EventBroker
+from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop, FeedingStatus
 
 CHANNEL = "feeding"
 CONTROL_RATE_HZ = 120.0  # [Hz] tracker cycles (two 240 Hz physics steps each)

@@ -1,10 +1,10 @@
 """The simulated spoon camera, and the real spoon check tuned on what it sees.
 
-The camera draws the spoon (:func:`server.perception.spoon_images.spoon_image`) with
+The camera draws the spoon (:func:`forkful.server.perception.spoon_images.spoon_image`) with
 as much food as the simulation put on it, with noise: piece shapes and places,
 lighting, and a ``grams_noise`` spread in how much of the food faces the camera.
 The feeding loop then decides "enough food?" and "has the user eaten?" with
-:class:`server.perception.spoon_check.SpoonChecker`, the same code as for a real
+:class:`forkful.server.perception.spoon_check.SpoonChecker`, the same code as for a real
 camera. That checker is calibrated on empty-spoon images and tuned on labelled
 examples, as a caretaker would tune it before a meal.
 """
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.perception.spoon_check import SpoonChecker, calibrate
-from server.perception.spoon_images import spoon_image
+from forkful.server.perception.spoon_check import SpoonChecker, calibrate
+from forkful.server.perception.spoon_images import spoon_image
 
 #: The drawn images' food for each simulated food.
 IMAGE_FOOD = {"rice": "rice", "nuts": "peanut"}

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from robots.models.robot_model import RobotModel
-from server.perception.segmentation import PerceptionError
+from forkful.robots.models.robot_model import RobotModel
+from forkful.server.perception.segmentation import PerceptionError
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from server.perception.segmentation import PerceptionError
+from forkful.server.perception.segmentation import PerceptionError
 
 
 class Detector(Protocol):

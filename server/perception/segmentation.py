@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from server.errors import ForkfulError
+from forkful.server.errors import ForkfulError
 
 BACKGROUND = "background"
 _BITS = 6

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from server.perception.segmentation import PerceptionError
+from forkful.server.perception.segmentation import PerceptionError
 
 BINS = 16  # histogram bins per colour channel
 

@@ -17,8 +17,8 @@ from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
-from server.errors import ForkfulError
-from server.storage.migrations import migrate
+from forkful.server.errors import ForkfulError
+from forkful.server.storage.migrations import migrate
 
 
 class Database:

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 from sqlalchemy import Engine, delete, insert, inspect, select, text
 
-from server.errors import ForkfulError
-from server.storage.models import Base, SchemaVersionRow
+from forkful.server.errors import ForkfulError
+from forkful.server.storage.models import Base, SchemaVersionRow
 
 
 @dataclass(frozen=True)

@@ -126,7 +126,7 @@ class LabelRow(Base):
 
 
 class SchemaVersionRow(Base):
-    """One row: the schema version the store is at (:mod:`server.storage.migrations`)."""
+    """One row: the schema version the store is at (:mod:`forkful.server.storage.migrations`)."""
 
     __tablename__ = "schema_version"
     version: Mapped[int] = mapped_column(Integer, primary_key=True)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from server.errors import SmoothingError
+from forkful.server.errors import SmoothingError
 
 
 @njit(cache=True)

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from server.errors import TrajectoryError
+from forkful.server.errors import TrajectoryError
 
 #: Default multiplier of the first and last samples' squared error (thesis: ×100).
 ENDPOINT_WEIGHT = 100.0

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from robots.models.registry import robot_spec
-from robots.transforms import matrix_to_pose, pose_to_matrix
-from server.errors import TrajectoryError
-from server.teaching.trajectory import (
+from forkful.robots.models.registry import robot_spec
+from forkful.robots.transforms import matrix_to_pose, pose_to_matrix
+from forkful.server.errors import TrajectoryError
+from forkful.server.teaching.trajectory import (
     Source,
     Trajectory,
     parse_source,

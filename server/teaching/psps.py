@@ -4,7 +4,7 @@
   machine. The first proposal uses δ0; δ doubles after each success until the first
   failure, then bisects between the largest success and the smallest failure.
 - :func:`propose` turns a δ into a :class:`Proposal`: the least-rough trajectory
-  within δ of the demonstration (:mod:`server.teaching.smoothing`), with its cost
+  within δ of the demonstration (:mod:`forkful.server.teaching.smoothing`), with its cost
   and distance.
 - :class:`PSPS` ties them together for one demonstration and keeps the best success.
   Failure intervals from the teacher raise the distance weights there for the next
@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from server.errors import TrajectoryError
-from server.teaching.costs import (
+from forkful.server.errors import TrajectoryError
+from forkful.server.teaching.costs import (
     ENDPOINT_WEIGHT,
     FAILURE_WEIGHT,
     Interval,
@@ -33,8 +33,8 @@ from server.teaching.costs import (
     raise_weights,
     roughness,
 )
-from server.teaching.smoothing import smooth_to_distance
-from server.teaching.trajectory import Trajectory
+from forkful.server.teaching.smoothing import smooth_to_distance
+from forkful.server.teaching.trajectory import Trajectory
 
 
 def _dec(x: float) -> Decimal:

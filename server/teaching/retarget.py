@@ -11,10 +11,10 @@ velocity limits at the replay speed, and free of collision. The cheapest survivo
 wins; cost is the joint-space path length Σ‖Δq‖ [rad].
 
 - UR5: start configurations from ``ur_analytic_ik`` (every branch); following with
-  the same closed form, compiled (:mod:`robots.kinematics.ur_ik`).
+  the same closed form, compiled (:mod:`forkful.robots.kinematics.ur_ik`).
 - Other arms: damped-least-squares IK in Pinocchio from several seeds, each waypoint
   seeded with the last.
-- Collisions: coal convex hulls through Pinocchio (:mod:`robots.collision`), checked in
+- Collisions: coal convex hulls through Pinocchio (:mod:`forkful.robots.collision`), checked in
   cost order so that most candidates never need a check.
 
 Frames: poses are ``T_base_tip`` in the target robot's base frame, +z up, the table
@@ -31,13 +31,13 @@ from typing import Any
 import numpy as np
 import ur_analytic_ik
 
-from robots.collision import Board, CollisionChecker
-from robots.kinematics import ur_ik
-from robots.kinematics.dls import DLSIK
-from robots.models.registry import example_robot_data_share, load_robot
-from server.errors import ForkfulError
-from server.teaching.pose_trajectory import PoseTrajectory
-from server.teaching.trajectory import Source, Trajectory
+from forkful.robots.collision import Board, CollisionChecker
+from forkful.robots.kinematics import ur_ik
+from forkful.robots.kinematics.dls import DLSIK
+from forkful.robots.models.registry import example_robot_data_share, load_robot
+from forkful.server.errors import ForkfulError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.trajectory import Source, Trajectory
 
 #: Why a candidate was kept or dropped, in the order the checks run.
 REASONS = ("feasible", "unreachable", "joint_jump", "joint_limits", "velocity",

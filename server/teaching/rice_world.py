@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from server.teaching.trajectory import Source, Trajectory
+from forkful.server.teaching.trajectory import Source, Trajectory
 
 WIDTH, HEIGHT = 800, 500  # [px]
 TABLE_TOP = 60.0  # [px]: everything below is table

@@ -13,7 +13,7 @@ tridiagonal spline matrix (Green & Silverman 1994, section 2.3),
     (R + λ Qᵀ W⁻¹ Q) γ = Qᵀ y,        g = y − λ W⁻¹ Q γ,        ∫ g''² = γᵀ R γ,
 
 a pentadiagonal SPD solve: O(n) per λ, one factorisation shared by all k columns
-(compiled kernels in :mod:`server.teaching.banded`).
+(compiled kernels in :mod:`forkful.server.teaching.banded`).
 The weighted residual F(λ) = λ² γᵀ Qᵀ W⁻¹ Q γ rises monotonically from 0 (λ = 0: the
 demonstration) to the least-squares straight line's (λ → ∞). λ is found by Newton's
 method on F(λ)^(-1/2) = (nδ²)^(-1/2), started from a point that is provably left of
@@ -27,8 +27,8 @@ from typing import Literal
 
 import numpy as np
 
-from server.errors import SmoothingError
-from server.teaching.banded import PentaCholesky, second_differences, spread
+from forkful.server.errors import SmoothingError
+from forkful.server.teaching.banded import PentaCholesky, second_differences, spread
 
 Status = Literal["demonstration", "exact", "line"]
 

@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from robots.models.registry import load_robot
-from robots.transforms import xyzw_to_wxyz
-from server.errors import TrajectoryError
-from server.teaching.pose_trajectory import PoseTrajectory
-from server.teaching.trajectory import MIN_SAMPLES, Source, Trajectory
+from forkful.robots.models.registry import load_robot
+from forkful.robots.transforms import xyzw_to_wxyz
+from forkful.server.errors import TrajectoryError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.trajectory import MIN_SAMPLES, Source, Trajectory
 
 #: Encoder resolution of the generated recordings [rad] (about 0.02 degrees).
 ENCODER_STEP = 3e-4

@@ -15,9 +15,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from robots.models.registry import joint_names as robot_joint_names
-from robots.models.registry import robot_spec
-from server.errors import TrajectoryError
+from forkful.robots.models.registry import joint_names as robot_joint_names
+from forkful.robots.models.registry import robot_spec
+from forkful.server.errors import TrajectoryError
 
 #: The fewest samples a trajectory may have (the smoothing step needs a cubic's worth).
 MIN_SAMPLES = 4
@@ -208,7 +208,7 @@ class Trajectory:
         return self.replace(times=t_new, positions=values)
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (see :mod:`server.teaching.trajectory_io` for the file format)."""
+        """A JSON-ready dict (the file format: :mod:`forkful.server.teaching.trajectory_io`)."""
         return {
             "kind": "trajectory",
             "name": self.name,

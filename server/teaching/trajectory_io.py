@@ -23,10 +23,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from robots.transforms import xyzw_to_wxyz
-from server.errors import TrajectoryFormatError
-from server.teaching.pose_trajectory import PoseTrajectory
-from server.teaching.trajectory import Source, Trajectory
+from forkful.robots.transforms import xyzw_to_wxyz
+from forkful.server.errors import TrajectoryFormatError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.trajectory import Source, Trajectory
 
 FORMATS = ("json", "csv", "text")
 _EXTENSIONS = {".json": "json", ".csv": "csv", ".txt": "text", ".dat": "text"}

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from server.errors import ForkfulError
-from server.teaching.pose_trajectory import PoseTrajectory
-from server.teaching.retarget import Transfer, TransferConfig
+from forkful.server.errors import ForkfulError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.retarget import Transfer, TransferConfig
 
 
 @dataclass

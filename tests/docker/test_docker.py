@@ -5,8 +5,6 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-import sys
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -54,16 +52,4 @@ def test_dockerfile_is_multistage_non_root_and_runs_forkful_serve() -> None:
     readme = (REPO / "README.md").read_text()
     assert "forkful serve" in readme.split("## Set-up on a fresh machine", 1)[1].split("##")[0]
 
-
-def test_wheel_carries_the_page_and_the_urdfs(tmp_path: Path) -> None:
-    """The image installs a wheel, not the checkout: it must hold the data files."""
-    out = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                          "-w", str(tmp_path), str(REPO)], capture_output=True, text=True,
-                         timeout=300)
-    assert out.returncode == 0, out.stderr[-3000:]
-    (wheel,) = tmp_path.glob("forkful-*.whl")
-    names = set(zipfile.ZipFile(wheel).namelist())
-    for required in ["web/static/index.html", "web/static/app.js", "web/static/style.css",
-                     "robots/models/urdf/niryo_one.urdf", "robots/models/urdf/kinova_mico.urdf",
-                     "robots/models/urdf/pepper_left_arm.urdf", "server/cli.py"]:
-        assert required in names, required
+# The wheel the image installs is checked in tests/forkful/test_package.py.

@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots import load_robot
-from robots.collision import CollisionChecker
-from robots.models.registry import example_robot_data_share
+from forkful.robots import load_robot
+from forkful.robots.collision import CollisionChecker
+from forkful.robots.models.registry import example_robot_data_share
 
 SRDF = example_robot_data_share() / "example-robot-data/robots/ur_description/srdf/ur5.srdf"
 

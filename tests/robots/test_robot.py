@@ -8,9 +8,9 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from robots import ForkfulError, load_robot
-from robots.robot import RobotConfig, RobotConnectionError, make_robot, robot_types
-from robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.robots import ForkfulError, load_robot
+from forkful.robots.robot import RobotConfig, RobotConnectionError, make_robot, robot_types
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 
 
 def test_factory_builds_by_type_and_names_the_choices() -> None:

@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robots.drivers.niryo_emulator import NiryoFirmwareEmulator
-from robots.drivers.niryo_serial import NiryoSerialConfig, NiryoSerialRobot
-from robots.errors import MotionAbortedError, MotionConflictError
-from robots.robot import make_robot
-from robots.safety_layer import SafetyLayer, SafetyLimits
-from robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.robots.drivers.niryo_emulator import NiryoFirmwareEmulator
+from forkful.robots.drivers.niryo_serial import NiryoSerialConfig, NiryoSerialRobot
+from forkful.robots.errors import MotionAbortedError, MotionConflictError
+from forkful.robots.robot import make_robot
+from forkful.robots.safety_layer import SafetyLayer, SafetyLimits
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 
 
 class StopRecorder(SimRobot):

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from robots.transforms import matrix_to_pose, pose_to_matrix, wxyz_to_xyzw, xyzw_to_wxyz
+from forkful.robots.transforms import matrix_to_pose, pose_to_matrix, wxyz_to_xyzw, xyzw_to_wxyz
 
 
 def test_quaternion_orders_roundtrip() -> None:

@@ -4,8 +4,8 @@ from datetime import timedelta
 
 import pytest
 
-from server.auth import FailureLimiter, TokenInfo, hash_token, new_token, parse_duration
-from server.errors import ForkfulError, PermissionDeniedError, RateLimitedError
+from forkful.server.auth import FailureLimiter, TokenInfo, hash_token, new_token, parse_duration
+from forkful.server.errors import ForkfulError, PermissionDeniedError, RateLimitedError
 
 
 def test_tokens_are_random_and_hashed() -> None:

@@ -5,11 +5,11 @@ from pathlib import Path
 import numpy as np
 from sqlalchemy import func, select
 
-from server.auth import Authenticator
-from server.bootstrap import bootstrap, open_database
-from server.config import Settings
-from server.storage.models import DemonstrationRow, SessionRow, TokenRow
-from server.teaching_service import TeachingService
+from forkful.server.auth import Authenticator
+from forkful.server.bootstrap import bootstrap, open_database
+from forkful.server.config import Settings
+from forkful.server.storage.models import DemonstrationRow, SessionRow, TokenRow
+from forkful.server.teaching_service import TeachingService
 
 
 def test_first_start_seeds_once(tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ FORKFUL = str(_BESIDE) if _BESIDE.is_file() else shutil.which("forkful")
 
 
 def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    cmd = [FORKFUL] if FORKFUL else [sys.executable, "-m", "server.cli"]
+    cmd = [FORKFUL] if FORKFUL else [sys.executable, "-m", "forkful.server.cli"]
     return subprocess.run([*cmd, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
 
 

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from server.config import Settings
+from forkful.server.config import Settings
 
 
 def test_default_database_is_sqlite_in_the_data_dir(tmp_path: Path) -> None:
@@ -30,7 +30,7 @@ def test_environment_variables(monkeypatch, tmp_path: Path) -> None:
 
 
 def test_database_banner_hides_the_password() -> None:
-    from server.storage.database import Database
+    from forkful.server.storage.database import Database
 
     db = Database("postgresql://forkful:s3cr3t@127.0.0.1:1/forkful")
     assert "s3cr3t" not in db.safe_url and "***" in db.safe_url

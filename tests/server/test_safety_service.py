@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.api.schemas import LabelCreate, SessionCreate, SessionUpdate
-from server.safety_service import SafetyService
-from server.storage.database import Database
-from server.teaching.trajectory import Source, Trajectory
-from server.teaching_service import TeachingService
+from forkful.server.api.schemas import LabelCreate, SessionCreate, SessionUpdate
+from forkful.server.safety_service import SafetyService
+from forkful.server.storage.database import Database
+from forkful.server.teaching.trajectory import Source, Trajectory
+from forkful.server.teaching_service import TeachingService
 
 HOME = np.array([1.2, 0.3, -1.2, -0.6, 0.0])  # Pepper's left arm, clear of everything
 

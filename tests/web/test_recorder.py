@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robots.robot import make_robot
-from robots.simulation.sim_robot import SimRobotConfig
-from server.bootstrap import open_database
-from server.config import Settings
-from server.errors import ForkfulError
-from server.teaching_service import TeachingService
-from web.studio.recorder import Recorder
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.sim_robot import SimRobotConfig
+from forkful.server.bootstrap import open_database
+from forkful.server.config import Settings
+from forkful.server.errors import ForkfulError
+from forkful.server.teaching_service import TeachingService
+from forkful.web.studio.recorder import Recorder
 
 
 def test_gizmo_recording_becomes_a_stored_demonstration(tmp_path: Path) -> None:

@@ -12,13 +12,13 @@ import pytest
 import viser
 from server_process import free_port
 
-from server.api.schemas import SessionCreate
-from server.bootstrap import bootstrap, open_database
-from server.config import Settings
-from server.safety_service import SafetyService
-from server.teaching.trajectory import Source, Trajectory
-from server.teaching_service import TeachingService
-from web.studio.studio import Studio
+from forkful.server.api.schemas import SessionCreate
+from forkful.server.bootstrap import bootstrap, open_database
+from forkful.server.config import Settings
+from forkful.server.safety_service import SafetyService
+from forkful.server.teaching.trajectory import Source, Trajectory
+from forkful.server.teaching_service import TeachingService
+from forkful.web.studio.studio import Studio
 
 
 @pytest.fixture
@@ -125,7 +125,7 @@ def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
 
 
 def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> None:
-    from server.feeding.service import FeedingService
+    from forkful.server.feeding.service import FeedingService
 
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)

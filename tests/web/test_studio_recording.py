@@ -10,10 +10,10 @@ import numpy as np
 import viser
 from server_process import free_port
 
-from server.bootstrap import bootstrap, open_database
-from server.config import Settings
-from server.teaching_service import TeachingService
-from web.studio.studio import Studio
+from forkful.server.bootstrap import bootstrap, open_database
+from forkful.server.config import Settings
+from forkful.server.teaching_service import TeachingService
+from forkful.web.studio.studio import Studio
 
 
 def test_record_save_and_start_a_session(tmp_path: Path) -> None:
@@ -59,7 +59,7 @@ def test_record_save_and_start_a_session(tmp_path: Path) -> None:
 
 
 def test_demonstration_ghost_follows_the_replay(tmp_path: Path) -> None:
-    from robots.simulation.replay import sample
+    from forkful.robots.simulation.replay import sample
 
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)

@@ -12,11 +12,11 @@ import pytest
 import viser
 from server_process import free_port
 
-from robots import load_robot
-from robots.simulation.scene import layout_for
-from server.bootstrap import sample_demonstration
-from server.teaching.psps import PSPS
-from web.studio.scene import PATH_COLORS, PathView, RobotView, TableView, tool_path
+from forkful.robots import load_robot
+from forkful.robots.simulation.scene import layout_for
+from forkful.server.bootstrap import sample_demonstration
+from forkful.server.teaching.psps import PSPS
+from forkful.web.studio.scene import PATH_COLORS, PathView, RobotView, TableView, tool_path
 
 
 @pytest.fixture

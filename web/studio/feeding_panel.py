@@ -12,12 +12,12 @@ from typing import TYPE_CHECKING
 
 import viser
 
-from server.errors import ForkfulError
-from server.feeding.feeding_loop import FeedingConfig
-from server.feeding.service import FeedingService
+from forkful.server.errors import ForkfulError
+from forkful.server.feeding.feeding_loop import FeedingConfig
+from forkful.server.feeding.service import FeedingService
 
 if TYPE_CHECKING:
-    from web.studio.studio import Studio
+    from forkful.web.studio.studio import Studio
 
 
 class FeedingPanel:

@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import viser
 
-from server.api.schemas import LabelCreate, ProposalPublic, SessionPublic
-from server.errors import ForkfulError
-from web.studio.scene import PathView
+from forkful.server.api.schemas import LabelCreate, ProposalPublic, SessionPublic
+from forkful.server.errors import ForkfulError
+from forkful.web.studio.scene import PathView
 
 if TYPE_CHECKING:
-    from web.studio.studio import Studio
+    from forkful.web.studio.studio import Studio
 
 
 class LabelPanel:

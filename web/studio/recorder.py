@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.kinematics.dls import DLSIK
-from robots.robot import Robot
-from robots.simulation.sim_robot import SimRobot
-from server.errors import ForkfulError
-from server.teaching.trajectory import MIN_SAMPLES, Source, Trajectory
+from forkful.robots.kinematics.dls import DLSIK
+from forkful.robots.robot import Robot
+from forkful.robots.simulation.sim_robot import SimRobot
+from forkful.server.errors import ForkfulError
+from forkful.server.teaching.trajectory import MIN_SAMPLES, Source, Trajectory
 
 
 class Recorder:

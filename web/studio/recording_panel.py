@@ -2,7 +2,7 @@
 
 Start frees the simulated arm (teach mode) and shows a transform gizmo on the tool
 and one slider per joint. Dragging the gizmo runs damped-least-squares IK
-(:class:`web.studio.recorder.Recorder`). The studio's record loop samples the joints
+(:class:`forkful.web.studio.recorder.Recorder`). The studio's record loop samples the joints
 at a fixed rate. Save stores the recording as a demonstration and can start a
 teaching session on it at once.
 """
@@ -14,13 +14,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import viser
 
-from robots.transforms import matrix_to_pose, pose_to_matrix
-from server.api.schemas import SessionCreate
-from server.errors import ForkfulError
-from web.studio.recorder import Recorder
+from forkful.robots.transforms import matrix_to_pose, pose_to_matrix
+from forkful.server.api.schemas import SessionCreate
+from forkful.server.errors import ForkfulError
+from forkful.web.studio.recorder import Recorder
 
 if TYPE_CHECKING:
-    from web.studio.studio import Studio
+    from forkful.web.studio.studio import Studio
 
 RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
 

@@ -17,8 +17,8 @@ import trimesh
 import viser
 from viser.extras import ViserUrdf
 
-from robots.models.robot_model import RobotModel
-from robots.simulation.scene import SceneLayout
+from forkful.robots.models.robot_model import RobotModel
+from forkful.robots.simulation.scene import SceneLayout
 
 #: Path colours by label (RGB 0-255).
 PATH_COLORS: dict[str, tuple[int, int, int]] = {

@@ -16,23 +16,23 @@ import numpy as np
 import viser
 from viser import uplot
 
-from robots.models.registry import load_robot, robot_names
-from robots.robot import make_robot
-from robots.simulation.replay import Replay, sample
-from robots.simulation.scene import layout_for
-from robots.simulation.sim_robot import SimRobot, SimRobotConfig
-from server.api.schemas import (
+from forkful.robots.models.registry import load_robot, robot_names
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.replay import Replay, sample
+from forkful.robots.simulation.scene import layout_for
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.server.api.schemas import (
     SessionPublic,
     SessionUpdate,
 )
-from server.drivers_service import DriverService
-from server.errors import ForkfulError
-from server.feeding.service import FeedingService
-from server.teaching_service import TeachingService
-from web.studio.feeding_panel import FeedingPanel
-from web.studio.label_panel import LabelPanel
-from web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
-from web.studio.scene import PathView, RobotView, TableView, tool_path
+from forkful.server.drivers_service import DriverService
+from forkful.server.errors import ForkfulError
+from forkful.server.feeding.service import FeedingService
+from forkful.server.teaching_service import TeachingService
+from forkful.web.studio.feeding_panel import FeedingPanel
+from forkful.web.studio.label_panel import LabelPanel
+from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
+from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 SAFETY_MODES = ("auto", "warn", "off")

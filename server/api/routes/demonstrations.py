@@ -10,12 +10,16 @@ from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from server.api.deps import AdminDep, DemoId, ServiceDep
-from server.api.schemas import DemonstrationCreate, DemonstrationPublic, DemonstrationSummary
-from server.errors import ForkfulError
-from server.teaching.pose_trajectory import PoseTrajectory
-from server.teaching.trajectory import Trajectory
-from server.teaching.trajectory_io import FORMATS, parse_trajectory
+from forkful.server.api.deps import AdminDep, DemoId, ServiceDep
+from forkful.server.api.schemas import (
+    DemonstrationCreate,
+    DemonstrationPublic,
+    DemonstrationSummary,
+)
+from forkful.server.errors import ForkfulError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.trajectory import Trajectory
+from forkful.server.teaching.trajectory_io import FORMATS, parse_trajectory
 
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
 

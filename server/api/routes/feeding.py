@@ -8,11 +8,11 @@ from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from server.api.deps import AdminDep, FeedingDep, TokenDep
-from server.api.schemas import FeedingPublic, FeedingStart, FeedingStop, MouthUpdate
-from server.api.sse import event_stream
-from server.feeding.feeding_loop import FeedingConfig
-from server.feeding.service import CHANNEL
+from forkful.server.api.deps import AdminDep, FeedingDep, TokenDep
+from forkful.server.api.schemas import FeedingPublic, FeedingStart, FeedingStop, MouthUpdate
+from forkful.server.api.sse import event_stream
+from forkful.server.feeding.feeding_loop import FeedingConfig
+from forkful.server.feeding.service import CHANNEL
 
 router = APIRouter(prefix="/feeding", tags=["feeding"])
 

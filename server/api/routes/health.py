@@ -3,9 +3,9 @@ from __future__ import annotations
 from fastapi import APIRouter
 from sqlalchemy import text
 
-from server import __version__
-from server.api.deps import ServiceDep, SettingsDep
-from server.api.schemas import Health
+from forkful import __version__
+from forkful.server.api.deps import ServiceDep, SettingsDep
+from forkful.server.api.schemas import Health
 
 router = APIRouter(tags=["health"])
 

@@ -11,9 +11,9 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from server.api.deps import TokenDep
-from server.perception.camera import PinholeCamera, locate_on_table
-from server.perception.segmentation import (
+from forkful.server.api.deps import TokenDep
+from forkful.server.perception.camera import PinholeCamera, locate_on_table
+from forkful.server.perception.segmentation import (
     ColorSegmenter,
     PerceptionError,
     largest_per_class,
@@ -140,7 +140,7 @@ class MouthRequest(BaseModel):
 @router.post("/mouth")
 def mouth(body: MouthRequest, _token: TokenDep) -> dict[str, Any]:
     """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
-    from server.perception.registration import coarse_start, make_head_model, register
+    from forkful.server.perception.registration import coarse_start, make_head_model, register
 
     model = make_head_model()
     cloud = np.array(body.points, dtype=float)
@@ -162,7 +162,7 @@ class ProxyRequest(BaseModel):
 @router.post("/proxy-classes")
 def proxy_classes(body: ProxyRequest, _token: TokenDep) -> dict[str, Any]:
     """Learn each object's proxy classes; identify the given detections."""
-    from server.perception.proxy_classes import ProxyClassLearner
+    from forkful.server.perception.proxy_classes import ProxyClassLearner
 
     width = len(body.class_names)
     if len(body.objects) > 1000:
@@ -196,7 +196,7 @@ def proxy_classes(body: ProxyRequest, _token: TokenDep) -> dict[str, Any]:
         "threshold": {"type": "number", "description": "a tuned 'enough food' score"}}}}}}})
 async def spoon(request: Request, _token: TokenDep) -> dict[str, Any]:
     """Food score of a spoon image against empty-spoon calibration images."""
-    from server.perception.spoon_check import calibrate, food_score
+    from forkful.server.perception.spoon_check import calibrate, food_score
 
     form = await request.form()
     empty = [await _image(v, "empty") for k, v in form.multi_items()

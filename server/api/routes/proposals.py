@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from server.api.deps import (
+from forkful.server.api.deps import (
     AdminDep,
     DriversDep,
     ProposalN,
@@ -13,7 +13,7 @@ from server.api.deps import (
     TokenDep,
     rendered,
 )
-from server.api.schemas import (
+from forkful.server.api.schemas import (
     DriverPublic,
     ExecuteRequest,
     LabelCreate,

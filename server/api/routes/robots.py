@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from server.api.deps import AdminDep, DriversDep, ServiceDep, TokenDep
-from server.api.schemas import (
+from forkful.server.api.deps import AdminDep, DriversDep, ServiceDep, TokenDep
+from forkful.server.api.schemas import (
     DemonstrationSummary,
     DriverConnect,
     DriverPublic,
@@ -14,7 +14,7 @@ from server.api.schemas import (
     RobotStatus,
     TeachMode,
 )
-from server.errors import NotFoundError
+from forkful.server.errors import NotFoundError
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 

@@ -10,8 +10,8 @@ from fastapi import APIRouter, Request, Response
 from fastapi.responses import PlainTextResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep, rendered
-from server.api.schemas import (
+from forkful.server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep, rendered
+from forkful.server.api.schemas import (
     ProposalPublic,
     SessionCreate,
     SessionPublic,
@@ -19,10 +19,10 @@ from server.api.schemas import (
     ShareCreate,
     SharePublic,
 )
-from server.api.sse import event_stream
-from server.auth import create_token
-from server.teaching.trajectory import Trajectory
-from server.teaching.trajectory_io import dump_trajectory
+from forkful.server.api.sse import event_stream
+from forkful.server.auth import create_token
+from forkful.server.teaching.trajectory import Trajectory
+from forkful.server.teaching.trajectory_io import dump_trajectory
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 

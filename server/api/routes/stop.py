@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from server.api.deps import DriversDep, FeedingDep, TokenDep
-from server.api.schemas import StopRequest, StopResult
+from forkful.server.api.deps import DriversDep, FeedingDep, TokenDep
+from forkful.server.api.schemas import StopRequest, StopResult
 
 router = APIRouter(tags=["stop"])
 

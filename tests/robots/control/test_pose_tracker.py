@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robots.control.pose_tracker import PoseTracker, TrackerConfig
-from robots.models.registry import load_robot
+from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
+from forkful.robots.models.registry import load_robot
 
 
 def _moved(T: np.ndarray, dp: tuple[float, float, float], axis=(0.0, 0.0, 1.0),

@@ -8,10 +8,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from robots.control.pose_tracker import PoseTracker, TrackerConfig
-from robots.control.trajectory_player import PoseRecording, TrajectoryPlayer, load_human_fork
-from robots.errors import ForkfulError
-from robots.models.registry import load_robot
+from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
+from forkful.robots.control.trajectory_player import (
+    PoseRecording,
+    TrajectoryPlayer,
+    load_human_fork,
+)
+from forkful.robots.errors import ForkfulError
+from forkful.robots.models.registry import load_robot
 
 
 def _wave() -> PoseRecording:

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robots.drivers import niryo_protocol as proto
-from robots.drivers.niryo_emulator import ARRIVE_S, EmulatorLimits, NiryoFirmwareEmulator
-from robots.drivers.niryo_serial import NiryoSerialConfig, NiryoSerialRobot
-from robots.robot import RobotConnectionError, make_robot
+from forkful.robots.drivers import niryo_protocol as proto
+from forkful.robots.drivers.niryo_emulator import ARRIVE_S, EmulatorLimits, NiryoFirmwareEmulator
+from forkful.robots.drivers.niryo_serial import NiryoSerialConfig, NiryoSerialRobot
+from forkful.robots.robot import RobotConnectionError, make_robot
 
 
 @pytest.fixture

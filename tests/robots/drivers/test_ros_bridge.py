@@ -10,8 +10,8 @@ import pytest
 from rosbridge_peer import RosbridgePeer
 from server_process import free_port
 
-from robots.drivers.ros_bridge import RosBridgeConfig, RosBridgeRobot
-from robots.robot import RobotConnectionError, make_robot
+from forkful.robots.drivers.ros_bridge import RosBridgeConfig, RosBridgeRobot
+from forkful.robots.robot import RobotConnectionError, make_robot
 
 ROS_NAMES = [f"m1n6s200_joint_{i}" for i in range(1, 7)]  # as kinova-ros names them
 

@@ -10,10 +10,10 @@ import warnings
 import numpy as np
 import pytest
 
-from robots.drivers.extras import MissingExtraError
-from robots.drivers.pepper_naoqi import TEACH_WARNING, PepperConfig, PepperRobot
-from robots.drivers.ur_rtde_driver import RobotSafetyStop, URRTDEConfig, URRTDERobot
-from robots.robot import make_robot
+from forkful.robots.drivers.extras import MissingExtraError
+from forkful.robots.drivers.pepper_naoqi import TEACH_WARNING, PepperConfig, PepperRobot
+from forkful.robots.drivers.ur_rtde_driver import RobotSafetyStop, URRTDEConfig, URRTDERobot
+from forkful.robots.robot import make_robot
 
 
 class FakeRTDE:

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robots import load_robot, robot_names
-from robots.kinematics.dls import DLSIK
+from forkful.robots import load_robot, robot_names
+from forkful.robots.kinematics.dls import DLSIK
 
 
 @pytest.mark.parametrize("name", robot_names())

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import ur_analytic_ik
 
-from robots import load_robot
-from robots.kinematics import ur_ik
+from forkful.robots import load_robot
+from forkful.robots.kinematics import ur_ik
 
 
 def _same_angles(a: np.ndarray, b: np.ndarray, tol: float = 1e-7) -> bool:

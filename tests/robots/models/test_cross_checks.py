@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import ur_analytic_ik
 
-from robots import load_robot, robot_names
-from robots.simulation.pybullet_world import PyBulletWorld
-from robots.transforms import pose_to_matrix, xyzw_to_wxyz
+from forkful.robots import load_robot, robot_names
+from forkful.robots.simulation.pybullet_world import PyBulletWorld
+from forkful.robots.transforms import pose_to_matrix, xyzw_to_wxyz
 
 
 @pytest.mark.parametrize("name", robot_names())

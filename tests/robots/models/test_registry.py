@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robots import ForkfulError, UnknownRobotError, load_robot, robot_names
+from forkful.robots import ForkfulError, UnknownRobotError, load_robot, robot_names
 
 ALL = ["kinova_mico", "niryo_one", "niryo_one_v2", "pepper_left_arm", "ur5"]
 

@@ -5,13 +5,13 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from robots.models.build import URDF_DIR, generated_specs
-from robots.models.urdf_builder import build_urdf, matrix_to_rpy
+from forkful.robots.models.build import URDF_DIR, generated_specs
+from forkful.robots.models.urdf_builder import build_urdf, matrix_to_rpy
 
 
 @pytest.mark.parametrize("spec", generated_specs(), ids=lambda s: s.name)
 def test_committed_urdfs_are_current(spec) -> None:
-    """The committed files are exactly what ``python -m robots.models.build`` writes."""
+    """The committed files are exactly what ``python -m forkful.robots.models.build`` writes."""
     assert (URDF_DIR / f"{spec.name}.urdf").read_text() == build_urdf(spec)
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from robots import ForkfulError, load_robot
-from robots.simulation.pybullet_world import PyBulletWorld
+from forkful.robots import ForkfulError, load_robot
+from forkful.robots.simulation.pybullet_world import PyBulletWorld
 
 
 def test_world_closes_its_client() -> None:

@@ -3,10 +3,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robots.robot import make_robot
-from robots.simulation.replay import Replay, sample
-from robots.simulation.sim_robot import SimRobotConfig
-from server.teaching.synthetic import kinesthetic_demo
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.replay import Replay, sample
+from forkful.robots.simulation.sim_robot import SimRobotConfig
+from forkful.server.teaching.synthetic import kinesthetic_demo
 
 
 @pytest.mark.parametrize("model", ["ur5", "pepper_left_arm"])

@@ -3,11 +3,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robots import ForkfulError, load_robot
-from robots.simulation.safety import SafetyChecker, SafetyConfig
-from robots.simulation.scene import LAYOUTS, layout_for
-from server.bootstrap import sample_demonstration
-from server.teaching.psps import PSPS
+from forkful.robots import ForkfulError, load_robot
+from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
+from forkful.robots.simulation.scene import LAYOUTS, layout_for
+from forkful.server.bootstrap import sample_demonstration
+from forkful.server.teaching.psps import PSPS
 
 
 @pytest.fixture(scope="module")

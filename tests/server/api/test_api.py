@@ -8,7 +8,7 @@ import threading
 import numpy as np
 import pytest
 
-from server.teaching.trajectory_io import parse_trajectory
+from forkful.server.teaching.trajectory_io import parse_trajectory
 
 PEPPER = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw"]
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from server_process import poll_json
 
-from robots.drivers.niryo_emulator import NiryoFirmwareEmulator
+from forkful.robots.drivers.niryo_emulator import NiryoFirmwareEmulator
 
 UR5_HOME = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
 

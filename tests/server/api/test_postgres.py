@@ -82,8 +82,8 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
     from sqlalchemy import create_engine, text
     from sqlalchemy.engine import make_url
 
-    from server.storage.database import Database
-    from server.storage.migrations import current_version
+    from forkful.server.storage.database import Database
+    from forkful.server.storage.migrations import current_version
 
     admin = create_engine(pg_url.replace("postgresql://", "postgresql+psycopg://", 1),
                           isolation_level="AUTOCOMMIT")

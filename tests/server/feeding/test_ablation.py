@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from server.cli import main
-from server.feeding.ablation import CONDITIONS, AblationConfig, run_ablation, run_food
-from server.feeding.spoon_camera import SpoonCamera, tuned_checker
+from forkful.server.cli import main
+from forkful.server.feeding.ablation import CONDITIONS, AblationConfig, run_ablation, run_food
+from forkful.server.feeding.spoon_camera import SpoonCamera, tuned_checker
 
 
 @pytest.fixture(scope="module")

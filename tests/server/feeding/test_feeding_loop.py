@@ -8,9 +8,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from robots.robot import make_robot
-from robots.simulation.sim_robot import SimRobot, SimRobotConfig
-from server.feeding.feeding_loop import FeedingConfig, FeedingLoop
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop
 
 
 @pytest.fixture

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 
-from server.perception.camera import PinholeCamera
+from forkful.server.perception.camera import PinholeCamera
 
 
 def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -59,7 +59,7 @@ def add_sphere(cid: int, xy, radius=0.03, color=(0.95, 0.6, 0.1, 1)) -> int:
 def add_mesh(cid: int, vertices: np.ndarray, indices: np.ndarray, T_world: np.ndarray,
              color=(0.85, 0.7, 0.6, 1)) -> int:
     """A visual-only triangle mesh at pose ``T_world``."""
-    from robots.transforms import matrix_to_pose, wxyz_to_xyzw
+    from forkful.robots.transforms import matrix_to_pose, wxyz_to_xyzw
 
     vis = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices.tolist(),
                                indices=indices.astype(int).ravel().tolist(), rgbaColor=color,

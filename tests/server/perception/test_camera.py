@@ -13,15 +13,15 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from render import add_disc, add_sphere, add_table, look_at, render
 
-from robots import load_robot
-from server.perception.camera import (
+from forkful.robots import load_robot
+from forkful.server.perception.camera import (
     FixedMount,
     PinholeCamera,
     WristMount,
     locate_on_table,
     table_roi_mask,
 )
-from server.perception.segmentation import PerceptionError
+from forkful.server.perception.segmentation import PerceptionError
 
 CAMERA = PinholeCamera.from_fov(640, 480, np.radians(50))
 DISCS = [(0.05, 0.03), (-0.06, -0.04), (0.0, 0.08)]

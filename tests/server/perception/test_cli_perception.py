@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from server.perception.registration import facing_points, make_head_model
-from server.perception.spoon_images import spoon_image
+from forkful.server.perception.registration import facing_points, make_head_model
+from forkful.server.perception.spoon_images import spoon_image
 
 FORKFUL = Path(sys.executable).with_name("forkful")
 

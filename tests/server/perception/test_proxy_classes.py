@@ -5,12 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.perception.proxy_classes import (
+from forkful.server.perception.proxy_classes import (
     InseparableError,
     OnnxClassifier,
     ProxyClassLearner,
 )
-from server.perception.segmentation import PerceptionError
+from forkful.server.perception.segmentation import PerceptionError
 
 COCO = ["person", "bicycle", "car", "bottle", "wine glass", "cup", "fork", "knife", "spoon",
         "bowl", "banana", "apple", "orange", "sports ball", "toothbrush", "cell phone",

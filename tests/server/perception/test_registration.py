@@ -14,15 +14,15 @@ from scipy.spatial.transform import Rotation
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from render import add_mesh, depth_cloud, look_at
 
-from server.perception.camera import PinholeCamera
-from server.perception.registration import (
+from forkful.server.perception.camera import PinholeCamera
+from forkful.server.perception.registration import (
     HeadTracker,
     coarse_start,
     head_surface,
     make_head_model,
     register,
 )
-from server.perception.segmentation import PerceptionError
+from forkful.server.perception.segmentation import PerceptionError
 
 CAMERA = PinholeCamera.from_fov(320, 240, np.radians(55))
 EYE = np.array([0.0, 0.0, 0.35])  # the depth camera, 0.6 m in front of the face

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
-from server.perception.segmentation import (
+from forkful.server.perception.segmentation import (
     ColorSegmenter,
     PerceptionError,
     label_brute_force,

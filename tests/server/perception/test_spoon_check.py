@@ -5,9 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
-from server.perception.segmentation import PerceptionError
-from server.perception.spoon_check import SpoonChecker, calibrate, evaluate, food_score
-from server.perception.spoon_images import spoon_image
+from forkful.server.perception.segmentation import PerceptionError
+from forkful.server.perception.spoon_check import SpoonChecker, calibrate, evaluate, food_score
+from forkful.server.perception.spoon_images import spoon_image
 
 
 @pytest.fixture(scope="module")

@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 from sqlalchemy import inspect, text
 
-from server.api.schemas import LabelCreate, SessionCreate
-from server.errors import ForkfulError
-from server.storage.database import Database
-from server.storage.migrations import LATEST, current_version, migrate
-from server.teaching.synthetic import kinesthetic_demo
-from server.teaching_service import TeachingService
+from forkful.server.api.schemas import LabelCreate, SessionCreate
+from forkful.server.errors import ForkfulError
+from forkful.server.storage.database import Database
+from forkful.server.storage.migrations import LATEST, current_version, migrate
+from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.server.teaching_service import TeachingService
 
 
 def _downgrade_to_v1(db: Database) -> None:

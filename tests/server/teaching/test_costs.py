@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.errors import TrajectoryError
-from server.teaching.costs import (
+from forkful.server.errors import TrajectoryError
+from forkful.server.teaching.costs import (
     default_weights,
     path_length,
     raise_weights,

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from robots.transforms import xyzw_to_wxyz
-from server.errors import TrajectoryError
-from server.teaching.pose_trajectory import PoseTrajectory
+from forkful.robots.transforms import xyzw_to_wxyz
+from forkful.server.errors import TrajectoryError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
 
 
 def _pose(n: int = 6, quats=None) -> PoseTrajectory:

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from server.errors import TrajectoryError
-from server.teaching.costs import roughness, weighted_rms_distance
-from server.teaching.psps import PSPS, DeltaSearch, propose
-from server.teaching.synthetic import kinesthetic_demo
+from forkful.server.errors import TrajectoryError
+from forkful.server.teaching.costs import roughness, weighted_rms_distance
+from forkful.server.teaching.psps import PSPS, DeltaSearch, propose
+from forkful.server.teaching.synthetic import kinesthetic_demo
 
 
 def test_reproduces_the_thesis_pepper_run() -> None:

@@ -7,12 +7,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robots import load_robot
-from server.errors import ForkfulError
-from server.teaching.retarget import Transfer, TransferConfig, fork_on_flange, pick_index, place
-from server.teaching.synthetic import fork_pickup
-from server.teaching.trajectory import Source
-from server.teaching.trajectory_io import load_trajectory
+from forkful.robots import load_robot
+from forkful.server.errors import ForkfulError
+from forkful.server.teaching.retarget import (
+    Transfer,
+    TransferConfig,
+    fork_on_flange,
+    pick_index,
+    place,
+)
+from forkful.server.teaching.synthetic import fork_pickup
+from forkful.server.teaching.trajectory import Source
+from forkful.server.teaching.trajectory_io import load_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +87,7 @@ def test_dls_transfer_onto_the_niryo_one() -> None:
     q = np.column_stack([np.linspace(0.0, 0.3, 40), np.full(40, -0.6), np.linspace(-0.6, -0.4, 40),
                          np.full(40, 0.1), np.linspace(1.3, 1.4, 40), np.zeros(40)])
     T = np.array([robot.fk(qi) for qi in q])
-    from server.teaching.pose_trajectory import PoseTrajectory
+    from forkful.server.teaching.pose_trajectory import PoseTrajectory
 
     poses = PoseTrajectory.from_matrices(np.arange(40) * 0.1, T)
     transfer = Transfer("niryo_one", TransferConfig(rotations=4, check_collisions=False))
@@ -101,8 +107,8 @@ def test_real_niryo_fork_recording_on_the_ur5(shared_data: Path, ur5: Transfer) 
 
 
 def test_transferred_trajectory_enters_a_psps_session(ur5: Transfer, tmp_path: Path) -> None:
-    from server.teaching.psps import PSPS
-    from server.teaching.trajectory_io import save_trajectory
+    from forkful.server.teaching.psps import PSPS
+    from forkful.server.teaching.trajectory_io import save_trajectory
 
     result = ur5.transfer(fork_pickup(), np.array([0.45, 0.2]))
     path = save_trajectory(result.trajectory, tmp_path / "ur5.json")

@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.teaching import rice_world as world
-from server.teaching.trajectory import Trajectory
+from forkful.server.teaching import rice_world as world
+from forkful.server.teaching.trajectory import Trajectory
 
 
 def _path(points: list[tuple[float, float]], n: int = 200) -> Trajectory:

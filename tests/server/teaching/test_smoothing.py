@@ -10,15 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import make_smoothing_spline
 
-from server.errors import SmoothingError
-from server.teaching.costs import default_weights, weighted_rms_distance
-from server.teaching.smoothing import (
+from forkful.server.errors import SmoothingError
+from forkful.server.teaching.costs import default_weights, weighted_rms_distance
+from forkful.server.teaching.smoothing import (
     least_squares_line,
     smooth_to_distance,
     smoothing_spline,
     spline_energy,
 )
-from server.teaching.synthetic import kinesthetic_demo
+from forkful.server.teaching.synthetic import kinesthetic_demo
 
 
 def _data(n: int, dof: int, seed: int = 0, uneven: bool = True):

@@ -3,9 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robots import UnknownRobotError
-from server.errors import ForkfulError, TrajectoryError
-from server.teaching.trajectory import Source, Trajectory
+from forkful.robots import UnknownRobotError
+from forkful.server.errors import ForkfulError, TrajectoryError
+from forkful.server.teaching.trajectory import Source, Trajectory
 
 
 def _traj(**kw) -> Trajectory:

@@ -5,12 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robots import load_robot
-from server.errors import TrajectoryError, TrajectoryFormatError
-from server.teaching.pose_trajectory import PoseTrajectory
-from server.teaching.synthetic import kinesthetic_demo
-from server.teaching.trajectory import Source, Trajectory
-from server.teaching.trajectory_io import (
+from forkful.robots import load_robot
+from forkful.server.errors import TrajectoryError, TrajectoryFormatError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.server.teaching.trajectory import Source, Trajectory
+from forkful.server.teaching.trajectory_io import (
     dump_trajectory,
     load_trajectory,
     parse_trajectory,

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.teaching.synthetic import fork_pickup
-from server.teaching.workspace import compute_maps, plot_maps
+from forkful.server.teaching.synthetic import fork_pickup
+from forkful.server.teaching.workspace import compute_maps, plot_maps
 
 FORKFUL = Path(sys.executable).with_name("forkful")
 

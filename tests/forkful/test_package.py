@@ -1,0 +1,105 @@
+"""One import package: a built wheel installs ``forkful`` and nothing else beside it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import forkful
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_the_public_face_loads_every_name_it_lists() -> None:
+    assert set(forkful.__all__) == {"__version__", *forkful._EXPORTS}
+    for name in forkful._EXPORTS:
+        value = getattr(forkful, name)
+        assert value.__module__.startswith("forkful."), name
+    from importlib.metadata import version
+
+    assert forkful.__version__ == version("forkful")
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = forkful.nope
+
+
+def test_no_module_imports_the_old_top_level_names() -> None:
+    """``server``, ``web`` and ``robots`` exist only as ``forkful.*``, in code and tests."""
+    bad = []
+    for folder in ("forkful", "robots", "server", "web", "tests", "bench"):
+        for path in (REPO / folder).rglob("*.py"):
+            for n, line in enumerate(path.read_text().splitlines(), 1):
+                words = line.split()
+                if len(words) >= 2 and words[0] in ("from", "import") and \
+                        words[1].split(".")[0] in ("server", "web", "robots"):
+                    bad.append(f"{path.relative_to(REPO)}:{n}: {line.strip()}")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out_dir = tmp_path_factory.mktemp("wheel")
+    # No build isolation: the build uses this venv's setuptools, so it needs no network.
+    out = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-index",
+                          "--no-build-isolation", "-w", str(out_dir), str(REPO)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    (whl,) = out_dir.glob("forkful-*.whl")
+    return whl
+
+
+def test_the_wheel_holds_only_forkful(wheel: Path) -> None:
+    tops = {name.split("/", 1)[0] for name in zipfile.ZipFile(wheel).namelist()}
+    assert tops == {"forkful", f"forkful-{forkful.__version__}.dist-info"}, tops
+
+
+def test_a_fresh_venv_gets_one_package_that_serves(wheel: Path, tmp_path: Path) -> None:
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True,
+                   timeout=120)
+    py = venv / "bin" / "python"
+    site = Path(subprocess.run([py, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    # Install the wheel alone, offline. Its dependencies come from this venv's site-packages
+    # through a plain path line, which adds the directory without running its .pth files;
+    # those are copied (pinocchio's cmeel needs its own), all but the editable install of
+    # the checkout, which must not be active in the fresh venv.
+    out = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install",
+                          "--no-deps", "--no-index", str(wheel)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    ours = Path(sysconfig.get_path("purelib"))
+    (site / "00_test_dependencies.pth").write_text(f"{ours}\n")
+    for pth in ours.glob("*.pth"):
+        if "forkful" not in pth.name:
+            (site / pth.name).write_text(pth.read_text())
+
+    entries = {p.name for p in site.iterdir()}
+    assert not entries & {"server", "web", "robots"}, entries
+    assert "forkful" in entries
+    package = site / "forkful"
+    for urdf in ("niryo_one", "niryo_one_v2", "kinova_mico", "pepper_left_arm"):
+        assert (package / "robots" / "models" / "urdf" / f"{urdf}.urdf").is_file(), urdf
+    for page in ("index.html", "app.js", "style.css"):
+        assert (package / "web" / "static" / page).is_file(), page
+
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    run = subprocess.run([venv / "bin" / "forkful", "serve", "--help"], capture_output=True,
+                         text=True, timeout=120, cwd=tmp_path, env=env)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "--viser-port" in run.stdout
+    where = subprocess.run(
+        [py, "-c", "import forkful, forkful.server.app as a, forkful.robots as r;"
+                   "print(forkful.__file__, a.__file__, r.__file__, forkful.__version__);"
+                   "print(a.STATIC_DIR.is_dir())"],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path, env=env)
+    assert where.returncode == 0, where.stderr[-3000:]
+    paths, static = where.stdout.split("\n")[:2]
+    assert all(p.startswith(str(site)) for p in paths.split()[:3]), paths
+    assert paths.split()[3] == forkful.__version__
+    assert static == "True"
