@@ -14,12 +14,13 @@ and to the distance each joint may travel in one control period at its velocity 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, ClassVar
 
 import numpy as np
 
+from forkful.robots.config_options import check_options
 from forkful.robots.errors import ForkfulError
 from forkful.robots.models.registry import load_robot
 from forkful.robots.models.robot_model import RobotModel
@@ -34,6 +35,10 @@ class RobotConfig:
     """What every robot needs: its model name (a ``load_robot`` name) and control limits."""
 
     type: ClassVar[str] = ""
+    #: Allowed values of numeric options (:mod:`forkful.robots.config_options`).
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "control_period": (1e-4, 1.0), "velocity_scale": (1e-3, 1.0),
+        "port": (1, 65535), "baudrate": (300, 4_000_000), "time_step": (1e-4, 0.1)}
     model: str = "ur5"
     control_period: float = 1 / 50  # [s] time between two ``send`` calls
     velocity_scale: float = 0.5  # fraction of the velocity limits ``send`` allows
@@ -163,17 +168,13 @@ def robot_types() -> list[str]:
     return sorted(_KINDS)
 
 
-def make_config(kind: str, model: str, **options: Any) -> RobotConfig:
+def make_config(kind: str, model: str, /, **options: Any) -> RobotConfig:
     """The config of kind ``kind`` for ``model``; errors name the valid kinds and options."""
     kinds = robot_types()
     if kind not in _KINDS:
         raise ForkfulError(f"unknown robot type {kind!r}; choose one of: {', '.join(kinds)}")
     config_class = _KINDS[kind].config_class
-    valid = sorted(f.name for f in fields(config_class))
-    unknown = sorted(set(options) - set(valid))
-    if unknown:
-        raise ForkfulError(f"{kind} has no option {', '.join(map(repr, unknown))}; its "
-                           f"options are: {', '.join(valid)}")
+    check_options(config_class, options)
     try:
         return config_class(model=model, **options)
     except TypeError as exc:

@@ -19,6 +19,7 @@ from fastapi.staticfiles import StaticFiles
 from forkful import __version__
 from forkful.robots.errors import MotionError
 from forkful.robots.robot import RobotConnectionError
+from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.limits import BodySizeLimit, ServerTiming
 from forkful.server.api.routes import (
     demonstrations,
@@ -29,7 +30,10 @@ from forkful.server.api.routes import (
     robots,
     sessions,
     stop,
+    studio,
 )
+from forkful.server.api.security_headers import SecurityHeaders
+from forkful.server.api.sse import StreamSlots
 from forkful.server.auth import Authenticator
 from forkful.server.config import Settings
 from forkful.server.drivers_service import DriverService
@@ -40,9 +44,11 @@ from forkful.server.errors import (
     NotFoundError,
     PermissionDeniedError,
     RateLimitedError,
+    ServerBusyError,
 )
 from forkful.server.events import EventBroker
 from forkful.server.feeding.service import FeedingService
+from forkful.server.perception.segmentation import ImageTooLargeError
 from forkful.server.safety_service import SafetyService
 from forkful.server.storage.database import Database
 from forkful.server.teaching_service import TeachingService
@@ -51,7 +57,7 @@ STATIC_DIR = Path(__file__).resolve().parents[1] / "web" / "static"
 
 _STATUS: list[tuple[type[ForkfulError], int]] = [
     (NotFoundError, 404), (ConflictError, 409), (MotionError, 409), (AuthenticationError, 401),
-    (RobotConnectionError, 503),
+    (RobotConnectionError, 503), (ServerBusyError, 503), (ImageTooLargeError, 413),
     (PermissionDeniedError, 403), (RateLimitedError, 429), (ForkfulError, 422),
 ]
 
@@ -61,7 +67,7 @@ def _error_response(_request: Request, exc: Exception) -> JSONResponse:
     headers = {}
     if isinstance(exc, AuthenticationError):
         headers["WWW-Authenticate"] = "Bearer"
-    if isinstance(exc, RateLimitedError):
+    if isinstance(exc, RateLimitedError | ServerBusyError):
         headers["Retry-After"] = str(exc.retry_after_s)
     return JSONResponse({"detail": str(exc)}, status_code=status, headers=headers)
 
@@ -113,15 +119,21 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.feeding = feeding_service
     app.state.drivers = drivers
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
+    app.state.heavy = HeavyWork()
+    app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
     for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,
                    stop):
         api.include_router(module.router)
+    api.include_router(studio.api_router)
     app.include_router(api)
+    app.include_router(studio.page_router)
+    app.state.studio_gate = None  # set by `forkful serve` when the studio runs
     app.add_exception_handler(ForkfulError, _error_response)
     app.add_exception_handler(RequestValidationError, _validation_response)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
     app.add_middleware(ServerTiming)
+    app.add_middleware(SecurityHeaders)
     if STATIC_DIR.is_dir():
         app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="tablet")
     return app

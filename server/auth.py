@@ -2,7 +2,8 @@
 
 Tokens are 32 random bytes (``fk_`` + URL-safe base64). Only their SHA-256 is stored:
 a token has 256 bits of entropy, so a fast hash is safe and lets every request be
-checked by one indexed lookup. Failed attempts are rate-limited per client address.
+checked by one indexed lookup. Failed attempts are rate-limited per client address;
+a valid token is never refused for them.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import secrets
 import threading
 import time
 from collections import defaultdict, deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 
@@ -96,8 +98,9 @@ def create_token(db: Database, role: str = "admin", session_id: int | None = Non
 class FailureLimiter:
     """At most ``limit`` failed attempts per client in any 60 s window, then HTTP 429."""
 
-    def __init__(self, limit: int, window_s: float = 60.0) -> None:
-        self.limit, self.window_s = limit, window_s
+    def __init__(self, limit: int, window_s: float = 60.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.limit, self.window_s, self.clock = limit, window_s, clock
         self._failures: dict[str, deque[float]] = defaultdict(deque)
         self._lock = threading.Lock()
 
@@ -109,15 +112,15 @@ class FailureLimiter:
 
     def check(self, key: str) -> None:
         with self._lock:
-            q = self._prune(key, time.monotonic())
+            q = self._prune(key, self.clock())
             if len(q) >= self.limit:
-                retry = int(self.window_s - (time.monotonic() - q[0])) + 1
+                retry = int(self.window_s - (self.clock() - q[0])) + 1
                 raise RateLimitedError(
                     f"too many failed authentication attempts; try again in {retry} s", retry)
 
     def fail(self, key: str) -> None:
         with self._lock:
-            self._prune(key, time.monotonic()).append(time.monotonic())
+            self._prune(key, self.clock()).append(self.clock())
 
 
 class Authenticator:
@@ -127,12 +130,18 @@ class Authenticator:
         self.db = db
         self.limiter = FailureLimiter(failures_per_minute)
 
-    def authenticate(self, header: str | None, client: str) -> TokenInfo:
-        self.limiter.check(client)
+    def authenticate(self, header: str | None, client: str, limited: bool = True
+                     ) -> TokenInfo:
+        """The token's info; a valid token always passes, however many bad ones came from
+        the same address (a shared tablet, a NAT, a proxy). A bad one counts against its
+        address and, past the limit, is answered 429 instead of 401. ``limited=False``
+        (STOP, the feeding stop) never answers 429."""
         try:
             return self._lookup(header)
         except AuthenticationError:
-            self.limiter.fail(client)
+            if limited:
+                self.limiter.check(client)
+                self.limiter.fail(client)
             raise
 
     def _lookup(self, header: str | None) -> TokenInfo:

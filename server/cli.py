@@ -106,13 +106,19 @@ def _serve(args: argparse.Namespace) -> int:
 
         from forkful.web.studio.studio import Studio
 
-        viser_server = viser.ViserServer(host=settings.host, port=studio_port, verbose=False)
+        # Loopback only, whatever --host is: browsers come in through the API's /studio,
+        # which checks their origin and token (forkful.server.api.routes.studio).
+        viser_server = viser.ViserServer(host="127.0.0.1", port=studio_port, verbose=False)
         studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
                         drivers=app.state.drivers)
+        app.state.studio_gate = studio.access
         print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()
     try:
-        uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
+        # proxy_headers off: uvicorn would believe X-Forwarded-For from any loopback peer;
+        # Forkful believes it only from settings.trusted_proxies (api/client_address.py).
+        uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level,
+                    proxy_headers=False)
     finally:
         if studio is not None:
             studio.close()
@@ -412,7 +418,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", default=None, help="address to listen on (127.0.0.1)")
     serve.add_argument("--port", type=int, default=None, help="port (8000)")
     serve.add_argument("--viser-port", type=int, default=8080,
-                       help="port of the 3D studio (8080; 0 turns it off)")
+                       help="loopback port of the 3D studio's viser server (8080; 0 turns the "
+                            "studio off); browsers open it at /studio/ on the API's port")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

@@ -2,7 +2,9 @@
 
 - data dir: ``FORKFUL_DATA_DIR``, default ``./forkful-data``
 - database: ``FORKFUL_DATABASE_URL``, default ``sqlite:///<data dir>/forkful.db``
-- upload limit: ``FORKFUL_MAX_UPLOAD_BYTES``, default 10 MiB
+- upload limit: ``FORKFUL_MAX_UPLOAD_BYTES``, default 10 MiB; image pixels
+  ``FORKFUL_MAX_IMAGE_PIXELS``, default 25 megapixels
+- reverse proxies: ``FORKFUL_TRUSTED_PROXIES``, ``FORKFUL_ALLOWED_ORIGINS`` (JSON lists)
 - safety check: ``FORKFUL_SAFETY_VELOCITY_SCALE`` / ``..._ACCELERATION_SCALE`` (1.0)
 - database password: ``FORKFUL_DATABASE_PASSWORD_FILE`` (a compose secret), if any
 - initial admin token: ``FORKFUL_ADMIN_TOKEN`` or ``FORKFUL_ADMIN_TOKEN_FILE`` (a compose
@@ -35,12 +37,26 @@ class Settings(BaseSettings):
     public_url: str | None = Field(
         default=None, description="base URL put in share links (default http://host:port)")
     max_upload_bytes: int = Field(default=10 * 1024 * 1024, gt=0)
+    max_image_pixels: int = Field(default=25_000_000, gt=0, le=200_000_000,
+                                  description="largest image decoded [pixels] (header check)")
     admin_token: str | None = Field(default=None, description="initial admin token (compose)")
     admin_token_file: Path | None = None
     share_expires_hours: float = Field(default=8.0, gt=0)
-    auth_failures_per_minute: int = Field(default=20, gt=0)
+    auth_failures_per_minute: int = Field(
+        default=20, gt=0, description="failed token attempts one address may make a minute")
+    trusted_proxies: list[str] = Field(
+        default_factory=list, description="addresses of reverse proxies whose "
+        "X-Forwarded-For is believed (JSON list); none by default")
+    allowed_origins: list[str] = Field(
+        default_factory=list, description="other origins whose pages may open the studio's "
+        "WebSocket, e.g. [\"https://care.example.org\"] behind a proxy")
+    sse_per_address: int = Field(default=10, ge=1, le=10_000,
+                                 description="open event streams one address may hold")
+    sse_total: int = Field(default=1000, ge=1, le=1_000_000,
+                           description="open event streams in all")
     seed: bool = Field(default=True, description="seed sample data into an empty database")
-    studio_port: int | None = Field(default=None, description="the 3D studio's port, if running")
+    studio_port: int | None = Field(
+        default=None, description="the studio's viser port on loopback, if it runs")
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
     safety_velocity_scale: float = Field(
@@ -75,11 +91,9 @@ class Settings(BaseSettings):
         return f"http://{host}:{self.port}"
 
     def studio_url(self) -> str | None:
-        """Where the 3D studio is, when ``forkful serve`` started it."""
-        if not self.studio_port:
-            return None
-        base = self.base_url().rsplit(":", 1)[0]
-        return f"{base}:{self.studio_port}"
+        """Where the 3D studio is, when ``forkful serve`` started it: the API's ``/studio/``
+        (its viser server listens on loopback only, behind that route)."""
+        return f"{self.base_url()}/studio/" if self.studio_port else None
 
     def initial_admin_token(self) -> str | None:
         """The admin token given by the deployment (a compose secret), if any."""

@@ -30,7 +30,12 @@ from forkful.robots.safety_layer import SafetyLayer, SafetyLimits
 from forkful.robots.simulation.replay import sample
 from forkful.robots.simulation.sim_robot import SimRobot
 from forkful.server.api.schemas import DemonstrationSummary
-from forkful.server.errors import ConflictError, ForkfulError, NotFoundError
+from forkful.server.errors import (
+    ConflictError,
+    ForkfulError,
+    NotFoundError,
+    PermissionDeniedError,
+)
 from forkful.server.teaching.trajectory import Source, Trajectory
 from forkful.server.teaching_service import TeachingService
 
@@ -45,6 +50,7 @@ class Connected:
     threads: list[threading.Thread] = field(default_factory=list)
     stop_threads: threading.Event = field(default_factory=threading.Event)
     last_motion: dict[str, Any] = field(default_factory=dict)
+    motion_owner: int | None = None  # the token that started the running motion
 
 
 class DriverService:
@@ -164,14 +170,20 @@ class DriverService:
             source=Source.KINESTHETIC, name=entry.record_name))
 
     # -- executing a checked proposal ---------------------------------------------------
-    def heartbeat(self, name: str) -> dict[str, Any]:
-        """A client holding a motion ("hold to run") is still there."""
-        if not self._get(name).layer.client_beat():
+    def heartbeat(self, name: str, token_id: int | None = None) -> dict[str, Any]:
+        """The client holding a motion ("hold to run") is still there. Only the token that
+        started the motion can keep it alive: a dead-man switch held by anyone else is
+        no dead-man switch."""
+        entry = self._get(name)
+        if entry.motion_owner is not None and token_id != entry.motion_owner:
+            raise PermissionDeniedError("only the client that started this motion may send "
+                                        "its heartbeat")
+        if not entry.layer.client_beat():
             raise ConflictError(f"no motion on {name} is waiting for a client heartbeat")
         return self.status(name)
 
     def execute(self, session_id: int, n: int, name: str, confirm: bool,
-                hold_to_run: bool = False) -> dict[str, Any]:
+                hold_to_run: bool = False, token_id: int | None = None) -> dict[str, Any]:
         if not confirm:
             raise ForkfulError("the robot will really move: send \"confirm\": true to execute")
         entry = self._get(name)
@@ -193,6 +205,7 @@ class DriverService:
         plan = approach + 0.5 + float(times[-1])
         motion = entry.layer.begin(plan, name=f"session {session_id} proposal {n}",
                                    client_heartbeat=hold_to_run)
+        entry.motion_owner = token_id
         entry.threads.append(self._spawn(entry, self._run_motion, motion, times, positions,
                                          approach + 0.5))
         return self.status(name)

@@ -15,6 +15,7 @@ __all__ = [
     "PermissionDeniedError",
     "RateLimitedError",
     "RobotModelError",
+    "ServerBusyError",
     "SmoothingError",
     "TrajectoryError",
     "TrajectoryFormatError",
@@ -53,6 +54,14 @@ class PermissionDeniedError(ForkfulError):
 
 class RateLimitedError(ForkfulError):
     """Too many failed authentication attempts from one client (HTTP 429)."""
+
+    def __init__(self, message: str, retry_after_s: int) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
+class ServerBusyError(ForkfulError):
+    """Too much heavy work is already queued (HTTP 503, with Retry-After)."""
 
     def __init__(self, message: str, retry_after_s: int) -> None:
         super().__init__(message)

@@ -29,6 +29,7 @@ import numpy as np
 
 from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
 from forkful.server.teaching_service import TeachingService
+from forkful.server.worker_lifetime import die_with_parent
 
 log = logging.getLogger(__name__)
 
@@ -47,8 +48,10 @@ def check_trajectory(model: str, times: np.ndarray, positions: np.ndarray,
             "violations": [asdict(v) for v in report.violations]}
 
 
-def _lower_priority() -> None:
-    """The worker yields the CPU to the server: a label reply must not wait for a check."""
+def _start_worker(parent_pid: int) -> None:
+    """In the worker: end with the server, and yield the CPU to it (a label reply must
+    not wait for a check)."""
+    die_with_parent(parent_pid)
     os.nice(WORKER_NICENESS)
 
 
@@ -94,7 +97,7 @@ class SafetyService:
             # spawn, not fork: the server process has threads (and PyBullet clients).
             self._executor = ProcessPoolExecutor(
                 max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_lower_priority)
+                initializer=_start_worker, initargs=(os.getpid(),))
         return self._executor
 
     def _run(self) -> None:

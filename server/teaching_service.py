@@ -336,10 +336,23 @@ class TeachingService(SafetyRecords):
         with self._lock(session_id):
             with self.db.read_connection() as s:
                 rec = self._session_record(s, session_id)
-                prop = self._proposal_record(s, session_id, n)
+                try:
+                    prop = self._proposal_record(s, session_id, n)
+                except NotFoundError:
+                    if rec.state == "done":
+                        raise ConflictError(f"session {session_id} is done: every label it "
+                                            "asked for is in, so there is nothing to answer"
+                                            ) from None
+                    raise
                 demo = self._demo_by_id(s, rec.demonstration_id)
                 if prop.success is not None:
                     return self._replay(s, rec, demo, n, prop.success, body)
+                if (reason == "teacher" and rec.safety_check == "auto"
+                        and prop.safety == "checking"):
+                    raise ConflictError(
+                        f"proposal {n} is still being checked in simulation (safety: "
+                        "checking); in the auto safety mode it can be answered once the "
+                        "check is done")
                 search = DeltaSearch.from_dict(rec.search)
                 run = PSPS(demo, rec.delta0, rec.endpoint_weight, rec.failure_weight, search,
                            demo_cost=rec.demo_roughness)

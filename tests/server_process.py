@@ -35,7 +35,7 @@ class LiveServer:
         self.port = free_port()
         self.base_url = f"http://127.0.0.1:{self.port}"
         self.studio_port = free_port() if studio else 0
-        self.studio_url = f"http://127.0.0.1:{self.studio_port}" if studio else None
+        self.studio_url = f"{self.base_url}/studio/" if studio else None
         self.proc: subprocess.Popen[bytes] | None = None
         self.admin_token: str | None = None
         self.log = data_dir / "server.log"
@@ -99,3 +99,28 @@ def poll_json(client: httpx.Client, path: str, until: Callable[[Any], bool],
         if until(body) or time.monotonic() > deadline:
             return body
         time.sleep(every_s)
+
+
+def ur5_wave_session(admin: httpx.Client, seconds: float, wait_for_check: bool) -> int:
+    """A session on a slow UR5 base sweep (safe), optionally once its check is done."""
+    import numpy as np
+
+    t = np.arange(int(seconds * 20)) / 20.0
+    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (len(t), 1))
+    q[:, 0] = 0.3 * np.sin(0.3 * t)
+    demo = admin.post("/api/demonstrations", json={"robot": "ur5", "times": t.tolist(),
+                                                   "positions": q.tolist()}).json()["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo}).json()["id"]
+    if wait_for_check:
+        state = poll_json(admin, f"/api/sessions/{sid}",
+                          lambda s: s["current_proposal"]["safety"] != "checking")
+        assert state["current_proposal"]["safety"] == "safe", state["current_proposal"]
+    return sid
+
+
+def label(client: httpx.Client, sid: int, n: int, body: dict[str, Any]) -> httpx.Response:
+    """POST a label for proposal ``n`` once its simulation check is done (in the default
+    ``auto`` mode the API refuses an answer while the check runs)."""
+    poll_json(client, f"/api/sessions/{sid}/proposals/{n}",
+              lambda p: p.get("safety") != "checking")
+    return client.post(f"/api/sessions/{sid}/proposals/{n}/label", json=body)

@@ -16,6 +16,9 @@ with that explanation.
 from __future__ import annotations
 
 import contextlib
+import os
+import re
+import stat
 import termios
 import threading
 import time
@@ -27,6 +30,7 @@ import numpy as np
 
 from forkful.robots.drivers import niryo_protocol as proto
 from forkful.robots.drivers.extras import require
+from forkful.robots.errors import ForkfulError
 from forkful.robots.robot import (
     Capabilities,
     Robot,
@@ -49,6 +53,33 @@ class NiryoSerialConfig(RobotConfig):
     min_spacing: float = SERVO_SPACING_S  # [s] between two MOVE commands
     reply_timeout: float = 0.2  # [s] to wait for a STATE reply
     reconnect_timeout: float = 2.0  # [s] to wait for a dropped port to come back
+
+
+#: What a serial port may be: a character device under /dev named like a serial line
+#: (ttyS0, ttyUSB0, ttyACM0, ttyAMA0, a pseudo-terminal pts/N, rfcomm0, macOS cu.*),
+#: after following links (/dev/serial/by-id/...). ``FORKFUL_SERIAL_PORTS`` (paths
+#: separated by commas) allows others. An admin must not be able to make the server
+#: open /etc/passwd, a console or /dev/mem as "a serial port".
+SERIAL_NAME = re.compile(r"^(tty[A-Z][A-Za-z]*\d+|pts/\d+|rfcomm\d+|cu\.[\w.-]+)$")
+
+
+def check_serial_port(port: str) -> None:
+    """Raise :class:`ForkfulError` (a bad option, HTTP 422) unless ``port`` is a serial
+    device."""
+    allowed = {p.strip() for p in os.environ.get("FORKFUL_SERIAL_PORTS", "").split(",")
+               if p.strip()}
+    if port in allowed:
+        return
+    real = os.path.realpath(port)
+    try:
+        is_char = stat.S_ISCHR(os.stat(real).st_mode)
+    except OSError:  # nothing there (unplugged): opening it fails with its own message
+        return
+    name = real[len("/dev/"):] if real.startswith("/dev/") else ""
+    if not (SERIAL_NAME.match(name) and is_char):
+        raise ForkfulError(
+            f"{port!r} is not a serial device: give a port such as /dev/ttyACM0, "
+            "/dev/ttyUSB0 or /dev/serial/by-id/..., or list it in FORKFUL_SERIAL_PORTS")
 
 
 @register
@@ -90,6 +121,7 @@ class NiryoSerialRobot(Robot):
     def connect(self) -> None:
         if self._connected:
             return
+        check_serial_port(self.config.port)
         self._open()
         self._closing = False
         self._connected = True

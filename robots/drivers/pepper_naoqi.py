@@ -39,6 +39,8 @@ TEACH_WARNING = "Pepper's left arm goes limp for teaching: hold it now"
 @dataclass
 class PepperConfig(RobotConfig):
     type: ClassVar[str] = "pepper_naoqi"
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "speed_fraction": (1e-3, 1.0), "warning_s": (0.0, 60.0)}
     model: str = "pepper_left_arm"
     host: str = "pepper.local"
     port: int = 9559

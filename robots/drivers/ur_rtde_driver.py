@@ -47,6 +47,8 @@ class RobotSafetyStop(RobotConnectionError):
 @dataclass
 class URRTDEConfig(RobotConfig):
     type: ClassVar[str] = "ur_rtde"
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "lookahead_time": (0.03, 0.2), "gain": (100.0, 2000.0)}
     model: str = "ur5"
     host: str = "192.168.1.10"
     control_period: float = 1 / 125  # [s] CB3 servo rate

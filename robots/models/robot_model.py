@@ -67,6 +67,15 @@ class RobotModel:
         """Number of joints."""
         return int(self.model.nq)
 
+    @property
+    def reach(self) -> float:
+        """An upper bound [m] on the tool's distance from the base origin: the chain's
+        joint offsets and the tool offset laid end to end."""
+        joints = sum(float(np.linalg.norm(p.translation))
+                     for p in self.model.jointPlacements[1:])
+        return joints + float(np.linalg.norm(self.model.frames[self._tool_id].placement
+                                             .translation))
+
     def _q(self, q: np.ndarray | list[float]) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.dof,):

@@ -8,6 +8,8 @@ from fastapi import Depends, Path, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from pydantic import BaseModel
 
+from forkful.server.api.client_address import client_address
+from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.auth import Authenticator, TokenInfo
 from forkful.server.config import Settings
 from forkful.server.drivers_service import DriverService
@@ -16,30 +18,50 @@ from forkful.server.teaching_service import TeachingService
 
 _bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
 
+# The look-ups below are async: they run on the event loop, so a route such as STOP
+# never waits for a worker thread just to find its services.
 
-def get_service(request: Request) -> TeachingService:
+
+async def get_service(request: Request) -> TeachingService:
     return request.app.state.service
 
 
-def get_feeding(request: Request) -> FeedingService:
+async def get_feeding(request: Request) -> FeedingService:
     return request.app.state.feeding
 
 
-def get_drivers(request: Request) -> DriverService:
+async def get_drivers(request: Request) -> DriverService:
     return request.app.state.drivers
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
+
+
+async def get_heavy(request: Request) -> HeavyWork:
+    return request.app.state.heavy
+
+
+def _authenticate(request: Request, credentials: HTTPAuthorizationCredentials | None,
+                  limited: bool) -> TokenInfo:
+    auth: Authenticator = request.app.state.auth
+    header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
+    return auth.authenticate(header, client_address(request, request.app.state.settings),
+                             limited)
 
 
 def get_token(request: Request,
               credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
               ) -> TokenInfo:
-    auth: Authenticator = request.app.state.auth
-    client = request.client.host if request.client else "unknown"
-    header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
-    return auth.authenticate(header, client)
+    return _authenticate(request, credentials, limited=True)
+
+
+async def get_stop_token(request: Request,
+                         credentials: Annotated[HTTPAuthorizationCredentials | None,
+                                                Depends(_bearer)]) -> TokenInfo:
+    """Any valid token, never rate limited: STOP must always get through. It is async:
+    the one indexed look-up runs on the event loop, not behind busy worker threads."""
+    return _authenticate(request, credentials, limited=False)
 
 
 def get_admin(token: Annotated[TokenInfo, Depends(get_token)]) -> TokenInfo:
@@ -51,7 +73,9 @@ ServiceDep = Annotated[TeachingService, Depends(get_service)]
 FeedingDep = Annotated[FeedingService, Depends(get_feeding)]
 DriversDep = Annotated[DriverService, Depends(get_drivers)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
+HeavyDep = Annotated[HeavyWork, Depends(get_heavy)]
 TokenDep = Annotated[TokenInfo, Depends(get_token)]
+StopTokenDep = Annotated[TokenInfo, Depends(get_stop_token)]
 AdminDep = Annotated[TokenInfo, Depends(get_admin)]
 
 #: Database ids and proposal numbers, bounded so no request can overflow an integer column.

@@ -16,6 +16,11 @@ from forkful.server.teaching.trajectory import Source
 
 Interval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2,
                                               description="[t0, t1] in seconds, t0 <= t1")]
+#: A name: one line of at most 200 characters, no control characters (NUL included).
+Name = Annotated[str, Field(max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$",
+                            description="at most 200 characters, one line")]
+#: Free text: at most 2000 characters, lines allowed, no NUL or other control characters.
+Note = Annotated[str, Field(max_length=2000, pattern=r"^[^\x00-\x08\x0b\x0c\x0e-\x1f\x7f]*$")]
 
 
 class Health(BaseModel):
@@ -44,7 +49,7 @@ class DemonstrationCreate(BaseModel):
     joint_names: list[str] | None = Field(default=None, description="default: the robot's")
     times: list[FiniteFloat] = Field(min_length=4, max_length=200_000)
     positions: list[list[FiniteFloat]] = Field(min_length=4, max_length=200_000)
-    name: str = Field(default="", max_length=200)
+    name: Name = ""
     source: Source = Source.UPLOAD
 
 
@@ -77,12 +82,14 @@ Safety = Literal["checking", "safe", "unsafe", "skipped"]
 class SessionCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
     demonstration_id: int = Field(ge=1, le=2**53)
-    delta0: float = Field(default=0.1, gt=0, allow_inf_nan=False,
-                          description="first δ, in the demonstration's unit (rad)")
+    delta0: float = Field(default=0.1, gt=0, le=1e4, allow_inf_nan=False,
+                          description="first δ, in the demonstration's unit (rad), at most 1e4")
     max_iterations: int = Field(default=10, ge=1, le=100)
-    endpoint_weight: float = Field(default=100.0, gt=0, allow_inf_nan=False)
-    failure_weight: float = Field(default=10.0, ge=1, allow_inf_nan=False)
-    name: str = Field(default="", max_length=200)
+    endpoint_weight: float = Field(default=100.0, gt=0, le=1e6, allow_inf_nan=False,
+                                   description="weight of the first and last samples, ≤ 1e6")
+    failure_weight: float = Field(default=10.0, ge=1, le=1e6, allow_inf_nan=False,
+                                  description="weight inside failure intervals, 1 to 1e6")
+    name: Name = ""
     safety_check: SafetyMode = Field(default="auto", description=SAFETY_MODE_HELP)
 
 
@@ -91,7 +98,7 @@ class SessionUpdate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     safety_check: SafetyMode | None = Field(default=None, description=SAFETY_MODE_HELP)
-    name: str | None = Field(default=None, max_length=200)
+    name: Name | None = None
 
 
 class ProposalRef(BaseModel):
@@ -149,7 +156,7 @@ class LabelCreate(BaseModel):
     success: bool
     failure_intervals: list[Interval] | None = Field(
         default=None, max_length=100, description="where it failed, [[t0, t1], ...] [s]")
-    note: str | None = Field(default=None, max_length=2000)
+    note: Note | None = None
 
 
 class LabelResult(BaseModel):
@@ -202,9 +209,14 @@ class FeedingStop(BaseModel):
     emergency: bool = Field(default=False, description="hold the arm at once (e-stop)")
 
 
+Coordinate = Annotated[float, Field(ge=-3.0, le=3.0, allow_inf_nan=False)]
+
+
 class MouthUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    position: Position
+    position: list[Coordinate] = Field(min_length=3, max_length=3, description=(
+        "[x, y, z] in the base frame [m], each within ±3 m; the server also checks the "
+        "arm's reach and that the mouth moved no faster than 0.5 m/s"))
 
 
 class FeedingTransition(BaseModel):
@@ -263,7 +275,7 @@ class TeachMode(BaseModel):
 
 class RecordStart(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    name: str = Field(default="", max_length=200)
+    name: Name = ""
     rate_hz: float = Field(default=20.0, ge=1, le=250, allow_inf_nan=False)
 
 

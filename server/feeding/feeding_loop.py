@@ -46,6 +46,9 @@ STATES = ("idle", "move_to_ready", "move_to_plate", "scoop", "check_spoon", "mov
 
 #: Where the user's mouth is by default [m, base frame], per robot (reachable, away from
 #: the plate).
+MOUTH_SPEED = 0.5  # [m/s] fastest a located mouth may move between updates
+MOUTH_JITTER = 0.05  # [m] allowed on top of that (the locator's noise)
+MOUTH_REACH_MARGIN = 0.15  # [m] beyond the arm's reach: the spoon stops short of the face
 MOUTHS = {"ur5": (0.30, -0.45, 0.40), "kinova_mico": (0.35, -0.25, 0.30),
           "niryo_one": (0.20, -0.18, 0.30), "niryo_one_v2": (0.20, -0.18, 0.30)}
 
@@ -147,6 +150,7 @@ class FeedingLoop:
         self.ready = np.array(READY_POSES.get(self.model.name, self.q), dtype=float)
         self.carry = self.model.fk(self.ready)[:3, :3]  # the spoon's orientation carrying
         self.clock = 0.0  # [s] control time since the start
+        self._mouth_clock = 0.0  # [s] control time of the last mouth update
 
     # -- control from outside ----------------------------------------------------------
     def stop(self) -> None:
@@ -160,10 +164,29 @@ class FeedingLoop:
         self.layer.stop("emergency stop")
 
     def set_mouth(self, position: np.ndarray) -> None:
-        """Where the mouth is now [m, base frame]; tracked from the next cycle on."""
+        """Where the mouth is now [m, base frame]; tracked from the next cycle on.
+
+        The slow zone around the face follows it, so a wrong value is a hazard: the
+        mouth must lie within the arm's reach (plus ``MOUTH_REACH_MARGIN``), and it may
+        move at most ``MOUTH_SPEED`` × the control time since the last update, plus
+        ``MOUTH_JITTER`` (a located head, not a teleport)."""
         p = np.asarray(position, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ForkfulError(f"a mouth position is 3 finite numbers [m], got {position!r}")
+        reach = self.model.reach + MOUTH_REACH_MARGIN
+        distance = float(np.linalg.norm(p))
+        if distance > reach:
+            raise ForkfulError(f"the mouth at {distance:.2f} m from the base is beyond "
+                               f"{self.model.name}'s reach ({reach:.2f} m)")
+        with self._lock:
+            moved = float(np.linalg.norm(p - self.mouth))
+            allowed = MOUTH_SPEED * (self.clock - self._mouth_clock) + MOUTH_JITTER
+            if moved > allowed:
+                raise ForkfulError(
+                    f"the mouth cannot jump {moved:.2f} m in "
+                    f"{self.clock - self._mouth_clock:.2f} s (at most {allowed:.2f} m: "
+                    f"{MOUTH_SPEED} m/s plus {MOUTH_JITTER} m); send positions as it moves")
+            self._mouth_clock = self.clock
         self.mouth = p
         self.layer.mouth = p
         self.status.mouth = p.tolist()

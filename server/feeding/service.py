@@ -65,12 +65,22 @@ class FeedingService:
     def _publish(self, kind: str, data: dict[str, Any]) -> None:
         self.broker.publish(CHANNEL, kind, data)
 
-    def stop(self, emergency: bool = False) -> dict[str, Any]:
-        """Stop the run (hold the arm); ``emergency`` holds it at once. Idempotent."""
+    def stop(self, emergency: bool = False, wait: bool = True) -> dict[str, Any]:
+        """Stop the run (hold the arm); ``emergency`` holds it at once. Idempotent.
+        ``wait=False`` only tells the loop, for callers that must not block (STOP); then
+        :meth:`wait_stopped` waits for it to end."""
         loop, thread = self.loop, self._thread
         if loop is not None and thread is not None and thread.is_alive():
             loop.estop() if emergency else loop.stop()
-            thread.join(timeout=5)
+            if wait:
+                self.wait_stopped()
+        return self.status()
+
+    def wait_stopped(self, timeout_s: float = 5.0) -> dict[str, Any]:
+        """Wait (at most ``timeout_s``) for a stopped run's thread to end; its status."""
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout=timeout_s)
         return self.status()
 
     def set_mouth(self, position: list[float]) -> dict[str, Any]:

@@ -18,6 +18,7 @@ the brute-force rule, so the result equals brute force pixel for pixel
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,12 +38,53 @@ class PerceptionError(ForkfulError, ValueError):
     """Bad perception input: unreadable images, empty samples, unknown classes."""
 
 
-def read_image(path: str | Path) -> np.ndarray:
-    """A colour image (H, W, 3) uint8, BGR as OpenCV reads it; a clear error if it can't."""
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+class ImageTooLargeError(PerceptionError):
+    """An image with more pixels than the configured limit (HTTP 413)."""
+
+
+#: Largest image decoded [pixels]: 25 megapixels is 75 MB as BGR, about 4 × a 12 MP
+#: phone photo. A file that declares more is refused from its header, before decoding
+#: (a few hundred KB of PNG can declare 20000 × 20000).
+MAX_IMAGE_PIXELS = 25_000_000
+
+
+def image_size(data: bytes, what: str = "image") -> tuple[int, int]:
+    """(width, height) [px] from an image file's header, without decoding its pixels."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(io.BytesIO(data)) as im:
+            return int(im.size[0]), int(im.size[1])
+    except Image.DecompressionBombError:  # Pillow's own far higher limit
+        raise ImageTooLargeError(f"{what} declares over {2 * Image.MAX_IMAGE_PIXELS} "
+                                 "pixels") from None
+    except (UnidentifiedImageError, OSError, ValueError):
+        raise PerceptionError(f"{what} is not an image (PNG, JPEG, BMP, TIFF or WebP)") from None
+
+
+def decode_image(data: bytes, what: str = "image",
+                 max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:
+    """A colour image (H, W, 3) uint8 BGR from file bytes, its size checked first."""
+    if not data:
+        raise PerceptionError(f"{what} is empty")
+    width, height = image_size(data, what)
+    if width * height > max_pixels:
+        raise ImageTooLargeError(f"{what} is {width} × {height} = {width * height} pixels; "
+                                 f"the limit is {max_pixels} pixels")
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
     if image is None:
-        raise PerceptionError(f"cannot read image {path!s} (missing, or not an image file)")
+        raise PerceptionError(f"{what} could not be decoded as an image")
     return image
+
+
+def read_image(path: str | Path, max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:
+    """A colour image (H, W, 3) uint8, BGR as OpenCV reads it; a clear error if it can't."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError:
+        raise PerceptionError(f"cannot read image {path!s} (missing, or not an image file)"
+                              ) from None
+    return decode_image(data, f"image {path!s}", max_pixels)
 
 
 @dataclass(frozen=True)

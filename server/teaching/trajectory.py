@@ -21,6 +21,10 @@ from forkful.server.errors import TrajectoryError
 
 #: The fewest samples a trajectory may have (the smoothing step needs a cubic's worth).
 MIN_SAMPLES = 4
+#: Bounds on what a sample may hold: no robot or screen is that large, and beyond them
+#: the smoothing step's squares overflow. Times allow Unix epoch stamps [s].
+MAX_VALUE = 1e6
+MAX_TIME = 1e12
 
 Space = Literal["joint", "task"]
 
@@ -61,9 +65,13 @@ def validate_times(times: Any) -> np.ndarray:
     if bad.size:
         i = int(bad[0])
         raise TrajectoryError(
-            f"times must be strictly increasing: times[{i + 1}] = {t[i + 1]!r} "
-            f"follows times[{i}] = {t[i]!r}"
+            f"times must be strictly increasing: times[{i + 1}] = {float(t[i + 1]):.10g} "
+            f"follows times[{i}] = {float(t[i]):.10g}"
         )
+    big = np.flatnonzero(np.abs(t) > MAX_TIME)
+    if big.size:
+        raise TrajectoryError(f"times[{big[0]}] is {float(t[big[0]]):.6g} s: times must lie "
+                              f"within ±{MAX_TIME:.0e} s")
     t.flags.writeable = False
     return t
 
@@ -87,6 +95,11 @@ def validate_values(values: Any, n: int, what: str = "positions") -> np.ndarray:
     if bad.size:
         i, j = (int(x) for x in bad[0])
         raise TrajectoryError(f"{what}[{i}][{j}] is {v[i, j]}: every value must be finite")
+    big = np.argwhere(np.abs(v) > MAX_VALUE)
+    if big.size:
+        i, j = (int(x) for x in big[0])
+        raise TrajectoryError(f"{what}[{i}][{j}] is {float(v[i, j]):.6g}: values must lie "
+                              f"within ±{MAX_VALUE:.0e} (rad, m or px)")
     v.flags.writeable = False
     return v
 

@@ -156,6 +156,8 @@ def parse_trajectory(text: str | bytes, fmt: str, *, kind: Kind = "joint",
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise TrajectoryFormatError(f"invalid JSON: {exc}") from None
+        except RecursionError:
+            raise TrajectoryFormatError("invalid JSON: nested too deeply") from None
         if isinstance(data, dict):  # what the caller says fills in what the file lacks
             given = {"robot": robot, "name": name, "names": names}
             data = {**data, **{k: v for k, v in given.items() if v and not data.get(k)}}

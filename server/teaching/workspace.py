@@ -9,6 +9,7 @@ per cell. Rows are spread over worker processes, with a progress bar.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -21,6 +22,7 @@ import numpy as np
 from forkful.server.errors import ForkfulError
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.retarget import Transfer, TransferConfig
+from forkful.server.worker_lifetime import die_with_parent
 
 
 @dataclass
@@ -89,7 +91,10 @@ class WorkspaceMaps:
 _WORKER: dict[str, Any] = {}
 
 
-def _init(robot: str, config: TransferConfig, times: np.ndarray, T_tip: np.ndarray) -> None:
+def _init(robot: str, config: TransferConfig, times: np.ndarray, T_tip: np.ndarray,
+          parent_pid: int | None = None) -> None:
+    if parent_pid is not None:  # a worker process: end with whoever started it
+        die_with_parent(parent_pid)
     _WORKER.update(transfer=Transfer(robot, config), times=times, T_tip=T_tip)
 
 
@@ -141,7 +146,8 @@ def compute_maps(robot: str, poses: PoseTrajectory, extent: float = 1.6,
             results = map(_row, jobs)
         else:  # a broken worker raises BrokenProcessPool here instead of hanging
             pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_init, initargs=(robot, config, times, T_tip))
+                                       initializer=_init,
+                                       initargs=(robot, config, times, T_tip, os.getpid()))
             results = (f.result() for f in as_completed([pool.submit(_row, job)
                                                           for job in jobs]))
         for j, without, with_, angle, why in results:

@@ -27,16 +27,15 @@ def test_bad_durations_name_the_form(text: str) -> None:
 
 
 def test_limiter_counts_per_client_in_a_window() -> None:
-    limiter = FailureLimiter(limit=3, window_s=0.2)
+    now = [100.0]
+    limiter = FailureLimiter(limit=3, window_s=0.2, clock=lambda: now[0])
     for _ in range(3):
         limiter.check("a")
         limiter.fail("a")
     with pytest.raises(RateLimitedError):
         limiter.check("a")
     limiter.check("b")  # another client is unaffected
-    import time
-
-    time.sleep(0.25)
+    now[0] += 0.25
     limiter.check("a")  # the window has passed
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from forkful.server.api.schemas import LabelCreate, SessionCreate, SessionUpdate
+from forkful.server.errors import ConflictError
 from forkful.server.safety_service import SafetyService
 from forkful.server.storage.database import Database
 from forkful.server.teaching.trajectory import Source, Trajectory
@@ -122,11 +123,28 @@ def test_off_mode_checks_nothing_until_switched_on(store) -> None:
     assert service.get_proposal(sid, 0).safety == "unsafe"
 
 
-def test_a_caretaker_answer_given_during_the_check_stands(store) -> None:
+def test_an_answer_during_the_check_is_refused_in_auto_mode(store) -> None:
+    service, safety = store
+    d = service.add_demonstration(jerk())
+    service.on_proposal = None  # hold the check back: the proposal stays "checking"
+    session, _ = service.create_session(SessionCreate(demonstration_id=d.id, max_iterations=3))
+    with pytest.raises(ConflictError, match="still being checked in simulation"):
+        service.label(session.id, 0, LabelCreate(success=True))
+    assert service.get_session(session.id).iteration == 0
+    service.on_proposal = safety.submit
+    assert safety.resume() >= 1
+    assert safety.wait_idle(120)
+    # The check then fails it on its own (reason: simulation), as auto mode does.
+    first = service.get_proposal(session.id, 0)
+    assert first.label is False and first.reason == "simulation" and first.safety == "unsafe"
+
+
+def test_a_caretaker_answer_given_during_the_check_stands_in_warn_mode(store) -> None:
     service, safety = store
     d = service.add_demonstration(jerk())
     service.on_proposal = None  # hold the check back until the caretaker has answered
-    session, _ = service.create_session(SessionCreate(demonstration_id=d.id, max_iterations=3))
+    session, _ = service.create_session(SessionCreate(demonstration_id=d.id, max_iterations=3,
+                                                      safety_check="warn"))
     service.label(session.id, 0, LabelCreate(success=True))
     service.on_proposal = safety.submit
     assert safety.resume() == 2  # proposals 0 and 1 were left checking

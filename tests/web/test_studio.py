@@ -7,7 +7,8 @@ from pathlib import Path
 
 import httpx
 import pytest
-from server_process import LiveServer
+from page_helpers import wait_js
+from server_process import LiveServer, label
 
 
 @pytest.fixture(scope="module")
@@ -19,12 +20,23 @@ def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServ
 
 
 
+def signed_in(browser, server: LiveServer, token: str | None, **page_args):
+    """A page in a browser context whose studio cookie carries ``token``."""
+    context = browser.new_context(**page_args)
+    if token is not None:
+        r = context.request.post(f"{server.base_url}/api/studio/login",
+                                 headers={"Authorization": f"Bearer {token}"})
+        assert r.status == 204, r.text()
+    return context.new_page()
+
+
 def test_serve_announces_the_studio(studio_server: LiveServer) -> None:
     assert httpx.get(f"{studio_server.base_url}/api/studio").json()["url"] == (
         studio_server.studio_url)
     assert "3D studio" in studio_server.log.read_text()
     page = httpx.get(studio_server.studio_url, timeout=10)
     assert page.status_code == 200 and "<html" in page.text.lower()
+    assert "frame-ancestors 'none'" in page.headers["content-security-policy"]
 
 
 def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser,
@@ -35,8 +47,9 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     tablet.wait_for_selector("#live.on", timeout=15000)
     assert tablet.locator("#studio-link").get_attribute("href") == studio_server.studio_url
 
-    first = browser.new_page(viewport={"width": 1200, "height": 800})
-    second = browser.new_page(viewport={"width": 900, "height": 700})
+    first = signed_in(browser, studio_server, studio_server.admin_token,
+                      viewport={"width": 1200, "height": 800})
+    second = signed_in(browser, studio_server, None, viewport={"width": 900, "height": 700})
     for page in (first, second):
         page.goto(studio_server.studio_url)
         page.wait_for_selector("canvas", timeout=30000)
@@ -48,13 +61,12 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     state = studio_server.client().get(f"/api/sessions/{sid}").json()
     assert state["iteration"] == 1 and state["history"][0]["label"] is True
     second.get_by_text("proposal 2 of").wait_for(timeout=15000)  # the other browser
-    tablet.wait_for_function(
+    wait_js(tablet,
         "document.querySelector('#s-iter').textContent.startsWith('2 of')", timeout=15000)
 
     # And the other way round: a REST label shows up in the studio.
     n = state["current_proposal"]["n"]
-    studio_server.admin().post(f"/api/sessions/{sid}/proposals/{n}/label",
-                               json={"success": False})
+    label(studio_server.admin(), sid, n, {"success": False})
     first.get_by_text("proposal 3 of").wait_for(timeout=15000)
     first.wait_for_timeout(1500)
     first.screenshot(path=str(artifacts / "studio.png"))

@@ -6,6 +6,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from page_helpers import wait_js
+from server_process import ur5_wave_session
 
 
 def _painted(page, selector: str) -> int:
@@ -32,7 +34,7 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
 
     tablet = browser.new_page(viewport={"width": 1280, "height": 800}, has_touch=True)
     tablet.goto(link)
-    tablet.wait_for_function("document.querySelector('#legend').children.length === 5")
+    wait_js(tablet, "document.querySelector('#legend').children.length === 5")
     assert "token=" not in tablet.url  # the token leaves the address bar at once
     assert _painted(tablet, "#joints") > 5000
     assert _painted(tablet, "#deltas") > 100 and _painted(tablet, "#rough") > 1000
@@ -48,10 +50,10 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     tablet.wait_for_selector("#safety.safe")  # answers wait for the simulation check
     assert "Passed the simulation check" in tablet.locator("#safety").inner_text()
     tablet.get_by_role("button", name="Failure").click()
-    tablet.wait_for_function("document.querySelector('#message').textContent.includes('failure')")
-    tablet.wait_for_function("document.querySelector('#s-delta').textContent === '0.05'")
+    wait_js(tablet, "document.querySelector('#message').textContent.includes('failure')")
+    wait_js(tablet, "document.querySelector('#s-delta').textContent === '0.05'")
     tablet.get_by_role("button", name="Success").click()
-    tablet.wait_for_function("document.querySelector('#message').textContent.includes('success')")
+    wait_js(tablet, "document.querySelector('#message').textContent.includes('success')")
 
     state = server.client().get(f"/api/sessions/{sid}").json()
     assert state["iteration"] == 2
@@ -63,7 +65,7 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     assert tablet.locator("#history li").count() == 3
 
     # The other open page followed along through Server-Sent Events.
-    watcher.wait_for_function("document.querySelector('#s-iter').textContent.startsWith('3 of')",
+    wait_js(watcher, "document.querySelector('#s-iter').textContent.startsWith('3 of')",
                               timeout=15000)
     assert watcher.locator("#s-bounds").inner_text() == "[0.05, 0.1]"
     tablet.wait_for_timeout(500)
@@ -80,7 +82,7 @@ def test_session_list_links_to_sessions(server, browser, artifacts: Path) -> Non
     page.screenshot(path=str(artifacts / "tablet-list.png"))
     cards.last.click()
     page.wait_for_selector("#session-view:not([hidden])")
-    page.wait_for_function("document.querySelector('#legend').children.length === 5")
+    wait_js(page, "document.querySelector('#legend').children.length === 5")
 
 
 def test_an_unsafe_proposal_is_shown_red_with_its_reason(server, browser, artifacts: Path) -> None:
@@ -105,25 +107,9 @@ def test_an_unsafe_proposal_is_shown_red_with_its_reason(server, browser, artifa
     page.screenshot(path=str(artifacts / "tablet-unsafe.png"), full_page=True)
 
 
-def _ur5_wave_session(admin, seconds: float, wait_for_check: bool) -> int:
-    """A session on a slow UR5 base sweep (safe), optionally once its check is done."""
-    t = np.arange(int(seconds * 20)) / 20.0
-    q = np.tile([0.0, -1.57, 1.57, -1.57, -1.57, 0.0], (len(t), 1))
-    q[:, 0] = 0.3 * np.sin(0.3 * t)
-    demo = admin.post("/api/demonstrations", json={"robot": "ur5", "times": t.tolist(),
-                                                   "positions": q.tolist()}).json()["id"]
-    sid = admin.post("/api/sessions", json={"demonstration_id": demo}).json()["id"]
-    deadline = time.monotonic() + 60
-    while wait_for_check and admin.get(f"/api/sessions/{sid}").json()[
-            "current_proposal"]["safety"] == "checking":
-        assert time.monotonic() < deadline
-        time.sleep(0.1)
-    return sid
-
-
 def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Path) -> None:
     admin = server.admin()
-    sid = _ur5_wave_session(admin, 10.0, wait_for_check=True)
+    sid = ur5_wave_session(admin, 10.0, wait_for_check=True)
     assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
     try:
         assert admin.post(f"/api/sessions/{sid}/proposals/0/execute",
@@ -131,7 +117,7 @@ def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Pa
         page = browser.new_page(viewport={"width": 1024, "height": 768})
         page.goto(admin.post(f"/api/sessions/{sid}/share").json()["url"])
         page.get_by_role("button", name="STOP").click()
-        page.wait_for_function(
+        wait_js(page,
             "document.querySelector('#stop-message').textContent.startsWith('STOPPED: ur5')")
         motion = admin.get("/api/robots/ur5").json()["driver"]["motion"]
         assert motion["state"] == "stopped" and "STOP button" in motion["reason"]
@@ -142,7 +128,7 @@ def test_the_big_stop_button_stops_a_moving_robot(server, browser, artifacts: Pa
 
 def test_run_on_the_robot_holds_while_the_page_is_open(server, browser) -> None:
     admin = server.admin()
-    sid = _ur5_wave_session(admin, 20.0, wait_for_check=False)  # the page waits for it
+    sid = ur5_wave_session(admin, 20.0, wait_for_check=False)  # the page waits for it
     assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
     try:
         page = browser.new_page(viewport={"width": 1024, "height": 900})
@@ -150,7 +136,7 @@ def test_run_on_the_robot_holds_while_the_page_is_open(server, browser) -> None:
         page.goto(f"{server.base_url}/?session={sid}#token={server.admin_token}")
         page.wait_for_selector("#run-box:not([hidden])", timeout=60000)  # after the check
         page.get_by_role("button", name="Run on the robot").click()
-        page.wait_for_function(
+        wait_js(page,
             "document.querySelector('#run-text').textContent.startsWith('Running')")
         time.sleep(1.0)
         driver = admin.get("/api/robots/ur5").json()["driver"]

@@ -4,6 +4,13 @@
   const COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
   const OUT = { success: "#2e9d3a", failure: "#d62728", pending: "#e6b800", best: "#1f5fd6" };
   const $ = (id) => document.getElementById(id);
+  // Build DOM nodes; user text goes in as text nodes only, never as HTML.
+  const node = (tag, attrs = {}, ...children) => {
+    const made = document.createElement(tag);
+    for (const [k, v] of Object.entries(attrs)) made.setAttribute(k, v);
+    made.append(...children.filter((c) => c !== null && c !== undefined && c !== false));
+    return made;
+  };
   const params = new URLSearchParams(location.search);
   const sessionId = params.get("session");
   const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false };
@@ -100,8 +107,11 @@
       if (state.proposal) line(state.proposal.positions, k, false, 2.2);
     });
     ctx.setLineDash([]);
-    $("legend").innerHTML = state.demo.joint_names
-      .map((n, k) => `<span style="--c:${COLORS[k % COLORS.length]}">${n}</span>`).join("");
+    $("legend").replaceChildren(...state.demo.joint_names.map((n, k) => {
+      const item = node("span", {}, n);
+      item.style.setProperty("--c", COLORS[k % COLORS.length]);
+      return item;
+    }));
   }
 
   function showInterval() {
@@ -211,9 +221,11 @@
     $("auth-note").hidden = !!token();
     $("done").hidden = s.state !== "done";
     if (s.state === "done") {
-      $("done").innerHTML = `This session is done. ${s.best_proposal_id === null ? "No proposal succeeded; keep the demonstration." : `Best: proposal ${s.best_proposal_id + 1}.`}
-        Export <a href="/api/sessions/${s.id}/export?format=json">JSON</a> ·
-        <a href="/api/sessions/${s.id}/export?format=csv">CSV</a>`;
+      const id = encodeURIComponent(s.id);
+      $("done").replaceChildren(
+        `This session is done. ${s.best_proposal_id === null ? "No proposal succeeded; keep the demonstration." : `Best: proposal ${s.best_proposal_id + 1}.`} Export `,
+        node("a", { href: `/api/sessions/${id}/export?format=json` }, "JSON"), " · ",
+        node("a", { href: `/api/sessions/${id}/export?format=csv` }, "CSV"));
     }
     drawJoints(); drawDeltas(); drawRough();
     updateRunBox();
@@ -348,13 +360,15 @@
     $("list-view").hidden = false;
     $("crumb").textContent = "sessions";
     const render = (sessions) => {
-      $("sessions").innerHTML = sessions.length ? sessions.map((s) => `
-        <a class="card" href="?session=${s.id}">
-          <div class="title">${s.name || "Session " + s.id}</div>
-          <div class="meta"><span class="badge ${s.state}">${s.state}</span> ${s.robot || ""}<br>
-            ${s.iteration} of ${s.max_iterations} labelled · δ in [${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]<br>
-            roughness ${fmt(s.best_roughness)} (demo ${fmt(s.demo_roughness)})</div>
-        </a>`).join("") : "<p>No sessions yet. Create one through the API (see /docs).</p>";
+      $("sessions").replaceChildren(...(sessions.length ? sessions.map((s) => node("a",
+        { class: "card", href: `?session=${encodeURIComponent(s.id)}` },
+        node("div", { class: "title" }, s.name || `Session ${s.id}`),
+        node("div", { class: "meta" },
+          node("span", { class: `badge ${s.state === "done" ? "done" : "active"}` }, s.state),
+          ` ${s.robot || ""}`, node("br"),
+          `${s.iteration} of ${s.max_iterations} labelled · δ in [${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]`,
+          node("br"), `roughness ${fmt(s.best_roughness)} (demo ${fmt(s.demo_roughness)})`)))
+        : [node("p", {}, "No sessions yet. Create one through the API (see /docs).")]));
     };
     try { render(await api("/sessions")); } catch (err) { $("sessions").textContent = err.message; }
   }
@@ -376,8 +390,12 @@
   }
   $("stop-all").addEventListener("click", stopEverything);
 
-  api("/studio").then((s) => {
-    if (s.url) { $("studio-link").href = s.url; $("studio-link").hidden = false; }
+  // The studio (same origin, /studio/) takes this page's token from an HttpOnly cookie,
+  // set here: without one it is view-only.
+  api("/studio").then(async (s) => {
+    if (!s.url) return;
+    if (token()) await api("/studio/login", { method: "POST" }).catch(() => {});
+    $("studio-link").href = s.url; $("studio-link").hidden = false;
   }).catch(() => {});
   if (sessionId) showSession(); else showList();
 })();

@@ -15,6 +15,7 @@ import viser
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.feeding_loop import FeedingConfig
 from forkful.server.feeding.service import FeedingService
+from forkful.web.studio.markdown import escape
 
 if TYPE_CHECKING:
     from forkful.web.studio.studio import Studio
@@ -34,7 +35,7 @@ class FeedingPanel:
             self.bites = gui.add_slider("Bites", min=1, max=10, step=1, initial_value=3)
             self.start = gui.add_button("Start feeding")
             self.status = gui.add_markdown("Not feeding.")
-        self.start.on_click(lambda _: self.start_run())
+        self.start.on_click(studio.access.gated("admin", lambda _: self.start_run()))
         self.target = self.mouth = None
         self._shown_state = ""
 
@@ -44,7 +45,7 @@ class FeedingPanel:
                 food=str(self.food.value), bites=int(self.bites.value), realtime=True))
             self.status.content = "Starting…"
         except ForkfulError as exc:
-            self.status.content = f"Could not start: {exc}"
+            self.status.content = f"Could not start: {escape(exc)}"
         return str(self.status.content)
 
     def update(self) -> bool:
@@ -56,7 +57,7 @@ class FeedingPanel:
                 f"{status['bites']}  \nfed **{status['grams_fed']:.1f} g**, on the spoon "
                 f"{status['grams_on_spoon']:.1f} g, {status['scoops']} scoops")
         if status["log"] and status["log"][-1]["note"]:
-            line += f"  \n{status['log'][-1]['note']}"
+            line += f"  \n{escape(status['log'][-1]['note'])}"
         if line != self._shown_state:
             self.status.content = self._shown_state = line
         if not status["running"]:

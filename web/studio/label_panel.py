@@ -16,7 +16,9 @@ import numpy as np
 import viser
 
 from forkful.server.api.schemas import LabelCreate, ProposalPublic, SessionPublic
+from forkful.server.auth import TokenInfo
 from forkful.server.errors import ForkfulError
+from forkful.web.studio.markdown import escape
 from forkful.web.studio.scene import PathView
 
 if TYPE_CHECKING:
@@ -37,13 +39,21 @@ class LabelPanel:
             self.mark_to = gui.add_button("Mark end at the playhead")
             self.mark_clear = gui.add_button("Clear the mark")
         self.marked: PathView | None = None
-        self.mark_from.on_click(lambda _: self.mark("from"))
-        self.mark_to.on_click(lambda _: self.mark("to"))
-        self.mark_clear.on_click(lambda _: self.mark("clear"))
-        self.fail_from.on_update(lambda _: self.draw_mark())
-        self.fail_to.on_update(lambda _: self.draw_mark())
-        self.success.on_click(lambda _: self.label(True))
-        self.failure.on_click(lambda _: self.label(False))
+        access = studio.access
+
+        def shown() -> int | None:
+            return studio.session.id if studio.session is not None else None
+
+        def answering(action):  # only who may answer the shown session
+            return access.gated("session", action, session=shown, refused=self.reset_mark)
+
+        self.mark_from.on_click(answering(lambda _: self.mark("from")))
+        self.mark_to.on_click(answering(lambda _: self.mark("to")))
+        self.mark_clear.on_click(answering(lambda _: self.mark("clear")))
+        self.fail_from.on_update(answering(lambda _: self.draw_mark()))
+        self.fail_to.on_update(answering(lambda _: self.draw_mark()))
+        self.success.on_click(answering(lambda token: self.label(True, token)))
+        self.failure.on_click(answering(lambda token: self.label(False, token)))
 
     def update(self, s: SessionPublic | None, shown: ProposalPublic | None) -> None:
         """Buttons and the safety text for the session now drawn (None: nothing to answer)."""
@@ -65,10 +75,10 @@ class LabelPanel:
         elif cur is not None and cur.safety == "safe":
             lines.append("✓ Passed the simulation check.")
         elif cur is not None and cur.safety == "unsafe" and shown is not None:
-            lines.append(f"✗ **Unsafe in simulation:** {shown.safety_reason}")
+            lines.append(f"✗ **Unsafe in simulation:** {escape(shown.safety_reason)}")
         for p in s.history:
             if p.reason == "simulation":
-                lines.append(f"✗ δ = {p.delta:g} failed in simulation: {p.safety_reason}")
+                lines.append(f"✗ δ = {p.delta:g} failed in simulation: {escape(p.safety_reason)}")
         return "  \n".join(lines)
 
     def mark(self, which: str) -> None:
@@ -101,8 +111,15 @@ class LabelPanel:
             self.marked = PathView(self.server, "/paths/marked", np.asarray(path)[inside],
                                    "marked", thickness=0.012)
 
-    def label(self, success: bool) -> None:
-        """What the Success / Failure buttons do: label the current proposal."""
+    def reset_mark(self) -> None:
+        """Put back a mark changed by a client that may not answer."""
+        with self.studio.lock:
+            self.fail_from.value = self.fail_to.value = 0.0
+            self.draw_mark()
+
+    def label(self, success: bool, token: TokenInfo | None = None) -> None:
+        """What the Success / Failure buttons do: label the current proposal, with the
+        token of whoever pressed it."""
         st = self.studio
         with st.lock:
             s = st.session
@@ -114,10 +131,11 @@ class LabelPanel:
             try:
                 st.service.label(s.id, s.current_proposal.n,
                                  LabelCreate(success=success, failure_intervals=intervals),
+                                 token_id=token.id if token is not None else None,
                                  reason="teacher")
                 st.message.content = (f"Recorded {'success' if success else 'failure'} "
                                       f"for δ = {s.current_proposal.delta:g}.")
             except ForkfulError as exc:
-                st.message.content = f"Could not record the label: {exc}"
+                st.message.content = f"Could not record the label: {escape(exc)}"
             self.fail_from.value = self.fail_to.value = 0.0
             st.refresh(force=True)

@@ -17,6 +17,7 @@ import viser
 from forkful.robots.transforms import matrix_to_pose, pose_to_matrix
 from forkful.server.api.schemas import SessionCreate
 from forkful.server.errors import ForkfulError
+from forkful.web.studio.markdown import escape
 from forkful.web.studio.recorder import Recorder
 
 if TYPE_CHECKING:
@@ -41,9 +42,10 @@ class RecordingPanel:
         self.gizmo: viser.TransformControlsHandle | None = None
         self.sliders: list[viser.GuiInputHandle[float]] = []
         self._folder: viser.GuiFolderHandle | None = None
-        self.start_button.on_click(lambda _: self.start())
-        self.stop_button.on_click(lambda _: self.stop())
-        self.save_button.on_click(lambda _: self.save())
+        admin = studio.access.gated
+        self.start_button.on_click(admin("admin", lambda _: self.start()))
+        self.stop_button.on_click(admin("admin", lambda _: self.stop()))
+        self.save_button.on_click(admin("admin", lambda _: self.save()))
 
     @property
     def active(self) -> bool:
@@ -63,7 +65,8 @@ class RecordingPanel:
             pos, quat = matrix_to_pose(model.fk(q))
             self.gizmo = self.server.scene.add_transform_controls(
                 "/gizmo", scale=0.15, position=tuple(pos), wxyz=tuple(quat))
-            self.gizmo.on_update(lambda _: self.on_gizmo(self._gizmo_pose()))
+            self.gizmo.on_update(st.access.gated(
+                "admin", lambda _: self.on_gizmo(self._gizmo_pose())))
             with self.server.gui.add_folder("Joints") as folder:
                 self._folder = folder
                 self.sliders = [self.server.gui.add_slider(
@@ -71,7 +74,8 @@ class RecordingPanel:
                     for name, lo, hi, qi in zip(model.joint_names, model.lower, model.upper, q,
                                                 strict=True)]
             for slider in self.sliders:
-                slider.on_update(lambda _: self.on_sliders([s.value for s in self.sliders]))
+                slider.on_update(st.access.gated(
+                    "admin", lambda _: self.on_sliders([s.value for s in self.sliders])))
             self.recorder.start()
             st.message.content = "Recording: drag the gizmo or the joint sliders."
 
@@ -117,7 +121,7 @@ class RecordingPanel:
                 demo = st.service.add_demonstration(
                     self.recorder.trajectory(str(self.name.value)))
             except ForkfulError as exc:
-                st.message.content = f"Not saved: {exc}"
+                st.message.content = f"Not saved: {escape(exc)}"
                 return None
             text = f"Saved demonstration {demo.id} ({demo.n} samples)."
             session = None

@@ -29,8 +29,10 @@ from forkful.server.drivers_service import DriverService
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.service import FeedingService
 from forkful.server.teaching_service import TeachingService
+from forkful.web.studio.access import StudioAccess
 from forkful.web.studio.feeding_panel import FeedingPanel
 from forkful.web.studio.label_panel import LabelPanel
+from forkful.web.studio.markdown import escape
 from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
 
@@ -65,10 +67,11 @@ class Studio:
         server.initial_camera.look_at = (0.2, 0.05, 0.1)
         self.drivers, self.feeding_service = drivers, feeding
         self._syncing = False  # set while the studio itself changes a picker
+        self.access = StudioAccess(server)
         gui = server.gui
         self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
                                           hint="stop every robot and the feeding run now")
-        self.stop_button.on_click(lambda _: self.stop_everything())
+        self.stop_button.on_click(self.access.gated("token", lambda _: self.stop_everything()))
         sessions = service.list_sessions()
         first_robot = sessions[0].robot if sessions and sessions[0].robot else robot_names()[0]
         self.robot_picker = gui.add_dropdown("Robot", options=robot_names(),
@@ -94,7 +97,8 @@ class Studio:
         self.feeding = None if feeding is None else FeedingPanel(server, feeding, self)
         self.picker.on_update(lambda _: self._picked(force=True))
         self.robot_picker.on_update(lambda _: self._robot_picked())
-        self.safety_mode.on_update(lambda _: self._safety_picked())
+        self.safety_mode.on_update(self.access.gated(
+            "admin", lambda _: self._safety_picked(), refused=lambda: self.refresh(force=True)))
         self.timeline.on_update(self._scrub)
         self.refresh(force=True)
         self._threads = [threading.Thread(target=self._poll_loop, daemon=True),
@@ -147,7 +151,7 @@ class Studio:
             self.service.update_session(self.session.id, SessionUpdate(safety_check=mode))
             self.message.content = f"Safety check for this session: **{mode}**."
         except ForkfulError as exc:
-            self.message.content = f"Could not change the safety check: {exc}"
+            self.message.content = f"Could not change the safety check: {escape(exc)}"
         self.refresh(force=True)
     def _selected_id(self) -> int | None:
         value = self.picker.value
@@ -246,9 +250,9 @@ class Studio:
         cur = s.current_proposal
         bounds = f"[{s.delta_min:g}, {'?' if s.delta_max is None else f'{s.delta_max:g}'}]"
         self.info.content = (
-            f"**{s.name}** ({s.robot})  \n"
+            f"**{escape(s.name)}** ({s.robot})  \n"
             f"proposal {cur.n + 1 if cur else s.iteration} of {s.max_iterations}, "
-            f"δ = {cur.delta:g}  \n" if cur else f"**{s.name}**: done  \n") + (
+            f"δ = {cur.delta:g}  \n" if cur else f"**{escape(s.name)}**: done  \n") + (
             f"δ bounds {bounds}  \nroughness: demonstration {s.demo_roughness:.3g}, "
             f"best {s.best_roughness:.3g} rad²/s³")
         self.labels.update(s, shown)

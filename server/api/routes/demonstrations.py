@@ -81,6 +81,8 @@ async def _from_form(request: Request) -> Trajectory:
         raise ForkfulError(f"the 'format' field must be one of: {', '.join(FORMATS)}")
     robot = form.get("robot") or None
     name = str(form.get("name") or upload.filename or "upload")
+    if len(name) > 200 or any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise ForkfulError("name: at most 200 characters, one line, no control characters")
     raw = await upload.read()
     traj = parse_trajectory(raw, str(fmt), robot=str(robot) if robot else None, name=name,
                             source="upload")
@@ -105,6 +107,8 @@ async def create_demonstration(request: Request, service: ServiceDep,
             data = json.loads(await request.body())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ForkfulError(f"the body is not valid JSON: {exc}") from None
+        except RecursionError:
+            raise ForkfulError("the body is not valid JSON: nested too deeply") from None
         traj = _from_json(data)
     else:
         raise ForkfulError(f"send application/json or multipart/form-data, not {content_type}")

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 
 from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from forkful.server.api.deps import AdminDep, FeedingDep, TokenDep
+from forkful.server.api.deps import AdminDep, FeedingDep, StopTokenDep
 from forkful.server.api.schemas import FeedingPublic, FeedingStart, FeedingStop, MouthUpdate
 from forkful.server.api.sse import event_stream
 from forkful.server.feeding.feeding_loop import FeedingConfig
@@ -35,15 +36,20 @@ def start_feeding(body: FeedingStart, feeding: FeedingDep, _admin: AdminDep) -> 
 
 
 @router.post("/stop", response_model=FeedingPublic)
-def stop_feeding(feeding: FeedingDep, _token: TokenDep, body: FeedingStop | None = None
-                 ) -> dict:
-    """Stop the run and hold the arm; any valid token may stop (a labeler too)."""
-    return feeding.stop(emergency=bool(body and body.emergency))
+async def stop_feeding(feeding: FeedingDep, _token: StopTokenDep,
+                       body: FeedingStop | None = None) -> dict:
+    """Stop the run and hold the arm; any valid token may stop (a labeler too). Like
+    STOP it runs on the event loop and is never rate limited."""
+    feeding.stop(emergency=bool(body and body.emergency), wait=False)  # stops it now
+    return await asyncio.to_thread(feeding.wait_stopped)  # the final state, off the loop
 
 
 @router.post("/mouth", response_model=FeedingPublic)
-def move_mouth(body: MouthUpdate, feeding: FeedingDep, _token: TokenDep) -> dict:
-    """Where the mouth is now (from the mouth locator); tracked from the next cycle."""
+def move_mouth(body: MouthUpdate, feeding: FeedingDep, _admin: AdminDep) -> dict:
+    """Where the mouth is now (from the mouth locator); tracked from the next cycle.
+
+    Admin only: the slow zone follows the mouth. It must be within the arm's reach and
+    move no faster than a head does (422 otherwise)."""
     return feeding.set_mouth(body.position)
 
 

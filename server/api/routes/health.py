@@ -4,7 +4,7 @@ from fastapi import APIRouter
 from sqlalchemy import text
 
 from forkful import __version__
-from forkful.server.api.deps import ServiceDep, SettingsDep
+from forkful.server.api.deps import ServiceDep
 from forkful.server.api.schemas import Health
 
 router = APIRouter(tags=["health"])
@@ -18,8 +18,3 @@ def health(service: ServiceDep) -> Health:
     return Health(database="sqlite" if service.db.is_sqlite else "postgresql",
                   version=__version__)
 
-
-@router.get("/studio")
-def studio(settings: SettingsDep) -> dict[str, str | None]:
-    """The 3D studio's address (``url`` is null when it is not running)."""
-    return {"url": settings.studio_url()}

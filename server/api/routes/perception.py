@@ -8,14 +8,14 @@ import cv2
 import numpy as np
 from fastapi import APIRouter, Request
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
-from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from forkful.server.api.deps import TokenDep
+from forkful.server.api.deps import HeavyDep, SettingsDep, TokenDep
 from forkful.server.perception.camera import PinholeCamera, locate_on_table
 from forkful.server.perception.segmentation import (
     ColorSegmenter,
     PerceptionError,
+    decode_image,
     largest_per_class,
     polygon_mask,
 )
@@ -35,50 +35,56 @@ _DETECT_DOC: dict[str, Any] = {"requestBody": {"required": True, "content": {
         }}}}}}
 
 
-async def _image(upload: UploadFile, what: str) -> np.ndarray:
-    data = np.frombuffer(await upload.read(), np.uint8)
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if image is None:
-        raise PerceptionError(f"{what} ({upload.filename or 'upload'}) is not an image")
-    return image
+async def _files(form: Any) -> dict[str, list[tuple[str, bytes]]]:
+    """The uploaded files of ``form`` by field, each as (label, bytes); nothing decoded."""
+    out: dict[str, list[tuple[str, bytes]]] = {}
+    for key, value in form.multi_items():
+        if isinstance(value, UploadFile):
+            label = f"{key} ({value.filename or 'upload'})"
+            out.setdefault(key, []).append((label, await value.read()))
+    return out
+
+
+def _decode(files: list[tuple[str, bytes]], max_pixels: int) -> list[np.ndarray]:
+    """Decode uploads (in the heavy pool): each size-checked from its header first."""
+    return [decode_image(data, label, max_pixels) for label, data in files]
 
 
 @router.post("/detect", openapi_extra=_DETECT_DOC)
-async def detect(request: Request, _token: TokenDep) -> dict[str, Any]:
+async def detect(request: Request, _token: TokenDep, heavy: HeavyDep,
+                 settings: SettingsDep) -> dict[str, Any]:
     """Food instances in ``image``, taught by ``sample_<class>`` and ``background`` images."""
     form = await request.form()
-    image_field = form.get("image")
-    if not isinstance(image_field, UploadFile):
+    files = await _files(form)
+    if "image" not in files:
         raise PerceptionError("send the camera image as a file field named 'image'")
-    samples: dict[str, list[np.ndarray]] = {}
-    backgrounds: list[np.ndarray] = []
-    for key, value in form.multi_items():
-        if not isinstance(value, UploadFile):
-            continue
-        if key.startswith("sample_") and len(key) > len("sample_"):
-            samples.setdefault(key[len("sample_"):], []).append(await _image(value, key))
-        elif key == "background":
-            backgrounds.append(await _image(value, key))
-    if not samples:
+    classes = sorted(k[len("sample_"):] for k in files
+                     if k.startswith("sample_") and len(k) > len("sample_"))
+    if not classes:
         raise PerceptionError("teach at least one class: a file field sample_<class>")
-    image = await _image(image_field, "image")
     roi_text = form.get("roi")
-    roi = None
+    corners = None
     if isinstance(roi_text, str) and roi_text.strip():
         try:
             corners = np.array([[float(v) for v in c.split(",")] for c in roi_text.split(";")])
-            assert corners.ndim == 2 and corners.shape[1] == 2
+            assert corners.ndim == 2 and corners.shape[1] == 2 and len(corners) <= 1000
+            assert np.all(np.isfinite(corners))
         except (ValueError, AssertionError):
-            raise PerceptionError("roi takes x,y;x,y;... pixel corners") from None
-        roi = polygon_mask(image.shape[:2], corners)
+            raise PerceptionError("roi takes x,y;x,y;... pixel corners (at most 1000)"
+                                  ) from None
+    limit = settings.max_image_pixels
 
     def work() -> dict[str, Any]:
+        samples = {c: _decode(files[f"sample_{c}"], limit) for c in classes}
+        backgrounds = _decode(files.get("background", []), limit)
+        (image,) = _decode(files["image"][:1], limit)
+        roi = None if corners is None else polygon_mask(image.shape[:2], corners)
         found = ColorSegmenter(samples, backgrounds).instances(image, roi)
         return {"size": [image.shape[1], image.shape[0]],
                 "instances": [i.to_dict() for i in found],
                 "targets": {k: v.to_dict() for k, v in largest_per_class(found).items()}}
 
-    return await run_in_threadpool(work)
+    return await heavy.run(work)
 
 
 Row3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
@@ -138,17 +144,21 @@ class MouthRequest(BaseModel):
 
 
 @router.post("/mouth")
-def mouth(body: MouthRequest, _token: TokenDep) -> dict[str, Any]:
+async def mouth(body: MouthRequest, _token: TokenDep, heavy: HeavyDep) -> dict[str, Any]:
     """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
     from forkful.server.perception.registration import coarse_start, make_head_model, register
 
-    model = make_head_model()
-    cloud = np.array(body.points, dtype=float)
-    start = coarse_start(model, cloud, np.array(body.guess, dtype=float),
-                         np.array(body.viewpoint, dtype=float))
-    result = register(model, cloud, start)
-    return {"mouth": result.mouth.tolist(), "T_world_head": result.T_world_head.tolist(),
-            "rmse": result.rmse, "fitness": result.fitness, "iterations": result.iterations}
+    def work() -> dict[str, Any]:
+        model = make_head_model()
+        cloud = np.array(body.points, dtype=float)
+        start = coarse_start(model, cloud, np.array(body.guess, dtype=float),
+                             np.array(body.viewpoint, dtype=float))
+        result = register(model, cloud, start)
+        return {"mouth": result.mouth.tolist(), "T_world_head": result.T_world_head.tolist(),
+                "rmse": result.rmse, "fitness": result.fitness,
+                "iterations": result.iterations}
+
+    return await heavy.run(work)
 
 
 class ProxyRequest(BaseModel):
@@ -160,8 +170,13 @@ class ProxyRequest(BaseModel):
 
 
 @router.post("/proxy-classes")
-def proxy_classes(body: ProxyRequest, _token: TokenDep) -> dict[str, Any]:
+async def proxy_classes(body: ProxyRequest, _token: TokenDep, heavy: HeavyDep
+                        ) -> dict[str, Any]:
     """Learn each object's proxy classes; identify the given detections."""
+    return await heavy.run(_proxy_classes, body)
+
+
+def _proxy_classes(body: ProxyRequest) -> dict[str, Any]:
     from forkful.server.perception.proxy_classes import ProxyClassLearner
 
     width = len(body.class_names)
@@ -194,17 +209,15 @@ def proxy_classes(body: ProxyRequest, _token: TokenDep) -> dict[str, Any]:
                   "description": "the empty spoon before a light background (repeatable)"},
         "image": {"type": "string", "format": "binary"},
         "threshold": {"type": "number", "description": "a tuned 'enough food' score"}}}}}}})
-async def spoon(request: Request, _token: TokenDep) -> dict[str, Any]:
+async def spoon(request: Request, _token: TokenDep, heavy: HeavyDep,
+                settings: SettingsDep) -> dict[str, Any]:
     """Food score of a spoon image against empty-spoon calibration images."""
     from forkful.server.perception.spoon_check import calibrate, food_score
 
     form = await request.form()
-    empty = [await _image(v, "empty") for k, v in form.multi_items()
-             if k == "empty" and isinstance(v, UploadFile)]
-    image_field = form.get("image")
-    if not empty or not isinstance(image_field, UploadFile):
+    files = await _files(form)
+    if not files.get("empty") or not files.get("image"):
         raise PerceptionError("send one or more 'empty' spoon images and the 'image' to check")
-    image = await _image(image_field, "image")
     raw = form.get("threshold")
     try:
         threshold = float(raw) if isinstance(raw, str) and raw.strip() else None
@@ -212,7 +225,14 @@ async def spoon(request: Request, _token: TokenDep) -> dict[str, Any]:
         raise PerceptionError("threshold must be a number") from None
     if threshold is not None and not np.isfinite(threshold):
         raise PerceptionError("threshold must be a finite number")
-    calibration = await run_in_threadpool(calibrate, empty)
-    score = food_score(calibration, image)
-    return {"score": score, "spoon_pixels": calibration.area,
-            "enough": None if threshold is None else score >= threshold}
+    limit = settings.max_image_pixels
+
+    def work() -> dict[str, Any]:
+        empty = _decode(files["empty"], limit)
+        (image,) = _decode(files["image"][:1], limit)
+        calibration = calibrate(empty)
+        score = food_score(calibration, image)
+        return {"score": score, "spoon_pixels": calibration.area,
+                "enough": None if threshold is None else score >= threshold}
+
+    return await heavy.run(work)

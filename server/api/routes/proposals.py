@@ -50,11 +50,11 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
 
 @router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
 def execute_proposal(session_id: SessionId, n: ProposalN, body: ExecuteRequest,
-                     service: ServiceDep, drivers: DriversDep, _admin: AdminDep) -> dict:
+                     service: ServiceDep, drivers: DriversDep, admin: AdminDep) -> dict:
     """Run proposal ``n`` on the connected robot (202: the motion has started).
 
     Only a proposal that passed the simulation check (``safety: safe``) runs, and only
     with ``"confirm": true``. One motion at a time (409 while one runs).
     """
     robot = body.robot or service.get_session(session_id).robot or ""
-    return drivers.execute(session_id, n, robot, body.confirm, body.hold_to_run)
+    return drivers.execute(session_id, n, robot, body.confirm, body.hold_to_run, admin.id)

@@ -74,9 +74,10 @@ def record_stop(name: str, drivers: DriversDep, _admin: AdminDep) -> Demonstrati
 
 
 @router.post("/{name}/heartbeat", response_model=DriverPublic)
-def heartbeat(name: str, drivers: DriversDep, _token: TokenDep) -> dict:
-    """Keep a hold-to-run motion going (it stops 0.5 s after the last heartbeat)."""
-    return drivers.heartbeat(name)
+def heartbeat(name: str, drivers: DriversDep, token: TokenDep) -> dict:
+    """Keep a hold-to-run motion going (it stops 0.5 s after the last heartbeat). Only the
+    token that started the motion may (403 for any other)."""
+    return drivers.heartbeat(name, token.id)
 
 
 @router.post("/{name}/reset-estop", response_model=DriverPublic)

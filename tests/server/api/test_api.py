@@ -7,6 +7,7 @@ import threading
 
 import numpy as np
 import pytest
+from server_process import label, poll_json
 
 from forkful.server.teaching.trajectory_io import parse_trajectory
 
@@ -108,8 +109,7 @@ def test_pepper_run_through_the_api(server) -> None:
     for _ in range(6):
         cur = admin.get(f"/api/sessions/{sid}").json()["current_proposal"]
         deltas.append(cur["delta"])
-        r = admin.post(f"/api/sessions/{sid}/proposals/{cur['n']}/label",
-                       json={"success": cur["delta"] <= 0.155})
+        r = label(admin, sid, cur['n'], {"success": cur["delta"] <= 0.155})
         assert r.status_code == 200, r.text
     assert deltas == [0.1, 0.2, 0.15, 0.175, 0.1625, 0.15625]
     final = admin.get(f"/api/sessions/{sid}").json()
@@ -127,14 +127,14 @@ def test_pepper_run_through_the_api(server) -> None:
 def test_labels_are_idempotent_and_conflicts_409(server) -> None:
     sid = _new_session(server)["id"]
     admin = server.admin()
-    first = admin.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
-    again = admin.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
+    first = label(admin, sid, 0, {"success": True})
+    again = label(admin, sid, 0, {"success": True})
     assert first.status_code == again.status_code == 200
     assert again.json()["replayed"] is True and first.json()["replayed"] is False
     assert again.json()["next_proposal"]["n"] == first.json()["next_proposal"]["n"] == 1
-    changed = admin.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": False})
+    changed = label(admin, sid, 0, {"success": False})
     assert changed.status_code == 409 and "already labelled success" in changed.json()["detail"]
-    future = admin.post(f"/api/sessions/{sid}/proposals/5/label", json={"success": True})
+    future = label(admin, sid, 5, {"success": True})
     assert future.status_code == 404 and "numbered 0..1" in future.json()["detail"]
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 1
     assert admin.get(f"/api/sessions/{sid}/proposals/9").status_code == 404
@@ -144,21 +144,20 @@ def test_labels_are_idempotent_and_conflicts_409(server) -> None:
 def test_failure_intervals_and_notes_are_kept(server) -> None:
     sid = _new_session(server)["id"]
     admin = server.admin()
-    r = admin.post(f"/api/sessions/{sid}/proposals/0/label",
-                   json={"success": False, "failure_intervals": [[1.0, 2.0]], "note": "spilled"})
+    r = label(admin, sid, 0,
+              {"success": False, "failure_intervals": [[1.0, 2.0]], "note": "spilled"})
     assert r.status_code == 200
     p0 = admin.get(f"/api/sessions/{sid}/proposals/0").json()
     assert p0["failure_intervals"] == [[1.0, 2.0]] and p0["note"] == "spilled"
-    bad = admin.post(f"/api/sessions/{sid}/proposals/1/label",
-                     json={"success": False, "failure_intervals": [[3.0]]})
+    bad = label(admin, sid, 1, {"success": False, "failure_intervals": [[3.0]]})
     assert bad.status_code == 422
 
 
 def test_export_json_and_csv(server) -> None:
     sid = _new_session(server)["id"]
     admin = server.admin()
-    admin.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
-    admin.post(f"/api/sessions/{sid}/proposals/1/label", json={"success": False, "note": "a,b"})
+    label(admin, sid, 0, {"success": True})
+    label(admin, sid, 1, {"success": False, "note": "a,b"})
     data = admin.get(f"/api/sessions/{sid}/export").json()
     assert data["best"]["meta"]["proposal"] == 0 and not data["best_is_demonstration"]
     assert [p["label"] for p in data["history"]] == [True, False, None]
@@ -189,10 +188,12 @@ def test_events_stream_a_label(server) -> None:
                     if event == "label":
                         return
 
+    poll_json(server.client(), f"/api/sessions/{sid}/proposals/0",
+              lambda p: p["safety"] != "checking")  # then only the label comes
     thread = threading.Thread(target=listen, daemon=True)
     thread.start()
     assert ready.wait(10)
-    server.admin().post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
+    label(server.admin(), sid, 0, {"success": True})
     thread.join(10)
     events = [e for e, _ in received]
     assert events[0] == "state" and events[-1] == "label"

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 import httpx
-from server_process import LiveServer
+from server_process import LiveServer, label
 
 FORKFUL = Path(sys.executable).with_name("forkful")
 
@@ -57,9 +57,9 @@ def test_share_link_scopes_a_labeler_to_one_session(server) -> None:
     link = share.json()
     assert f"?session={sid}#token=" in link["url"] and link["token"] in link["url"]
     labeler = server.client(link["token"])
-    ok = labeler.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
+    ok = label(labeler, sid, 0, {"success": True})
     assert ok.status_code == 200, ok.text
-    r = labeler.post(f"/api/sessions/{other}/proposals/0/label", json={"success": True})
+    r = label(labeler, other, 0, {"success": True})
     assert r.status_code == 403 and f"for session {sid}, not {other}" in r.json()["detail"]
     assert labeler.post("/api/sessions", json={"demonstration_id": demo}).status_code == 403
     assert labeler.post(f"/api/sessions/{sid}/share").status_code == 403
@@ -75,7 +75,7 @@ def test_cli_tokens_and_expiry(server) -> None:
     assert token.startswith("fk_") and "labeler token for session" in out.stdout
     client = server.client(token)
     time.sleep(1.5)
-    r = client.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
+    r = label(client, sid, 0, {"success": True})
     assert r.status_code == 401 and "expired" in r.json()["detail"]
     admin_out = _cli("token", "create", "--data-dir", str(server.data_dir))
     admin = server.client(admin_out.stdout.strip().splitlines()[-1])
@@ -95,8 +95,9 @@ def test_failed_attempts_are_rate_limited(tmp_path: Path) -> None:
         limited = bad.post("/api/sessions", json={})
         assert int(limited.headers["retry-after"]) > 0
         assert "too many failed" in limited.json()["detail"]
-        # Even the right token waits until the window passes: guessing gains nothing.
-        assert live.admin().post("/api/sessions", json={}).status_code == 429
+        # The right token from the same address is never locked out (a shared tablet,
+        # a NAT): it is checked, and only the body is wrong here.
+        assert live.admin().post("/api/sessions", json={}).status_code == 422
         assert httpx.get(f"{live.base_url}/api/health").status_code == 200
     finally:
         live.stop()

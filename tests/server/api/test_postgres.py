@@ -11,7 +11,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres_fixture import postgres_server
-from server_process import LiveServer
+from server_process import LiveServer, label
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +46,7 @@ def test_pepper_run_and_concurrent_labels_on_postgres(pg_server: LiveServer) -> 
 
     def one(i: int) -> tuple[int, bool]:
         with pg_server.admin() as c:
-            r = c.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": True})
+            r = label(c, sid, 0, {"success": True})
             return r.status_code, r.json()["replayed"]
 
     with ThreadPoolExecutor(20) as pool:
@@ -57,8 +57,7 @@ def test_pepper_run_and_concurrent_labels_on_postgres(pg_server: LiveServer) -> 
     for _ in range(5):
         cur = admin.get(f"/api/sessions/{sid}").json()["current_proposal"]
         deltas.append(cur["delta"])
-        admin.post(f"/api/sessions/{sid}/proposals/{cur['n']}/label",
-                   json={"success": cur["delta"] <= 0.155})
+        label(admin, sid, cur['n'], {"success": cur["delta"] <= 0.155})
     state = admin.get(f"/api/sessions/{sid}").json()
     assert deltas == [0.1, 0.2, 0.15, 0.175, 0.1625, 0.15625]
     assert (state["delta_min"], state["delta_max"], state["state"]) == (0.15, 0.15625, "done")
@@ -69,8 +68,7 @@ def test_kill9_resumes_on_postgres(pg_server: LiveServer) -> None:
     sid = pg_server.client().get("/api/sessions").json()[-1]["id"]
     before = admin.get(f"/api/sessions/{sid}").json()
     n = before["current_proposal"]["n"]
-    assert admin.post(f"/api/sessions/{sid}/proposals/{n}/label",
-                      json={"success": True}).status_code == 200
+    assert label(admin, sid, n, {"success": True}).status_code == 200
     pg_server.kill9()
     pg_server.start()
     after = pg_server.client().get(f"/api/sessions/{sid}").json()

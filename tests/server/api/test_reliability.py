@@ -8,12 +8,11 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
-from server_process import LiveServer
+from server_process import LiveServer, label
 
 
 def _label(server: LiveServer, sid: int, n: int, success: bool) -> httpx.Response:
-    return server.admin().post(f"/api/sessions/{sid}/proposals/{n}/label",
-                               json={"success": success, "note": f"label {n}"})
+    return label(server.admin(), sid, n, {"success": success, "note": f"label {n}"})
 
 
 def test_kill9_between_labels_resumes_with_every_label(fresh_server: LiveServer) -> None:
@@ -44,7 +43,7 @@ def test_twenty_concurrent_labellers_record_exactly_one_label(server: LiveServer
 
     def one(i: int) -> tuple[int, bool]:
         with server.admin() as c:
-            r = c.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": i % 2 == 0})
+            r = label(c, sid, 0, {"success": i % 2 == 0})
             return r.status_code, r.json().get("replayed", False)
 
     with ThreadPoolExecutor(20) as pool:

@@ -37,7 +37,9 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
     db.create_all()
     service = TeachingService(db)
     demo = service.add_demonstration(kinesthetic_demo(n=80, robot="pepper_left_arm", seed=1))
-    session, _ = service.create_session(SessionCreate(demonstration_id=demo.id))
+    # A version 1 store knew no simulation check: the session answers without one.
+    session, _ = service.create_session(SessionCreate(demonstration_id=demo.id,
+                                                      safety_check="off"))
     service.label(session.id, 0, LabelCreate(success=False, note="spilled"))
     _downgrade_to_v1(db)
     db.dispose()

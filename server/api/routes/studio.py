@@ -1,0 +1,167 @@
+"""The 3D studio through the API: its page, its WebSocket, and signing a browser in.
+
+The studio's viser server listens on loopback only. Browsers reach it here, on the
+API's own port and origin, so one set of rules covers both:
+
+- ``GET /studio/`` serves viser's page with the API's security headers (no framing).
+- ``WS /studio`` checks the ``Origin`` (this server's own, or a configured one) and
+  the token in the ``forkful_studio`` cookie at the upgrade, then relays the
+  connection to viser with a one-time ticket. The studio looks the ticket up and
+  enforces the token's role on every control (:mod:`forkful.web.studio.access`).
+  Without a cookie the studio is view-only.
+- ``POST /api/studio/login`` (any token, as a Bearer header) sets that cookie:
+  HttpOnly, SameSite=Strict, path ``/studio``. ``POST /api/studio/logout`` clears it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from functools import cache
+from pathlib import Path
+from typing import Protocol
+
+import viser
+import websockets
+from fastapi import APIRouter, Request, Response, WebSocket
+from fastapi.responses import HTMLResponse, RedirectResponse
+from websockets.asyncio.client import connect
+
+from forkful.server.api.client_address import client_address, origin_allowed
+from forkful.server.api.deps import SettingsDep, TokenDep
+from forkful.server.api.security_headers import new_nonce, studio_csp
+from forkful.server.auth import TokenInfo
+from forkful.server.errors import AuthenticationError, NotFoundError, RateLimitedError
+
+COOKIE = "forkful_studio"
+MAX_MESSAGE = 50 * 1024 * 1024  # [bytes] as viser's own server allows
+
+api_router = APIRouter(prefix="/studio", tags=["studio"])  # under /api
+page_router = APIRouter(tags=["studio"])  # at the top level, beside the tablet page
+
+
+class StudioGate(Protocol):
+    """What the studio offers the route (:class:`forkful.web.studio.access.StudioAccess`)."""
+
+    @property
+    def port(self) -> int: ...
+
+    def issue_ticket(self, token: TokenInfo | None) -> str: ...
+
+
+@cache
+def _page() -> bytes:
+    return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_bytes()
+
+
+def _gate(app: object) -> StudioGate | None:
+    return getattr(getattr(app, "state", None), "studio_gate", None)
+
+
+@api_router.get("")
+def studio(request: Request) -> dict[str, str | None]:
+    """The 3D studio's address (``url`` is null when it is not running)."""
+    settings = request.app.state.settings
+    return {"url": f"{settings.base_url()}/studio/" if _gate(request.app) else None}
+
+
+@api_router.post("/login")
+def login(request: Request, token: TokenDep, settings: SettingsDep) -> Response:
+    """Sign this browser into the studio with the token of the request (any role)."""
+    header = request.headers.get("authorization", "")
+    response = Response(status_code=204)
+    response.set_cookie(COOKIE, header.partition(" ")[2].strip(), httponly=True,
+                        samesite="strict", path="/studio",
+                        secure=settings.base_url().startswith("https://"),
+                        max_age=None if token.expires_at is None else 8 * 3600)
+    return response
+
+
+@api_router.post("/logout", status_code=204)
+def logout(_token: TokenDep) -> Response:
+    """Sign this browser out of the studio (with any valid token, as every change)."""
+    response = Response(status_code=204)
+    response.delete_cookie(COOKIE, path="/studio")
+    return response
+
+
+@page_router.get("/studio", include_in_schema=False)
+def studio_redirect() -> RedirectResponse:
+    return RedirectResponse("/studio/")
+
+
+def _with_nonce(page: bytes, nonce: str) -> bytes:
+    """viser's page with ``nonce`` on its loader script and on the script it inserts."""
+    page = page.replace(b"<script data-p=", f'<script nonce="{nonce}" data-p='.encode(), 1)
+    return page.replace(b'e.type="module";', f'e.type="module";e.nonce="{nonce}";'.encode(), 1)
+
+
+@page_router.get("/studio/", include_in_schema=False)
+def studio_page(request: Request) -> HTMLResponse:
+    if _gate(request.app) is None:
+        raise NotFoundError("the 3D studio is not running (forkful serve --viser-port 0)")
+    nonce = new_nonce()
+    return HTMLResponse(_with_nonce(_page(), nonce), headers={
+        "Cache-Control": "no-store", "Content-Security-Policy": studio_csp(nonce)})
+
+
+def _token(websocket: WebSocket) -> TokenInfo | None:
+    """The cookie's token, or None (view only) when there is none or it is not valid."""
+    cookie = websocket.cookies.get(COOKIE)
+    if not cookie:
+        return None
+    app = websocket.app
+    try:
+        return app.state.auth.authenticate(
+            f"Bearer {cookie}", client_address(websocket, app.state.settings))
+    except (AuthenticationError, RateLimitedError):
+        return None
+
+
+@page_router.websocket("/studio")
+async def studio_socket(websocket: WebSocket) -> None:
+    gate = _gate(websocket.app)
+    settings = websocket.app.state.settings
+    if gate is None or not origin_allowed(websocket, settings):
+        await websocket.close(code=1008)  # before accept: the upgrade gets HTTP 403
+        return
+    token = await asyncio.to_thread(_token, websocket)
+    ticket = gate.issue_ticket(token)
+    offered = [p.strip() for p in websocket.headers.get("sec-websocket-protocol", "").split(",")
+               if p.strip()]
+    try:
+        upstream = await connect(f"ws://127.0.0.1:{gate.port}/?ticket={ticket}",
+                                 subprotocols=offered or None,  # type: ignore[arg-type]
+                                 max_size=MAX_MESSAGE, compression=None, open_timeout=10)
+    except (OSError, websockets.WebSocketException, TimeoutError):
+        await websocket.close(code=1011)
+        return
+    await websocket.accept(subprotocol=upstream.subprotocol)
+
+    async def to_studio() -> None:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            data = message.get("bytes")
+            await upstream.send(data if data is not None else message.get("text") or "")
+
+    async def to_browser() -> None:
+        async for data in upstream:
+            if isinstance(data, bytes):
+                await websocket.send_bytes(data)
+            else:
+                await websocket.send_text(data)
+
+    tasks = [asyncio.create_task(to_studio()), asyncio.create_task(to_browser())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(BaseException):
+                await task
+        await upstream.close()
+        with contextlib.suppress(Exception):
+            await websocket.close()

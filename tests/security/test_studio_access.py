@@ -1,0 +1,143 @@
+"""Finding 1: the 3D studio enforces the API's tokens and roles, checks origins, and is
+reachable only through the API's authenticating /studio route (Chromium and raw
+WebSockets against a real ``forkful serve``)."""
+
+from __future__ import annotations
+
+import asyncio
+import sqlite3
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+import viser
+from server_process import LiveServer, poll_json
+from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+
+PROTOCOL = f"viser-v{viser.__version__}"
+
+
+@pytest.fixture(scope="module")
+def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    live = LiveServer(tmp_path_factory.mktemp("studio-security"), studio=True).start()
+    yield live
+    live.stop()
+
+
+def _page(browser, server: LiveServer, token: str | None):
+    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    if token is not None:
+        r = context.request.post(f"{server.base_url}/api/studio/login",
+                                 headers={"Authorization": f"Bearer {token}"})
+        assert r.status == 204, r.text()
+    page = context.new_page()
+    page.goto(server.studio_url)
+    page.get_by_text("Studio access:").wait_for(timeout=60000)
+    page.get_by_text("proposal 1 of").wait_for(timeout=60000)
+    return page
+
+
+def _seeded(server: LiveServer) -> int:
+    """The sample session, which the studio shows first."""
+    return min(s["id"] for s in server.client().get("/api/sessions").json())
+
+
+def _labels(server: LiveServer) -> list[tuple[int, int | None]]:
+    with sqlite3.connect(server.data_dir / "forkful.db") as db:
+        return db.execute("SELECT proposal_id, token_id FROM labels").fetchall()
+
+
+def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, browser) -> None:
+    sid = _seeded(studio_server)
+    poll_json(studio_server.client(), f"/api/sessions/{sid}",
+              lambda s: s["current_proposal"]["safety"] != "checking")
+    page = _page(browser, studio_server, None)
+    page.get_by_text("view only").wait_for()
+    page.wait_for_timeout(2000)  # software WebGL: let the panel settle
+    page.get_by_role("button", name="Success").click()
+    page.get_by_text("the studio is view-only without a token").wait_for(timeout=15000)
+    page.get_by_role("button", name="STOP").click()
+    page.get_by_text("the studio is view-only without a token").first.wait_for()
+    session = studio_server.client().get(f"/api/sessions/{sid}").json()
+    assert session["iteration"] == 0 and session["safety_check"] == "auto"
+    assert _labels(studio_server) == []
+
+
+def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, browser) -> None:
+    admin = studio_server.admin()
+    sid = _seeded(studio_server)
+    other = admin.post("/api/sessions", json={"demonstration_id": admin.get(
+        f"/api/sessions/{sid}").json()["demonstration_id"], "name": "another"}).json()["id"]
+    foreign = admin.post(f"/api/sessions/{other}/share").json()["token"]
+    page = _page(browser, studio_server, foreign)
+    page.get_by_text(f"labeler of session {other}").wait_for()
+    page.wait_for_timeout(2000)
+    page.get_by_role("button", name="Success").click()
+    page.get_by_text(f"this labeler token is for session {other}, not {sid}").wait_for()
+    assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 0
+
+
+def test_an_admin_label_carries_its_token(studio_server: LiveServer, browser) -> None:
+    admin = studio_server.admin()
+    sid = _seeded(studio_server)
+    page = _page(browser, studio_server, studio_server.admin_token)
+    page.get_by_text("signed in as admin").wait_for()
+    page.wait_for_timeout(2000)
+    page.get_by_role("button", name="Success").click()
+    page.get_by_text("Recorded success").wait_for(timeout=15000)
+    assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 1
+    ((_, token_id),) = _labels(studio_server)
+    with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
+        (role,) = db.execute("SELECT role FROM tokens WHERE id = ?", (token_id,)).fetchone()
+    assert token_id is not None and role == "admin"
+
+
+def _run(coro) -> str:
+    """``asyncio.run`` in a thread of its own (Playwright's loop owns this one)."""
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
+
+
+async def _open(url: str, origin: str | None) -> str:
+    """How a WebSocket to ``url`` fares: refused at the upgrade, open (it keeps sending),
+    or closed by the server within 15 s."""
+    headers = {"Origin": origin} if origin else {}
+    try:
+        async with connect(url, subprotocols=[PROTOCOL],  # type: ignore[list-item]
+                           additional_headers=headers, open_timeout=10) as ws:
+            async with asyncio.timeout(15):
+                while True:
+                    await ws.recv()
+    except InvalidStatus as exc:
+        return f"refused {exc.response.status_code}"
+    except ConnectionClosed as exc:
+        return f"closed {exc.rcvd.code if exc.rcvd else ''}"
+    except TimeoutError:
+        return "open"
+
+
+def test_origins_are_checked_and_viser_is_not_reachable_directly(
+        studio_server: LiveServer) -> None:
+    ws = studio_server.base_url.replace("http://", "ws://") + "/studio"
+    own = studio_server.base_url
+    assert _run(_open(ws, "http://evil.example")) == "refused 403"
+    assert _run(_open(ws, own)) == "open"
+    # viser itself listens on loopback only, and closes what did not come through /studio.
+    listening = _listening_addresses(studio_server.studio_port)
+    assert listening and all(a.startswith("127.0.0.1") for a in listening), listening
+    direct = _run(_open(f"ws://127.0.0.1:{studio_server.studio_port}/", None))
+    assert direct.startswith("closed"), direct
+
+
+def _listening_addresses(port: int) -> list[str]:
+    """Local addresses in LISTEN state on ``port`` (from /proc/net/tcp, IPv4)."""
+    out = []
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        address, hex_port = local.split(":")
+        if state == "0A" and int(hex_port, 16) == port:
+            octets = [str(int(address[i:i + 2], 16)) for i in (6, 4, 2, 0)]
+            out.append(".".join(octets))
+    return out
