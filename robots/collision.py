@@ -6,8 +6,8 @@ same set of checks in PyBullet (see ``shared/reference/robots.md``). It matters 
 workspace map checks millions of configurations. PyBullet also collides meshes as
 convex hulls, so the two agree on what touches.
 
-- Self-collision: every pair of links, except links joined directly and pairs the
-  robot's SRDF disables.
+- Self-collision: every pair of links, except links joined directly and the pairs the
+  arm's allowed-collision matrix disables (:mod:`forkful.robots.models.collision_matrix`).
 - The table: a slab whose top is the plane z = ``table_z`` of the base frame. It is
   not checked against the links bolted to it (those within ``mounted_links``).
 - The board: a box on the table under the food, moved with :meth:`place_board`.
@@ -25,6 +25,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from forkful.robots.models.collision_matrix import collision_geometry, srdf_path
 from forkful.robots.models.robot_model import RobotModel
 
 
@@ -39,15 +40,11 @@ class CollisionChecker:
     """Answers "does configuration q touch anything?" for one robot and scene."""
 
     def __init__(self, robot: RobotModel, table_z: float = 0.0, board: Board | None = None,
-                 srdf: Path | None = None, mounted_links: int = 1) -> None:
+                 srdf: Path | None = None, mounted_links: int = 1, scene: bool = True) -> None:
+        """``scene=False`` checks the arm against itself only (a recording's own place,
+        whose table is not known)."""
         self.robot = robot
-        package_dirs = [str(p) for p in robot.spec.mesh_search_paths]
-        geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path),
-                                     pin.GeometryType.COLLISION, package_dirs=package_dirs)
-        for obj in geom.geometryObjects:  # meshes -> convex hulls (what PyBullet collides)
-            if isinstance(obj.geometry, coal.BVHModelBase):
-                obj.geometry.buildConvexHull(True, "Qt")
-                obj.geometry = obj.geometry.convex
+        geom = collision_geometry(robot)  # meshes as convex hulls (what PyBullet collides)
         robot_ids = list(range(len(geom.geometryObjects)))
         self.table_id = geom.addGeometryObject(pin.GeometryObject(
             "table", 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, table_z - 0.05])),
@@ -67,11 +64,12 @@ class CollisionChecker:
             for j in robot_ids[i + 1:]:
                 if not related(ji, geom.geometryObjects[j].parentJoint):
                     geom.addCollisionPair(pin.CollisionPair(i, j))
-            if ji > mounted_links:
+            if scene and ji > mounted_links:
                 geom.addCollisionPair(pin.CollisionPair(i, self.table_id))
-            if ji > mounted_links and ji != tool_joint:
+            if scene and ji > mounted_links and ji != tool_joint:
                 geom.addCollisionPair(pin.CollisionPair(i, self.board_id))
-        if srdf is not None and srdf.is_file():
+        srdf = srdf if srdf is not None else srdf_path(robot)  # the arm's own matrix
+        if srdf.is_file():
             pin.removeCollisionPairs(robot.model, geom, str(srdf))
         self.geom = geom
         self.data = robot.model.createData()

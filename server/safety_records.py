@@ -18,6 +18,7 @@ from sqlalchemy import select, update
 from forkful.server.api.schemas import LabelCreate, SessionPublic, SessionUpdate
 from forkful.server.errors import ConflictError
 from forkful.server.storage.models import ProposalRow, SessionRow, decode_array, utcnow
+from forkful.server.teaching.trajectory import Source
 
 #: Half-width [s] of the failure interval put around each simulated violation.
 SIM_FAILURE_HALF_WIDTH_S = 0.5
@@ -64,17 +65,22 @@ class SafetyRecords:
                 select(ProposalRow.session_id, ProposalRow.n)
                 .where(ProposalRow.safety == "checking").order_by(ProposalRow.id))]
 
-    def check_input(self, session_id: int, n: int) -> tuple[str, np.ndarray, np.ndarray]:
-        """What the checker needs: robot model, times [s], joint positions [rad]."""
+    def check_input(self, session_id: int, n: int
+                    ) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None]:
+        """What the checker needs: robot model, times [s], the proposal's joint positions
+        [rad], and the demonstration's when the arm itself made it (source kinesthetic:
+        what it did is then the model's fault where the model disagrees)."""
         with self.db.read_connection() as s:
             rec = self._session_record(s, session_id)
             demo = self._demo_by_id(s, rec.demonstration_id)
             prop = self._proposal_record(s, session_id, n, with_samples=True)
+            performed = demo.source == Source.KINESTHETIC
             return (rec.robot or "", demo.times,
-                    decode_array(prop.positions, (demo.n, demo.dof)))
+                    decode_array(prop.positions, (demo.n, demo.dof)),
+                    demo.positions if performed else None)
 
     def record_safety(self, session_id: int, n: int, safe: bool | None, reason: str = "",
-                      violation_times: list[float] | None = None) -> None:
+                      violation_times: list[float] | None = None, model_note: str = "") -> None:
         """Store a check's outcome (None: skipped); ``auto`` mode labels unsafe as failure.
 
         ``violation_times`` [s, from the trajectory's start] become failure intervals,
@@ -87,8 +93,10 @@ class SafetyRecords:
                                                 ProposalRow.n == n,
                                                 ProposalRow.safety == "checking")
                       .values(safety=state, safety_reason=reason))
-            s.execute(update(SessionRow).where(SessionRow.id == session_id)
-                      .values(updated_at=utcnow()))  # watchers redraw on this stamp
+            changes: dict[str, Any] = {"updated_at": utcnow()}  # watchers redraw on it
+            if model_note and model_note != rec.model_note:
+                changes["model_note"] = model_note  # said once, for the whole session
+            s.execute(update(SessionRow).where(SessionRow.id == session_id).values(changes))
         self.broker.publish(session_id, "safety", {"n": n, "safety": state, "reason": reason})
         if state == "unsafe" and rec.safety_check == "auto":
             self._fail_in_simulation(session_id, n, reason, violation_times or [])

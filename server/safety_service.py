@@ -16,6 +16,7 @@ are checked again at the next start.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import multiprocessing
 import os
@@ -27,7 +28,12 @@ from typing import Any
 
 import numpy as np
 
-from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
+from forkful.robots.simulation.safety import (
+    Allowance,
+    SafetyChecker,
+    SafetyConfig,
+    model_note,
+)
 from forkful.server.teaching_service import TeachingService
 from forkful.server.worker_lifetime import die_with_parent
 
@@ -35,17 +41,35 @@ log = logging.getLogger(__name__)
 
 WORKER_NICENESS = 10  # added to the worker process's nice value
 _CHECKERS: dict[tuple[str, SafetyConfig], SafetyChecker] = {}
+_ALLOWANCES: dict[tuple[str, SafetyConfig, bytes], Allowance] = {}
 
 
 def check_trajectory(model: str, times: np.ndarray, positions: np.ndarray,
-                     config: SafetyConfig) -> dict[str, Any]:
-    """One check (in the worker process); checkers are kept per robot model."""
+                     config: SafetyConfig, demonstration: np.ndarray | None = None
+                     ) -> dict[str, Any]:
+    """One check (in the worker process); checkers are kept per robot model.
+
+    A ``demonstration`` (n, dof) [rad] is given when the arm itself made it
+    (kinesthetic): its contacts and peak speeds are then the model's fault where they
+    break it, named once (``model_note``) and not held against the proposal
+    (:class:`Allowance`). A demonstration of unknown origin is allowed nothing."""
     key = (model, config)
     if key not in _CHECKERS:
         _CHECKERS[key] = SafetyChecker(model, config)
-    report = _CHECKERS[key].check(times, positions)
+    checker = _CHECKERS[key]
+    allowance = Allowance()
+    if demonstration is not None:
+        demo = np.ascontiguousarray(demonstration, dtype=float)
+        demo_key = (model, config, hashlib.sha256(demo.tobytes() + times.tobytes()).digest())
+        if demo_key not in _ALLOWANCES:
+            if len(_ALLOWANCES) >= 256:  # one per demonstration being taught
+                _ALLOWANCES.clear()
+            _ALLOWANCES[demo_key] = checker.allowance(times, demo)
+        allowance = _ALLOWANCES[demo_key]
+    report = checker.check(times, positions, allowance)
     return {"safe": report.ok, "reason": report.reason, "seconds": report.seconds,
-            "violations": [asdict(v) for v in report.violations]}
+            "violations": [asdict(v) for v in report.violations],
+            "model_note": model_note(allowance, checker.model.joint_names, checker.limits())}
 
 
 def _start_worker(parent_pid: int) -> None:
@@ -116,14 +140,15 @@ class SafetyService:
                     self._idle.notify_all()
 
     def _check(self, session_id: int, n: int) -> None:
-        robot, times, positions = self.service.check_input(session_id, n)
+        robot, times, positions, demo = self.service.check_input(session_id, n)
         if not robot:  # a demonstration of no known robot: nothing to simulate
             self.service.record_safety(session_id, n, None, "no robot model to simulate")
             return
         result = self._worker().submit(check_trajectory, robot, times, positions,
-                                       self.config).result()
+                                       self.config, demo).result()
         self.service.record_safety(session_id, n, result["safe"], result["reason"],
-                                   [v["t"] for v in result["violations"]])
+                                   [v["t"] for v in result["violations"]],
+                                   model_note=result["model_note"])
 
     def close(self) -> None:
         with self._guard:

@@ -99,13 +99,20 @@ class TeachingService(SafetyRecords):
 
     # -- demonstrations ---------------------------------------------------------
     def add_demonstration(self, traj: Trajectory) -> DemonstrationSummary:
-        """Store a validated trajectory as a demonstration."""
+        """Store a validated trajectory as a demonstration, its times starting at 0.
+
+        Recordings carry the time they were made (ROS stamps are Unix times, 1.5e9 s),
+        which says nothing of the motion and makes every plot read "1.54e+9": the first
+        time is kept as ``time_origin`` instead."""
+        origin = float(traj.times[0])
+        traj.check_joint_limits()
         with self.db.write() as s:
             row = DemonstrationRow(
                 name=traj.name, robot=traj.robot, source=traj.source.value, space=traj.space,
                 joint_names=list(traj.names), n=traj.n, dof=traj.dof,
-                times=encode_array(traj.times), positions=encode_array(traj.positions),
-                roughness=roughness(traj.times, traj.positions))
+                times=encode_array(traj.times - origin), positions=encode_array(traj.positions),
+                roughness=roughness(traj.times, traj.positions),
+                time_origin=origin + float(traj.meta.get("time_origin", 0.0)))
             s.add(row)
             s.flush()
             return self._demo_summary(row)
@@ -117,6 +124,7 @@ class TeachingService(SafetyRecords):
             id=row.id, name=row.name, robot=row.robot, source=row.source,
             joint_names=row.joint_names, n=row.n, dof=row.dof,
             duration=float(times[-1] - times[0]), roughness=row.roughness,
+            time_origin=row.time_origin or 0.0,
             created_at=_aware(row.created_at), deleted=row.deleted_at is not None)
 
     def list_demonstrations(self, include_deleted: bool = False) -> list[DemonstrationSummary]:
@@ -170,7 +178,7 @@ class TeachingService(SafetyRecords):
         select(SessionRow.id, SessionRow.name, SessionRow.demonstration_id, SessionRow.delta0,
                SessionRow.max_iterations, SessionRow.endpoint_weight, SessionRow.failure_weight,
                SessionRow.state, SessionRow.search, SessionRow.safety_check,
-               SessionRow.created_at, SessionRow.updated_at,
+               SessionRow.model_note, SessionRow.created_at, SessionRow.updated_at,
                DemonstrationRow.robot, DemonstrationRow.roughness.label("demo_roughness"))
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
 
@@ -245,7 +253,7 @@ class TeachingService(SafetyRecords):
             current_proposal=(ProposalRef.model_construct(n=current.n, delta=current.delta,
                                                           safety=current.safety)
                               if current else None),
-            safety_check=rec.safety_check,
+            safety_check=rec.safety_check, model_note=rec.model_note or "",
             history=history, created_at=_aware(rec.created_at),
             updated_at=_aware(rec.updated_at))
 

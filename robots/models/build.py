@@ -1,4 +1,5 @@
-"""Write the generated URDFs into ``robots/models/urdf/``.
+"""Write the generated URDFs, and every arm's allowed-collision matrix (SRDF), into
+``robots/models/urdf/``.
 
     python -m forkful.robots.models.build
 """
@@ -26,6 +27,19 @@ def main() -> None:
         path = URDF_DIR / f"{spec.name}.urdf"
         path.write_text(build_urdf(spec))
         print(f"wrote {path}")
+    # The allowed-collision matrices, from the URDFs just written (and the UR5's).
+    from forkful.robots.models import collision_matrix
+    from forkful.robots.models.registry import _pin_model, load_robot, robot_names
+
+    _pin_model.cache_clear()  # the models of the files just written
+    for name in robot_names():
+        model = load_robot(name)
+        pairs = collision_matrix.generate(model)
+        path = collision_matrix.srdf_path(model)
+        path.write_text(collision_matrix.to_srdf(model, pairs))
+        counts = {r: sum(p.reason == r for p in pairs) for r in
+                  ("Adjacent", "Default", "Always", "Never")}
+        print(f"wrote {path}: " + ", ".join(f"{n} {r}" for r, n in counts.items()))
 
 
 if __name__ == "__main__":

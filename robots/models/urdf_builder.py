@@ -39,12 +39,26 @@ class JointSpec:
 
 @dataclass(frozen=True)
 class FrameSpec:
-    """A fixed frame (tool tip, spoon) attached to ``parent`` at xyz [m] / rpy [rad]."""
+    """A fixed frame (tool tip, spoon) attached to ``parent`` at xyz [m] / rpy [rad].
+
+    With ``shaft_from`` (a point of the parent frame [m], where the utensil leaves its
+    clamp) the frame's link carries the utensil itself: a cylinder of ``radius`` [m]
+    from there to the frame's origin (the tip)."""
 
     name: str
     parent: str
     xyz: Vec3
     rpy: Vec3 = (0.0, 0.0, 0.0)
+    shaft_from: Vec3 | None = None
+    radius: float = 0.008
+
+
+@dataclass(frozen=True)
+class Box:
+    """A link's collision box: its axis-aligned extents [m] in the link frame."""
+
+    lower: Vec3
+    upper: Vec3
 
 
 @dataclass(frozen=True)
@@ -59,6 +73,8 @@ class ChainSpec:
     tool_radius: float = 0.01
     link_mass: float = 0.5
     comment: str = ""
+    #: Links drawn and collided as boxes (the real link's extents) instead of cylinders.
+    boxes: tuple[tuple[str, Box], ...] = ()
 
 
 def _fmt(values: tuple[float, ...] | np.ndarray) -> str:
@@ -91,22 +107,32 @@ def _segment_origin(v: np.ndarray) -> tuple[Vec3, Vec3, float]:
 
 
 def _add_link(root: ET.Element, name: str, segment: np.ndarray | None, radius: float,
-              mass: float) -> None:
-    """A link whose geometry spans its origin -> ``segment`` (or a sphere when short)."""
+              mass: float, box: Box | None = None, start: np.ndarray | None = None) -> None:
+    """A link whose geometry is ``box``, or spans ``start`` (default its origin) ->
+    ``start + segment`` (a sphere when short); with neither, a bare frame."""
     link = ET.SubElement(root, "link", name=name)
     length = 0.0 if segment is None else float(np.linalg.norm(segment))
-    if segment is None:  # a bare frame: a token mass so PyBullet needs no defaults
+    if segment is None and box is None:  # a bare frame: a token mass for PyBullet
         inertial = ET.SubElement(link, "inertial")
         ET.SubElement(inertial, "mass", value="0.01")
         ET.SubElement(inertial, "inertia", ixx="1e-06", ixy="0", ixz="0", iyy="1e-06",
                       iyz="0", izz="1e-06")
         return
-    if length < 2 * radius:
-        xyz, rpy = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    offset = np.zeros(3) if start is None else np.asarray(start, float)
+    if box is not None:
+        lo, hi = np.asarray(box.lower, float), np.asarray(box.upper, float)
+        size = hi - lo
+        xyz, rpy = tuple((lo + hi) / 2), (0.0, 0.0, 0.0)
+        shape = ("box", {"size": _fmt(size)})
+        i_xx = mass * (size[1] ** 2 + size[2] ** 2) / 12.0
+        i_zz = mass * (size[0] ** 2 + size[1] ** 2) / 12.0
+    elif length < 2 * radius:
+        xyz, rpy = tuple(offset), (0.0, 0.0, 0.0)
         shape = ("sphere", {"radius": f"{radius:.10g}"})
         i_xx = i_zz = 0.4 * mass * radius**2
     else:
-        xyz, rpy, _ = _segment_origin(segment)
+        mid, rpy, _ = _segment_origin(segment)
+        xyz = tuple(np.asarray(mid) + offset)
         shape = ("cylinder", {"radius": f"{radius:.10g}", "length": f"{length:.10g}"})
         i_xx = mass * (3 * radius**2 + length**2) / 12.0
         i_zz = 0.5 * mass * radius**2
@@ -131,12 +157,15 @@ def build_urdf(spec: ChainSpec) -> str:
     if spec.comment:
         root.append(ET.Comment(f" {spec.comment} "))
     children = {j.parent: j for j in spec.joints}
+    boxes = dict(spec.boxes)
     links = [spec.base_link] + [j.child for j in spec.joints]
     for link in links:
         nxt = children.get(link)
-        if nxt is not None:
+        if link in boxes:
+            _add_link(root, link, None, spec.link_radius, spec.link_mass, box=boxes[link])
+        elif nxt is not None:
             _add_link(root, link, np.asarray(nxt.xyz, float), spec.link_radius, spec.link_mass)
-        elif link == spec.tool.parent:
+        elif link == spec.tool.parent and spec.tool.shaft_from is None:
             _add_link(root, link, np.asarray(spec.tool.xyz, float), spec.tool_radius,
                       spec.link_mass / 5)
         else:
@@ -149,11 +178,18 @@ def build_urdf(spec: ChainSpec) -> str:
         ET.SubElement(joint, "axis", xyz=_fmt(j.axis))
         ET.SubElement(joint, "limit", lower=f"{j.lower:.10g}", upper=f"{j.upper:.10g}",
                       velocity=f"{j.velocity:.10g}", effort=f"{j.effort:.10g}")
-    _add_link(root, spec.tool.name, None, spec.link_radius, spec.link_mass)
-    tool = ET.SubElement(root, "joint", name=f"{spec.tool.name}_fixed", type="fixed")
-    ET.SubElement(tool, "parent", link=spec.tool.parent)
-    ET.SubElement(tool, "child", link=spec.tool.name)
-    ET.SubElement(tool, "origin", xyz=_fmt(spec.tool.xyz), rpy=_fmt(spec.tool.rpy))
+    tool = spec.tool
+    if tool.shaft_from is None:
+        _add_link(root, tool.name, None, spec.link_radius, spec.link_mass)
+    else:  # the utensil, from its clamp to its tip (tool frame = the parent's axes)
+        if any(tool.rpy):
+            raise ValueError(f"{tool.name}: a utensil shaft needs rpy 0 (the hand's axes)")
+        start = np.asarray(tool.shaft_from, float) - np.asarray(tool.xyz, float)
+        _add_link(root, tool.name, -start, tool.radius, spec.link_mass / 10, start=start)
+    fixed = ET.SubElement(root, "joint", name=f"{tool.name}_fixed", type="fixed")
+    ET.SubElement(fixed, "parent", link=tool.parent)
+    ET.SubElement(fixed, "child", link=tool.name)
+    ET.SubElement(fixed, "origin", xyz=_fmt(tool.xyz), rpy=_fmt(tool.rpy))
     ET.indent(root)
     return '<?xml version="1.0"?>\n<!-- Generated by robots/models/build.py: do not edit. -->\n' + (
         ET.tostring(root, encoding="unicode") + "\n"

@@ -12,6 +12,7 @@ import numpy as np
 import pybullet as pb
 
 from forkful.robots.errors import RobotModelError
+from forkful.robots.models.collision_matrix import disabled_pairs
 from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.transforms import pose_to_matrix, xyzw_to_wxyz
 
@@ -87,11 +88,16 @@ class PyBulletWorld:
         arm = SimulatedArm(self, model, body)
         arm.reset(model.home)
         if self_collision:
-            # Link pairs already touching in the home pose meet at a joint (primitive links
-            # overlap there); they are structure, not collisions, and would fling the arm.
-            pb.performCollisionDetection(physicsClientId=self.client)
-            for c in pb.getContactPoints(body, body, physicsClientId=self.client):
-                pb.setCollisionFilterPair(body, body, c[3], c[4], 0, physicsClientId=self.client)
+            # The arm's allowed-collision matrix (adjacent links, pairs touching at home or
+            # always, pairs that never can): structure, not collisions.
+            index = {"base": -1, **arm.link_index}
+            base = pb.getBodyInfo(body, physicsClientId=self.client)[0].decode()
+            index[base] = -1
+            for pair in disabled_pairs(model):
+                a, b = sorted(pair)
+                if a in index and b in index:
+                    pb.setCollisionFilterPair(body, body, index[a], index[b], 0,
+                                              physicsClientId=self.client)
         self.arms.append(arm)
         return arm
 

@@ -59,6 +59,58 @@ class SafetyReport:
         return min(self.violations, key=lambda v: v.t).message if self.violations else ""
 
 
+@dataclass(frozen=True)
+class Allowance:
+    """What the demonstration itself does, which a real arm performed: its contacts in
+    simulation (a fault of the model or its scene) and each joint's peak speed [rad/s]
+    and acceleration [rad/s²]. A proposal is not held to a stricter standard than that
+    real motion: these contacts are not collisions, and a joint's limit is at least
+    the demonstration's own peak."""
+
+    contacts: frozenset[str] = frozenset()
+    velocity: np.ndarray | None = None
+    acceleration: np.ndarray | None = None
+
+
+def _derivatives(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities (n-1, dof) and accelerations (n-2, dof) by finite differences."""
+    dt = np.diff(t)
+    v = np.diff(q, axis=0) / dt[:, None]
+    a = np.diff(v, axis=0) / ((dt[1:] + dt[:-1]) / 2)[:, None] if len(t) > 2 else \
+        np.zeros((0, q.shape[1]))
+    return v, a
+
+
+def model_note(allowance: Allowance, model_names: list[str] | None = None,
+               limits: tuple[np.ndarray, np.ndarray] | None = None) -> str:
+    """The sentence, said once per session, of what the demonstration itself does beyond
+    the model: contacts, and speeds or accelerations over the model's limits."""
+    own = sorted(c.split(":", 1)[1] for c in allowance.contacts if c.startswith("self:"))
+    scene = sorted(c.split(":", 1)[1] for c in allowance.contacts if c.startswith("scene:"))
+    parts = []
+    if own:
+        parts.append(f"the demonstration itself touches {', '.join(own)} in simulation: the "
+                     "model's geometry is too large there")
+    if scene:
+        parts.append(f"the demonstration itself touches {', '.join(scene)} in simulation: "
+                     "the simulated scene is not where it was recorded")
+    if limits is not None and model_names is not None:
+        for what, peak, limit, unit in (("speed", allowance.velocity, limits[0], "rad/s"),
+                                        ("acceleration", allowance.acceleration, limits[1],
+                                         "rad/s²")):
+            if peak is None:
+                continue
+            over = [f"{model_names[j]} {peak[j]:.2f} > {limit[j]:.2f} {unit}"
+                    for j in range(len(limit)) if peak[j] > limit[j]]
+            if over:
+                parts.append(f"the demonstration itself exceeds the model's {what} limits "
+                             f"({', '.join(over)})")
+    if not parts:
+        return ""
+    return "; ".join(parts) + (" — the arm did this, so proposals are held to what it did "
+                               "there, not to the model")
+
+
 class SafetyChecker:
     """Checks trajectories of one robot model in its scene (one PyBullet client)."""
 
@@ -81,26 +133,57 @@ class SafetyChecker:
     def close(self) -> None:
         self.world.close()
 
-    def _collision(self) -> str | None:
+    def _contacts(self) -> list[str]:
+        """The contacts of the arm as posed: ``self:a/b`` or ``scene:link/object``."""
         cid = self.world.client
         pb.performCollisionDetection(physicsClientId=cid)
+        out = []
         for c in pb.getContactPoints(bodyA=self.arm.body, physicsClientId=cid):
             if c[8] >= 0.0:  # near misses inside the contact margin are not contacts
                 continue
             a = self.link_names.get(c[3], str(c[3]))
             if c[2] == self.arm.body:
-                return f"self:{a}/{self.link_names.get(c[4], str(c[4]))}"
-            return f"scene:{a}/{self.names.get(c[2], 'object')}"
-        return None
+                out.append(f"self:{a}/{self.link_names.get(c[4], str(c[4]))}")
+            else:
+                out.append(f"scene:{a}/{self.names.get(c[2], 'object')}")
+        return out
 
-    def check(self, times: np.ndarray, positions: np.ndarray) -> SafetyReport:
-        """Check positions (n, dof) [rad] at times [s]; collisions at every sample."""
+    def allowance(self, times: np.ndarray, positions: np.ndarray) -> Allowance:
+        """What the demonstration ``positions`` (n, dof) [rad] at ``times`` [s] itself
+        does: every contact it makes at some sample, and each joint's peak speed and
+        acceleration (see :class:`Allowance`)."""
+        q = np.asarray(positions, dtype=float)
+        found: set[str] = set()
+        for qi in q:
+            self.arm.reset(qi)
+            found.update(self._contacts())
+        v, a = _derivatives(np.asarray(times, dtype=float), q)
+        return Allowance(frozenset(found), np.abs(v).max(axis=0),
+                         np.abs(a).max(axis=0) if len(a) else np.zeros(q.shape[1]))
+
+    def limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """The velocity [rad/s] and acceleration [rad/s²] limits checked, scaled."""
+        m, c = self.model, self.config
+        return m.velocity_limits * c.velocity_scale, m.acceleration_limits * c.acceleration_scale
+
+    def check(self, times: np.ndarray, positions: np.ndarray,
+              allowance: Allowance | None = None) -> SafetyReport:
+        """Check positions (n, dof) [rad] at times [s]; collisions at every sample. With
+        an ``allowance`` (:meth:`allowance` of the demonstration), its contacts are not
+        collisions and no joint is held below its peaks."""
         start = time.perf_counter()
         t = np.asarray(times, dtype=float)
         q = np.asarray(positions, dtype=float)
         t_rel = t - t[0]
         names, m = self.model.joint_names, self.model
         out: dict[str, Violation] = {}
+        allowance = allowance or Allowance()
+        v_max, a_max = self.limits()
+        tolerance = 1 + 1e-6
+        if allowance.velocity is not None:
+            v_max = np.maximum(v_max, allowance.velocity * tolerance)
+        if allowance.acceleration is not None:
+            a_max = np.maximum(a_max, allowance.acceleration * tolerance)
 
         def first(kind: str, mask: np.ndarray, message) -> None:
             hits = np.argwhere(mask)
@@ -111,15 +194,11 @@ class SafetyChecker:
         first("joint_limit", (q < m.lower) | (q > m.upper), lambda i, j: (
             f"{names[j]} leaves its range [{m.lower[j]:.2f}, {m.upper[j]:.2f}] rad at "
             f"t = {t_rel[i]:.1f} s ({q[i, j]:.2f} rad)"))
-        dt = np.diff(t)
-        v = np.diff(q, axis=0) / dt[:, None]
-        v_max = m.velocity_limits * self.config.velocity_scale
+        v, a = _derivatives(t, q)
         first("velocity", np.vstack([np.abs(v) > v_max, np.zeros((1, m.dof), bool)]),
               lambda i, j: f"{names[j]} exceeds {v_max[j]:.1f} rad/s at t = {t_rel[i]:.1f} s "
                            f"({abs(v[i, j]):.2f} rad/s)")
         if len(t) > 2:
-            a = np.diff(v, axis=0) / ((dt[1:] + dt[:-1]) / 2)[:, None]
-            a_max = m.acceleration_limits * self.config.acceleration_scale
             first("acceleration", np.vstack([np.zeros((1, m.dof), bool), np.abs(a) > a_max,
                                              np.zeros((1, m.dof), bool)]),
                   lambda i, j: f"{names[j]} exceeds {a_max[j]:.1f} rad/s² at "
@@ -127,7 +206,7 @@ class SafetyChecker:
         if self.config.collisions:
             for i, qi in enumerate(q):
                 self.arm.reset(qi)
-                hit = self._collision()
+                hit = next((c for c in self._contacts() if c not in allowance.contacts), None)
                 if hit is None:
                     continue
                 kind, what = hit.split(":", 1)

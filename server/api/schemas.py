@@ -14,6 +14,10 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
 from forkful.server.teaching.trajectory import Source
 
+#: Every request body: no unknown keys, and no coercion: "yes" is not a boolean, "0.1"
+#: is not a number (an int is still a float).
+STRICT = ConfigDict(extra="forbid", strict=True)
+
 Interval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2,
                                               description="[t0, t1] in seconds, t0 <= t1")]
 #: A name: one line of at most 200 characters, no control characters (NUL included).
@@ -44,13 +48,13 @@ class RobotPublic(BaseModel):
 class DemonstrationCreate(BaseModel):
     """A demonstration as JSON: one row of joint positions [rad] per time [s]."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     robot: str = Field(description="a name from GET /api/robots", max_length=64)
     joint_names: list[str] | None = Field(default=None, description="default: the robot's")
     times: list[FiniteFloat] = Field(min_length=4, max_length=200_000)
     positions: list[list[FiniteFloat]] = Field(min_length=4, max_length=200_000)
     name: Name = ""
-    source: Source = Source.UPLOAD
+    source: Source = Field(default=Source.UPLOAD, strict=False)  # its value, as text
 
 
 class DemonstrationSummary(BaseModel):
@@ -63,6 +67,8 @@ class DemonstrationSummary(BaseModel):
     dof: int
     duration: float = Field(description="[s]")
     roughness: float = Field(description="sum of squared 2nd derivatives [rad^2/s^3]")
+    time_origin: float = Field(default=0.0, description=(
+        "the first sample's time as recorded [s] (e.g. a Unix time); times start at 0"))
     created_at: datetime
     deleted: bool
 
@@ -80,7 +86,7 @@ Safety = Literal["checking", "safe", "unsafe", "skipped"]
 
 
 class SessionCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     demonstration_id: int = Field(ge=1, le=2**53)
     delta0: float = Field(default=0.1, gt=0, le=1e4, allow_inf_nan=False,
                           description="first δ, in the demonstration's unit (rad), at most 1e4")
@@ -96,7 +102,7 @@ class SessionCreate(BaseModel):
 class SessionUpdate(BaseModel):
     """What can change in a running session."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     safety_check: SafetyMode | None = Field(default=None, description=SAFETY_MODE_HELP)
     name: Name | None = None
 
@@ -146,13 +152,16 @@ class SessionPublic(BaseModel):
     best_roughness: float = Field(description="best success's roughness, or the demo's")
     current_proposal: ProposalRef | None
     safety_check: SafetyMode = Field(default="auto", description=SAFETY_MODE_HELP)
+    model_note: str = Field(default="", description=(
+        "said once: contacts the demonstration itself makes in simulation (a fault of the "
+        "model or its scene, not held against the proposals)"))
     history: list[ProposalSummary] = Field(default_factory=list)
     created_at: datetime
     updated_at: datetime
 
 
 class LabelCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     success: bool
     failure_intervals: list[Interval] | None = Field(
         default=None, max_length=100, description="where it failed, [[t0, t1], ...] [s]")
@@ -167,7 +176,7 @@ class LabelResult(BaseModel):
 
 
 class ShareCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     expires_hours: float | None = Field(default=None, gt=0, le=24 * 30, allow_inf_nan=False)
 
 
@@ -189,7 +198,7 @@ Position = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3,
 class FeedingStart(BaseModel):
     """A feeding run on a simulated arm (thesis chapter 3)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     robot: Literal["ur5", "niryo_one", "niryo_one_v2", "kinova_mico"] = "ur5"
     food: Literal["rice", "nuts"] = "rice"
     bites: int = Field(default=3, ge=1, le=50)
@@ -205,7 +214,7 @@ class FeedingStart(BaseModel):
 
 
 class FeedingStop(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     emergency: bool = Field(default=False, description="hold the arm at once (e-stop)")
 
 
@@ -213,7 +222,7 @@ Coordinate = Annotated[float, Field(ge=-3.0, le=3.0, allow_inf_nan=False)]
 
 
 class MouthUpdate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     position: list[Coordinate] = Field(min_length=3, max_length=3, description=(
         "[x, y, z] in the base frame [m], each within ±3 m; the server also checks the "
         "arm's reach and that the mouth moved no faster than 0.5 m/s"))
@@ -244,7 +253,7 @@ class FeedingPublic(BaseModel):
 class DriverConnect(BaseModel):
     """Which driver to connect for a robot model, and its options (the config fields)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     type: str = Field(default="sim", max_length=32,
                       description="sim, niryo_serial, ur_rtde, pepper_naoqi or ros_bridge")
     options: dict[str, str | float | int | bool | list[str] | list[float]] = Field(
@@ -269,18 +278,18 @@ class RobotStatus(RobotPublic):
 
 
 class TeachMode(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     enabled: bool
 
 
 class RecordStart(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     name: Name = ""
     rate_hz: float = Field(default=20.0, ge=1, le=250, allow_inf_nan=False)
 
 
 class ExecuteRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     robot: str | None = Field(default=None, description="default: the session's robot")
     confirm: bool = Field(default=False, description="must be true: the real robot moves")
     hold_to_run: bool = Field(default=False, description=(
@@ -288,7 +297,7 @@ class ExecuteRequest(BaseModel):
 
 
 class StopRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     emergency: bool = Field(default=False, description="latch an e-stop on every driver")
 
 

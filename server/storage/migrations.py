@@ -34,6 +34,10 @@ MIGRATIONS: dict[int, list[AddColumn]] = {
         AddColumn("proposals", "safety", "VARCHAR(16) NOT NULL DEFAULT 'skipped'"),
         AddColumn("proposals", "safety_reason", "TEXT NOT NULL DEFAULT ''"),
     ],
+    3: [  # real recordings (issue 13): the demonstration's own contacts, its time origin
+        AddColumn("teaching_sessions", "model_note", "TEXT NOT NULL DEFAULT ''"),
+        AddColumn("demonstrations", "time_origin", "FLOAT NOT NULL DEFAULT 0"),
+    ],
 }
 LATEST = max(MIGRATIONS)
 

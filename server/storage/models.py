@@ -71,6 +71,9 @@ class DemonstrationRow(Base):
     times: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     positions: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     roughness: Mapped[float] = mapped_column(Float)
+    # The first sample's time as recorded [s] (a Unix time for ROS recordings); the
+    # stored times start at 0 (schema version 3).
+    time_origin: Mapped[float] = mapped_column(Float, default=0.0, server_default="0")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     deleted_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 
@@ -90,6 +93,9 @@ class SessionRow(Base):
     # off: not checked. (Schema version 2, see migrations.py.)
     safety_check: Mapped[str] = mapped_column(String(8), default="auto",
                                               server_default="auto")
+    # Said once: contacts the demonstration itself makes in simulation, a fault of the
+    # model and not of the motion (schema version 3).
+    model_note: Mapped[str] = mapped_column(Text, default="", server_default="")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 

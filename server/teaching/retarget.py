@@ -34,7 +34,7 @@ import ur_analytic_ik
 from forkful.robots.collision import Board, CollisionChecker
 from forkful.robots.kinematics import ur_ik
 from forkful.robots.kinematics.dls import DLSIK
-from forkful.robots.models.registry import example_robot_data_share, load_robot
+from forkful.robots.models.registry import load_robot
 from forkful.server.errors import ForkfulError
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.trajectory import Source, Trajectory
@@ -137,13 +137,10 @@ class Transfer:
             T_flange_tip = fork_on_flange() if self.is_ur5 else np.eye(4)
         self.T_tip_flange = np.linalg.inv(T_flange_tip)
         self.angles = 2 * np.pi * np.arange(self.config.rotations) / self.config.rotations
-        self.checker = None
-        if self.config.check_collisions:
-            srdf = None
-            if self.is_ur5:
-                srdf = (example_robot_data_share() /
-                        "example-robot-data/robots/ur_description/srdf/ur5.srdf")
-            self.checker = CollisionChecker(self.robot, board=self.config.board, srdf=srdf)
+        self.checker: CollisionChecker | None = None
+        self._self_checker: CollisionChecker | None = None
+        if self.config.check_collisions:  # with the arm's own allowed-collision matrix
+            self.checker = CollisionChecker(self.robot, board=self.config.board)
         self._dls = None if self.is_ur5 else DLSIK(self.robot)
 
     # -- candidates ---------------------------------------------------------------
@@ -157,6 +154,11 @@ class Transfer:
         """Every (angle, branch) candidate at ``food_xy``, checked except for collisions."""
         rot_idx = np.arange(len(self.angles)) if rotations is None else np.asarray(rotations)
         targets = place(T_tip, self.food_point(food_xy), self.angles[rot_idx])
+        return self._candidates(times, targets, rot_idx)
+
+    def _candidates(self, times: np.ndarray, targets: np.ndarray, rot_idx: np.ndarray
+                    ) -> list[Candidate]:
+        """Candidates for tool paths ``targets`` (R, n, 4, 4), one per rotation index."""
         flange = targets @ self.T_tip_flange
         if self.is_ur5:
             paths, status, where, starts_of = self._follow_ur5(flange)
@@ -274,18 +276,20 @@ class Transfer:
 
     # -- choosing -----------------------------------------------------------------
     def choose(self, candidates: list[Candidate], food_xy: np.ndarray,
-               rotations: set[int] | None = None) -> Candidate | None:
+               rotations: set[int] | None = None, checker: CollisionChecker | None = None
+               ) -> Candidate | None:
         """The cheapest collision-free feasible candidate (collision-checked in cost order;
         a candidate found colliding keeps that reason)."""
+        checker = checker or self.checker
         pool = [c for c in candidates if c.feasible and (rotations is None or
                                                           c.rotation in rotations)]
-        if self.checker is not None and pool:
-            self.checker.place_board(food_xy)
+        if checker is not None and pool:
+            checker.place_board(food_xy)
         for c in sorted(pool, key=lambda c: c.cost):
-            if self.checker is None:
+            if checker is None:
                 return c
             assert c.q is not None
-            hit = self.checker.first_collision(c.q)
+            hit = checker.first_collision(c.q)
             if hit is None:
                 return c
             where, what = hit
@@ -293,13 +297,32 @@ class Transfer:
             c.detail = f"{what.split(':', 1)[1]} at waypoint {where}"
         return None
 
+    def identity(self, poses: PoseTrajectory) -> TransferResult:
+        """``poses`` replayed where and as they were recorded (no move, no turn).
+
+        For a recording of this very robot this must be feasible, because the arm did
+        it: the check a model cannot dodge (its kinematics, limits and geometry)."""
+        T_tip = poses.matrices()
+        pick = T_tip[pick_index(T_tip), :3, 3]
+        cands = self._candidates(poses.times, T_tip[None], np.array([0]))
+        if self.config.check_collisions and self._self_checker is None:
+            # Only the arm itself: the table of the recording is not known (the UR5 file's
+            # fork goes 4 cm below the base's plane), and is not this model's to answer for.
+            self._self_checker = CollisionChecker(self.robot, scene=False)
+        return self._result(poses, cands, pick[:2], pick, self._self_checker)
+
     def transfer(self, poses: PoseTrajectory, food_xy: np.ndarray,
                  rotate: bool = True) -> TransferResult:
         """The best replay of ``poses`` on this robot for food at ``food_xy`` [m]."""
         T_tip = poses.matrices()
         cands = self.candidates(poses.times, T_tip, np.asarray(food_xy, dtype=float),
                                 None if rotate else np.array([0]))
-        best = self.choose(cands, food_xy)
+        return self._result(poses, cands, np.asarray(food_xy, dtype=float),
+                            self.food_point(food_xy))
+
+    def _result(self, poses: PoseTrajectory, cands: list[Candidate], food_xy: np.ndarray,
+                food: np.ndarray, checker: CollisionChecker | None = None) -> TransferResult:
+        best = self.choose(cands, food_xy, checker=checker)
         traj = None
         if best is not None:
             assert best.q is not None
@@ -307,5 +330,6 @@ class Transfer:
                               robot=self.robot.name, source=Source.RETARGETED,
                               name=f"{poses.name or 'trajectory'} on {self.robot.name}",
                               meta={"angle": best.angle, "cost": best.cost,
-                                    "food": list(map(float, food_xy))})
-        return TransferResult(best, cands, traj, self.food_point(food_xy))
+                                    "food": list(map(float, food_xy)),
+                                    "time_origin": float(poses.times[0])})
+        return TransferResult(best, cands, traj, np.asarray(food, dtype=float))

@@ -220,6 +220,23 @@ class Trajectory:
             raise TrajectoryError(f"unknown method {method!r}; choose one of: linear, cubic")
         return self.replace(times=t_new, positions=values)
 
+    def check_joint_limits(self, tolerance: float = 1e-3) -> None:
+        """Raise :class:`TrajectoryError` naming the joint, the sample and the limit if a
+        joint trajectory of a known robot leaves that robot's range (± ``tolerance`` [rad])."""
+        if self.robot is None or self.space != "joint":
+            return
+        from forkful.robots.models.registry import load_robot
+
+        model = load_robot(self.robot)
+        lower, upper = model.lower - tolerance, model.upper + tolerance
+        bad = np.argwhere((self.positions < lower) | (self.positions > upper))
+        if bad.size:
+            i, j = (int(v) for v in bad[0])
+            raise TrajectoryError(
+                f"{self.names[j]} is {float(self.positions[i, j]):.4g} rad at sample {i} "
+                f"(t = {float(self.times[i] - self.times[0]):.2f} s), outside {self.robot}'s "
+                f"range [{float(model.lower[j]):.4g}, {float(model.upper[j]):.4g}] rad")
+
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (the file format: :mod:`forkful.server.teaching.trajectory_io`)."""
         return {

@@ -4,155 +4,155 @@
   <!-- Niryo One, v2 description, written from its public joint table. -->
   <link name="base_link">
     <inertial>
-      <origin xyz="0 0 0.0515" rpy="0 0 0" />
+      <origin xyz="-0.005 0 0.051" rpy="0 0 0" />
       <mass value="0.3" />
-      <inertia ixx="0.0003121" ixy="0" ixz="0" iyy="0.0003121" iyz="0" izz="9.375e-05" />
+      <inertia ixx="0.001025725" ixy="0" ixz="0" iyy="0.001025725" iyz="0" izz="0.001328125" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0.0515" rpy="0 0 0" />
+      <origin xyz="-0.005 0 0.051" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.103" />
+        <box size="0.15 0.175 0.102" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0 0 0.0515" rpy="0 0 0" />
+      <origin xyz="-0.005 0 0.051" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.103" />
+        <box size="0.15 0.175 0.102" />
       </geometry>
     </collision>
   </link>
   <link name="shoulder_link">
     <inertial>
-      <origin xyz="0 0 0.04" rpy="0 0 0" />
+      <origin xyz="-0.01325 0.0068 0.06125" rpy="0 0 0" />
       <mass value="0.3" />
-      <inertia ixx="0.000206875" ixy="0" ixz="0" iyy="0.000206875" iyz="0" izz="9.375e-05" />
+      <inertia ixx="0.00086796025" ixy="0" ixz="0" iyy="0.00086796025" iyz="0" izz="0.00108186025" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0.04" rpy="0 0 0" />
+      <origin xyz="-0.01325 0.0068 0.06125" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.08" />
+        <box size="0.1535 0.1404 0.1225" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0 0 0.04" rpy="0 0 0" />
+      <origin xyz="-0.01325 0.0068 0.06125" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.08" />
+        <box size="0.1535 0.1404 0.1225" />
       </geometry>
     </collision>
   </link>
   <link name="arm_link">
     <inertial>
-      <origin xyz="0.105 0 0" rpy="0 1.570796327 0" />
+      <origin xyz="0.1021 0 0.00735" rpy="0 0 0" />
       <mass value="0.3" />
-      <inertia ixx="0.001149375" ixy="0" ixz="0" iyy="0.001149375" iyz="0" izz="9.375e-05" />
+      <inertia ixx="0.00048698725" ixy="0" ixz="0" iyy="0.00048698725" iyz="0" izz="0.002271541" />
     </inertial>
     <visual>
-      <origin xyz="0.105 0 0" rpy="0 1.570796327 0" />
+      <origin xyz="0.1021 0 0.00735" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.21" />
+        <box size="0.2892 0.085 0.1107" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0.105 0 0" rpy="0 1.570796327 0" />
+      <origin xyz="0.1021 0 0.00735" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.21" />
+        <box size="0.2892 0.085 0.1107" />
       </geometry>
     </collision>
   </link>
   <link name="elbow_link">
     <inertial>
-      <origin xyz="0.02075 0.015 0" rpy="-1.570796327 0.9448715328 -0.9448715328" />
+      <origin xyz="-0.0215 0.00785 0" rpy="0 0 0" />
       <mass value="0.3" />
-      <inertia ixx="0.00011243125" ixy="0" ixz="0" iyy="0.00011243125" iyz="0" izz="9.375e-05" />
+      <inertia ixx="0.00031190625" ixy="0" ixz="0" iyy="0.00031190625" iyz="0" izz="0.00060718725" />
     </inertial>
     <visual>
-      <origin xyz="0.02075 0.015 0" rpy="-1.570796327 0.9448715328 -0.9448715328" />
+      <origin xyz="-0.0215 0.00785 0" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.05120790955" />
+        <box size="0.123 0.0957 0.0576" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0.02075 0.015 0" rpy="-1.570796327 0.9448715328 -0.9448715328" />
+      <origin xyz="-0.0215 0.00785 0" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.05120790955" />
+        <box size="0.123 0.0957 0.0576" />
       </geometry>
     </collision>
   </link>
   <link name="forearm_link">
     <inertial>
-      <origin xyz="0 0 0.09" rpy="0 0 0" />
+      <origin xyz="0 0 0.09825" rpy="0 0 0" />
       <mass value="0.3" />
-      <inertia ixx="0.000856875" ixy="0" ixz="0" iyy="0.000856875" iyz="0" izz="9.375e-05" />
+      <inertia ixx="0.00102147525" ixy="0" ixz="0" iyy="0.00102147525" iyz="0" izz="0.000284653" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0.09" rpy="0 0 0" />
+      <origin xyz="0 0 0.09825" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.18" />
+        <box size="0.0956 0.0474 0.1965" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0 0 0.09" rpy="0 0 0" />
+      <origin xyz="0 0 0.09825" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.025" length="0.18" />
+        <box size="0.0956 0.0474 0.1965" />
       </geometry>
     </collision>
   </link>
   <link name="wrist_link">
     <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0" />
+      <origin xyz="-0.01725 0.008 0" rpy="0 0 0" />
       <mass value="0.3" />
-      <inertia ixx="7.5e-05" ixy="0" ixz="0" iyy="7.5e-05" iyz="0" izz="7.5e-05" />
+      <inertia ixx="8.1469e-05" ixy="0" ixz="0" iyy="8.1469e-05" iyz="0" izz="0.00015000625" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="0 0 0" />
+      <origin xyz="-0.01725 0.008 0" rpy="0 0 0" />
       <geometry>
-        <sphere radius="0.025" />
+        <box size="0.0675 0.038 0.0426" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="0 0 0" />
+      <origin xyz="-0.01725 0.008 0" rpy="0 0 0" />
       <geometry>
-        <sphere radius="0.025" />
+        <box size="0.0675 0.038 0.0426" />
       </geometry>
     </collision>
   </link>
   <link name="hand_link">
     <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0" />
-      <mass value="0.06" />
-      <inertia ixx="2.4e-06" ixy="0" ixz="0" iyy="2.4e-06" iyz="0" izz="2.4e-06" />
+      <origin xyz="0 -0.00285 0.0065" rpy="0 0 0" />
+      <mass value="0.3" />
+      <inertia ixx="4.769725e-05" ixy="0" ixz="0" iyy="4.769725e-05" iyz="0" izz="7.409725e-05" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="0 0 0" />
+      <origin xyz="0 -0.00285 0.0065" rpy="0 0 0" />
       <geometry>
-        <sphere radius="0.01" />
+        <box size="0.035 0.0417 0.013" />
       </geometry>
       <material name="forkful_grey">
         <color rgba="0.75 0.77 0.8 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="0 0 0" />
+      <origin xyz="0 -0.00285 0.0065" rpy="0 0 0" />
       <geometry>
-        <sphere radius="0.01" />
+        <box size="0.035 0.0417 0.013" />
       </geometry>
     </collision>
   </link>
@@ -161,42 +161,42 @@
     <child link="shoulder_link" />
     <origin xyz="0 0 0.103" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-3.05433" upper="3.05433" velocity="1" effort="10" />
+    <limit lower="-3.05433" upper="3.05433" velocity="2.2" effort="10" />
   </joint>
   <joint name="joint_2" type="revolute">
     <parent link="shoulder_link" />
     <child link="arm_link" />
     <origin xyz="0 0 0.08" rpy="1.570796327 -1.570796327 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-1.5708" upper="0.640187" velocity="1" effort="10" />
+    <limit lower="-1.5708" upper="0.640187" velocity="2" effort="10" />
   </joint>
   <joint name="joint_3" type="revolute">
     <parent link="arm_link" />
     <child link="elbow_link" />
     <origin xyz="0.21 0 0" rpy="0 0 -1.570796327" />
     <axis xyz="0 0 1" />
-    <limit lower="-1.397485" upper="1.570796327" velocity="1" effort="10" />
+    <limit lower="-1.397485" upper="1.570796327" velocity="2" effort="10" />
   </joint>
   <joint name="joint_4" type="revolute">
     <parent link="elbow_link" />
     <child link="forearm_link" />
     <origin xyz="0.0415 0.03 0" rpy="0 1.570796327 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-3.05433" upper="3.05433" velocity="1" effort="10" />
+    <limit lower="-3.05433" upper="3.05433" velocity="2" effort="10" />
   </joint>
   <joint name="joint_5" type="revolute">
     <parent link="forearm_link" />
     <child link="wrist_link" />
     <origin xyz="0 0 0.18" rpy="0 -1.570796327 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-1.74533" upper="1.91986" velocity="1" effort="10" />
+    <limit lower="-1.74533" upper="1.91986" velocity="2.5" effort="10" />
   </joint>
   <joint name="joint_6" type="revolute">
     <parent link="wrist_link" />
     <child link="hand_link" />
     <origin xyz="0.0164 -0.0055 0" rpy="0 1.570796327 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-2.57436" upper="2.57436" velocity="1" effort="10" />
+    <limit lower="-2.57436" upper="2.57436" velocity="6" effort="10" />
   </joint>
   <link name="tool_link">
     <inertial>

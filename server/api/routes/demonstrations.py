@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Request
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from forkful.server.api.deps import AdminDep, DemoId, ServiceDep
+from forkful.server.api.deps import AdminDep, DemoId, HeavyDep, ServiceDep
+from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.schemas import (
     DemonstrationCreate,
     DemonstrationPublic,
@@ -18,7 +20,8 @@ from forkful.server.api.schemas import (
 )
 from forkful.server.errors import ForkfulError
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
-from forkful.server.teaching.trajectory import Trajectory
+from forkful.server.teaching.retarget import Transfer
+from forkful.server.teaching.trajectory import Source, Trajectory
 from forkful.server.teaching.trajectory_io import FORMATS, parse_trajectory
 
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
@@ -53,6 +56,13 @@ _UPLOAD_DOC: dict[str, Any] = {
                     "format": {"type": "string", "enum": list(FORMATS)},
                     "robot": {"type": "string"},
                     "name": {"type": "string"},
+                    "kind": {"type": "string", "enum": ["joint", "pose"]},
+                    "source": {"type": "string", "enum": ["upload", "kinesthetic"],
+                               "description": "kinesthetic: the arm itself made it"},
+                    "arm": {"type": "integer", "minimum": 0, "maximum": 15,
+                            "description": "which arm of a two-arm pose file"},
+                    "food_x": {"type": "number", "description": "place the poses here [m]"},
+                    "food_y": {"type": "number"},
                 },
             }},
         },
@@ -72,22 +82,65 @@ def _from_json(data: Any) -> Trajectory:
                       source=body.source, space="joint", name=body.name)
 
 
-async def _from_form(request: Request) -> Trajectory:
+def _form_int(form: Any, key: str, low: int, high: int) -> int | None:
+    raw = form.get(key)
+    if raw in (None, ""):
+        return None
+    try:
+        value = int(str(raw))
+    except ValueError:
+        raise ForkfulError(f"the '{key}' field is a whole number in {low}..{high}") from None
+    if not low <= value <= high:
+        raise ForkfulError(f"the '{key}' field is a whole number in {low}..{high}")
+    return value
+
+
+def _form_float(form: Any, key: str) -> float | None:
+    raw = form.get(key)
+    if raw in (None, ""):
+        return None
+    try:
+        value = float(str(raw))
+    except ValueError:
+        value = float("nan")
+    if not -10.0 <= value <= 10.0:
+        raise ForkfulError(f"the '{key}' field is a position in metres, within ±10")
+    return value
+
+
+async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
+    """A joint demonstration from an uploaded file. Tool poses (``kind=pose``, one arm of
+    a two-arm file with ``arm``) become joints of ``robot`` through the transfer
+    pipeline: replayed where they were recorded, or placed at ``food_x``, ``food_y``."""
     form = await request.form()
     upload, fmt = form.get("file"), form.get("format")
     if not isinstance(upload, UploadFile):
         raise ForkfulError("the upload needs a 'file' field with the trajectory file")
     if fmt not in FORMATS:
         raise ForkfulError(f"the 'format' field must be one of: {', '.join(FORMATS)}")
+    kind = str(form.get("kind") or "joint")
+    if kind not in ("joint", "pose"):
+        raise ForkfulError("the 'kind' field is joint (joint angles) or pose (tool poses)")
+    arm = _form_int(form, "arm", 0, 15)
+    food = (_form_float(form, "food_x"), _form_float(form, "food_y"))
+    if (food[0] is None) != (food[1] is None):
+        raise ForkfulError("give both food_x and food_y, or neither")
     robot = form.get("robot") or None
+    source = str(form.get("source") or "upload")
+    if source not in ("upload", "kinesthetic"):
+        raise ForkfulError("the 'source' field is upload, or kinesthetic for a recording the "
+                           "arm itself made (moved by hand)")
     name = str(form.get("name") or upload.filename or "upload")
     if len(name) > 200 or any(ord(c) < 32 or ord(c) == 127 for c in name):
         raise ForkfulError("name: at most 200 characters, one line, no control characters")
     raw = await upload.read()
-    traj = parse_trajectory(raw, str(fmt), robot=str(robot) if robot else None, name=name,
-                            source="upload")
+    traj = parse_trajectory(raw, str(fmt), kind=kind, arm=arm,  # type: ignore[arg-type]
+                            robot=str(robot) if robot else None, name=name, source=source)
     if isinstance(traj, PoseTrajectory):
-        raise ForkfulError("a demonstration is a joint trajectory; this file holds tool poses")
+        if not robot:
+            raise ForkfulError("this file holds tool poses: add a 'robot' field to turn them "
+                               "into that robot's joints")
+        return await heavy.run(_poses_to_joints, traj, str(robot), food, Source(source))
     if traj.robot is None:
         raise ForkfulError("say which robot recorded it: add a 'robot' field")
     if traj.space != "joint":
@@ -95,13 +148,31 @@ async def _from_form(request: Request) -> Trajectory:
     return traj
 
 
+def _poses_to_joints(poses: PoseTrajectory, robot: str,
+                     food: tuple[float | None, float | None], source: Source) -> Trajectory:
+    transfer = Transfer(robot)
+    if food[0] is None:
+        result = transfer.identity(poses)
+        where = "where it was recorded"
+    else:
+        result = transfer.transfer(poses, np.array(food, dtype=float))
+        where = f"at food ({food[0]:g}, {food[1]:g}) m"
+    if result.trajectory is None:
+        reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
+        raise ForkfulError(f"these tool poses cannot be replayed on {robot} {where}: "
+                           f"{reasons or 'no candidate'}")
+    return result.trajectory.replace(source=source, name=poses.name or "poses",
+                                     meta={**result.trajectory.meta, "from": "tool poses"})
+
+
 @router.post("", response_model=DemonstrationSummary, status_code=201, openapi_extra=_UPLOAD_DOC)
-async def create_demonstration(request: Request, service: ServiceDep,
+async def create_demonstration(request: Request, service: ServiceDep, heavy: HeavyDep,
                                _admin: AdminDep) -> DemonstrationSummary:
-    """Store a demonstration from a JSON body, or a multipart upload with a ``format``."""
+    """Store a demonstration from a JSON body, or a multipart upload with a ``format``
+    (and for tool poses ``kind=pose``, ``arm``, ``robot``, optionally ``food_x``/``food_y``)."""
     content_type = request.headers.get("content-type", "")
     if content_type.startswith("multipart/form-data"):
-        traj = await _from_form(request)
+        traj = await _from_form(request, heavy)
     elif content_type.startswith("application/json") or not content_type:
         try:
             data = json.loads(await request.body())

@@ -93,7 +93,7 @@ Pixel = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
 
 
 class CameraModel(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     K: list[Row3] = Field(min_length=3, max_length=3, description="3x3 [px]")
     width: int = Field(gt=0, le=20000)
     height: int = Field(gt=0, le=20000)
@@ -102,7 +102,7 @@ class CameraModel(BaseModel):
 
 
 class LocateRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     camera: CameraModel
     T_world_camera: list[Row4] = Field(min_length=4, max_length=4,
                                        description="4x4, OpenCV camera axes")
@@ -135,7 +135,7 @@ Point = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
 
 
 class MouthRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     points: list[Point] = Field(min_length=50, max_length=200_000,
                                 description="the depth cloud in the robot frame [m]")
     guess: list[Row4] = Field(min_length=4, max_length=4,
@@ -162,7 +162,7 @@ async def mouth(body: MouthRequest, _token: TokenDep, heavy: HeavyDep) -> dict[s
 
 
 class ProxyRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     class_names: list[str] = Field(min_length=1, max_length=1000)
     objects: dict[str, list[list[FiniteFloat]]] = Field(
         description="per known object, its detector score vectors (many images)")

@@ -35,13 +35,13 @@ def test_limits_speed_and_acceleration_are_named(niryo: SafetyChecker) -> None:
     assert limit.joint == "joint_3" and limit.t == pytest.approx(1.5)
     assert limit.message.startswith("joint_3 leaves its range")
     speed = next(v for v in report.violations if v.kind == "velocity")
-    assert speed.message.startswith("joint_3 exceeds 1.0 rad/s at t = 1.4 s")
+    assert speed.message.startswith("joint_3 exceeds 2.0 rad/s at t = 1.4 s")
 
 
 def test_velocity_scale_tightens_the_check(niryo: SafetyChecker) -> None:
     t = np.arange(100) / 20.0
     q = np.tile(niryo.model.home, (100, 1))
-    q[:, 0] = 0.5 * np.sin(t)  # peaks at 0.5 rad/s
+    q[:, 0] = 1.2 * np.sin(t)  # peaks at 1.2 rad/s; joint_1's limit is 2.2 rad/s
     assert not any(v.kind == "velocity" for v in niryo.check(t, q).violations)
     strict = SafetyChecker("niryo_one", SafetyConfig(velocity_scale=0.4, collisions=False))
     assert any(v.kind == "velocity" for v in strict.check(t, q).violations)

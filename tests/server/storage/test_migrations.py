@@ -46,7 +46,7 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
 
     db = Database(f"sqlite:///{tmp_path / 'old.db'}")
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2]
+    assert db.create_all() == [2, 3]
     columns = {c["name"] for c in inspect(db.engine).get_columns("proposals")}
     assert {"safety", "safety_reason"} <= columns
     s = TeachingService(db).get_session(session.id)
