@@ -215,6 +215,8 @@
     const checking = !!cur && cur.safety === "checking";
     const canLabel = !!token() && s.state === "active" && !!cur && !state.busy && !checking;
     renderSafety(s, cur);
+    $("model-note").hidden = !s.model_note;
+    $("model-note").textContent = s.model_note ? `Model note: ${s.model_note}.` : "";
     renderHistory(s);
     $("btn-success").disabled = !canLabel;
     $("btn-failure").disabled = !canLabel;

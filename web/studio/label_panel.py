@@ -76,6 +76,8 @@ class LabelPanel:
             lines.append("✓ Passed the simulation check.")
         elif cur is not None and cur.safety == "unsafe" and shown is not None:
             lines.append(f"✗ **Unsafe in simulation:** {escape(shown.safety_reason)}")
+        if s.model_note:
+            lines.append(f"*Model note: {escape(s.model_note)}.*")
         for p in s.history:
             if p.reason == "simulation":
                 lines.append(f"✗ δ = {p.delta:g} failed in simulation: {escape(p.safety_reason)}")

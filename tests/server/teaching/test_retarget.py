@@ -9,6 +9,7 @@ import pytest
 
 from forkful.robots import load_robot
 from forkful.server.errors import ForkfulError
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.retarget import (
     Transfer,
     TransferConfig,
@@ -116,3 +117,49 @@ def test_transferred_trajectory_enters_a_psps_session(ur5: Transfer, tmp_path: P
     assert stored.robot == "ur5" and stored.source is Source.RETARGETED
     proposal = PSPS(stored, delta0=0.01).current()
     assert proposal.distance == pytest.approx(0.01, rel=1e-6)
+
+
+IDENTITY = [("niryo_one/scoop_yogurt.txt", "niryo_one", "joint", None),
+            ("niryo_one/deposit_yogurt.txt", "niryo_one", "joint", None),
+            ("niryo_one/wash_spoon.txt", "niryo_one", "joint", None),
+            ("niryo_one/scoop_yogurt_poses.txt", "niryo_one", "pose", None),
+            ("niryo_one/deposit_yogurt_poses.txt", "niryo_one", "pose", None),
+            ("niryo_one/wash_spoon_poses.txt", "niryo_one", "pose", None),
+            ("niryo_one/draw_circle.txt", "niryo_one", "pose", None),
+            ("niryo_one/short_fork_stab.txt", "niryo_one", "pose", None),
+            ("niryo_one/acquire_tomato.txt", "niryo_one", "pose", 0),
+            ("niryo_one/acquire_tomato.txt", "niryo_one", "pose", 1),
+            ("niryo_one/deposit_tomato.txt", "niryo_one", "pose", 0),
+            ("niryo_one/deposit_tomato.txt", "niryo_one", "pose", 1),
+            ("ur5/ur5_translated_pose_data.txt", "ur5", "pose", None)]
+
+
+@pytest.mark.parametrize(("file", "robot", "kind", "arm"), IDENTITY)
+def test_identity_transfer_of_every_real_recording_is_feasible(shared_data: Path, file: str,
+                                                               robot: str, kind: str,
+                                                               arm: int | None) -> None:
+    """Replayed on its own arm where and as it was recorded, a real motion is feasible:
+    the arm did it (kinematics, joint and speed limits, self-collision)."""
+    path = shared_data / "demonstrations" / file
+    if kind == "joint":
+        joints = load_trajectory(path, robot=robot)
+        model = load_robot(robot)
+        poses = PoseTrajectory.from_matrices(joints.times, [model.fk(q) for q in
+                                                            joints.positions],
+                                             frame=model.tool_frame, robot=robot)
+    else:
+        poses = load_trajectory(path, kind="pose", arm=arm)
+    result = Transfer(robot).identity(poses)
+    assert result.best is not None, result.reason_counts()
+    replayed = result.trajectory
+    assert replayed is not None and replayed.meta["time_origin"] == pytest.approx(
+        float(poses.times[0]))
+    # The replay follows the recorded tool path.
+    model = load_robot(robot)
+    T = poses.matrices()
+    tip = np.array([model.fk(q)[:3, 3] for q in replayed.positions])
+    if robot == "ur5":
+        tip = np.array([(model.fk(q) @ fork_on_flange())[:3, 3] for q in replayed.positions])
+    assert np.max(np.linalg.norm(tip - T[:, :3, 3], axis=1)) < 2e-3
+    if kind == "joint":
+        np.testing.assert_allclose(replayed.positions, joints.positions, atol=1e-3)
