@@ -86,7 +86,7 @@ def run(frames: int) -> dict:
             located += 1
     ours = (time.perf_counter() - t0) / frames
     t0 = time.perf_counter()
-    reference = label_brute_force(stream[0], seg.samples)
+    reference = label_brute_force(stream[0], seg.samples, seg.max_distance)
     brute = time.perf_counter() - t0
     same = bool(np.array_equal(reference, seg.label(stream[0])))
     icp = _icp()

@@ -54,8 +54,13 @@ class Signature:
 @dataclass(frozen=True)
 class Identification:
     object: str | None  # None: nothing passes its threshold
-    score: float  # how far above its threshold the winner is
-    margin: float  # winner's lead over the runner-up (confidence)
+    score: float  # the winner's normalised score: 0 at its threshold, 1 at its own quartile
+    margin: float  # winner's lead over the runner-up, normalised the same way (confidence)
+
+
+#: Below this normalised score (:meth:`ProxyClassLearner.normalised`: -1 is the rival's
+#: upper quartile) a detection is nothing the learner knows.
+UNFAMILIAR = -1.0
 
 
 class InseparableError(PerceptionError):
@@ -119,17 +124,28 @@ class ProxyClassLearner:
         if self.unresolved:
             raise InseparableError("; ".join(self.unresolved.values()))
 
+    @staticmethod
+    def normalised(raw: float, s: Signature) -> float:
+        """A signature's score on its own scale: 0 at its threshold, +1 at the object's
+        own lower quartile, -1 at its rival's upper quartile.
+
+        Objects' thresholds differ by orders of magnitude (0.006 against 0.77), so raw
+        "score − threshold" differences cannot be compared across signatures."""
+        return (raw - s.threshold) / (s.margin / 2)
+
     def identify(self, scores: np.ndarray) -> Identification:
         """Which known object one detection's score vector is, and how confidently."""
         x = np.asarray(scores, dtype=float)[None, :]
         index = {c: i for i, c in enumerate(self.class_names)}
-        lead = sorted(((float(self._signature_scores(x, tuple(index[c] for c in s.classes))[0]
-                              - s.threshold), s.object) for s in self.signatures.values()),
-                      reverse=True)
+        lead = sorted(((self.normalised(float(self._signature_scores(
+            x, tuple(index[c] for c in s.classes))[0]), s), s.object)
+            for s in self.signatures.values()), reverse=True)
         if not lead:
             raise PerceptionError("fit() first: no object has a signature")
         (best, obj), runner = lead[0], lead[1][0] if len(lead) > 1 else -np.inf
-        return Identification(obj if best > 0 else None, best, best - runner)
+        # The best on the common scale wins, unless it is below even its rival's upper
+        # quartile: then it is nothing this learner knows.
+        return Identification(obj if best > UNFAMILIAR else None, best, best - runner)
 
 
 class OnnxClassifier:

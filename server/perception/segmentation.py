@@ -14,6 +14,16 @@ labelled exactly with a KD-tree per class, each distinct colour once, and rememb
 (a video stream keeps showing the same colours). Ties go to the earlier class, as in
 the brute-force rule, so the result equals brute force pixel for pixel
 (:func:`label_brute_force`, checked by the tests).
+
+Real frames show more than the taught classes: a white plate, a robot, a wall. A
+colour farther than ``max_distance`` (RGB units) from every taught sample is no food:
+it is counted as background (in the table, a cell wholly beyond the distance is
+background; one straddling it is decided pixel by pixel). Components are then kept
+only when food-like: at least ``min_area`` pixels, half the pixels of the smallest
+taught sample (a sample is cut from inside one item) and a share
+``min_area_fraction`` of the frame; at most ``max_area_fraction`` of it; and solid
+(area over convex-hull area ≥ ``min_solidity``): a slice is a compact blob, not a
+frame-wide smear.
 """
 
 from __future__ import annotations
@@ -105,8 +115,10 @@ def _pixels(images: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate([np.asarray(im, dtype=np.uint8).reshape(-1, 3) for im in images])
 
 
-def label_brute_force(image: np.ndarray, samples: Sequence[np.ndarray]) -> np.ndarray:
-    """The reference: each pixel's nearest sample over all classes, by full distances."""
+def label_brute_force(image: np.ndarray, samples: Sequence[np.ndarray],
+                      max_distance: float | None = None) -> np.ndarray:
+    """The reference: each pixel's nearest sample over all classes, by full distances;
+    beyond ``max_distance`` of every sample, the last class (the background)."""
     colors = np.concatenate(samples).astype(np.float64)
     owner = np.concatenate([np.full(len(s), k) for k, s in enumerate(samples)])
     px = image.reshape(-1, 3).astype(np.float64)
@@ -114,7 +126,10 @@ def label_brute_force(image: np.ndarray, samples: Sequence[np.ndarray]) -> np.nd
     for start in range(0, len(px), 4096):  # in blocks, to bound memory
         block = px[start:start + 4096]
         d = ((block[:, None, :] - colors[None, :, :]) ** 2).sum(axis=2)
-        out[start:start + 4096] = owner[np.argmin(d, axis=1)]
+        near = owner[np.argmin(d, axis=1)]
+        if max_distance is not None:
+            near[np.sqrt(d.min(axis=1)) > max_distance] = len(samples) - 1
+        out[start:start + 4096] = near
     return out.reshape(image.shape[:2])
 
 
@@ -122,7 +137,9 @@ class ColorSegmenter:
     """Classes taught by sample images; labels, masks and instances of new images."""
 
     def __init__(self, samples: Mapping[str, Sequence[np.ndarray]],
-                 background: Sequence[np.ndarray], kernel: int = 3, min_area: int = 20) -> None:
+                 background: Sequence[np.ndarray], kernel: int = 3, min_area: int = 20,
+                 max_distance: float | None = 32.0, min_area_fraction: float = 0.002,
+                 max_area_fraction: float = 1.0, min_solidity: float = 0.7) -> None:
         if not samples:
             raise PerceptionError("give at least one food class with a sample image")
         if not background:
@@ -137,6 +154,14 @@ class ColorSegmenter:
                 raise PerceptionError(f"the samples of {name!r} have no pixels")
         self.kernel = np.ones((kernel, kernel), np.uint8) if kernel > 1 else None
         self.min_area = min_area
+        if max_distance is not None and not max_distance > 0:
+            raise PerceptionError(f"max_distance must be positive, got {max_distance}")
+        self.max_distance = max_distance
+        self.min_area_fraction, self.max_area_fraction = min_area_fraction, max_area_fraction
+        # A sample is cut from inside one item: an item has at least half its pixels.
+        self.min_sample_area = min(sum(np.asarray(im).shape[0] * np.asarray(im).shape[1]
+                                       for im in samples[c]) for c in samples) // 2
+        self.min_solidity = min_solidity
         self._trees = [cKDTree(s.astype(np.float64)) for s in self.samples]
         self._exact: np.ndarray | None = None
         self._build_lut()
@@ -152,6 +177,10 @@ class ColorSegmenter:
         diameter = np.sqrt(3.0) * (_CELL - 1)  # farthest two colours inside one cell
         self._lut = order[:, 0].astype(np.int8)
         self._lut[second - best <= diameter] = -1  # decide these pixel by pixel
+        if self.max_distance is not None:  # every colour of the cell within diameter/2
+            self._lut[best - diameter / 2 > self.max_distance] = len(self.classes) - 1
+            straddles = np.abs(best - self.max_distance) <= diameter / 2
+            self._lut[straddles] = -1
         self.ambiguous_fraction = float(np.mean(self._lut < 0))
 
     def label(self, image: np.ndarray) -> np.ndarray:
@@ -173,13 +202,17 @@ class ColorSegmenter:
             if new.size:
                 colors = np.stack([new >> 16, (new >> 8) & 255, new & 255], 1).astype(float)
                 dist = np.stack([t.query(colors)[0] for t in self._trees], axis=1)
-                self._exact[new] = np.argmin(dist, axis=1)  # the first class on ties
+                owner = np.argmin(dist, axis=1)  # the first class on ties
+                if self.max_distance is not None:
+                    owner[dist.min(axis=1) > self.max_distance] = len(self.classes) - 1
+                self._exact[new] = owner
             labels[todo] = self._exact[packed]
         return labels
 
     def instances(self, image: np.ndarray, roi: np.ndarray | None = None) -> list[Instance]:
         """Every food instance (largest first within each class), inside ``roi`` if given."""
         labels = self.label(image)
+        frame = int(labels.size if roi is None else np.count_nonzero(roi))
         found: list[Instance] = []
         for k, name in enumerate(self.classes[:-1]):
             mask = (labels == k).astype(np.uint8)
@@ -187,13 +220,28 @@ class ColorSegmenter:
                 mask &= (roi > 0).astype(np.uint8)
             if self.kernel is not None:
                 mask = cv2.dilate(cv2.erode(mask, self.kernel), self.kernel)
-            count, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            count, comp, stats, centroids = cv2.connectedComponentsWithStats(mask,
+                                                                              connectivity=8)
             parts = [Instance(name, (float(centroids[i, 0]), float(centroids[i, 1])),
                               int(stats[i, cv2.CC_STAT_AREA]),
                               tuple(int(v) for v in stats[i, :4]))  # type: ignore[arg-type]
-                     for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= self.min_area]
+                     for i in range(1, count) if self._food_like(comp, i, stats[i], frame)]
             found += sorted(parts, key=lambda p: -p.area)
         return found
+
+    def _food_like(self, components: np.ndarray, i: int, stat: np.ndarray, frame: int
+                   ) -> bool:
+        """Whether component ``i`` has a food item's size and shape (see the module)."""
+        area = int(stat[cv2.CC_STAT_AREA])
+        if area < max(self.min_area, self.min_sample_area, self.min_area_fraction * frame):
+            return False
+        if area > self.max_area_fraction * frame:
+            return False
+        x, y, w, h = (int(v) for v in stat[:4])
+        blob = (components[y:y + h, x:x + w] == i).astype(np.uint8)
+        contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        hull = cv2.contourArea(cv2.convexHull(np.concatenate(contours)))
+        return hull > 0 and area / hull >= self.min_solidity
 
     def targets(self, image: np.ndarray, roi: np.ndarray | None = None) -> dict[str, Instance]:
         """The largest instance of each class that has one."""

@@ -108,3 +108,49 @@ def test_onnx_model_through_opencv_dnn(tmp_path: Path) -> None:
         OnnxClassifier(tmp_path / "missing.onnx", names)
     with pytest.raises(PerceptionError, match="3 scores for 2 class names"):
         OnnxClassifier(tmp_path / "tiny.onnx", names[:2], (8, 8)).scores(red)
+
+
+# Quartile tables of detector scores (q1, q3) on each object's 4 strongest classes, over
+# 24 classes. Scales differ by two orders of magnitude, and the lower tails overlap:
+# every object also scores on some of its neighbours' classes.
+QUARTILES = {
+    "marker": {0: (0.004, 0.008), 1: (0.005, 0.009), 2: (0.003, 0.006), 3: (0.004, 0.007)},
+    "spoon": {3: (0.6, 0.85), 4: (0.55, 0.8), 5: (0.5, 0.75), 6: (0.6, 0.9)},
+    "cup": {6: (0.2, 0.3), 7: (0.25, 0.35), 8: (0.2, 0.32), 9: (0.18, 0.3)},
+    "plate": {9: (0.05, 0.09), 10: (0.06, 0.1), 11: (0.05, 0.08), 12: (0.07, 0.11)},
+    "fork": {12: (0.3, 0.5), 13: (0.35, 0.55), 14: (0.3, 0.45), 15: (0.32, 0.5)},
+    "napkin": {15: (0.013, 0.02), 16: (0.014, 0.021), 17: (0.013, 0.019), 18: (0.013, 0.02)},
+    "bowl": {18: (0.4, 0.7), 19: (0.45, 0.75), 20: (0.4, 0.65), 21: (0.42, 0.7)},
+    "glass": {21: (0.09, 0.13), 22: (0.1, 0.14), 23: (0.09, 0.12), 0: (0.08, 0.11)},
+}
+N_CLASSES = 24
+
+
+def _draw(rng: np.random.Generator, obj: str, n: int) -> np.ndarray:
+    """Score vectors of ``obj``: its strong classes with the table's quartiles (normal
+    about the middle, IQR as given), a faint floor elsewhere, and cross-talk in the next
+    object's classes, up into that object's lower tail (overlapping tails)."""
+    x = rng.uniform(0.0, 0.002, size=(n, N_CLASSES))
+    objects = list(QUARTILES)
+    neighbour = QUARTILES[objects[(objects.index(obj) + 1) % len(objects)]]
+    for k, (q1, _) in neighbour.items():
+        x[:, k] = np.maximum(x[:, k], rng.uniform(0.2, 0.6, n) * q1)
+    for k, (q1, q3) in QUARTILES[obj].items():
+        mid, sigma = (q1 + q3) / 2, (q3 - q1) / 1.349
+        x[:, k] = np.clip(rng.normal(mid, sigma, n), 0, 1)
+    return x
+
+
+def test_identification_is_calibrated_across_scales() -> None:
+    rng = np.random.default_rng(7)
+    names = [f"class_{i}" for i in range(N_CLASSES)]
+    train = {obj: _draw(rng, obj, 60) for obj in QUARTILES}
+    learner = ProxyClassLearner(names)
+    learner.fit(train)
+    assert not learner.unresolved, learner.unresolved
+    thresholds = [s.threshold for s in learner.signatures.values()]
+    assert max(thresholds) / min(thresholds) > 50  # two orders of magnitude apart
+    for obj in QUARTILES:
+        held_out = _draw(rng, obj, 200)
+        right = sum(learner.identify(v).object == obj for v in held_out)
+        assert right / len(held_out) >= 0.95, (obj, right)

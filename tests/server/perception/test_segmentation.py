@@ -52,7 +52,8 @@ def test_lookup_labels_equal_brute_force(segmenter: ColorSegmenter) -> None:
     scene, _ = _scene(rng)
     for image in (random, scene, random):  # the third time from the remembered colours
         np.testing.assert_array_equal(segmenter.label(image),
-                                      label_brute_force(image, segmenter.samples))
+                                      label_brute_force(image, segmenter.samples,
+                                                        segmenter.max_distance))
     assert 0 < segmenter.ambiguous_fraction < 0.5
 
 
@@ -118,7 +119,28 @@ def test_no_tomato_on_the_board(shared_data: Path) -> None:
     # are not board, and no background sample teaches them).
     board = polygon_mask(image.shape[:2], np.array([[20, 16], [92, 16], [95, 32], [18, 32]]))
     assert seg.instances(image, board) == []
-    assert seg.instances(image)  # without the ROI the clutter does show: why ROIs exist
+    # Without the ROI too: the wall and the gripper are no taught colour, so no food.
+    assert seg.instances(image) == []
+
+
+def test_a_real_frame_with_one_tomato_gives_one_tomato(shared_data: Path) -> None:
+    d = shared_data / "food_images"
+    seg = ColorSegmenter({"tomato": [read_image(d / "DemoTomatoSmall.png")]},
+                         [read_image(d / "DemoBlueBlackBackgroundSmall.png")])
+    (found,) = seg.instances(read_image(d / "TestImage.jpg"))  # no ROI: plate, robots, fork
+    assert found.label == "tomato" and 1000 < found.area < 4000
+    x, y, w, h = found.box
+    assert x >= 95 and x + w <= 165 and y >= 105 and y + h <= 165  # the slice on the plate
+    assert seg.instances(read_image(d / "MosaicView.jpg")) == []  # red markers, no tomato
+
+
+def test_the_four_slices_of_today(shared_data: Path) -> None:
+    seg = _today(shared_data)
+    found = seg.instances(read_image(shared_data / "food_images/TodayBackground.jpg"))
+    assert [f.label for f in found] == ["tomato"] * 4
+    centres = sorted(f.center for f in found)
+    assert sum(c[0] < 100 for c in centres) == 3  # three at the left edge, one in the middle
+    assert 200 < max(c[0] for c in centres) < 300
 
 
 def test_detect_cli(shared_data: Path, tmp_path: Path) -> None:
