@@ -93,9 +93,10 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
     with db.engine.begin() as conn:
         conn.execute(text("DROP TABLE schema_version"))
         for table, column in (("teaching_sessions", "safety_check"), ("proposals", "safety"),
-                              ("proposals", "safety_reason")):
+                              ("proposals", "safety_reason"), ("teaching_sessions", "model_note"),
+                              ("demonstrations", "time_origin")):
             conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {column}"))
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2]
-    assert current_version(db.engine) == 2
+    assert db.create_all() == [2, 3]
+    assert current_version(db.engine) == 3
     db.dispose()

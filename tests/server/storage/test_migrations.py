@@ -22,6 +22,8 @@ def _downgrade_to_v1(db: Database) -> None:
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN safety_check"))
         conn.execute(text("ALTER TABLE proposals DROP COLUMN safety"))
         conn.execute(text("ALTER TABLE proposals DROP COLUMN safety_reason"))
+        conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN model_note"))
+        conn.execute(text("ALTER TABLE demonstrations DROP COLUMN time_origin"))
 
 
 def test_a_new_store_starts_at_the_latest_version(tmp_path: Path) -> None:
