@@ -208,9 +208,13 @@ def _transfer(args: argparse.Namespace) -> int:
     from forkful.server.teaching.retarget import Transfer
     from forkful.server.teaching.trajectory_io import save_trajectory
 
-    food = list(args.food)
-    result = Transfer(args.robot, _transfer_config(args)).transfer(_tool_path(args), food,
-                                                                   rotate=not args.no_rotation)
+    transfer = Transfer(args.robot, _transfer_config(args))
+    if args.as_recorded:
+        result = transfer.identity(_tool_path(args))
+        food = result.food.tolist()
+    else:
+        food = list(args.food)
+        result = transfer.transfer(_tool_path(args), food, rotate=not args.no_rotation)
     summary = result.summary()
     if result.trajectory is not None and args.out:
         save_trajectory(result.trajectory, args.out)
@@ -464,8 +468,12 @@ def build_parser() -> argparse.ArgumentParser:
     ws.set_defaults(func=_workspace)
     tr = sub.add_parser("transfer", parents=[common, pickup],
                         help="replay a pickup on another robot at one food location")
-    tr.add_argument("--food", required=True, nargs=2, type=float, metavar=("X", "Y"),
-                    help="where the food is on the table [m], e.g. --food -0.35 0")
+    where = tr.add_mutually_exclusive_group(required=True)
+    where.add_argument("--food", nargs=2, type=float, metavar=("X", "Y"),
+                       help="where the food is on the table [m], e.g. --food -0.35 0")
+    where.add_argument("--as-recorded", action="store_true",
+                       help="replay it where and as it was recorded (identity transfer: a "
+                            "recording of this robot must be feasible)")
     tr.add_argument("--no-rotation", action="store_true", help="only the recorded heading")
     tr.add_argument("--out", default=None, help="write the joint trajectory (.json/.csv/.txt)")
     tr.set_defaults(func=_transfer)

@@ -71,3 +71,17 @@ def test_bad_options_exit_2_with_a_message(tmp_path: Path, args: list[str], mess
     out = _run(*args, cwd=tmp_path)
     assert out.returncode == 2
     assert message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_transfer_of_the_scoop_onto_its_own_niryo(shared_data: Path, tmp_path: Path) -> None:
+    """The issue's command: a real Niryo scoop, replayed on the Niryo, is feasible."""
+    scoop = shared_data / "demonstrations" / "niryo_one" / "scoop_yogurt.txt"
+    common = ["transfer", "--robot", "niryo_one", "--source-robot", "niryo_one",
+              "--trajectory", str(scoop), "--json"]
+    for where in (["--food", "0.31", "0.10"], ["--food", "0.31", "0.10", "--slowdown", "5"],
+                  ["--as-recorded"]):
+        out = _run(*common, *where, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr
+        summary = json.loads(out.stdout)
+        assert summary["feasible"] is True, (where, summary["reasons"])
+        assert "self_collision" not in summary["reasons"] and "velocity" not in summary["reasons"]

@@ -150,3 +150,22 @@ def test_run_on_the_robot_holds_while_the_page_is_open(server, browser) -> None:
         assert motion["state"] == "aborted" and "client sent no heartbeat" in motion["reason"]
     finally:
         admin.post("/api/robots/ur5/disconnect")
+
+
+def test_teach_from_a_recording_on_the_tablet(server, browser, tmp_path: Path) -> None:
+    """An admin uploads a recording (a pose file's arm, too) and lands on its session."""
+    t = np.arange(60) / 10.0
+    rows = [[ti, 0.3 * np.sin(0.3 * ti), -1.57, 1.57, -1.57, -1.57, 0.0] for ti in t]
+    path = tmp_path / "wave.txt"
+    path.write_text("\n".join(",".join(f"{v:.6f}" for v in r) for r in rows))
+    page = browser.new_page(viewport={"width": 1024, "height": 900})
+    page.goto(f"{server.base_url}/#token={server.admin_token}")
+    page.wait_for_selector("#upload:not([hidden])", timeout=30000)
+    page.set_input_files("#up-file", str(path))
+    page.select_option("#up-robot", "ur5")
+    page.get_by_role("button", name="Upload and start a session").click()
+    page.wait_for_url("**/?session=*", timeout=30000)
+    sid = int(page.url.split("session=")[1])
+    session = server.client().get(f"/api/sessions/{sid}").json()
+    demo = server.client().get(f"/api/demonstrations/{session['demonstration_id']}").json()
+    assert demo["robot"] == "ur5" and demo["source"] == "kinesthetic" and demo["n"] == 60

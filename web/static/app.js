@@ -373,6 +373,37 @@
         : [node("p", {}, "No sessions yet. Create one through the API (see /docs).")]));
     };
     try { render(await api("/sessions")); } catch (err) { $("sessions").textContent = err.message; }
+    showUpload();
+  }
+
+  // ---------- teach from a recording (admin token) ----------
+  async function showUpload() {
+    if (!token()) return;
+    const robots = await api("/robots").catch(() => []);
+    $("up-robot").replaceChildren(...robots.map((r) => node("option", { value: r.name }, r.name)));
+    $("upload").hidden = false;
+    $("upload").addEventListener("submit", async (event) => {
+      event.preventDefault();
+      const form = new FormData();
+      form.append("file", $("up-file").files[0]);
+      form.append("format", $("up-format").value);
+      form.append("robot", $("up-robot").value);
+      form.append("kind", $("up-kind").value);
+      if ($("up-arm").value !== "") form.append("arm", $("up-arm").value);
+      form.append("source", $("up-kinesthetic").checked ? "kinesthetic" : "upload");
+      $("up-message").textContent = "Uploading…";
+      try {
+        const res = await fetch("/api/demonstrations", { method: "POST", body: form,
+          headers: { Authorization: `Bearer ${token()}` } });
+        const demo = await res.json();
+        if (!res.ok) throw new Error(demo.detail || res.statusText);
+        const session = await api("/sessions", { method: "POST",
+          body: JSON.stringify({ demonstration_id: demo.id, name: demo.name }) });
+        location.search = `?session=${encodeURIComponent(session.id)}`;
+      } catch (err) {
+        $("up-message").textContent = `Not uploaded: ${err.message}`;
+      }
+    });
   }
 
   // ---------- the big STOP (every page) ----------
