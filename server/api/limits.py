@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from forkful.server.api.response_headers import Headers, ResponseHeaders
 
 
 class _TooLarge(Exception):
@@ -59,24 +62,10 @@ class BodySizeLimit:
                 await self._refuse(send)
 
 
-class ServerTiming:
+class ServerTiming(ResponseHeaders):
     """Adds ``Server-Timing: app;dur=<ms>``: time from request to response start."""
 
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
+    def headers_for(self, scope: Scope) -> Callable[[], Headers]:
         start = time.perf_counter()
-
-        async def timed_send(message: Message) -> None:
-            if message["type"] == "http.response.start":
-                ms = (time.perf_counter() - start) * 1e3
-                headers = [*message.get("headers", []), (b"server-timing",
-                                                        f"app;dur={ms:.2f}".encode())]
-                message = {**message, "headers": headers}
-            await send(message)
-
-        await self.app(scope, receive, timed_send)
+        return lambda: [(b"server-timing",
+                         f"app;dur={(time.perf_counter() - start) * 1e3:.2f}".encode())]

@@ -13,8 +13,11 @@
 from __future__ import annotations
 
 import secrets
+from collections.abc import Callable
 
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import Scope
+
+from forkful.server.api.response_headers import Headers, ResponseHeaders
 
 _COMMON = "base-uri 'none'; object-src 'none'; frame-ancestors 'none'; form-action 'self'"
 PAGE_CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
@@ -35,29 +38,13 @@ def new_nonce() -> str:
     return secrets.token_urlsafe(18)
 
 
-class SecurityHeaders:
+class SecurityHeaders(ResponseHeaders):
     """Adds the headers above to every HTTP response (a route may set its own CSP)."""
 
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
+    def headers_for(self, scope: Scope) -> Callable[[], Headers]:
         path = scope.get("path", "")
         csp = DOCS_CSP if path in ("/docs", "/redoc", "/docs/oauth2-redirect") else PAGE_CSP
-
-        async def with_headers(message: Message) -> None:
-            if message["type"] == "http.response.start":
-                headers = list(message.get("headers", []))
-                names = {k.lower() for k, _ in headers}
-                extra = [(b"content-security-policy", csp.encode()),
-                         (b"x-frame-options", b"DENY"),
-                         (b"x-content-type-options", b"nosniff"),
-                         (b"referrer-policy", b"no-referrer")]
-                headers += [(k, v) for k, v in extra if k not in names]
-                message = {**message, "headers": headers}
-            await send(message)
-
-        await self.app(scope, receive, with_headers)
+        headers = [(b"content-security-policy", csp.encode()), (b"x-frame-options", b"DENY"),
+                   (b"x-content-type-options", b"nosniff"),
+                   (b"referrer-policy", b"no-referrer")]
+        return lambda: headers

@@ -169,3 +169,20 @@ def test_teach_from_a_recording_on_the_tablet(server, browser, tmp_path: Path) -
     session = server.client().get(f"/api/sessions/{sid}").json()
     demo = server.client().get(f"/api/demonstrations/{session['demonstration_id']}").json()
     assert demo["robot"] == "ur5" and demo["source"] == "kinesthetic" and demo["n"] == 60
+
+
+def test_run_on_the_robot_is_offered_only_when_it_may_run(server, browser) -> None:
+    admin = server.admin()
+    sid = ur5_wave_session(admin, 10.0, wait_for_check=True)
+    assert admin.post("/api/robots/ur5/connect", json={"type": "sim"}).status_code == 201
+    try:
+        anonymous = browser.new_page()
+        anonymous.goto(f"{server.base_url}/?session={sid}")
+        anonymous.wait_for_selector("#live.on", timeout=15000)
+        anonymous.wait_for_timeout(500)
+        assert not anonymous.locator("#run-box").is_visible()  # no token: nothing to offer
+        admin_page = browser.new_page()
+        admin_page.goto(f"{server.base_url}/?session={sid}#token={server.admin_token}")
+        admin_page.wait_for_selector("#run-box", state="visible", timeout=30000)
+    finally:
+        admin.post("/api/robots/ur5/disconnect")

@@ -301,7 +301,7 @@
     const s = state.session, cur = s && s.current_proposal;
     let driver = null;
     try { driver = s && s.robot ? (await api(`/robots/${s.robot}`)).driver : null; } catch (_) { driver = null; }
-    const show = !!driver && !!token() && !!cur && cur.safety === "safe";
+    const show = !!driver && !!token() && s.state === "active" && !!cur && cur.safety === "safe";
     $("run-box").hidden = !show;
     $("btn-run").disabled = state.running;
   }
