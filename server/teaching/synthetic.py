@@ -73,7 +73,7 @@ def kinesthetic_demo(n: int = 600, dof: int = 5, rate_hz: float = 20.0, seed: in
         i = i1 + int(rng.uniform(0.2, 1.2) * rate_hz) + 1
     q = np.round(q / ENCODER_STEP) * ENCODER_STEP
     q = np.clip(q, lower, upper)
-    return Trajectory(times=t, positions=q, names=names, robot=robot, source=Source.KINESTHETIC,
+    return Trajectory(times=t, positions=q, names=names, robot=robot, source=Source.GENERATED,
                       space="joint", name=name)
 
 

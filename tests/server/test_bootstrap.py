@@ -37,7 +37,7 @@ def test_sample_data_is_a_kinesthetic_pepper_session(tmp_path: Path) -> None:
     assert [r.name for r in service.list_robots()] == ["kinova_mico", "niryo_one",
                                                       "niryo_one_v2", "pepper_left_arm", "ur5"]
     (demo,) = service.list_demonstrations()
-    assert demo.robot == "pepper_left_arm" and demo.source == "kinesthetic"
+    assert demo.robot == "pepper_left_arm" and demo.source == "generated"  # not an arm's
     full = service.get_demonstration(demo.id)
     q = np.array(full.positions)
     moving = np.abs(np.diff(q, axis=0)) > 1e-3

@@ -186,3 +186,25 @@ def test_run_on_the_robot_is_offered_only_when_it_may_run(server, browser) -> No
         admin_page.wait_for_selector("#run-box", state="visible", timeout=30000)
     finally:
         admin.post("/api/robots/ur5/disconnect")
+
+
+def _inside(box: dict, width: int, height: int) -> bool:
+    return (box["x"] >= 0 and box["y"] >= 0 and box["x"] + box["width"] <= width
+            and box["y"] + box["height"] <= height)
+
+
+def test_stop_and_the_answers_stay_on_screen(server, browser, artifacts: Path) -> None:
+    sid = server.client().get("/api/sessions").json()[-1]["id"]
+    for width, height in ((320, 640), (390, 844), (820, 1180), (1280, 800)):
+        page = browser.new_page(viewport={"width": width, "height": height})
+        page.goto(f"{server.base_url}/?session={sid}#token={server.admin_token}")
+        page.wait_for_selector("#live.on", timeout=15000)
+        assert _inside(page.locator("#stop-all").bounding_box(), width, height), width
+        for button in ("#btn-success", "#btn-failure"):  # without scrolling
+            assert _inside(page.locator(button).bounding_box(), width, height), (width, button)
+        page.mouse.wheel(0, 3000)  # and after scrolling to the plots below
+        page.wait_for_timeout(300)
+        assert _inside(page.locator("#stop-all").bounding_box(), width, height), width
+        assert _inside(page.locator("#btn-success").bounding_box(), width, height), width
+        page.screenshot(path=str(artifacts / f"tablet-{width}x{height}.png"))
+        page.close()
