@@ -16,7 +16,7 @@ from typing import Any, Literal
 import numpy as np
 
 from forkful.robots.models.registry import joint_names as robot_joint_names
-from forkful.robots.models.registry import robot_spec
+from forkful.robots.models.registry import load_robot, robot_spec
 from forkful.server.errors import TrajectoryError
 
 #: The fewest samples a trajectory may have (the smoothing step needs a cubic's worth).
@@ -225,8 +225,6 @@ class Trajectory:
         joint trajectory of a known robot leaves that robot's range (± ``tolerance`` [rad])."""
         if self.robot is None or self.space != "joint":
             return
-        from forkful.robots.models.registry import load_robot
-
         model = load_robot(self.robot)
         lower, upper = model.lower - tolerance, model.upper + tolerance
         bad = np.argwhere((self.positions < lower) | (self.positions > upper))

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Request
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
@@ -17,6 +17,7 @@ from forkful.server.api.schemas import (
     DemonstrationCreate,
     DemonstrationPublic,
     DemonstrationSummary,
+    Name,
 )
 from forkful.server.errors import ForkfulError
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
@@ -25,6 +26,7 @@ from forkful.server.teaching.trajectory import Source, Trajectory
 from forkful.server.teaching.trajectory_io import FORMATS, parse_trajectory
 
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
+_NAME = TypeAdapter(Name)
 
 def _inline(schema: dict[str, Any]) -> dict[str, Any]:
     """A JSON schema with its ``$defs`` substituted in place (OpenAPI cannot see them)."""
@@ -131,8 +133,11 @@ async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
         raise ForkfulError("the 'source' field is upload, or kinesthetic for a recording the "
                            "arm itself made (moved by hand)")
     name = str(form.get("name") or upload.filename or "upload")
-    if len(name) > 200 or any(ord(c) < 32 or ord(c) == 127 for c in name):
-        raise ForkfulError("name: at most 200 characters, one line, no control characters")
+    try:
+        _NAME.validate_python(name)  # the same rule as every name in a JSON body
+    except ValidationError:
+        raise ForkfulError("name: at most 200 characters, one line, no control characters"
+                           ) from None
     raw = await upload.read()
     traj = parse_trajectory(raw, str(fmt), kind=kind, arm=arm,  # type: ignore[arg-type]
                             robot=str(robot) if robot else None, name=name, source=source)
