@@ -62,7 +62,8 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     assert 0 < t0 < t1
     assert {k: state["current_proposal"][k] for k in ("n", "delta")} == {"n": 2, "delta": 0.075}
     assert [p["safety"] for p in state["history"][:2]] == ["safe", "safe"]
-    assert tablet.locator("#history li").count() == 3
+    # The page redraws after the label's reply: wait for it rather than race it.
+    wait_js(tablet, "document.querySelectorAll('#history li').length === 3")
 
     # The other open page followed along through Server-Sent Events.
     wait_js(watcher, "document.querySelector('#s-iter').textContent.startsWith('3 of')",
