@@ -13,6 +13,7 @@ and to the distance each joint may travel in one control period at its velocity 
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from types import TracebackType
@@ -112,6 +113,12 @@ class Robot(ABC):
     def capabilities(self) -> Capabilities:
         """What this kind of robot reports and supports (defaults: everything, 50 Hz)."""
         return Capabilities(streaming_hz=1.0 / self.config.control_period)
+
+    def clock(self) -> float:
+        """The time the safety layer's watchdog and overrun limit go by [s]: the wall clock
+        for a real arm. A simulation answers with its own clock, so a busy machine that
+        slows the simulation down never looks like a stalled controller."""
+        return time.monotonic()
 
     # -- shared behaviour -------------------------------------------------------------
     def _require_connection(self) -> None:

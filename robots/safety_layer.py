@@ -24,7 +24,6 @@ runs at a time; a second ``begin`` raises :class:`MotionConflictError` (HTTP 409
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -87,8 +86,11 @@ class SafetyLayer:
     """Wraps a connected :class:`Robot`; ``send`` goes through the limits above."""
 
     def __init__(self, robot: Robot, limits: SafetyLimits | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        self.robot, self.limits, self.clock = robot, limits or SafetyLimits(), clock
+                 clock: Callable[[], float] | None = None) -> None:
+        """``clock`` [s] defaults to the robot's own (:meth:`Robot.clock`): the wall clock
+        for real arms, simulated time for a simulation."""
+        self.robot, self.limits = robot, limits or SafetyLimits()
+        self.clock = clock or robot.clock
         self.model = robot.model
         self.dt = robot.config.control_period  # [s]
         self.mouth: np.ndarray | None = None  # [m] base frame, when located

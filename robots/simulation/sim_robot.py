@@ -69,6 +69,10 @@ class SimRobot(Robot):
                                    physicsClientId=self.world.client)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
+    def clock(self) -> float:
+        """Simulated time [s]: it moves only as the physics steps."""
+        return self.time
+
     def read_state(self) -> RobotState:
         self._require_connection()
         q, dq = self._joint_states()

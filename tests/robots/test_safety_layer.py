@@ -34,7 +34,9 @@ class StopRecorder(SimRobot):
 def arm() -> Iterator[tuple[StopRecorder, SafetyLayer]]:
     robot = StopRecorder(SimRobotConfig(model="ur5", control_period=0.02, velocity_scale=1.0))
     robot.connect()
-    layer = SafetyLayer(robot)
+    # The simulated arm stands in for a real one here: the wall clock, as a real arm's
+    # layer keeps (a simulation's own layer goes by its simulated clock).
+    layer = SafetyLayer(robot, clock=time.monotonic)
     yield robot, layer
     layer.close()
     robot.disconnect()
@@ -170,3 +172,28 @@ def test_a_quiet_client_stops_a_hold_to_run_motion_within_a_period(arm) -> None:
             time.sleep(layer.dt)
         assert motion.state == "aborted" and "client sent no heartbeat" in motion.reason
         assert robot.stopped_at[0] - (last + layer.limits.heartbeat_s) <= layer.dt
+
+
+def test_a_simulation_goes_by_its_own_clock() -> None:
+    """A busy machine that slows a simulation down is no stalled controller: the watchdog
+    of a simulated arm counts simulated seconds, which pass only as the physics steps."""
+    robot = SimRobot(SimRobotConfig(model="ur5", control_period=0.02))
+    robot.connect()
+    layer = SafetyLayer(robot)
+    try:
+        assert layer.clock() == robot.clock() == robot.time
+        with layer.begin(10.0) as motion:
+            layer.send(robot.read_state().q)
+            start = robot.time
+            robot.advance(layer.limits.heartbeat_s / 2)  # the simulation moves on ...
+            assert motion.state == "running"
+            robot.advance(layer.limits.heartbeat_s)  # ... past the heartbeat, unfed
+            deadline = 200
+            while motion.state == "running" and deadline:  # the watchdog thread's turn
+                layer._closing.wait(layer.dt)
+                deadline -= 1
+            assert motion.state == "aborted" and "watchdog" in motion.reason
+            assert robot.time - start >= layer.limits.heartbeat_s
+    finally:
+        layer.close()
+        robot.disconnect()
