@@ -11,6 +11,7 @@ range: the config class's ``RANGES`` where it names the field, else ``DEFAULT_RA
 from __future__ import annotations
 
 import math
+import types
 import typing
 from dataclasses import fields
 from typing import Any
@@ -31,7 +32,7 @@ def _ranges(config_class: type) -> dict[str, tuple[float, float]]:
 
 def _type_ok(value: Any, hint: Any) -> bool:
     origin = typing.get_origin(hint)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+    if origin in (typing.Union, types.UnionType):
         return any(_type_ok(value, h) for h in typing.get_args(hint))
     if hint is type(None):
         return value is None

@@ -81,8 +81,8 @@ def _derivatives(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v, a
 
 
-def model_note(allowance: Allowance, model_names: list[str] | None = None,
-               limits: tuple[np.ndarray, np.ndarray] | None = None) -> str:
+def model_note(allowance: Allowance, model_names: list[str],
+               limits: tuple[np.ndarray, np.ndarray]) -> str:
     """The sentence, said once per session, of what the demonstration itself does beyond
     the model: contacts, and speeds or accelerations over the model's limits."""
     own = sorted(c.split(":", 1)[1] for c in allowance.contacts if c.startswith("self:"))
@@ -94,17 +94,16 @@ def model_note(allowance: Allowance, model_names: list[str] | None = None,
     if scene:
         parts.append(f"the demonstration itself touches {', '.join(scene)} in simulation: "
                      "the simulated scene is not where it was recorded")
-    if limits is not None and model_names is not None:
-        for what, peak, limit, unit in (("speed", allowance.velocity, limits[0], "rad/s"),
-                                        ("acceleration", allowance.acceleration, limits[1],
-                                         "rad/s²")):
-            if peak is None:
-                continue
-            over = [f"{model_names[j]} {peak[j]:.2f} > {limit[j]:.2f} {unit}"
-                    for j in range(len(limit)) if peak[j] > limit[j]]
-            if over:
-                parts.append(f"the demonstration itself exceeds the model's {what} limits "
-                             f"({', '.join(over)})")
+    for what, peak, limit, unit in (("speed", allowance.velocity, limits[0], "rad/s"),
+                                    ("acceleration", allowance.acceleration, limits[1],
+                                     "rad/s²")):
+        if peak is None:
+            continue
+        over = [f"{model_names[j]} {peak[j]:.2f} > {limit[j]:.2f} {unit}"
+                for j in range(len(limit)) if peak[j] > limit[j]]
+        if over:
+            parts.append(f"the demonstration itself exceeds the model's {what} limits "
+                         f"({', '.join(over)})")
     if not parts:
         return ""
     return "; ".join(parts) + (" — the arm did this, so proposals are held to what it did "

@@ -32,6 +32,7 @@ from forkful.server.api.deps import SettingsDep, TokenDep
 from forkful.server.api.security_headers import new_nonce, studio_csp
 from forkful.server.auth import TokenInfo
 from forkful.server.errors import AuthenticationError, NotFoundError, RateLimitedError
+from forkful.server.storage.models import utcnow
 
 COOKIE = "forkful_studio"
 MAX_MESSAGE = 50 * 1024 * 1024  # [bytes] as viser's own server allows
@@ -61,8 +62,7 @@ def _gate(app: object) -> StudioGate | None:
 @api_router.get("")
 def studio(request: Request) -> dict[str, str | None]:
     """The 3D studio's address (``url`` is null when it is not running)."""
-    settings = request.app.state.settings
-    return {"url": f"{settings.base_url()}/studio/" if _gate(request.app) else None}
+    return {"url": request.app.state.settings.studio_url() if _gate(request.app) else None}
 
 
 @api_router.post("/login")
@@ -70,10 +70,11 @@ def login(request: Request, token: TokenDep, settings: SettingsDep) -> Response:
     """Sign this browser into the studio with the token of the request (any role)."""
     header = request.headers.get("authorization", "")
     response = Response(status_code=204)
+    lifetime = (None if token.expires_at is None  # the cookie lives no longer than the token
+                else max(0, int((token.expires_at - utcnow()).total_seconds())))
     response.set_cookie(COOKIE, header.partition(" ")[2].strip(), httponly=True,
                         samesite="strict", path="/studio",
-                        secure=settings.base_url().startswith("https://"),
-                        max_age=None if token.expires_at is None else 8 * 3600)
+                        secure=settings.base_url().startswith("https://"), max_age=lifetime)
     return response
 
 
