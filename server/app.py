@@ -29,6 +29,7 @@ from forkful.server.api.routes import (
     proposals,
     robots,
     sessions,
+    skills,
     stop,
     studio,
 )
@@ -50,6 +51,7 @@ from forkful.server.events import EventBroker
 from forkful.server.feeding.service import FeedingService
 from forkful.server.perception.segmentation import ImageTooLargeError
 from forkful.server.safety_service import SafetyService
+from forkful.server.skills.skill_service import SkillService
 from forkful.server.storage.database import Database
 from forkful.server.teaching_service import TeachingService
 
@@ -88,8 +90,10 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     broker = EventBroker()
     service = TeachingService(db, broker)
     safety = SafetyService(service, settings.safety_config())
-    feeding_service = FeedingService(broker)
     drivers = DriverService(service)
+    skill_service = SkillService(service, check=safety.check_now)
+    skill_service.seed_samples()  # every arm can feed before anything is taught
+    feeding_service = FeedingService(broker, skill_service)
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -118,6 +122,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.safety = safety
     app.state.feeding = feeding_service
     app.state.drivers = drivers
+    app.state.skills = skill_service
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     app.state.heavy = HeavyWork()
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
@@ -125,6 +130,8 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,
                    stop):
         api.include_router(module.router)
+    api.include_router(skills.router)
+    api.include_router(skills.promote_router)
     api.include_router(studio.api_router)
     app.include_router(api)
     app.include_router(studio.page_router)

@@ -186,7 +186,7 @@ class DriverService:
                 hold_to_run: bool = False, token_id: int | None = None) -> dict[str, Any]:
         if not confirm:
             raise ForkfulError("the robot will really move: send \"confirm\": true to execute")
-        entry = self._get(name)
+        self._get(name)
         session = self.teaching.get_session(session_id)
         if session.robot != name:
             raise ConflictError(f"session {session_id} is for {session.robot}, not {name}")
@@ -195,16 +195,39 @@ class DriverService:
             why = f": {proposal.safety_reason}" if proposal.safety_reason else ""
             raise ConflictError(f"proposal {n} has not passed the simulation check (safety: "
                                 f"{proposal.safety}{why}); only checked proposals run")
-        times = np.array(proposal.times) - proposal.times[0]
-        positions = np.array(proposal.positions)
+        return self.execute_samples(name, f"session {session_id} proposal {n}",
+                                    np.array(proposal.times), np.array(proposal.positions),
+                                    hold_to_run, token_id)
+
+    def execute_skill(self, name: str, skill: str, times: np.ndarray, positions: np.ndarray,
+                      safety: str, safety_reason: str, confirm: bool,
+                      hold_to_run: bool = False, token_id: int | None = None) -> dict[str, Any]:
+        """Run a skill version's joints, behind the gates a proposal has: it passed the
+        simulation check, ``confirm``, hold-to-run, the safety layer."""
+        if not confirm:
+            raise ForkfulError("the robot will really move: send \"confirm\": true to execute")
+        self._get(name)
+        if safety != "safe":
+            why = f": {safety_reason}" if safety_reason else ""
+            raise ConflictError(f"{skill} has not passed the simulation check (safety: "
+                                f"{safety}{why}); only checked motions run")
+        return self.execute_samples(name, skill, times, positions, hold_to_run, token_id)
+
+    def execute_samples(self, name: str, label: str, times: np.ndarray, positions: np.ndarray,
+                        hold_to_run: bool = False, token_id: int | None = None
+                        ) -> dict[str, Any]:
+        """Move to the first sample, then stream them at the control period: one motion."""
+        entry = self._get(name)
+        times = times - times[0]
         with entry.layer.lock:
             q_now = entry.robot.read_state().q
         m, limits = entry.robot.model, self.limits
+        if positions.shape[1] != m.dof:
+            raise ConflictError(f"{label} has {positions.shape[1]} joints; {name} has {m.dof}")
         approach = float(np.max(np.abs(positions[0] - q_now)
                                 / (m.velocity_limits * limits.velocity_scale * 0.5)))
         plan = approach + 0.5 + float(times[-1])
-        motion = entry.layer.begin(plan, name=f"session {session_id} proposal {n}",
-                                   client_heartbeat=hold_to_run)
+        motion = entry.layer.begin(plan, name=label, client_heartbeat=hold_to_run)
         entry.motion_owner = token_id
         entry.threads.append(self._spawn(entry, self._run_motion, motion, times, positions,
                                          approach + 0.5))

@@ -34,6 +34,7 @@ from forkful.robots.simulation.safety import (
     SafetyConfig,
     model_note,
 )
+from forkful.server.auto_teacher import AutoTeacher
 from forkful.server.teaching_service import TeachingService
 from forkful.server.worker_lifetime import die_with_parent
 
@@ -86,30 +87,36 @@ class SafetyService:
                  executor: Executor | None = None) -> None:
         self.service, self.config = service, config or SafetyConfig()
         self._executor = executor
-        self._queue: queue.Queue[tuple[int, int] | None] = queue.Queue()
+        self._queue: queue.Queue[tuple[int, int, bool] | None] = queue.Queue()
         self._thread: threading.Thread | None = None
         self._guard = threading.Lock()
         self._idle = threading.Condition(self._guard)
         self._outstanding = 0
         self.checked = 0
+        self.teacher = AutoTeacher(service)
         service.on_proposal = self.submit
 
-    def submit(self, session_id: int, n: int) -> None:
-        """Check proposal ``n`` of a session (soon, in order)."""
+    def submit(self, session_id: int, n: int, answer_only: bool = False) -> None:
+        """Check proposal ``n`` of a session (soon, in order); ``answer_only``: it is
+        checked already, only its automatic teacher is still to answer."""
         with self._guard:
             self._outstanding += 1
-            self._queue.put((session_id, n))
+            self._queue.put((session_id, n, answer_only))
             if self._thread is None:
                 self._thread = threading.Thread(target=self._run, name="forkful-safety",
                                                 daemon=True)
                 self._thread.start()
 
     def resume(self) -> int:
-        """Queue the proposals left ``checking`` by an earlier run; returns how many."""
+        """Queue the proposals left ``checking`` by an earlier run, and those an automatic
+        teacher had not answered yet; returns how many."""
         pending = self.service.pending_checks()
         for session_id, n in pending:
             self.submit(session_id, n)
-        return len(pending)
+        unanswered = [p for p in self.teacher.pending() if p not in pending]
+        for session_id, n in unanswered:
+            self.submit(session_id, n, answer_only=True)
+        return len(pending) + len(unanswered)
 
     def wait_idle(self, timeout: float | None = None) -> bool:
         """Block until every queued check is recorded (for tests and the CLI)."""
@@ -129,8 +136,12 @@ class SafetyService:
             item = self._queue.get()
             if item is None:
                 return
+            session_id, n, answer_only = item
             try:
-                self._check(*item)
+                if answer_only:
+                    self._answer(session_id, n)
+                else:
+                    self._check(session_id, n)
             except Exception:  # a check must never take the server down
                 log.exception("safety check of proposal %s failed", item)
             finally:
@@ -149,6 +160,20 @@ class SafetyService:
         self.service.record_safety(session_id, n, result["safe"], result["reason"],
                                    [v["t"] for v in result["violations"]],
                                    model_note=result["model_note"])
+        self.teacher.answer(session_id, n, result["safe"], result["reason"], self._worker())
+
+    def check_now(self, robot: str, times: np.ndarray, positions: np.ndarray,
+                  performed: bool) -> tuple[bool, str]:
+        """One check, waited for (a skill's version): safe, and the reason if not."""
+        result = self._worker().submit(check_trajectory, robot, times, positions, self.config,
+                                       positions if performed else None).result()
+        return bool(result["safe"]), str(result["reason"])
+
+    def _answer(self, session_id: int, n: int) -> None:
+        """An automatic teacher's answer alone (the check was done before a restart)."""
+        prop = self.service.get_proposal(session_id, n)
+        self.teacher.answer(session_id, n, prop.safety != "unsafe", prop.safety_reason,
+                            self._worker())
 
     def close(self) -> None:
         with self._guard:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
+from dataclasses import replace
 from datetime import UTC, datetime
 from types import SimpleNamespace
 from typing import Any
@@ -45,12 +46,15 @@ from forkful.server.storage.models import (
     ProposalRow,
     RobotRow,
     SessionRow,
+    SkillRow,
     decode_array,
     encode_array,
     utcnow,
 )
 from forkful.server.teaching.costs import roughness
 from forkful.server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
+from forkful.server.teaching.scoop_teacher import ScoopTeacher
+from forkful.server.teaching.task_frame import TaskFrame
 from forkful.server.teaching.trajectory import Trajectory
 
 
@@ -178,7 +182,8 @@ class TeachingService(SafetyRecords):
         select(SessionRow.id, SessionRow.name, SessionRow.demonstration_id, SessionRow.delta0,
                SessionRow.max_iterations, SessionRow.endpoint_weight, SessionRow.failure_weight,
                SessionRow.state, SessionRow.search, SessionRow.safety_check,
-               SessionRow.model_note, SessionRow.created_at, SessionRow.updated_at,
+               SessionRow.model_note, SessionRow.skill_id, SessionRow.teacher,
+               SessionRow.created_at, SessionRow.updated_at,
                DemonstrationRow.robot, DemonstrationRow.roughness.label("demo_roughness"))
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
 
@@ -187,6 +192,8 @@ class TeachingService(SafetyRecords):
         with self.db.read() as s:
             demo_row = self._demo_row(s, body.demonstration_id, allow_deleted=False)
             demo, name = self._trajectory(demo_row), demo_row.name
+            self._check_skill(s, body.skill_id, demo.robot)
+        teacher = None if body.teacher is None else self._teacher(body, demo)
         search = DeltaSearch(body.delta0)
         first = PSPS(demo, body.delta0, body.endpoint_weight, body.failure_weight,
                      search).current()
@@ -197,6 +204,7 @@ class TeachingService(SafetyRecords):
                 delta0=body.delta0, max_iterations=body.max_iterations,
                 endpoint_weight=body.endpoint_weight, failure_weight=body.failure_weight,
                 state="active", search=search.to_dict(), safety_check=body.safety_check,
+                skill_id=body.skill_id, teacher=teacher,
                 created_at=utcnow(), updated_at=utcnow())).inserted_primary_key[0]
             safety = _initial_safety(body.safety_check)
             s.execute(insert(ProposalRow).values(**self._proposal_values(session_id, first,
@@ -204,6 +212,38 @@ class TeachingService(SafetyRecords):
             view = self._session_view(s, self._session_record(s, session_id))
         self._announce(session_id, first.n, safety)
         return view, self._proposal_from(first, demo, safety)
+
+    @staticmethod
+    def _check_skill(s: Session, skill_id: int | None, robot: str | None) -> None:
+        """The skill a new session improves exists, and is ``robot``'s."""
+        if skill_id is None:
+            return
+        skill = s.get(SkillRow, skill_id)
+        if skill is None:
+            raise NotFoundError(f"no skill {skill_id}")
+        if skill.robot != robot:
+            raise ConflictError(f"skill {skill_id} ({skill.name!r}) is for {skill.robot}; "
+                                f"the demonstration is for {robot}")
+
+    @staticmethod
+    def _teacher(body: SessionCreate, demo: Trajectory) -> dict[str, Any]:
+        """The automatic teacher's settings, calibrated on the demonstration."""
+        assert body.teacher is not None
+        if body.safety_check == "off":
+            raise ConflictError("the automatic teacher judges after the simulation check; "
+                                "choose safety_check auto or warn")
+        if demo.robot is None or demo.space != "joint":
+            raise ConflictError("the automatic teacher simulates a robot's joints; this "
+                                "demonstration has no robot")
+        frame_values = body.teacher.frame
+        model = load_robot(demo.robot)
+        frame = (TaskFrame.from_list(frame_values) if frame_values is not None else
+                 TaskFrame.under_deepest_point([model.fk(q)[:3, 3] for q in demo.positions]))
+        teacher = ScoopTeacher.calibrated(demo.robot, frame, demo.times, demo.positions,
+                                          body.teacher.food)
+        if body.teacher.required_grams is not None:
+            teacher = replace(teacher, required_grams=body.teacher.required_grams)
+        return teacher.to_dict()
 
     @staticmethod
     def _proposal_values(session_id: int, p: Proposal, safety: str) -> dict[str, Any]:
@@ -254,7 +294,8 @@ class TeachingService(SafetyRecords):
                                                           safety=current.safety)
                               if current else None),
             safety_check=rec.safety_check, model_note=rec.model_note or "",
-            history=history, created_at=_aware(rec.created_at),
+            skill_id=rec.skill_id, teacher=rec.teacher, history=history,
+            created_at=_aware(rec.created_at),
             updated_at=_aware(rec.updated_at))
 
     def list_sessions(self) -> list[SessionPublic]:

@@ -8,7 +8,7 @@ demonstration's unit.
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
@@ -85,6 +85,26 @@ SAFETY_MODE_HELP = ("simulation safety check of each proposal: auto = check, and
 Safety = Literal["checking", "safe", "unsafe", "skipped"]
 
 
+#: A task frame [x, y, z, qw, qx, qy, qz]: the food, bowl or plate a motion acts on.
+Frame = Annotated[list[Annotated[FiniteFloat, Field(ge=-10.0, le=10.0)]],
+                  Field(min_length=7, max_length=7, description=(
+                      "[x, y, z, qw, qx, qy, qz]: position [m] in the robot's base frame "
+                      "(each within ±10) and a unit wxyz quaternion"))]
+
+class TeacherCreate(BaseModel):
+    """Let the simulated food answer a session's proposals, unattended."""
+
+    model_config = STRICT
+    kind: Literal["simulated food"] = "simulated food"
+    food: Literal["rice", "nuts"] = "rice"
+    required_grams: float | None = Field(default=None, gt=0, le=20, allow_inf_nan=False,
+                                         description="default: half of what the "
+                                                     "demonstration scoops (thesis §4.3.3)")
+    frame: Frame | None = Field(default=None, description=(
+        "where the food lies; default: level, just under the demonstration's deepest "
+        "tool point"))
+
+
 class SessionCreate(BaseModel):
     model_config = STRICT
     demonstration_id: int = Field(ge=1, le=2**53)
@@ -97,6 +117,10 @@ class SessionCreate(BaseModel):
                                   description="weight inside failure intervals, 1 to 1e6")
     name: Name = ""
     safety_check: SafetyMode = Field(default="auto", description=SAFETY_MODE_HELP)
+    skill_id: int | None = Field(default=None, ge=1, le=2**53, description=(
+        "the skill this session improves (same robot); promote then adds to it"))
+    teacher: TeacherCreate | None = Field(default=None, description=(
+        "an automatic teacher in simulation; default: a person answers"))
 
 
 class SessionUpdate(BaseModel):
@@ -155,6 +179,9 @@ class SessionPublic(BaseModel):
     model_note: str = Field(default="", description=(
         "said once: contacts the demonstration itself makes in simulation (a fault of the "
         "model or its scene, not held against the proposals)"))
+    skill_id: int | None = None
+    teacher: dict[str, Any] | None = Field(default=None, description=(
+        "the automatic teacher answering (food, required grams, task frame), if any"))
     history: list[ProposalSummary] = Field(default_factory=list)
     created_at: datetime
     updated_at: datetime
@@ -211,6 +238,8 @@ class FeedingStart(BaseModel):
                          description="tool speed between plate and mouth [m/s]")
     mouth: Position | None = Field(default=None, description="default: the robot's usual")
     realtime: bool = Field(default=True, description="run at wall-clock speed (to watch it)")
+    scoop_version: int | None = Field(default=None, ge=1, le=10_000, description=(
+        "the version of the robot's \"scoop\" skill to scoop with; default: its current"))
 
 
 class FeedingStop(BaseModel):
@@ -247,6 +276,9 @@ class FeedingPublic(BaseModel):
     target: list[float] = Field(description="tool target [m]")
     mouth: list[float] = Field(description="[m]")
     q: list[float] = Field(description="joint positions [rad]")
+    skill: str = Field(default="", description="the scoop skill and version every bite uses")
+    scoop_log: list[dict[str, Any]] = Field(default_factory=list, description=(
+        "every scoop: its bite, the skill version, the place on the plate [m], grams"))
     log: list[FeedingTransition]
 
 

@@ -2,7 +2,7 @@
 
 Four conditions, 2 × 2: re-scoop feedback on or off, and scooping at a fixed place or
 at a uniformly random one in a 6 cm × 3 cm rectangle. Each runs ``trials`` trials of
-``bites`` bites on a fresh plate of simulated food (:mod:`forkful.server.feeding.food`).
+``bites`` bites on a fresh plate of simulated food (:mod:`forkful.robots.simulation.food`).
 
 One bite goes like this. Scoop at the location, which costs 32 cm of spoon-tip
 travel. With feedback, look at the spoon (the simulated camera and the real spoon
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from forkful.server.feeding.food import FoodParams, Plate, Spoon, food, scoop_stroke
+from forkful.robots.simulation.food import FoodParams, Plate, Spoon, food, scoop_stroke
 from forkful.server.feeding.spoon_camera import SpoonCamera, tuned_checker
 from forkful.server.perception.spoon_check import SpoonChecker
 

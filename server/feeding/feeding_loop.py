@@ -27,18 +27,19 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
-from forkful.robots.control.trajectory_player import PoseRecording, TrajectoryPlayer
+from forkful.robots.control.trajectory_player import TrajectoryPlayer
 from forkful.robots.errors import MotionAbortedError
 from forkful.robots.robot import Robot
 from forkful.robots.safety_layer import Motion, SafetyLayer, SafetyLimits
-from forkful.robots.simulation.scene import layout_for
+from forkful.robots.simulation.food import Plate, Spoon, food
+from forkful.robots.simulation.replay import sample
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.ablation import RECTANGLE
-from forkful.server.feeding.food import Plate, Spoon, food, scoop_stroke
 from forkful.server.feeding.spoon_camera import SpoonCamera, tuned_checker
+from forkful.server.skills.samples import sample_scoop
+from forkful.server.skills.skill_motion import SkillMotion, SkillReachError
 
 STATES = ("idle", "move_to_ready", "move_to_plate", "scoop", "check_spoon", "move_to_mouth",
           "wait_for_bite", "return", "done", "stopped", "estopped", "failed")
@@ -94,21 +95,13 @@ class FeedingStatus:
     grams_on_spoon: float = 0.0  # [g]
     target: list[float] = field(default_factory=list)  # [m] tool target position
     mouth: list[float] = field(default_factory=list)  # [m]
+    skill: str = ""  # the scoop skill and version every bite uses
     log: list[Transition] = field(default_factory=list)
+    bites: list[dict[str, Any]] = field(default_factory=list)  # per bite: skill, grams, place
 
 
 class _Halt(Exception):
     pass
-
-
-def scoop_recording(thickness: float = 0.05) -> PoseRecording:
-    """The default scoop: the stroke of :func:`scoop_stroke`, the spoon pitching from
-    -0.35 to +0.35 rad as it drags (recorded over 2 s)."""
-    stroke = scoop_stroke(top=thickness + 0.01)
-    t = np.linspace(0.0, 2.0, len(stroke))
-    pitch = np.linspace(-0.35, 0.35, len(stroke))
-    return PoseRecording(t, stroke, Rotation.from_rotvec(np.outer(pitch, [0, 1, 0])),
-                         name="scoop stroke")
 
 
 class FeedingLoop:
@@ -117,7 +110,10 @@ class FeedingLoop:
     def __init__(self, robot: Robot, config: FeedingConfig | None = None,
                  on_event: Callable[[str, dict[str, Any]], None] | None = None,
                  step_physics: Callable[[], None] | None = None,
-                 limits: SafetyLimits | None = None) -> None:
+                 limits: SafetyLimits | None = None, scoop: SkillMotion | None = None,
+                 scoop_label: str = "") -> None:
+        """``scoop``: the robot's scoop skill at the version to use (default: the built-in
+        sample stroke), its task frame the plate; ``scoop_label`` names it in the log."""
         self.robot, self.config = robot, config or FeedingConfig()
         c = self.config
         self.model = robot.model
@@ -129,18 +125,20 @@ class FeedingLoop:
         advance = getattr(robot, "advance", None)  # a simulation moves on by itself
         self.step_physics = step_physics or (
             (lambda: advance(robot.config.control_period)) if advance else None)
-        layout = layout_for(self.model.name)
-        plate = next((o for o in layout.objects if o.kind == "plate"), layout.objects[0])
-        self.plate_origin = np.array([*plate.xy, layout.table_z + plate.height])
+        self.scoop = scoop or sample_scoop(self.model.name)
+        self.frame = self.scoop.frame  # the plate: where the skill's food is
+        self.plate_origin = self.frame.position.copy()
         self.plate = Plate(food(c.food), rng=np.random.default_rng(c.seed))
         self.spoon = Spoon()
         self.camera = SpoonCamera(c.food, np.random.default_rng(c.seed + 1))
         self.checker = tuned_checker(c.food, c.required_grams, seed=c.seed)
         self._locations = np.random.default_rng(c.seed + 2)
-        self.recording = scoop_recording()
+        self.recording = self.scoop.recording()
+        self._joint_scoops: dict[tuple[float, float], np.ndarray] = {}
         self.mouth = np.array(c.mouth if c.mouth is not None else MOUTHS.get(
             self.model.name, (0.30, -0.45, 0.40)), dtype=float)
-        self.status = FeedingStatus(mouth=self.mouth.tolist())
+        self.status = FeedingStatus(mouth=self.mouth.tolist(),
+                                    skill=scoop_label or self.scoop.name)
         self._halt = threading.Event()
         self._estop = False
         self._lock = threading.Lock()
@@ -255,27 +253,90 @@ class FeedingLoop:
         c = self.config
         centre = (self._locations.uniform(-0.5, 0.5, 2) * RECTANGLE
                   if c.location == "random" else np.zeros(2))
-        offset = np.r_[centre, 0.0]
+        if self.scoop.joints is None:
+            tip = self._follow_poses(np.r_[centre, 0.0])
+        else:
+            tip = self._replay_joints(centre)
+        self.status.scoops += 1
+        got = self.plate.scoop(self.frame.points_in(np.array(tip)), self.spoon,
+                               self.status.grams_on_spoon)
+        self.status.grams_on_spoon += got
+        self.status.bites.append({"bite": self.status.bite, "skill": self.status.skill,
+                                  "place": [round(float(v), 4) for v in centre],
+                                  "grams": round(got, 3)})
+
+    def _follow_poses(self, offset: np.ndarray) -> list[np.ndarray]:
+        """A pose skill: its tool poses through the tracker, slowed ``config.slowdown``
+        times; returns the measured tip path [m, base frame]."""
         start = self.plate_origin + offset + self.recording.positions[0]
         self._move_to(lambda: start)
         player = TrajectoryPlayer(self.recording, self._pose(start - offset), offset=offset,
-                                  slowdown=c.slowdown)
+                                  slowdown=self.config.slowdown)
         tip = []
         with self._motion(1.2 * player.duration + 2.0, "scoop"):
             for k in range(int(player.duration * self.rate) + 1):
                 self._cycle(player.target(k / self.rate))
                 measured = self.robot.read_state().q  # where the spoon really is
-                tip.append(self.model.fk(measured)[:3, 3] - self.plate_origin)
-        self.status.scoops += 1
-        self.status.grams_on_spoon += self.plate.scoop(np.array(tip), self.spoon,
-                                                       self.status.grams_on_spoon)
+                tip.append(self.model.fk(measured)[:3, 3])
+        return tip
 
-    def _joint_move(self, q_goal: np.ndarray, limit_s: float = 30.0) -> None:
+    def _joints_for(self, centre: np.ndarray) -> np.ndarray:
+        """A joint skill's joints at ``centre`` [m] on the plate: as taught at the taught
+        place, through IK elsewhere; the taught place where IK cannot follow."""
+        key = (round(float(centre[0]), 4), round(float(centre[1]), 4))
+        if key not in self._joint_scoops:
+            shifted = self.frame if not any(key) else self.frame.shifted(np.r_[centre, 0.0])
+            try:
+                self._joint_scoops[key] = self.scoop.joints_at(shifted)
+            except SkillReachError as exc:
+                self.status.log.append(Transition(round(self.clock, 3), "scoop",
+                                                  f"at the taught place instead: {exc}"))
+                self._joint_scoops[key] = self.scoop.joints_at()
+        return self._joint_scoops[key]
+
+    def _replay_joints(self, centre: np.ndarray) -> list[np.ndarray]:
+        """A joint skill: to its first pose, then its joints at the control rate, slowed
+        only as far as the safety layer's caps need; returns the measured tip path."""
+        q = self._joints_for(centre)
+        times = self.scoop.times * self._slowdown(self.scoop.times, q)
+        self._joint_move(q[0], name="scoop_start")
+        tip = []
+        with self._motion(1.2 * float(times[-1]) + 2.0, "scoop"):
+            for k in range(int(times[-1] * self.rate) + 2):
+                if self._halt.is_set():
+                    raise _Halt
+                self._send(sample(times, q, k / self.rate))
+                self.clock += 1.0 / self.rate
+                if self.config.realtime:
+                    time.sleep(1.0 / self.rate)
+                tip.append(self.model.fk(self.robot.read_state().q)[:3, 3])
+        return tip
+
+    def _slowdown(self, times: np.ndarray, q: np.ndarray) -> float:
+        """The least time stretch (>= 1) keeping ``q`` inside 90 % of the layer's joint
+        speed, joint acceleration and tool speed caps (speeds scale by 1/s, accelerations
+        by 1/s²), so the layer never has to bend the path."""
+        limits, m = self.layer.limits, self.model
+        dt = np.diff(times)
+        v = np.diff(q, axis=0) / dt[:, None]
+        a = np.diff(v, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None]
+        tips = np.array([m.fk(row)[:3, 3] for row in q])
+        tool = np.linalg.norm(np.diff(tips, axis=0), axis=1) / dt
+        need = [1.0, float(np.max(np.abs(v) / (0.9 * limits.velocity_scale
+                                               * m.velocity_limits))),
+                float(np.max(tool)) / (0.9 * limits.tool_speed)]
+        if len(a):
+            need.append(float(np.sqrt(np.max(np.abs(a) / (
+                0.9 * limits.acceleration_scale * m.acceleration_limits)))))
+        return max(need)
+
+    def _joint_move(self, q_goal: np.ndarray, limit_s: float = 30.0,
+                    name: str = "move_to_ready") -> None:
         """Straight to ``q_goal`` in joint space (the layer caps each period's travel)."""
         limits = self.layer.limits
         plan = float(np.max(np.abs(q_goal - self.q) / (
             self.model.velocity_limits * limits.velocity_scale))) * 2.0 + 2.0
-        with self._motion(plan, "move_to_ready"):
+        with self._motion(plan, name):
             for _ in range(int(limit_s * self.rate)):
                 if self._halt.is_set():
                     raise _Halt

@@ -14,17 +14,24 @@ from typing import Any
 
 from forkful.robots.robot import make_robot
 from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
-from forkful.server.errors import ConflictError
+from forkful.server.errors import ConflictError, NotFoundError
 from forkful.server.events import EventBroker
 from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop, FeedingStatus
+from forkful.server.skills.samples import SCOOP
+from forkful.server.skills.skill_motion import SkillMotion
+from forkful.server.skills.skill_service import SkillService
 
 CHANNEL = "feeding"
 CONTROL_RATE_HZ = 120.0  # [Hz] tracker cycles (two 240 Hz physics steps each)
 
 
 class FeedingService:
-    def __init__(self, broker: EventBroker | None = None) -> None:
+    def __init__(self, broker: EventBroker | None = None,
+                 skills: SkillService | None = None) -> None:
+        """``skills``: where the robot's "scoop" skill is looked up (None: the built-in
+        sample stroke, for tests of the loop alone)."""
         self.broker = broker or EventBroker()
+        self.skills = skills
         self._guard = threading.Lock()
         self.loop: FeedingLoop | None = None
         self.robot: SimRobot | None = None
@@ -36,8 +43,26 @@ class FeedingService:
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
-    def start(self, robot: str, config: FeedingConfig) -> dict[str, Any]:
-        """Start feeding on a simulated ``robot``; ConflictError if a run is going."""
+    def scoop(self, robot: str, version: int | None = None
+              ) -> tuple[SkillMotion | None, str]:
+        """``robot``'s "scoop" skill at ``version`` (default: its current one) and a label
+        naming it for the log; (None, "") without a skill store."""
+        if self.skills is None:
+            if version is not None:
+                raise ConflictError("this feeding service has no skills to choose from")
+            return None, ""
+        skill = self.skills.find(robot, SCOOP)
+        if skill is None:
+            raise NotFoundError(f"{robot} has no {SCOOP!r} skill; create one from a "
+                                "demonstration (POST /api/skills)")
+        motion, number = self.skills.motion(skill.id, version)
+        return motion, f"{SCOOP} v{number} (skill {skill.id})"
+
+    def start(self, robot: str, config: FeedingConfig,
+              scoop_version: int | None = None) -> dict[str, Any]:
+        """Start feeding on a simulated ``robot`` with its scoop skill (at
+        ``scoop_version``, default the current one); ConflictError if a run is going."""
+        scoop, label = self.scoop(robot, scoop_version)
         with self._guard:
             if self.running:
                 raise ConflictError("a feeding run is already going; stop it first "
@@ -49,7 +74,8 @@ class FeedingService:
             assert isinstance(sim, SimRobot)
             sim.connect()
             self.robot, self.robot_name = sim, robot
-            self.loop = FeedingLoop(sim, config, on_event=self._publish)
+            self.loop = FeedingLoop(sim, config, on_event=self._publish, scoop=scoop,
+                                    scoop_label=label)
             self._thread = threading.Thread(target=self._run, name="forkful-feeding",
                                             daemon=True)
             self._thread.start()
@@ -95,12 +121,13 @@ class FeedingService:
         if loop is None:
             return {"running": False, "robot": None, "state": "idle", "bite": 0, "bites": 0,
                     "scoops": 0, "grams_fed": 0.0, "grams_on_spoon": 0.0, "target": [],
-                    "mouth": [], "q": [], "log": []}
+                    "mouth": [], "q": [], "skill": "", "scoop_log": [], "log": []}
         s = loop.status
         return {"running": self.running, "robot": self.robot_name, "state": s.state,
                 "bite": s.bite, "bites": loop.config.bites, "scoops": s.scoops,
                 "grams_fed": round(s.grams_fed, 3), "grams_on_spoon": round(s.grams_on_spoon, 3),
                 "target": s.target, "mouth": s.mouth, "q": loop.q.tolist(),
+                "skill": s.skill, "scoop_log": list(s.bites),
                 "log": [asdict(e) for e in s.log]}
 
     def close(self) -> None:

@@ -38,6 +38,10 @@ MIGRATIONS: dict[int, list[AddColumn]] = {
         AddColumn("teaching_sessions", "model_note", "TEXT NOT NULL DEFAULT ''"),
         AddColumn("demonstrations", "time_origin", "FLOAT NOT NULL DEFAULT 0"),
     ],
+    4: [  # skills (issue 14): a session improves a skill; an automatic teacher judges it
+        AddColumn("teaching_sessions", "skill_id", "INTEGER"),
+        AddColumn("teaching_sessions", "teacher", "JSON"),
+    ],
 }
 LATEST = max(MIGRATIONS)
 

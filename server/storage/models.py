@@ -96,6 +96,10 @@ class SessionRow(Base):
     # Said once: contacts the demonstration itself makes in simulation, a fault of the
     # model and not of the motion (schema version 3).
     model_note: Mapped[str] = mapped_column(Text, default="", server_default="")
+    # The skill it improves, and the automatic teacher judging it in simulation (None:
+    # a person answers) (schema version 4).
+    skill_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    teacher: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
@@ -128,6 +132,62 @@ class LabelRow(Base):
     note: Mapped[str] = mapped_column(Text, default="")
     reason: Mapped[str] = mapped_column(String(32), default="teacher")
     token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class SkillRow(Base):
+    """A named task motion of one robot; ``current`` is the number of its version in use.
+
+    ``kind`` and ``frame`` are the current version's, kept here for lists. ``log`` lists
+    every promotion and rollback (who, when, from which version to which).
+    """
+
+    __tablename__ = "skills"
+    __table_args__ = (UniqueConstraint("robot", "name", name="uq_skill_robot_name"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    robot: Mapped[str] = mapped_column(String(64))
+    kind: Mapped[str] = mapped_column(String(8))  # joint | pose
+    frame: Mapped[list[Any]] = mapped_column(JSON)
+    current: Mapped[int] = mapped_column(Integer, default=1)
+    source_skill_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    log: Mapped[list[Any]] = mapped_column(JSON, default=list)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class SkillVersionRow(Base):
+    """One version of a skill: its samples and where they came from. Never changed.
+
+    ``frame`` is the task frame the motion is relative to: the food, bowl or plate it
+    acts on, ``[x, y, z, qw, qx, qy, qz]`` [m] in the robot's base frame. ``positions``
+    are joints (n, dof) [rad] for a ``joint`` version, tool poses in the task frame
+    (n, 7) ``[x, y, z, qw, qx, qy, qz]`` for a ``pose`` version; ``times`` start at 0.
+    """
+
+    __tablename__ = "skill_versions"
+    __table_args__ = (UniqueConstraint("skill_id", "number", name="uq_skill_version"),)
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id"), index=True)
+    number: Mapped[int] = mapped_column(Integer)
+    origin: Mapped[str] = mapped_column(String(16))  # demonstration|proposal|transfer|sample
+    kind: Mapped[str] = mapped_column(String(8))  # joint | pose
+    frame: Mapped[list[Any]] = mapped_column(JSON)
+    demonstration_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    session_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    proposal_n: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    delta: Mapped[float | None] = mapped_column(Float, nullable=True)
+    roughness: Mapped[float] = mapped_column(Float)
+    baseline_roughness: Mapped[float] = mapped_column(Float)  # the demonstration's
+    safety: Mapped[str] = mapped_column(String(16), default="unchecked")
+    safety_reason: Mapped[str] = mapped_column(Text, default="")
+    joint_names: Mapped[list[Any]] = mapped_column(JSON)
+    n: Mapped[int] = mapped_column(Integer)
+    width: Mapped[int] = mapped_column(Integer)
+    times: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    positions: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    note: Mapped[str] = mapped_column(Text, default="")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 

@@ -32,7 +32,7 @@ def start_feeding(body: FeedingStart, feeding: FeedingDep, _admin: AdminDep) -> 
         feedback=body.feedback, required_grams=body.required_grams, speed=body.speed,
         mouth=tuple(body.mouth) if body.mouth else None,  # type: ignore[arg-type]
         realtime=body.realtime)
-    return feeding.start(body.robot, config)
+    return feeding.start(body.robot, config, body.scoop_version)
 
 
 @router.post("/stop", response_model=FeedingPublic)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from forkful.server.errors import ForkfulError
+from forkful.robots.errors import ForkfulError
 
 
 @dataclass(frozen=True)
