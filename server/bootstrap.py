@@ -14,7 +14,7 @@ from forkful.server.auth import create_token
 from forkful.server.config import Settings
 from forkful.server.storage.database import Database
 from forkful.server.storage.models import DemonstrationRow, TokenRow
-from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.server.teaching.synthetic import kinesthetic_serving
 from forkful.server.teaching_service import TeachingService
 
 SAMPLE_DEMO_NAME = "Pepper serves rice (generated kinesthetic demonstration)"
@@ -38,10 +38,10 @@ def open_database(settings: Settings) -> Database:
 
 
 def sample_demonstration():
-    """Pepper's left arm, 30 s at 20 Hz, joints moved two at a time as in thesis Fig. 4.6."""
-    return kinesthetic_demo(n=600, rate_hz=20.0, robot="pepper_left_arm", seed=3,
-                            joints_at_once=2, amplitude=0.45, tremor=0.0005,
-                            name=SAMPLE_DEMO_NAME)
+    """Pepper's left arm serving rice (thesis §4.3.3), about 28 s at 20 Hz: into the rice
+    container, through the rice, over the target bowl, tipped out; joints moved two at a
+    time as a hand guides them (thesis Fig. 4.6)."""
+    return kinesthetic_serving(rate_hz=20.0, seed=3, joints_at_once=2, name=SAMPLE_DEMO_NAME)
 
 
 def bootstrap(db: Database, settings: Settings) -> Bootstrap:

@@ -51,10 +51,13 @@ LAYOUTS: dict[str, SceneLayout] = {
     "kinova_mico": SceneLayout(0.0, (1.4, 1.4), (
         SceneObject("bowl", "bowl", (0.40, -0.25), 0.07, 0.055, (0.95, 0.95, 0.97)),
         SceneObject("plate", "plate", (0.40, 0.25), 0.11, 0.015))),
-    # Pepper's arm is rooted at its torso; the table stands in front of the robot.
-    "pepper_left_arm": SceneLayout(-0.10, (0.8, 1.2), (
-        SceneObject("rice container", "bowl", (0.42, 0.30), 0.09, 0.07, (0.25, 0.45, 0.9)),
-        SceneObject("target bowl", "bowl", (0.42, -0.05), 0.07, 0.06, (0.95, 0.95, 0.97)))),
+    # Pepper's arm is rooted at its torso; the table stands in front of the robot, 11 cm
+    # under the torso frame, and both bowls lie within the left hand's short reach
+    # (x < 0.3 m): the blue rice container beside the hip, the target bowl further out.
+    "pepper_left_arm": SceneLayout(-0.11, (0.8, 1.2), (
+        SceneObject("rice container", "bowl", (0.095, 0.235), 0.085, 0.035,
+                    (0.25, 0.45, 0.9)),
+        SceneObject("target bowl", "bowl", (0.093, 0.40), 0.06, 0.05, (0.95, 0.95, 0.97)))),
 }
 
 

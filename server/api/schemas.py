@@ -226,7 +226,8 @@ class FeedingStart(BaseModel):
     """A feeding run on a simulated arm (thesis chapter 3)."""
 
     model_config = STRICT
-    robot: Literal["ur5", "niryo_one", "niryo_one_v2", "kinova_mico"] = "ur5"
+    robot: Literal["ur5", "niryo_one", "niryo_one_v2", "kinova_mico",
+                   "pepper_left_arm"] = "ur5"
     food: Literal["rice", "nuts"] = "rice"
     bites: int = Field(default=3, ge=1, le=50)
     location: Literal["fixed", "random"] = Field(

@@ -51,7 +51,8 @@ MOUTH_SPEED = 0.5  # [m/s] fastest a located mouth may move between updates
 MOUTH_JITTER = 0.05  # [m] allowed on top of that (the locator's noise)
 MOUTH_REACH_MARGIN = 0.15  # [m] beyond the arm's reach: the spoon stops short of the face
 MOUTHS = {"ur5": (0.30, -0.45, 0.40), "kinova_mico": (0.35, -0.25, 0.30),
-          "niryo_one": (0.20, -0.18, 0.30), "niryo_one_v2": (0.20, -0.18, 0.30)}
+          "niryo_one": (0.20, -0.18, 0.30), "niryo_one_v2": (0.20, -0.18, 0.30),
+          "pepper_left_arm": (0.22, 0.30, 0.25)}
 
 
 #: Joint poses [rad] to start feeding from, for arms whose home is a singular "candle"
@@ -118,9 +119,13 @@ class FeedingLoop:
         c = self.config
         self.model = robot.model
         self.rate = 1.0 / robot.config.control_period  # [Hz]
+        # An arm of fewer than 6 joints (Pepper's 5) cannot hold the spoon's orientation
+        # everywhere it can reach: it tracks the position alone.
+        position_only = self.model.dof < 6
         self.tracker = PoseTracker(self.model, TrackerConfig(
             translation_step=c.speed / self.rate, rotation_step=0.6 / self.rate,
-            cylindrical=c.cylindrical))
+            cylindrical=c.cylindrical, rotation_weight=0.0 if position_only else 1.0,
+            rotation_tolerance=np.pi if position_only else 0.01))
         self.on_event = on_event or (lambda _kind, _data: None)
         advance = getattr(robot, "advance", None)  # a simulation moves on by itself
         self.step_physics = step_physics or (

@@ -322,6 +322,10 @@ class SkillService:
         source's: ``F_B = Trans(food) · Rz(angle) · Trans(-pick) · F_A``."""
         motion, number = self.motion(skill_id)
         source = self.get(skill_id)
+        if motion.joints is None:
+            raise ConflictError(f"skill {skill_id}'s current version holds tool poses whose "
+                                "turns are relative to how the arm holds its spoon; only a "
+                                "joint version (a taught motion) transfers")
         robot = body.robot
         load_robot(robot)  # names the valid robots if unknown
         if robot == source.robot:
@@ -333,7 +337,9 @@ class SkillService:
                                robot=source.robot, name=motion.name)
         food = (np.array(body.frame[:2]) if body.frame is not None
                 else plate_frame(robot).position[:2])
-        result = Transfer(robot).transfer(poses, food)
+        # The skill's tool is each arm's own tool frame (its spoon), not the fork the
+        # pickup transfer puts on a UR5's flange.
+        result = Transfer(robot, T_flange_tip=np.eye(4)).transfer(poses, food)
         if result.trajectory is None or result.best is None:
             reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
             raise ConflictError(f"skill {skill_id} cannot be moved to {robot} at food "

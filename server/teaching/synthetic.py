@@ -106,3 +106,62 @@ def fork_pickup(n: int = 100, rate_hz: float = 10.0, depth: float = 0.10,
     quats = rot.as_quat()
     return PoseTrajectory(times=t, positions=pos, quaternions=xyzw_to_wxyz(quats),
                           frame="fork_tip", source=Source.GENERATED, name=name)
+
+
+#: Pepper serving rice (thesis §4.3.3), as hand-guided joint poses [rad] of its left arm
+#: (LShoulderPitch, LShoulderRoll, LElbowYaw, LElbowRoll, LWristYaw): from home, over
+#: the rice container, down into the rice, dragged through it, lifted, over the target
+#: bowl, tipped out and back. ``True`` marks the drag, where every joint moves at once
+#: (the hand pulls the spoon through the rice); elsewhere joints move a few at a time.
+PEPPER_SERVING: tuple[tuple[tuple[float, ...], bool], ...] = (
+    ((1.20, 0.30, -1.20, -0.60, 0.00), False),
+    ((1.54, 0.50, -1.21, -1.27, 0.00), False),
+    ((1.36, 0.19, -1.15, -0.51, 0.00), False),
+    ((1.15, 0.32, -1.16, -0.09, 0.00), True),
+    ((1.38, 0.55, -1.19, -0.80, 0.00), False),
+    ((1.10, 0.77, -1.21, -0.10, 0.00), False),
+    ((1.10, 0.77, -1.21, -0.10, 1.00), False),
+    ((1.10, 0.77, -1.21, -0.10, 0.00), False),
+)
+
+
+def kinesthetic_serving(rate_hz: float = 20.0, seed: int = 3, joints_at_once: int = 2,
+                        tremor: float = 0.0002, keyframes=PEPPER_SERVING,
+                        robot: str = "pepper_left_arm",
+                        name: str = "generated kinesthetic serving") -> Trajectory:
+    """A serving motion through ``keyframes`` (joint poses [rad], drag flags), taught the
+    way a hand guides an arm: between two poses the joints that change move
+    ``joints_at_once`` at a time, one group after another (1-1.6 s each, longer for
+    a long move, so no joint passes a third of its acceleration limit), with a pause
+    between poses; in a drag they all move together. Hand ``tremor`` [rad] and encoder
+    quantisation on top. Deterministic from ``seed``."""
+    rng = np.random.default_rng(seed)
+    model = load_robot(robot)
+    poses = [np.array(q, dtype=float) for q, _ in keyframes]
+    pieces: list[np.ndarray] = [np.tile(poses[0], (int(0.5 * rate_hz), 1))]
+    for (q_to, drag), q_from in zip(keyframes[1:], poses[:-1], strict=True):
+        q_to = np.array(q_to, dtype=float)
+        moving = np.flatnonzero(np.abs(q_to - q_from) > 1e-9)[::-1]  # hand end first
+        groups = ([moving] if drag else
+                  [moving[i: i + joints_at_once] for i in range(0, len(moving), joints_at_once)])
+        current = q_from.copy()
+        for group in groups:
+            # a smoothstep over T s peaks at 6 Δ / T² [rad/s²]
+            slowest = float(np.max(np.sqrt(6 * np.abs(q_to[group] - current[group])
+                                           / (0.35 * model.acceleration_limits[group]))))
+            seconds = max(rng.uniform(1.4 if drag else 1.0, 2.0 if drag else 1.6), slowest)
+            steps = int(seconds * rate_hz) + 2
+            s = _smoothstep(np.arange(1, steps + 1) / steps)[:, None]
+            seg = np.tile(current, (steps, 1))
+            seg[:, group] = current[group] + (q_to[group] - current[group]) * s
+            seg[:, group] += rng.normal(0.0, tremor, (steps, group.size))
+            pieces.append(seg)
+            current = seg[-1].copy()
+            current[group] = q_to[group]
+        pause = int(rng.uniform(0.2, 0.6) * rate_hz) + 1
+        pieces.append(np.tile(current, (pause, 1)))
+    q = np.concatenate(pieces)
+    q = np.clip(np.round(q / ENCODER_STEP) * ENCODER_STEP, model.lower, model.upper)
+    t = np.arange(len(q)) / rate_hz
+    return Trajectory(times=t, positions=q, names=tuple(model.joint_names), robot=robot,
+                      source=Source.GENERATED, space="joint", name=name)

@@ -5,6 +5,9 @@ from pathlib import Path
 import numpy as np
 from sqlalchemy import func, select
 
+from forkful.robots.models.registry import load_robot
+from forkful.robots.simulation.safety import SafetyChecker
+from forkful.robots.simulation.scene import layout_for
 from forkful.server.auth import Authenticator
 from forkful.server.bootstrap import bootstrap, open_database
 from forkful.server.config import Settings
@@ -40,11 +43,20 @@ def test_sample_data_is_a_kinesthetic_pepper_session(tmp_path: Path) -> None:
     assert demo.robot == "pepper_left_arm" and demo.source == "generated"  # not an arm's
     full = service.get_demonstration(demo.id)
     q = np.array(full.positions)
-    moving = np.abs(np.diff(q, axis=0)) > 1e-3
-    # Joints move a few at a time while friction holds the rest (thesis Fig. 4.6).
-    assert moving.sum(axis=1).max() <= 2
-    assert (moving.sum(axis=1) == 0).mean() > 0.1  # and the hand pauses
+    moving = (np.abs(np.diff(q, axis=0)) > 1e-3).sum(axis=1)
+    # Joints move a few at a time while friction holds the rest (thesis Fig. 4.6); only
+    # the drag through the rice moves three at once, for about 2 s.
+    assert moving.max() == 3 and (moving == 3).sum() / 20.0 < 2.5
+    assert (moving == 0).mean() > 0.1  # and the hand pauses
     assert 1.0 < demo.roughness < 100.0  # thesis's Pepper demonstration: 9.78
+    # It serves: down into the rice container and out over the target bowl, in reach.
+    model = load_robot("pepper_left_arm")
+    tips = np.array([model.fk(row)[:3, 3] for row in q])
+    container, target = (o for o in layout_for("pepper_left_arm").objects)
+    low = tips[np.argmin(tips[:, 2])]
+    assert np.linalg.norm(low[:2] - container.xy) < container.radius
+    assert np.linalg.norm(tips[-1, :2] - target.xy) < target.radius
+    assert SafetyChecker("pepper_left_arm").check(np.array(full.times), q).ok
     (session,) = service.list_sessions()
     assert session.delta0 == 0.1 and session.current_proposal.delta == 0.1
 

@@ -66,7 +66,7 @@ def test_estop_and_bad_requests(server) -> None:
     poll_json(admin, "/api/feeding", lambda s: s["state"] == "scoop", 30)
     assert admin.post("/api/feeding/stop", json={"emergency": True}).json()["state"] == (
         "estopped")
-    bad = admin.post("/api/feeding/start", json={"robot": "pepper_left_arm"})
+    bad = admin.post("/api/feeding/start", json={"robot": "r2d2"})
     assert bad.status_code == 422 and "'ur5'" in bad.json()["detail"]
     assert admin.post("/api/feeding/start", json={"bites": 0}).status_code == 422
     assert admin.post("/api/feeding/mouth", json={"position": [1, 2]}).status_code == 422

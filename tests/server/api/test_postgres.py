@@ -94,9 +94,13 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
         conn.execute(text("DROP TABLE schema_version"))
         for table, column in (("teaching_sessions", "safety_check"), ("proposals", "safety"),
                               ("proposals", "safety_reason"), ("teaching_sessions", "model_note"),
-                              ("demonstrations", "time_origin")):
+                              ("demonstrations", "time_origin"),
+                              ("teaching_sessions", "skill_id"),
+                              ("teaching_sessions", "teacher")):
             conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {column}"))
+        conn.execute(text("DROP TABLE skill_versions"))
+        conn.execute(text("DROP TABLE skills"))
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3]
-    assert current_version(db.engine) == 3
+    assert db.create_all() == [2, 3, 4]
+    assert current_version(db.engine) == 4
     db.dispose()

@@ -12,6 +12,7 @@ import json
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from server_process import LiveServer, poll_json
 
@@ -97,3 +98,51 @@ def test_the_real_niryo_scoop_is_taught_improved_promoted_and_fed_with(
                              "promoted_roughness": skill["current"]["roughness"],
                              "grams_fed": status["grams_fed"],
                              "scoops": status["scoop_log"]}) + "\n")
+
+
+def test_the_seeded_pepper_sample_is_improved_promoted_and_fed_with(live: LiveServer) -> None:
+    admin = live.admin()
+    sample = next(d for d in admin.get("/api/demonstrations").json()
+                  if d["robot"] == "pepper_left_arm")
+    out = _improve_promote(live, sample["id"], "pepper_left_arm")
+    skill = out["skill"]
+    status = _feed(live, "pepper_left_arm")
+    label = f"{skill['name']} v{skill['current_version']} (skill {skill['id']})"
+    assert {s["skill"] for s in status["scoop_log"]} == {label}
+    assert sorted({s["bite"] for s in status["scoop_log"]}) == [1, 2, 3]
+    assert status["grams_fed"] > 3 * out["session"]["teacher"]["required_grams"]
+    with RESULTS.open("a") as fh:
+        fh.write(json.dumps({"robot": "pepper_left_arm", "file": sample["name"],
+                             "demo_roughness": out["session"]["demo_roughness"],
+                             "promoted_roughness": skill["current"]["roughness"],
+                             "grams_fed": status["grams_fed"],
+                             "scoops": status["scoop_log"]}) + "\n")
+
+
+def test_a_real_scoop_transfers_to_another_arm_as_a_linked_skill(live: LiveServer) -> None:
+    if not SHARED.is_dir():
+        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
+    admin = live.admin()
+    file = SHARED / "niryo_one" / "scoop_yogurt.txt"
+    up = admin.post("/api/demonstrations", files={"file": (file.name, file.read_bytes())},
+                    data={"format": "text", "robot": "niryo_one", "source": "kinesthetic"})
+    source = admin.post("/api/skills", json={"name": "scoop yogurt",
+                                             "demonstration_id": up.json()["id"]}).json()
+    assert source["current"]["safety"] == "safe"  # the arm did it
+    moved = admin.post(f"/api/skills/{source['id']}/transfer", json={"robot": "niryo_one_v2"})
+    assert moved.status_code == 201, moved.text
+    derived = moved.json()
+    assert derived["robot"] == "niryo_one_v2" and derived["source_skill_id"] == source["id"]
+    assert derived["current"]["origin"] == "transfer" and derived["kind"] == "joint"
+    assert f"skill {source['id']} v1" in derived["current"]["note"]
+    a = admin.get(f"/api/skills/{source['id']}/versions/1").json()
+    b = admin.get(f"/api/skills/{derived['id']}/versions/1").json()
+    # The same motion relative to the food, wherever the food now is.
+    assert np.allclose(a["tool_path"], b["tool_path"], atol=1e-3)
+    unreachable = admin.post(f"/api/skills/{source['id']}/transfer",
+                             json={"robot": "niryo_one_v2", "frame": [3, 3, 0, 1, 0, 0, 0]})
+    assert unreachable.status_code == 409 and "unreachable" in unreachable.json()["detail"]
+    sample = next(s for s in admin.get("/api/skills", params={"robot": "ur5"}).json()
+                  if s["name"] == "scoop" and s["current"]["origin"] == "sample")
+    pose = admin.post(f"/api/skills/{sample['id']}/transfer", json={"robot": "kinova_mico"})
+    assert pose.status_code == 409 and "joint version" in pose.json()["detail"]

@@ -24,6 +24,10 @@ def _downgrade_to_v1(db: Database) -> None:
         conn.execute(text("ALTER TABLE proposals DROP COLUMN safety_reason"))
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN model_note"))
         conn.execute(text("ALTER TABLE demonstrations DROP COLUMN time_origin"))
+        conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN skill_id"))
+        conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN teacher"))
+        conn.execute(text("DROP TABLE skill_versions"))
+        conn.execute(text("DROP TABLE skills"))
 
 
 def test_a_new_store_starts_at_the_latest_version(tmp_path: Path) -> None:
@@ -48,13 +52,15 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
 
     db = Database(f"sqlite:///{tmp_path / 'old.db'}")
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3]
+    assert db.create_all() == [2, 3, 4]
     columns = {c["name"] for c in inspect(db.engine).get_columns("proposals")}
     assert {"safety", "safety_reason"} <= columns
     s = TeachingService(db).get_session(session.id)
     assert s.iteration == 1 and s.history[0].note == "spilled"
     assert s.safety_check == "auto"  # old sessions get the default mode
     assert [p.safety for p in s.history] == ["skipped", "skipped"]  # never checked
+    assert s.skill_id is None and s.teacher is None  # a person teaches, no skill yet
+    assert {"skills", "skill_versions"} <= set(inspect(db.engine).get_table_names())
     assert migrate(db.engine) == []
 
 
