@@ -11,6 +11,7 @@ and needs no running server.
     forkful proxy-classes FILE.json
     forkful mouth CLOUD --guess X Y Z YAW --viewpoint X Y Z
     forkful ablation [--food rice|nuts|both] [--bites 20] [--trials 3] [--json] [--plot OUT]
+    forkful skill list|show|create|teach|promote|rollback|transfer|feed ...  (skill_cli.py)
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from forkful.robots.errors import ForkfulError
+from forkful.server.skill_cli import add_skill_commands
 
 
 def _psps_demo(args: argparse.Namespace) -> int:
@@ -524,6 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     ab.add_argument("--plot", default=None, help="write the grams-against-distance PNG here")
     ab.add_argument("--quiet", action="store_true", help="no progress bar")
     ab.set_defaults(func=_ablation)
+    add_skill_commands(sub, common)
     return parser
 
 

@@ -18,6 +18,13 @@ import httpx
 FORKFUL = Path(sys.executable).with_name("forkful")
 
 
+def run_cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    """``forkful ARGS...``, the installed console script, as a user runs it."""
+    cmd = [str(FORKFUL)] if FORKFUL.is_file() else [sys.executable, "-m", "forkful"]
+    return subprocess.run([*cmd, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
