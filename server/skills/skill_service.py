@@ -267,12 +267,15 @@ class SkillService:
         # deepest point (the default a skill made from it would have).
         taught = self._demo_motion(session.demonstration_id,
                                    session.teacher["frame"] if session.teacher else None)
+        first = None
+        if skill_id is None:  # a new skill: its version 1, the demonstration, is checked
+            demo = self.teaching.get_demonstration(session.demonstration_id)
+            first = self._safety(taught, demo.source == "kinesthetic")
         with self.db.write() as s:
             if skill_id is None:
-                assert body.skill_name
+                assert body.skill_name and first is not None
                 row = self._new_skill(s, body.skill_name, taught, "demonstration", token_id,
-                                      ("unchecked", ""),
-                                      demonstration_id=session.demonstration_id)
+                                      first, demonstration_id=session.demonstration_id)
             else:
                 row = self._row(s, skill_id)
             if row.robot != session.robot:

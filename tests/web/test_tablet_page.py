@@ -77,8 +77,8 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
 def test_session_list_links_to_sessions(server, browser, artifacts: Path) -> None:
     page = browser.new_page(viewport={"width": 1024, "height": 768})
     page.goto(server.base_url + "/")
-    page.wait_for_selector(".card")
-    cards = page.locator(".card")
+    page.wait_for_selector("#sessions .card")
+    cards = page.locator("#sessions .card")
     assert cards.count() == len(server.client().get("/api/sessions").json())
     page.screenshot(path=str(artifacts / "tablet-list.png"))
     cards.last.click()

@@ -36,7 +36,8 @@
   }
 
   const fmt = (x, digits = 4) =>
-    x === null || x === undefined ? "–" : Number(x).toPrecision(digits).replace(/\.?0+$/, "");
+    x === null || x === undefined ? "–"
+      : Number(x).toPrecision(digits).replace(/(\.\d*?)0+(?=$|e)/, "$1").replace(/\.(?=$|e)/, "");
 
   // ---------- canvas helpers ----------
   function setup(canvas) {
@@ -231,6 +232,7 @@
     }
     drawJoints(); drawDeltas(); drawRough();
     updateRunBox();
+    if (window.Forkful.onSession) window.Forkful.onSession(s);
   }
 
   function renderSafety(s, cur) {
@@ -430,5 +432,7 @@
     if (token()) await api("/studio/login", { method: "POST" }).catch(() => {});
     $("studio-link").href = s.url; $("studio-link").hidden = false;
   }).catch(() => {});
-  if (sessionId) showSession(); else showList();
+  // Shared with skills.js (skills, "Use this motion"): the same helpers, no globals else.
+  window.Forkful = { $, api, node, fmt, token, params, onSession: null };
+  if (sessionId) showSession(); else if (!params.get("skill")) showList();
 })();
