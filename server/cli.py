@@ -112,7 +112,7 @@ def _serve(args: argparse.Namespace) -> int:
         # which checks their origin and token (forkful.server.api.routes.studio).
         viser_server = viser.ViserServer(host="127.0.0.1", port=studio_port, verbose=False)
         studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
-                        drivers=app.state.drivers)
+                        drivers=app.state.drivers, skills=app.state.skills)
         app.state.studio_gate = studio.access
         print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()

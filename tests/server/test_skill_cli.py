@@ -17,7 +17,7 @@ def _store(tmp_path: Path) -> str:
     return str(tmp_path / "data")
 
 
-def _json(out) -> dict:  # noqa: ANN001
+def _json(out) -> dict:
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])
 

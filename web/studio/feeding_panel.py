@@ -30,7 +30,8 @@ class FeedingPanel:
         gui = server.gui
         with gui.add_folder("Feeding (simulated)", expand_by_default=False):
             self.robot = gui.add_dropdown("Feeding robot", initial_value="ur5",
-                                          options=("ur5", "niryo_one", "kinova_mico"))
+                                          options=("ur5", "niryo_one", "kinova_mico",
+                                                   "pepper_left_arm"))
             self.food = gui.add_dropdown("Food", options=("rice", "nuts"), initial_value="rice")
             self.bites = gui.add_slider("Bites", min=1, max=10, step=1, initial_value=3)
             self.start = gui.add_button("Start feeding")

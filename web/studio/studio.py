@@ -28,6 +28,7 @@ from forkful.server.api.schemas import (
 from forkful.server.drivers_service import DriverService
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.service import FeedingService
+from forkful.server.skills.skill_service import SkillService
 from forkful.server.teaching_service import TeachingService
 from forkful.web.studio.access import StudioAccess
 from forkful.web.studio.feeding_panel import FeedingPanel
@@ -35,6 +36,7 @@ from forkful.web.studio.label_panel import LabelPanel
 from forkful.web.studio.markdown import escape
 from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
+from forkful.web.studio.skills_panel import SkillsPanel
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 SAFETY_MODES = ("auto", "warn", "off")
@@ -46,7 +48,8 @@ class Studio:
 
     def __init__(self, server: viser.ViserServer, service: TeachingService,
                  poll_s: float = 0.5, feeding: FeedingService | None = None,
-                 drivers: DriverService | None = None) -> None:
+                 drivers: DriverService | None = None,
+                 skills: SkillService | None = None) -> None:
         self.server, self.service, self.poll_s = server, service, poll_s
         self._lock = threading.RLock()
         self.lock = self._lock  # for the panels
@@ -95,6 +98,7 @@ class Studio:
         self.recording = RecordingPanel(server, self)
         self.message = gui.add_markdown("")
         self.feeding = None if feeding is None else FeedingPanel(server, feeding, self)
+        self.skills = None if skills is None else SkillsPanel(server, skills, self)
         self.picker.on_update(lambda _: self._picked(force=True))
         self.robot_picker.on_update(lambda _: self._robot_picked())
         self.safety_mode.on_update(self.access.gated(
@@ -187,6 +191,8 @@ class Studio:
             self.sim.disconnect()
         self.sim = make_robot(SimRobotConfig(model=model_name))  # type: ignore[assignment]
         self.sim.connect()
+        if self.skills is not None:
+            self.skills.update_skills(model_name)
 
     def _clear_session(self) -> None:
         for path in self.paths.values():
@@ -370,6 +376,8 @@ class Studio:
             with self._lock:
                 if self.feeding is not None and self.feeding.update():
                     continue  # a feeding run owns the drawn robot
+                if self.skills is not None and self.skills.update(period):
+                    continue  # so does a comparison of skill versions
                 replay, view, sim = self.replay, self.robot_view, self.sim
                 if replay is None or view is None or sim is None or not self.playing.value:
                     continue
@@ -385,5 +393,7 @@ class Studio:
         self._stop.set()
         for t in self._threads:
             t.join(timeout=2)
+        if self.skills is not None:
+            self.skills.end()
         if self.sim is not None:
             self.sim.disconnect()
