@@ -371,7 +371,7 @@ class FeedingLoop:
                 s.bite = bite + 1
                 self._enter("move_to_plate")
                 self._move_to(lambda: above_plate)
-                self._enter("scoop", f"at {c.location} location")
+                self._enter("scoop", f"at {c.location} location, with {s.skill}")
                 self._scoop()
                 for attempt in range(c.max_rescoops + 1):
                     self._enter("check_spoon")
