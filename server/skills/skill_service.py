@@ -323,6 +323,7 @@ class SkillService:
 
         The derived task frame moves with the path, so the motion relative to it is the
         source's: ``F_B = Trans(food) · Rz(angle) · Trans(-pick) · F_A``."""
+        load_robot(body.robot)  # names the valid robots if unknown
         motion, number = self.motion(skill_id)
         source = self.get(skill_id)
         if motion.joints is None:
@@ -330,7 +331,6 @@ class SkillService:
                                 "turns are relative to how the arm holds its spoon; only a "
                                 "joint version (a taught motion) transfers")
         robot = body.robot
-        load_robot(robot)  # names the valid robots if unknown
         if robot == source.robot:
             raise ConflictError(f"skill {skill_id} is already {robot}'s; transfer moves a "
                                 "skill to another robot")

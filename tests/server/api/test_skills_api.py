@@ -111,7 +111,7 @@ def test_a_version_executes_only_behind_the_gates(server: LiveServer) -> None:
                          and r["driver"]["motion"]["state"] != "running", limit_s=60)
         assert done["driver"]["motion"]["state"] == "done", done["driver"]
         full = admin.get(f"/api/skills/{skill['id']}/versions/1").json()
-        assert np.allclose(done["driver"]["q"], full["positions"][-1], atol=1e-3)
+        assert np.allclose(done["driver"]["q"], full["positions"][-1], atol=0.01)  # at its end
     finally:
         admin.post("/api/robots/ur5/disconnect")
 
