@@ -33,6 +33,7 @@ from forkful.server.api.routes import (
     stop,
     studio,
 )
+from forkful.server.api.routes.docs import add_docs
 from forkful.server.api.security_headers import SecurityHeaders
 from forkful.server.api.sse import StreamSlots
 from forkful.server.auth import Authenticator
@@ -115,7 +116,8 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         safety.close()
         db.dispose()
 
-    app = FastAPI(title="Forkful", version=__version__, lifespan=lifespan,
+    app = FastAPI(title="Forkful", version=__version__, lifespan=lifespan, docs_url=None,
+                  redoc_url=None,
                   description="Teach feeding robots by demonstration; improve them with PSPS.")
     app.state.settings = settings
     app.state.service = service
@@ -135,6 +137,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     api.include_router(studio.api_router)
     app.include_router(api)
     app.include_router(studio.page_router)
+    add_docs(app)  # /docs and /redoc, their assets served here (no CDN)
     app.state.studio_gate = None  # set by `forkful serve` when the studio runs
     app.add_exception_handler(ForkfulError, _error_response)
     app.add_exception_handler(RequestValidationError, _validation_response)

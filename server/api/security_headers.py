@@ -5,7 +5,7 @@
   not be clickjacked). The studio's page is viser's single-file build, which unpacks
   its code with WebAssembly and inserts it as a script: it gets a per-response nonce
   that its loader hands on, and inline styles. ``/docs`` (Swagger UI) keeps its
-  inline start-up script.
+  inline start-up script; its files come from this server, no CDN.
 - ``X-Frame-Options: DENY`` for older browsers, ``X-Content-Type-Options: nosniff``
   and ``Referrer-Policy: no-referrer`` (a share link's token never leaves in a Referer).
 """
@@ -22,9 +22,10 @@ from forkful.server.api.response_headers import Headers, ResponseHeaders
 _COMMON = "base-uri 'none'; object-src 'none'; frame-ancestors 'none'; form-action 'self'"
 PAGE_CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
             f"connect-src 'self'; {_COMMON}")
-DOCS_CSP = ("default-src 'self'; script-src 'self' 'unsafe-inline' https://cdn.jsdelivr.net; "
-            "style-src 'self' 'unsafe-inline' https://cdn.jsdelivr.net; "
-            f"img-src 'self' data: https://fastapi.tiangolo.com; {_COMMON}")
+# Everything from this server (routes/docs.py serves Swagger UI's and ReDoc's files).
+DOCS_CSP = ("default-src 'self'; script-src 'self' 'unsafe-inline'; "
+            "style-src 'self' 'unsafe-inline'; img-src 'self' data:; worker-src 'self' blob:; "
+            f"{_COMMON}")
 
 
 def studio_csp(nonce: str) -> str:

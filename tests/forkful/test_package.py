@@ -85,8 +85,13 @@ def test_a_fresh_venv_gets_one_package_that_serves(wheel: Path, tmp_path: Path) 
     package = site / "forkful"
     for urdf in ("niryo_one", "niryo_one_v2", "kinova_mico", "pepper_left_arm"):
         assert (package / "robots" / "models" / "urdf" / f"{urdf}.urdf").is_file(), urdf
-    for page in ("index.html", "app.js", "style.css"):
+    for robot in ("niryo_one", "niryo_one_v2", "kinova_mico", "pepper_left_arm", "ur5"):
+        # the allowed-collision matrices the collision checks read
+        assert (package / "robots" / "models" / "urdf" / f"{robot}.srdf").is_file(), robot
+    for page in ("index.html", "app.js", "skills.js", "style.css"):
         assert (package / "web" / "static" / page).is_file(), page
+    for addition in ("a11y.js", "a11y.css"):
+        assert (package / "web" / "studio" / addition).is_file(), addition
 
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     run = subprocess.run([venv / "bin" / "forkful", "serve", "--help"], capture_output=True,

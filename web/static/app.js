@@ -1,8 +1,11 @@
 // Forkful tablet page: list sessions, show the current proposal, label it. No build step.
 (() => {
   "use strict";
-  const COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
-  const OUT = { success: "#2e9d3a", failure: "#d62728", pending: "#e6b800", best: "#1f5fd6" };
+  // Every plot colour has at least 3:1 against white; joints also differ by marker shape.
+  const COLORS = ["#1f77b4", "#d35f00", "#2b8a3e", "#9467bd", "#8c564b", "#c2185b", "#00838f"];
+  const SHAPES = ["circle", "square", "triangle", "diamond", "cross", "plus", "bar"];
+  const GLYPHS = { circle: "●", square: "■", triangle: "▲", diamond: "◆", cross: "✕", plus: "✚", bar: "▮" };
+  const OUT = { success: "#2e9d3a", failure: "#d62728", pending: "#a67c00", best: "#1f5fd6" };
   const $ = (id) => document.getElementById(id);
   // Build DOM nodes; user text goes in as text nodes only, never as HTML.
   const node = (tag, attrs = {}, ...children) => {
@@ -13,7 +16,8 @@
   };
   const params = new URLSearchParams(location.search);
   const sessionId = params.get("session");
-  const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false };
+  const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false,
+                  refocus: null, announced: "", alerted: "" };
 
   // A share link carries its token in the fragment (#token=...), which never reaches servers.
   const fragment = new URLSearchParams(location.hash.slice(1));
@@ -54,19 +58,67 @@
   const PAD = { l: 64, r: 18, t: 10, b: 30 };
   const HINT = "If it failed somewhere, drag across the plot to mark when. ";
 
+  // Ticks at round values (1, 2 or 5 × 10^k), at most `count` of them, written with just
+  // the decimals their step needs: "0.05", "1.5", never "1.78e-15" for zero.
+  function ticks(lo, hi, count) {
+    const span = hi - lo || Math.abs(hi) || 1;
+    const raw = span / Math.max(1, count);
+    const mag = 10 ** Math.floor(Math.log10(raw));
+    const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= raw) || 10 * mag;
+    const decimals = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
+    const out = [];
+    for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) {
+      const value = Math.abs(v) < step * 1e-6 ? 0 : v;
+      const text = Math.abs(value) >= 1e5 || (value !== 0 && decimals > 6)
+        ? value.toExponential(1) : value.toFixed(decimals).replace(/(\.\d*?)0+$/, "$1").replace(/\.$/, "");
+      out.push({ value, text });
+    }
+    return out;
+  }
+
   function axes(ctx, w, h, x0, x1, y0, y1, xlabel) {
-    ctx.strokeStyle = "#dde2e8"; ctx.fillStyle = "#5f6b7a"; ctx.lineWidth = 1;
-    for (let i = 0; i <= 4; i++) {
-      const y = PAD.t + (h - PAD.t - PAD.b) * i / 4;
+    ctx.strokeStyle = "#dde2e8"; ctx.fillStyle = "#4a5563"; ctx.lineWidth = 1;
+    const Y = (v) => PAD.t + (y1 - v) / (y1 - y0) * (h - PAD.t - PAD.b);
+    const X = (v) => PAD.l + (v - x0) / (x1 - x0) * (w - PAD.l - PAD.r);
+    ctx.textAlign = "right";
+    for (const t of ticks(y0, y1, Math.max(2, Math.floor((h - PAD.t - PAD.b) / 40)))) {
+      const y = Y(t.value);
       ctx.beginPath(); ctx.moveTo(PAD.l, y); ctx.lineTo(w - PAD.r, y); ctx.stroke();
-      ctx.textAlign = "right"; ctx.fillText(fmt(y1 - (y1 - y0) * i / 4, 3), PAD.l - 6, y + 4);
+      ctx.fillText(t.text, PAD.l - 6, y + 4);
     }
-    for (let i = 0; i <= 5; i++) {
-      const x = PAD.l + (w - PAD.l - PAD.r) * i / 5;
-      ctx.textAlign = i === 0 ? "left" : i === 5 ? "right" : "center";
-      ctx.fillText(fmt(x0 + (x1 - x0) * i / 5, 3), x, h - PAD.b + 16);
-    }
+    xTicks(ctx, X, x0, x1, w, h);
     if (xlabel) { ctx.textAlign = "right"; ctx.fillText(xlabel, w - PAD.r, h - 2); }
+  }
+
+  // x labels that never run into each other: as many as fit, 70 px apart at least.
+  function xTicks(ctx, X, x0, x1, w, h) {
+    ctx.textAlign = "center";
+    let right = -Infinity;
+    for (const t of ticks(x0, x1, Math.max(2, Math.floor((w - PAD.l - PAD.r) / 70)))) {
+      const x = X(t.value), half = ctx.measureText(t.text).width / 2;
+      if (x - half < right + 8 || x + half > w) continue;
+      ctx.fillText(t.text, x, h - PAD.b + 16);
+      right = x + half;
+    }
+  }
+
+  function marker(ctx, shape, x, y, r) {
+    ctx.beginPath();
+    if (shape === "circle") ctx.arc(x, y, r, 0, 2 * Math.PI);
+    else if (shape === "square") ctx.rect(x - r, y - r, 2 * r, 2 * r);
+    else if (shape === "triangle") { ctx.moveTo(x, y - r); ctx.lineTo(x + r, y + r); ctx.lineTo(x - r, y + r); ctx.closePath(); }
+    else if (shape === "diamond") { ctx.moveTo(x, y - r); ctx.lineTo(x + r, y); ctx.lineTo(x, y + r); ctx.lineTo(x - r, y); ctx.closePath(); }
+    else if (shape === "bar") ctx.rect(x - r / 2, y - r, r, 2 * r);
+    else {  // cross or plus: two strokes
+      const a = shape === "plus" ? 0 : Math.PI / 4;
+      ctx.lineWidth = 2.5;
+      for (const t of [a, a + Math.PI / 2]) {
+        ctx.moveTo(x - r * Math.cos(t), y - r * Math.sin(t));
+        ctx.lineTo(x + r * Math.cos(t), y + r * Math.sin(t));
+      }
+      ctx.stroke(); return;
+    }
+    ctx.fill();
   }
 
   // ---------- joints plot (with drag-to-mark failure interval) ----------
@@ -76,7 +128,8 @@
     for (const rows of [state.demo.positions, state.proposal ? state.proposal.positions : []]) {
       for (const row of rows) for (const v of row) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
     }
-    const pad = (hi - lo) * 0.05 || 0.1;
+    // A flat line still gets a readable axis: at least ±0.1 % of its size, never ±1e-15.
+    const pad = Math.max((hi - lo) * 0.05, 1e-3 * Math.max(1, Math.abs(lo), Math.abs(hi)));
     lo -= pad; hi += pad;
     return {
       t0, t1, lo, hi,
@@ -90,7 +143,7 @@
     if (!state.demo) return;
     const { ctx, w, h } = setup($("joints"));
     const s = jointScale(w, h);
-    axes(ctx, w, h, s.t0, s.t1, s.lo, s.hi, "t [s]");
+    axes(ctx, w, h, 0, s.t1 - s.t0, s.lo, s.hi, "t [s]");  // time from the start, not epoch
     if (state.interval) {
       const [a, b] = state.interval;
       ctx.fillStyle = "rgba(214, 39, 40, 0.14)";
@@ -102,14 +155,21 @@
       rows.forEach((row, i) => (i ? ctx.lineTo : ctx.moveTo).call(ctx, s.x(times[i]), s.y(row[k])));
       ctx.setLineDash(dashed ? [2, 4] : []); ctx.lineWidth = width; ctx.stroke();
     };
+    const every = Math.max(1, Math.floor(times.length / 8));
     state.demo.joint_names.forEach((_, k) => {
-      ctx.strokeStyle = COLORS[k % COLORS.length];
+      const color = COLORS[k % COLORS.length];
+      ctx.strokeStyle = color;
       line(state.demo.positions, k, true, 1.6);
-      if (state.proposal) line(state.proposal.positions, k, false, 2.2);
+      const rows = state.proposal ? state.proposal.positions : state.demo.positions;
+      if (state.proposal) line(rows, k, false, 2.2);
+      ctx.setLineDash([]); ctx.fillStyle = color; ctx.strokeStyle = color;
+      for (let i = Math.floor(every * k / 7); i < rows.length; i += every) {
+        marker(ctx, SHAPES[k % SHAPES.length], s.x(times[i]), s.y(rows[i][k]), 4.5);
+      }
     });
     ctx.setLineDash([]);
     $("legend").replaceChildren(...state.demo.joint_names.map((n, k) => {
-      const item = node("span", {}, n);
+      const item = node("span", {}, node("span", { class: "glyph", "aria-hidden": "true" }, GLYPHS[SHAPES[k % SHAPES.length]]), ` ${n}`);
       item.style.setProperty("--c", COLORS[k % COLORS.length]);
       return item;
     }));
@@ -117,12 +177,30 @@
 
   function showInterval() {
     $("clear-interval").hidden = !state.interval;
+    if (document.activeElement !== $("fail-from") && document.activeElement !== $("fail-to")) {
+      $("fail-from").value = state.interval ? fmt(state.interval[0], 4) : "";
+      $("fail-to").value = state.interval ? fmt(state.interval[1], 4) : "";
+    }
     $("drag-text").textContent = state.interval
       ? `Marked ${fmt(state.interval[0], 3)}–${fmt(state.interval[1], 3)} s as where it failed; press Failure to send it. `
       : HINT;
   }
 
+  // The same interval, typed: two number fields reached with Tab (WCAG 2.1.1, 2.5.7).
+  function typedInterval() {
+    const a = parseFloat($("fail-from").value), b = parseFloat($("fail-to").value);
+    if (!state.demo || !Number.isFinite(a) || !Number.isFinite(b)) return;
+    const t = state.demo.times, lo = t[0], hi = t[t.length - 1];
+    const from = Math.min(hi, Math.max(lo, Math.min(a, b))), to = Math.min(hi, Math.max(lo, Math.max(a, b)));
+    state.interval = to > from ? [from, to] : null;
+    showInterval(); drawJoints();
+  }
+
   function enableDrag() {
+    for (const id of ["fail-from", "fail-to"]) {
+      $(id).addEventListener("change", typedInterval);
+      $(id).addEventListener("blur", typedInterval);
+    }
     const canvas = $("joints");
     let start = null;
     const timeAt = (ev) => {
@@ -160,10 +238,7 @@
     const Y = (f) => PAD.t + f * (h - PAD.t - PAD.b);
     ctx.fillStyle = "#5f6b7a"; ctx.textAlign = "right";
     for (const [name, f] of Object.entries(lanes)) ctx.fillText(name, PAD.l - 6, Y(f) + 4);
-    for (let i = 0; i <= 5; i++) {
-      ctx.textAlign = i === 0 ? "left" : i === 5 ? "right" : "center";
-      ctx.fillText(fmt(x0 + (x1 - x0) * i / 5, 3), X(x0 + (x1 - x0) * i / 5), h - PAD.b + 16);
-    }
+    xTicks(ctx, X, x0, x1, w, h);
     ctx.textAlign = "right"; ctx.fillText("δ", w - PAD.r, h - 2);
     const { delta_min: lo, delta_max: hi } = state.session;
     if (hi !== null) {
@@ -232,7 +307,25 @@
     }
     drawJoints(); drawDeltas(); drawRough();
     updateRunBox();
+    announce(s, cur);
+    if (state.refocus && canLabel) { $(state.refocus).focus(); state.refocus = null; }
     if (window.Forkful.onSession) window.Forkful.onSession(s);
+  }
+
+  // One polite announcement per change of what the caretaker is asked, said once; an
+  // unsafe verdict is said at once (role=alert).
+  function announce(s, cur) {
+    let text;
+    if (s.state === "done") text = `Session done. ${s.best_proposal_id === null ? "No proposal succeeded." : `Best: proposal ${s.best_proposal_id + 1}.`}`;
+    else if (cur) {
+      const check = cur.safety === "checking" ? "being checked in simulation"
+        : cur.safety === "safe" ? "passed the simulation check"
+          : cur.safety === "unsafe" ? "unsafe in simulation" : "not checked in simulation";
+      text = `Proposal ${cur.n + 1} of ${s.max_iterations}, δ ${fmt(cur.delta)}, ${check}.`;
+    }
+    if (text && text !== state.announced) { state.announced = text; $("announce").textContent = text; }
+    const unsafe = cur && cur.safety === "unsafe" && s.state === "active" ? $("safety").textContent : "";
+    if (unsafe && unsafe !== state.alerted) { state.alerted = unsafe; $("alert").textContent = unsafe; }
   }
 
   function renderSafety(s, cur) {
@@ -278,7 +371,9 @@
   async function label(success) {
     const cur = state.session && state.session.current_proposal;
     if (!cur || state.busy) return;
-    state.busy = true; render();
+    state.busy = true; state.refocus = success ? "btn-success" : "btn-failure";
+    $("message").focus();  // the buttons are disabled until the next proposal is checked
+    render();
     const body = { success };
     if (!success && state.interval) body.failure_intervals = [state.interval];
     try {
@@ -331,10 +426,16 @@
     }, 200);
   }
 
+  function live(on) {
+    $("live").classList.toggle("on", on);
+    $("live-text").textContent = on ? "live" : "offline";
+    $("live").title = on ? "this page updates live" : "not updating: reconnecting";
+  }
+
   function listen() {
     const source = new EventSource(`/api/sessions/${sessionId}/events`);
-    source.onopen = () => $("live").classList.add("on");
-    source.onerror = () => $("live").classList.remove("on");
+    source.onopen = () => live(true);
+    source.onerror = () => live(false);
     const update = () => refresh().catch((e) => { $("message").textContent = e.message; });
     source.addEventListener("label", update);
     source.addEventListener("state", update);
@@ -368,7 +469,7 @@
         { class: "card", href: `?session=${encodeURIComponent(s.id)}` },
         node("div", { class: "title" }, s.name || `Session ${s.id}`),
         node("div", { class: "meta" },
-          node("span", { class: `badge ${s.state === "done" ? "done" : "active"}` }, s.state),
+          node("span", { class: `badge ${s.state === "done" ? "finished" : "active"}` }, s.state),
           ` ${s.robot || ""}`, node("br"),
           `${s.iteration} of ${s.max_iterations} labelled · δ in [${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]`,
           node("br"), `roughness ${fmt(s.best_roughness)} (demo ${fmt(s.demo_roughness)})`)))

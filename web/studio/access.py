@@ -49,6 +49,9 @@ class StudioAccess:
         self._lock = threading.Lock()
         self._tickets: dict[str, tuple[TokenInfo | None, float]] = {}
         self._clients: dict[int, TokenInfo | None] = {}
+        #: Set while at least one browser is connected: with nobody watching, the studio's
+        #: loops sleep (an idle server costs no CPU).
+        self.watched = threading.Event()
         # viser's own connection hook runs as the WebSocket opens, before any message
         # from it is handled (its ClientHandle comes only with the first camera message).
         infra = server._websock_server
@@ -80,6 +83,7 @@ class StudioAccess:
             valid = entry is not None and entry[1] > time.monotonic()
             if valid:
                 self._clients[connection.client_id] = entry[0]
+                self.watched.set()
         if not valid:  # not through the route: no origin or token was checked
             self._close(conn)
 
@@ -104,6 +108,8 @@ class StudioAccess:
     def _disconnected(self, client: Any) -> None:
         with self._lock:
             self._clients.pop(client.client_id, None)
+            if not self._clients:
+                self.watched.clear()
 
     def token(self, client: viser.ClientHandle | None) -> TokenInfo | None:
         """The token a client came with (None: view only, or not a browser's event)."""

@@ -39,6 +39,7 @@ from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
 from forkful.web.studio.skills_panel import SkillsPanel
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
+IDLE_WAIT_S = 1.0  # [s] a loop with nobody watching sleeps this long, or until a browser comes
 SAFETY_MODES = ("auto", "warn", "off")
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
@@ -65,6 +66,9 @@ class Studio:
         self.replay: Replay | None = None
         self._shown: tuple[int, str] | None = None  # (session id, updated_at) drawn
         self.shown_tool_path: np.ndarray | None = None  # (n, 3) [m] of the shown proposal
+        # A narrow, collapsible panel: on an 820 px tablet the scene stays in view.
+        server.gui.configure_theme(control_layout="collapsible", control_width="small",
+                                   show_share_button=False)
         server.scene.set_up_direction("+z")
         server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
         server.initial_camera.look_at = (0.2, 0.05, 0.1)
@@ -314,8 +318,19 @@ class Studio:
             self._syncing = False
         self.refresh(force=True)
 
+    def _idle(self) -> bool:
+        """Nobody watches and nothing runs: the loops wait for a browser instead of polling."""
+        if self.access.watched.is_set() or self.recording.active:
+            return False
+        if self.feeding_service is not None and self.feeding_service.running:
+            return False
+        self.access.watched.wait(IDLE_WAIT_S)
+        return True
+
     def _record_loop(self) -> None:
         while not self._stop.wait(1.0 / RECORD_RATE_HZ):
+            if self._idle():
+                continue
             with self._lock:
                 self.recording.sample()
 
@@ -357,6 +372,8 @@ class Studio:
 
     def _poll_loop(self) -> None:
         while not self._stop.wait(self.poll_s):
+            if self._idle():
+                continue
             try:
                 self._sync_options()
                 self.refresh()
@@ -373,6 +390,8 @@ class Studio:
     def _replay_loop(self) -> None:
         period = 1.0 / FRAME_RATE
         while not self._stop.wait(period):
+            if self._idle():
+                continue
             with self._lock:
                 if self.feeding is not None and self.feeding.update():
                     continue  # a feeding run owns the drawn robot

@@ -91,10 +91,27 @@ def studio_redirect() -> RedirectResponse:
     return RedirectResponse("/studio/")
 
 
+#: Forkful's accessibility additions to viser's page (names, 44 px targets, contrast).
+ADDITIONS = {"a11y.js": "text/javascript", "a11y.css": "text/css"}
+_ADDITIONS_DIR = Path(__file__).resolve().parents[3] / "web" / "studio"
+
+
 def _with_nonce(page: bytes, nonce: str) -> bytes:
-    """viser's page with ``nonce`` on its loader script and on the script it inserts."""
+    """viser's page with ``nonce`` on its loader script and on the script it inserts, and
+    Forkful's additions linked in its head."""
     page = page.replace(b"<script data-p=", f'<script nonce="{nonce}" data-p='.encode(), 1)
-    return page.replace(b'e.type="module";', f'e.type="module";e.nonce="{nonce}";'.encode(), 1)
+    page = page.replace(b'e.type="module";', f'e.type="module";e.nonce="{nonce}";'.encode(), 1)
+    head = (b'<link rel="stylesheet" href="/studio/a11y.css">'
+            b'<script src="/studio/a11y.js" defer></script></head>')
+    return page.replace(b"</head>", head, 1)
+
+
+@page_router.get("/studio/{name}", include_in_schema=False)
+def studio_addition(name: str) -> Response:
+    if name not in ADDITIONS:
+        raise NotFoundError(f"no studio file {name!r}; there are {', '.join(ADDITIONS)}")
+    return Response((_ADDITIONS_DIR / name).read_bytes(), media_type=ADDITIONS[name],
+                    headers={"Cache-Control": "no-cache"})
 
 
 @page_router.get("/studio/", include_in_schema=False)
