@@ -53,6 +53,7 @@ from forkful.server.storage.models import (
 )
 from forkful.server.teaching.costs import roughness
 from forkful.server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
+from forkful.server.teaching.robust_search import RobustDeltaSearch, search_from_dict
 from forkful.server.teaching.scoop_teacher import ScoopTeacher
 from forkful.server.teaching.task_frame import TaskFrame
 from forkful.server.teaching.trajectory import Trajectory
@@ -194,7 +195,8 @@ class TeachingService(SafetyRecords):
             demo, name = self._trajectory(demo_row), demo_row.name
             self._check_skill(s, body.skill_id, demo.robot)
         teacher = None if body.teacher is None else self._teacher(body, demo)
-        search = DeltaSearch(body.delta0)
+        search = (RobustDeltaSearch(body.delta0, label_error=body.label_error)
+                  if body.search == "robust" else DeltaSearch(body.delta0))
         first = PSPS(demo, body.delta0, body.endpoint_weight, body.failure_weight,
                      search).current()
         with self.db.write() as s:
@@ -279,10 +281,10 @@ class TeachingService(SafetyRecords):
             for r in rows]
 
     def _session_view(self, s: Session | Connection, rec: Any) -> SessionPublic:
-        search = DeltaSearch.from_dict(rec.search)
+        search = search_from_dict(rec.search)
         history = self._summaries(s, rec.id)
         current = next((p for p in history if p.label is None), None)
-        wins = [p for p in history if p.label]
+        wins = [p for p in history if p.label and search.keeps(p.delta)]
         best = min(wins, key=lambda p: p.roughness) if wins else None
         return SessionPublic.model_construct(
             id=rec.id, name=rec.name, demonstration_id=rec.demonstration_id, robot=rec.robot,
@@ -294,7 +296,9 @@ class TeachingService(SafetyRecords):
                                                           safety=current.safety)
                               if current else None),
             safety_check=rec.safety_check, model_note=rec.model_note or "",
-            skill_id=rec.skill_id, teacher=rec.teacher, history=history,
+            skill_id=rec.skill_id, teacher=rec.teacher,
+            search="robust" if isinstance(search, RobustDeltaSearch) else "algorithm1",
+            confidence=search.confidence(), history=history,
             created_at=_aware(rec.created_at),
             updated_at=_aware(rec.updated_at))
 
@@ -402,11 +406,11 @@ class TeachingService(SafetyRecords):
                         f"proposal {n} is still being checked in simulation (safety: "
                         "checking); in the auto safety mode it can be answered once the "
                         "check is done")
-                search = DeltaSearch.from_dict(rec.search)
+                search = search_from_dict(rec.search)
                 run = PSPS(demo, rec.delta0, rec.endpoint_weight, rec.failure_weight, search,
                            demo_cost=rec.demo_roughness)
                 search.report(body.success, intervals)
-                done = search.iteration >= rec.max_iterations
+                done = search.iteration >= rec.max_iterations or search.converged
                 nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
                                                 lam0=prop.lam)
             with self.db.write_connection() as s:

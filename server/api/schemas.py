@@ -83,6 +83,10 @@ SAFETY_MODE_HELP = ("simulation safety check of each proposal: auto = check, and
                     "a failing proposal failure (reason: simulation) without asking; "
                     "warn = check and show the reason, the caretaker decides; off = no check")
 Safety = Literal["checking", "safe", "unsafe", "skipped"]
+SearchMode = Literal["algorithm1", "robust"]
+SEARCH_HELP = ("the δ search: algorithm1 (thesis Algorithm 1: double, then bisect, trusting "
+               "every answer) or robust (probabilistic bisection: each answer is evidence, "
+               "only an observed success that the belief confirms is kept)")
 
 
 #: A task frame [x, y, z, qw, qx, qy, qz]: the food, bowl or plate a motion acts on.
@@ -121,6 +125,9 @@ class SessionCreate(BaseModel):
         "the skill this session improves (same robot); promote then adds to it"))
     teacher: TeacherCreate | None = Field(default=None, description=(
         "an automatic teacher in simulation; default: a person answers"))
+    search: SearchMode = Field(default="algorithm1", description=SEARCH_HELP)
+    label_error: float = Field(default=0.1, gt=0, lt=0.5, allow_inf_nan=False, description=(
+        "robust search: how often an answer is wrong (a wrong tap, a chance failure)"))
 
 
 class SessionUpdate(BaseModel):
@@ -182,6 +189,9 @@ class SessionPublic(BaseModel):
     skill_id: int | None = None
     teacher: dict[str, Any] | None = Field(default=None, description=(
         "the automatic teacher answering (food, required grams, task frame), if any"))
+    search: SearchMode = Field(default="algorithm1", description=SEARCH_HELP)
+    confidence: str = Field(default="", description=(
+        "robust search: its belief, e.g. 'δ* in [0.15, 0.16] with 90% belief'"))
     history: list[ProposalSummary] = Field(default_factory=list)
     created_at: datetime
     updated_at: datetime

@@ -108,6 +108,19 @@ class DeltaSearch:
         """How many proposals have been labelled."""
         return len(self.history)
 
+    @property
+    def converged(self) -> bool:
+        """Done before the label budget (Algorithm 1 never is: it runs the budget)."""
+        return False
+
+    def keeps(self, delta: float) -> bool:
+        """Whether a success at ``delta`` may be kept (Algorithm 1 trusts every answer)."""
+        return True
+
+    def confidence(self) -> str:
+        """What the search believes, for people ("" for Algorithm 1: its bounds say it)."""
+        return ""
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready state; :meth:`from_dict` restores it exactly."""
         return {
@@ -209,7 +222,7 @@ class PSPS:
     @property
     def best(self) -> Proposal | None:
         """The successful proposal of least roughness (None: the demonstration is best)."""
-        wins = [p for p in self.proposals if p.label]
+        wins = [p for p in self.proposals if p.label and self.search.keeps(p.delta)]
         return min(wins, key=lambda p: p.cost) if wins else None
 
     def run(self, teacher: Callable[[Trajectory], tuple[bool, list[Interval], str]],

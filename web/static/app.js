@@ -287,6 +287,10 @@
     $("s-delta").textContent = s.current_proposal ? fmt(s.current_proposal.delta) : "–";
     $("s-bounds").textContent = `[${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]`;
     $("s-state").textContent = s.state;
+    $("s-search").textContent = s.search === "robust" ? "noise-tolerant" : "Algorithm 1";
+    $("confidence").hidden = !s.confidence;
+    $("confidence").textContent = s.confidence
+      ? `${s.confidence}. Answers are weighed as evidence: a wrong tap is outvoted by the next ones.` : "";
     const cur = s.current_proposal;
     const checking = !!cur && cur.safety === "checking";
     const canLabel = !!token() && s.state === "active" && !!cur && !state.busy && !checking;

@@ -264,7 +264,9 @@ class Studio:
             f"proposal {cur.n + 1 if cur else s.iteration} of {s.max_iterations}, "
             f"δ = {cur.delta:g}  \n" if cur else f"**{escape(s.name)}**: done  \n") + (
             f"δ bounds {bounds}  \nroughness: demonstration {s.demo_roughness:.3g}, "
-            f"best {s.best_roughness:.3g} rad²/s³")
+            f"best {s.best_roughness:.3g} rad²/s³  \n"
+            + (f"δ search: noise-tolerant, {escape(s.confidence)}" if s.search == "robust"
+               else "δ search: Algorithm 1"))
         self.labels.update(s, shown)
 
     def _plot(self, t: np.ndarray, demo: np.ndarray, proposal: np.ndarray | None,

@@ -200,3 +200,27 @@ def test_events_stream_a_label(server) -> None:
     assert set(events[1:-1]) <= {"safety"}  # the simulation check may report meanwhile
     payload = json.loads(received[-1][1])
     assert payload["labelled"] == 0 and payload["session"]["iteration"] == 1
+
+
+def test_a_robust_session_shows_its_mode_and_belief(server) -> None:
+    admin = server.admin()
+    demo = admin.get("/api/demonstrations").json()[0]["id"]
+    made = admin.post("/api/sessions", json={"demonstration_id": demo, "search": "robust",
+                                             "label_error": 0.05, "safety_check": "off"})
+    assert made.status_code == 201, made.text
+    sid = made.json()["id"]
+    assert made.json()["search"] == "robust"
+    for n in range(3):
+        r = admin.post(f"/api/sessions/{sid}/proposals/{n}/label", json={"success": True})
+        assert r.status_code == 200, r.text
+    session = admin.get(f"/api/sessions/{sid}").json()
+    assert [p["delta"] for p in session["history"][:3]] == [0.1, 0.2, 0.4]
+    assert "90% belief" in session["confidence"]
+    assert session["best_proposal_id"] == 2  # the confirmed success at the largest δ
+    plain = admin.get("/api/sessions").json()[-1]
+    assert plain["search"] == "algorithm1" and plain["confidence"] == ""
+    bad = admin.post("/api/sessions", json={"demonstration_id": demo, "search": "robust",
+                                            "label_error": 0.5})
+    assert bad.status_code == 422
+    assert admin.post("/api/sessions", json={"demonstration_id": demo,
+                                             "search": "bayes"}).status_code == 422
