@@ -18,10 +18,14 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 
-def _services(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+@contextmanager
+def _services(args: argparse.Namespace) -> Iterator[tuple[Any, Any, Any]]:
+    """The store's teaching, safety and skill services, the safety worker closed after."""
     from forkful.server.bootstrap import open_database
     from forkful.server.cli import _settings
     from forkful.server.safety_service import SafetyService
@@ -33,7 +37,10 @@ def _services(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     safety = SafetyService(teaching, settings.safety_config())
     skills = SkillService(teaching, check=safety.check_now)
     skills.seed_samples()
-    return teaching, safety, skills
+    try:
+        yield teaching, safety, skills
+    finally:
+        safety.close()
 
 
 def _print_skill(skill: Any, as_json: bool) -> None:
@@ -53,8 +60,7 @@ def _print_skill(skill: Any, as_json: bool) -> None:
 
 
 def _list(args: argparse.Namespace) -> int:
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         found = skills.list_skills(args.robot)
         if args.json:
             print(json.dumps([s.model_dump(mode="json") for s in found]))
@@ -64,38 +70,29 @@ def _list(args: argparse.Namespace) -> int:
                   f"{len(s.versions)}  {s.current.origin:<13} roughness "
                   f"{s.current.roughness:.4g}")
         return 0
-    finally:
-        safety.close()
 
 
 def _show(args: argparse.Namespace) -> int:
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         _print_skill(skills.get(args.id), args.json)
         return 0
-    finally:
-        safety.close()
 
 
 def _create(args: argparse.Namespace) -> int:
     from forkful.server.api.skill_schemas import SkillCreate
 
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         _print_skill(skills.create(SkillCreate(name=args.name,
                                                demonstration_id=args.demonstration,
                                                frame=args.frame)), args.json)
         return 0
-    finally:
-        safety.close()
 
 
 def _teach(args: argparse.Namespace) -> int:
     from forkful.server.api.schemas import SessionCreate, TeacherCreate
     from forkful.server.api.skill_schemas import PromoteCreate
 
-    teaching, safety, skills = _services(args)
-    try:
+    with _services(args) as (teaching, safety, skills):
         session, _ = teaching.create_session(SessionCreate(
             demonstration_id=args.demonstration, delta0=args.delta0,
             max_iterations=args.iterations, skill_id=args.skill,
@@ -135,45 +132,34 @@ def _teach(args: argparse.Namespace) -> int:
                   + (f"; skill {out['skill']} is at version {out['version']}"
                      if args.promote else ""))
         return 0
-    finally:
-        safety.close()
 
 
 def _promote(args: argparse.Namespace) -> int:
     from forkful.server.api.skill_schemas import PromoteCreate
 
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         _print_skill(skills.promote(args.session, PromoteCreate(
             proposal=args.proposal, skill_id=args.skill, skill_name=args.name,
             note=args.note)), args.json)
         return 0
-    finally:
-        safety.close()
 
 
 def _rollback(args: argparse.Namespace) -> int:
     from forkful.server.api.skill_schemas import RollbackCreate
 
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         _print_skill(skills.rollback(args.id, RollbackCreate(version=args.version)), args.json)
         return 0
-    finally:
-        safety.close()
 
 
 def _transfer(args: argparse.Namespace) -> int:
     from forkful.server.api.skill_schemas import SkillTransferCreate
 
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         frame = None if args.food is None else [*args.food, 0.0, 1.0, 0.0, 0.0, 0.0]
         _print_skill(skills.transfer(args.id, SkillTransferCreate(robot=args.robot,
                                                                   frame=frame)), args.json)
         return 0
-    finally:
-        safety.close()
 
 
 def _feed(args: argparse.Namespace) -> int:
@@ -182,8 +168,7 @@ def _feed(args: argparse.Namespace) -> int:
     from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop
     from forkful.server.feeding.service import CONTROL_RATE_HZ, FeedingService
 
-    _, safety, skills = _services(args)
-    try:
+    with _services(args) as (_, _, skills):
         scoop, label = FeedingService(skills=skills).scoop(args.robot, args.version)
         sim = make_robot(SimRobotConfig(model=args.robot, control_period=1 / CONTROL_RATE_HZ,
                                         velocity_scale=1.0))
@@ -201,8 +186,6 @@ def _feed(args: argparse.Namespace) -> int:
             print(f"{status.state}: {status.grams_fed:.1f} g fed"
                   + ("" if status.state == "done" else f" ({status.log[-1].note})"))
         return 0 if status.state == "done" else 1
-    finally:
-        safety.close()
 
 
 def add_skill_commands(sub: Any, common: argparse.ArgumentParser) -> None:

@@ -64,6 +64,19 @@ def _improve_promote(live: LiveServer, demo_id: int, robot: str) -> dict:
     return {"skill": skill, "session": done}
 
 
+def _upload_real_scoop(live: LiveServer) -> int:
+    """The real Niryo One scoop, uploaded as the arm recorded it; its demonstration id."""
+    if not SHARED.is_dir():
+        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
+    file = SHARED / "niryo_one" / "scoop_yogurt.txt"
+    up = live.admin().post("/api/demonstrations",
+                           files={"file": (file.name, file.read_bytes())},
+                           data={"format": "text", "robot": "niryo_one",
+                                 "source": "kinesthetic"})
+    assert up.status_code == 201, up.text
+    return int(up.json()["id"])
+
+
 def _feed(live: LiveServer, robot: str) -> dict:
     """Three bites with the robot's "scoop" skill at its current version."""
     admin = live.admin()
@@ -75,59 +88,40 @@ def _feed(live: LiveServer, robot: str) -> dict:
     return status
 
 
-def test_the_real_niryo_scoop_is_taught_improved_promoted_and_fed_with(
-        live: LiveServer) -> None:
-    if not SHARED.is_dir():
-        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
-    admin = live.admin()
-    file = SHARED / "niryo_one" / "scoop_yogurt.txt"
-    up = admin.post("/api/demonstrations", files={"file": (file.name, file.read_bytes())},
-                    data={"format": "text", "robot": "niryo_one", "source": "kinesthetic"})
-    assert up.status_code == 201, up.text
-    out = _improve_promote(live, up.json()["id"], "niryo_one")
+def _feed_with_the_promoted(live: LiveServer, robot: str, out: dict, source: str) -> None:
+    """Three bites, every one with the promoted version; the figures go to artifacts/."""
     skill = out["skill"]
-    status = _feed(live, "niryo_one")
+    status = _feed(live, robot)
     label = f"{skill['name']} v{skill['current_version']} (skill {skill['id']})"
     assert status["skill"] == label
     assert {s["skill"] for s in status["scoop_log"]} == {label}  # every bite, promoted
     assert sorted({s["bite"] for s in status["scoop_log"]}) == [1, 2, 3]
     assert status["grams_fed"] > 3 * out["session"]["teacher"]["required_grams"]
     with RESULTS.open("a") as fh:
-        fh.write(json.dumps({"robot": "niryo_one", "file": file.name,
+        fh.write(json.dumps({"robot": robot, "demonstration": source,
                              "demo_roughness": out["session"]["demo_roughness"],
                              "promoted_roughness": skill["current"]["roughness"],
                              "grams_fed": status["grams_fed"],
                              "scoops": status["scoop_log"]}) + "\n")
+
+
+def test_the_real_niryo_scoop_is_taught_improved_promoted_and_fed_with(
+        live: LiveServer) -> None:
+    out = _improve_promote(live, _upload_real_scoop(live), "niryo_one")
+    _feed_with_the_promoted(live, "niryo_one", out, "scoop_yogurt.txt")
 
 
 def test_the_seeded_pepper_sample_is_improved_promoted_and_fed_with(live: LiveServer) -> None:
-    admin = live.admin()
-    sample = next(d for d in admin.get("/api/demonstrations").json()
+    sample = next(d for d in live.admin().get("/api/demonstrations").json()
                   if d["robot"] == "pepper_left_arm")
     out = _improve_promote(live, sample["id"], "pepper_left_arm")
-    skill = out["skill"]
-    status = _feed(live, "pepper_left_arm")
-    label = f"{skill['name']} v{skill['current_version']} (skill {skill['id']})"
-    assert {s["skill"] for s in status["scoop_log"]} == {label}
-    assert sorted({s["bite"] for s in status["scoop_log"]}) == [1, 2, 3]
-    assert status["grams_fed"] > 3 * out["session"]["teacher"]["required_grams"]
-    with RESULTS.open("a") as fh:
-        fh.write(json.dumps({"robot": "pepper_left_arm", "file": sample["name"],
-                             "demo_roughness": out["session"]["demo_roughness"],
-                             "promoted_roughness": skill["current"]["roughness"],
-                             "grams_fed": status["grams_fed"],
-                             "scoops": status["scoop_log"]}) + "\n")
+    _feed_with_the_promoted(live, "pepper_left_arm", out, sample["name"])
 
 
 def test_a_real_scoop_transfers_to_another_arm_as_a_linked_skill(live: LiveServer) -> None:
-    if not SHARED.is_dir():
-        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
     admin = live.admin()
-    file = SHARED / "niryo_one" / "scoop_yogurt.txt"
-    up = admin.post("/api/demonstrations", files={"file": (file.name, file.read_bytes())},
-                    data={"format": "text", "robot": "niryo_one", "source": "kinesthetic"})
     source = admin.post("/api/skills", json={"name": "scoop yogurt",
-                                             "demonstration_id": up.json()["id"]}).json()
+                                             "demonstration_id": _upload_real_scoop(live)}).json()
     assert source["current"]["safety"] == "safe"  # the arm did it
     moved = admin.post(f"/api/skills/{source['id']}/transfer", json={"robot": "niryo_one_v2"})
     assert moved.status_code == 201, moved.text
