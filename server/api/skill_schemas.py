@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from forkful.server.api.schemas import STRICT, Frame, Name, Note
+from forkful.server.api.schemas import STRICT, ExecuteRequest, Frame, Name, Note
 
 MAX_ID = 2**53
 Origin = Literal["demonstration", "proposal", "transfer", "sample"]
@@ -58,12 +58,11 @@ class SkillTransferCreate(BaseModel):
     name: Name | None = Field(default=None, min_length=1, description="default: the same name")
 
 
-class SkillExecute(BaseModel):
-    model_config = STRICT
-    robot: str | None = Field(default=None, description="default: the skill's robot")
-    confirm: bool = Field(default=False, description="must be true: the real robot moves")
-    hold_to_run: bool = Field(default=False, description=(
-        "dead-man mode: POST /api/robots/{name}/heartbeat at least every 0.5 s, or it stops"))
+class SkillExecute(ExecuteRequest):
+    """The proposal's execute body; the robot defaults to the skill's."""
+
+    robot: str | None = Field(default=None, max_length=64,
+                              description="default: the skill's robot")
 
 
 class SkillVersionSummary(BaseModel):
