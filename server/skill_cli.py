@@ -178,9 +178,9 @@ def _feed(args: argparse.Namespace) -> int:
                                  scoop=scoop, scoop_label=label).run()
         if args.json:
             print(json.dumps({"state": status.state, "skill": status.skill,
-                              "grams_fed": status.grams_fed, "scoops": status.bites}))
+                              "grams_fed": status.grams_fed, "scoops": status.scoop_log}))
         else:
-            for s in status.bites:
+            for s in status.scoop_log:
                 print(f"bite {s['bite']}: {s['grams']:.2f} g with {s['skill']} at "
                       f"{s['place']} m")
             print(f"{status.state}: {status.grams_fed:.1f} g fed"

@@ -98,7 +98,8 @@ class FeedingStatus:
     mouth: list[float] = field(default_factory=list)  # [m]
     skill: str = ""  # the scoop skill and version every bite uses
     log: list[Transition] = field(default_factory=list)
-    bites: list[dict[str, Any]] = field(default_factory=list)  # per bite: skill, grams, place
+    # per scoop: its bite, the skill version, the place on the plate [m], the grams
+    scoop_log: list[dict[str, Any]] = field(default_factory=list)
 
 
 class _Halt(Exception):
@@ -266,7 +267,7 @@ class FeedingLoop:
         got = self.plate.scoop(self.frame.points_in(np.array(tip)), self.spoon,
                                self.status.grams_on_spoon)
         self.status.grams_on_spoon += got
-        self.status.bites.append({"bite": self.status.bite, "skill": self.status.skill,
+        self.status.scoop_log.append({"bite": self.status.bite, "skill": self.status.skill,
                                   "place": [round(float(v), 4) for v in centre],
                                   "grams": round(got, 3)})
 

@@ -127,7 +127,7 @@ class FeedingService:
                 "bite": s.bite, "bites": loop.config.bites, "scoops": s.scoops,
                 "grams_fed": round(s.grams_fed, 3), "grams_on_spoon": round(s.grams_on_spoon, 3),
                 "target": s.target, "mouth": s.mouth, "q": loop.q.tolist(),
-                "skill": s.skill, "scoop_log": list(s.bites),
+                "skill": s.skill, "scoop_log": list(s.scoop_log),
                 "log": [asdict(e) for e in s.log]}
 
     def close(self) -> None:

@@ -57,6 +57,8 @@ class FeedingPanel:
         line = (f"**{status['state'].replace('_', ' ')}**, bite {status['bite']} of "
                 f"{status['bites']}  \nfed **{status['grams_fed']:.1f} g**, on the spoon "
                 f"{status['grams_on_spoon']:.1f} g, {status['scoops']} scoops")
+        if status.get("skill"):
+            line += f"  \nscooping with {escape(status['skill'])}"
         if status["log"] and status["log"][-1]["note"]:
             line += f"  \n{escape(status['log'][-1]['note'])}"
         if line != self._shown_state:
