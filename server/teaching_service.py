@@ -15,7 +15,6 @@ import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import replace
-from datetime import UTC, datetime
 from types import SimpleNamespace
 from typing import Any
 
@@ -47,6 +46,7 @@ from forkful.server.storage.models import (
     RobotRow,
     SessionRow,
     SkillRow,
+    aware,
     decode_array,
     encode_array,
     utcnow,
@@ -62,9 +62,6 @@ from forkful.server.teaching.trajectory import Trajectory
 def _initial_safety(mode: str) -> str:
     return "skipped" if mode == "off" else "checking"
 
-
-def _aware(dt: datetime) -> datetime:
-    return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
 
 
 class TeachingService(SafetyRecords):
@@ -130,7 +127,7 @@ class TeachingService(SafetyRecords):
             joint_names=row.joint_names, n=row.n, dof=row.dof,
             duration=float(times[-1] - times[0]), roughness=row.roughness,
             time_origin=row.time_origin or 0.0,
-            created_at=_aware(row.created_at), deleted=row.deleted_at is not None)
+            created_at=aware(row.created_at), deleted=row.deleted_at is not None)
 
     def list_demonstrations(self, include_deleted: bool = False) -> list[DemonstrationSummary]:
         with self.db.read() as s:
@@ -238,9 +235,8 @@ class TeachingService(SafetyRecords):
             raise ConflictError("the automatic teacher simulates a robot's joints; this "
                                 "demonstration has no robot")
         frame_values = body.teacher.frame
-        model = load_robot(demo.robot)
         frame = (TaskFrame.from_list(frame_values) if frame_values is not None else
-                 TaskFrame.under_deepest_point([model.fk(q)[:3, 3] for q in demo.positions]))
+                 TaskFrame.of_joints(demo.robot, demo.positions))
         teacher = ScoopTeacher.calibrated(demo.robot, frame, demo.times, demo.positions,
                                           body.teacher.food)
         if body.teacher.required_grams is not None:
@@ -276,7 +272,7 @@ class TeachingService(SafetyRecords):
         return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
-            reason=r.reason or "", labelled_at=_aware(r.created_at) if r.created_at else None,
+            reason=r.reason or "", labelled_at=aware(r.created_at) if r.created_at else None,
             safety=r.safety, safety_reason=r.safety_reason or "")
             for r in rows]
 
@@ -299,8 +295,8 @@ class TeachingService(SafetyRecords):
             skill_id=rec.skill_id, teacher=rec.teacher,
             search="robust" if isinstance(search, RobustDeltaSearch) else "algorithm1",
             confidence=search.confidence(), history=history,
-            created_at=_aware(rec.created_at),
-            updated_at=_aware(rec.updated_at))
+            created_at=aware(rec.created_at),
+            updated_at=aware(rec.updated_at))
 
     def list_sessions(self) -> list[SessionPublic]:
         with self.db.read() as s:
@@ -344,7 +340,7 @@ class TeachingService(SafetyRecords):
             n=rec.n, delta=rec.delta, roughness=rec.roughness, distance=rec.distance,
             label=rec.success, failure_intervals=rec.failure_intervals or [],
             note=rec.note or "", reason=rec.reason or "",
-            labelled_at=_aware(rec.labelled_at) if rec.labelled_at else None,
+            labelled_at=aware(rec.labelled_at) if rec.labelled_at else None,
             safety=rec.safety, safety_reason=rec.safety_reason or "",
             joint_names=list(demo.names), times=demo.times.tolist(),
             positions=positions.tolist())

@@ -21,6 +21,7 @@ from forkful.robots.kinematics.dls import DLSIK
 from forkful.robots.models.registry import load_robot
 from forkful.robots.transforms import matrix_to_pose, pose_to_matrix, wxyz_to_xyzw
 from forkful.server.errors import ForkfulError
+from forkful.server.teaching.costs import roughness
 from forkful.server.teaching.task_frame import TaskFrame
 
 IK_TOLERANCE = 1e-3  # [m or rad] a replayed pose may be this far off
@@ -72,6 +73,12 @@ class SkillMotion:
             return self.joints
         position, quaternion = matrix_to_pose(self.tool)
         return np.column_stack([position, quaternion])
+
+    @property
+    def roughness(self) -> float:
+        """Of the joints [rad²/s³], or of a pose skill's tool path [m²/s³]."""
+        return roughness(self.times, self.joints if self.joints is not None
+                         else self.tip_in_frame())
 
     def tip_in_frame(self) -> np.ndarray:
         """The tool's path (n, 3) [m] in the task frame."""

@@ -10,7 +10,6 @@ makes an earlier version current again. Both are logged with the token and the t
 from __future__ import annotations
 
 from collections.abc import Callable
-from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -35,11 +34,11 @@ from forkful.server.storage.models import (
     SessionRow,
     SkillRow,
     SkillVersionRow,
+    aware,
     decode_array,
     encode_array,
     utcnow,
 )
-from forkful.server.teaching.costs import roughness
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.retarget import Transfer, pick_index
 from forkful.server.teaching.task_frame import TaskFrame
@@ -48,9 +47,6 @@ from forkful.server.teaching_service import TeachingService
 #: (robot, times [s], joints [rad], the arm made it) -> (safe, reason): a simulation check.
 Checker = Callable[[str, np.ndarray, np.ndarray, bool], tuple[bool, str]]
 
-
-def _aware(dt: datetime) -> datetime:
-    return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
 
 
 class SkillService:
@@ -82,7 +78,7 @@ class SkillService:
             session_id=v.session_id, proposal=v.proposal_n, delta=v.delta,
             roughness=v.roughness, baseline_roughness=base, saved=saved, safety=v.safety,
             safety_reason=v.safety_reason or "", promoted_by=v.token_id, note=v.note or "",
-            created_at=_aware(v.created_at), current=v.number == current)
+            created_at=aware(v.created_at), current=v.number == current)
 
     def _public(self, s: Session, row: SkillRow) -> SkillPublic:
         versions = [self._summary(v, row.current) for v in self._version_rows(s, row.id)]
@@ -97,7 +93,7 @@ class SkillService:
             current=next(v for v in versions if v.current), versions=versions,
             source_skill_id=row.source_skill_id, sessions=sessions,
             demonstrations=sorted(demos), log=list(row.log or []),
-            created_at=_aware(row.created_at), updated_at=_aware(row.updated_at))
+            created_at=aware(row.created_at), updated_at=aware(row.updated_at))
 
     def list_skills(self, robot: str | None = None) -> list[SkillPublic]:
         with self.db.read() as s:
@@ -171,8 +167,7 @@ class SkillService:
         v = SkillVersionRow(
             skill_id=row.id, number=number, origin=origin, kind=motion.kind,
             frame=motion.frame.to_list(),
-            roughness=roughness(motion.times, samples[:, :3] if motion.joints is None
-                                else samples),
+            roughness=motion.roughness,
             baseline_roughness=baseline, safety=safety[0], safety_reason=safety[1],
             joint_names=(list(load_robot(row.robot).joint_names) if motion.joints is not None
                          else ["x", "y", "z", "qw", "qx", "qy", "qz"]),
@@ -205,29 +200,29 @@ class SkillService:
                        log=[], created_at=utcnow(), updated_at=utcnow())
         s.add(row)
         s.flush()
-        samples = motion.samples()
-        baseline = roughness(motion.times, samples if motion.joints is not None
-                             else samples[:, :3])
-        self._add_version(s, row, motion, origin, baseline, token_id, safety, **source)
+        self._add_version(s, row, motion, origin, motion.roughness, token_id, safety,
+                          **source)
         row.log = [{"at": utcnow().isoformat(), "action": "create", "from": None, "to": 1,
                     "by": token_id}]
         return row
 
-    def _demo_motion(self, demonstration_id: int, frame: list[float] | None) -> SkillMotion:
-        demo_public = self.teaching.get_demonstration(demonstration_id)
-        if demo_public.robot is None:
+    def _demo_motion(self, demonstration_id: int, frame: list[float] | None
+                     ) -> tuple[SkillMotion, bool]:
+        """The demonstration as a motion at ``frame`` (default: under its deepest point),
+        and whether the arm itself made it (kinesthetic)."""
+        demo = self.teaching.get_demonstration(demonstration_id)
+        if demo.robot is None:
             raise ConflictError(f"demonstration {demonstration_id} is of no robot; a skill "
                                 "is a robot's motion")
-        model = load_robot(demo_public.robot)
-        q, times = np.array(demo_public.positions), np.array(demo_public.times)
+        q, times = np.array(demo.positions), np.array(demo.times)
         task = (TaskFrame.from_list(frame) if frame is not None else
-                TaskFrame.under_deepest_point(np.array([model.fk(r)[:3, 3] for r in q])))
-        return SkillMotion.from_joints(demo_public.robot, task, times, q, demo_public.name)
+                TaskFrame.of_joints(demo.robot, q))
+        motion = SkillMotion.from_joints(demo.robot, task, times, q, demo.name)
+        return motion, demo.source == "kinesthetic"
 
     def create(self, body: SkillCreate, token_id: int | None = None) -> SkillPublic:
         """A skill whose version 1 is demonstration ``body.demonstration_id``."""
-        motion = self._demo_motion(body.demonstration_id, body.frame)
-        performed = self.teaching.get_demonstration(body.demonstration_id).source == "kinesthetic"
+        motion, performed = self._demo_motion(body.demonstration_id, body.frame)
         safety = self._safety(motion, performed)
         with self.db.write() as s:
             row = self._new_skill(s, body.name, motion, "demonstration", token_id, safety,
@@ -265,12 +260,11 @@ class SkillService:
                                 "(an existing skill) or skill_name (a new one)")
         # Where it was taught: the automatic teacher's food, else the demonstration's
         # deepest point (the default a skill made from it would have).
-        taught = self._demo_motion(session.demonstration_id,
-                                   session.teacher["frame"] if session.teacher else None)
+        taught, performed = self._demo_motion(
+            session.demonstration_id, session.teacher["frame"] if session.teacher else None)
         first = None
         if skill_id is None:  # a new skill: its version 1, the demonstration, is checked
-            demo = self.teaching.get_demonstration(session.demonstration_id)
-            first = self._safety(taught, demo.source == "kinesthetic")
+            first = self._safety(taught, performed)
         with self.db.write() as s:
             if skill_id is None:
                 assert body.skill_name and first is not None

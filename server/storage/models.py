@@ -31,6 +31,11 @@ def utcnow() -> datetime:
     return datetime.now(UTC)
 
 
+def aware(dt: datetime) -> datetime:
+    """``dt`` as UTC-aware (SQLite hands stored times back naive)."""
+    return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
+
+
 def encode_array(a: np.ndarray) -> bytes:
     """float64 little-endian bytes of ``a`` (shape is kept in the row's own columns)."""
     return np.ascontiguousarray(a, dtype="<f8").tobytes()

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from forkful.robots.models.registry import load_robot
 from forkful.robots.transforms import matrix_to_pose, pose_to_matrix
 from forkful.server.errors import TrajectoryError
 
@@ -68,6 +69,13 @@ class TaskFrame:
         p = np.asarray(tool_positions, dtype=float)
         low = p[int(np.argmin(p[:, 2]))]
         return cls.at(float(low[0]), float(low[1]), float(low[2] - bottom))
+
+    @classmethod
+    def of_joints(cls, robot: str, joints: np.ndarray) -> TaskFrame:
+        """The default frame of ``robot``'s joint motion (n, dof) [rad]: under its tool's
+        deepest point."""
+        model = load_robot(robot)
+        return cls.under_deepest_point(np.array([model.fk(q)[:3, 3] for q in joints]))
 
     def to_list(self) -> list[float]:
         return [*map(float, self.position), *map(float, self.quaternion)]
