@@ -184,17 +184,13 @@ class DriverService:
 
     def execute(self, session_id: int, n: int, name: str, confirm: bool,
                 hold_to_run: bool = False, token_id: int | None = None) -> dict[str, Any]:
-        if not confirm:
-            raise ForkfulError("the robot will really move: send \"confirm\": true to execute")
-        self._get(name)
+        """Run proposal ``n`` of a session, behind the gates (:meth:`_gate`)."""
+        self._gate(name, confirm)
         session = self.teaching.get_session(session_id)
         if session.robot != name:
             raise ConflictError(f"session {session_id} is for {session.robot}, not {name}")
         proposal = self.teaching.get_proposal(session_id, n)
-        if proposal.safety != "safe":
-            why = f": {proposal.safety_reason}" if proposal.safety_reason else ""
-            raise ConflictError(f"proposal {n} has not passed the simulation check (safety: "
-                                f"{proposal.safety}{why}); only checked proposals run")
+        self._gate(name, confirm, f"proposal {n}", proposal.safety, proposal.safety_reason)
         return self.execute_samples(name, f"session {session_id} proposal {n}",
                                     np.array(proposal.times), np.array(proposal.positions),
                                     hold_to_run, token_id)
@@ -202,16 +198,21 @@ class DriverService:
     def execute_skill(self, name: str, skill: str, times: np.ndarray, positions: np.ndarray,
                       safety: str, safety_reason: str, confirm: bool,
                       hold_to_run: bool = False, token_id: int | None = None) -> dict[str, Any]:
-        """Run a skill version's joints, behind the gates a proposal has: it passed the
-        simulation check, ``confirm``, hold-to-run, the safety layer."""
+        """Run a skill version's joints, behind the gates a proposal has."""
+        self._gate(name, confirm, skill, safety, safety_reason)
+        return self.execute_samples(name, skill, times, positions, hold_to_run, token_id)
+
+    def _gate(self, name: str, confirm: bool, what: str = "", safety: str = "safe",
+              safety_reason: str = "") -> None:
+        """What every motion needs first: ``confirm``, a connected driver, and (for
+        ``what``) a passed simulation check. Hold-to-run and the safety layer follow."""
         if not confirm:
             raise ForkfulError("the robot will really move: send \"confirm\": true to execute")
         self._get(name)
         if safety != "safe":
             why = f": {safety_reason}" if safety_reason else ""
-            raise ConflictError(f"{skill} has not passed the simulation check (safety: "
+            raise ConflictError(f"{what} has not passed the simulation check (safety: "
                                 f"{safety}{why}); only checked motions run")
-        return self.execute_samples(name, skill, times, positions, hold_to_run, token_id)
 
     def execute_samples(self, name: str, label: str, times: np.ndarray, positions: np.ndarray,
                         hold_to_run: bool = False, token_id: int | None = None

@@ -309,12 +309,7 @@ class FeedingLoop:
         tip = []
         with self._motion(1.2 * float(times[-1]) + 2.0, "scoop"):
             for k in range(int(times[-1] * self.rate) + 2):
-                if self._halt.is_set():
-                    raise _Halt
-                self._send(sample(times, q, k / self.rate))
-                self.clock += 1.0 / self.rate
-                if self.config.realtime:
-                    time.sleep(1.0 / self.rate)
+                self._joint_step(sample(times, q, k / self.rate))
                 tip.append(self.model.fk(self.robot.read_state().q)[:3, 3])
         return tip
 
@@ -336,6 +331,15 @@ class FeedingLoop:
                 0.9 * limits.acceleration_scale * m.acceleration_limits)))))
         return max(need)
 
+    def _joint_step(self, q: np.ndarray) -> None:
+        """One control period commanding joints ``q`` [rad] (the layer caps the step)."""
+        if self._halt.is_set():
+            raise _Halt
+        self._send(q)
+        self.clock += 1.0 / self.rate
+        if self.config.realtime:
+            time.sleep(1.0 / self.rate)
+
     def _joint_move(self, q_goal: np.ndarray, limit_s: float = 30.0,
                     name: str = "move_to_ready") -> None:
         """Straight to ``q_goal`` in joint space (the layer caps each period's travel)."""
@@ -344,12 +348,7 @@ class FeedingLoop:
             self.model.velocity_limits * limits.velocity_scale))) * 2.0 + 2.0
         with self._motion(plan, name):
             for _ in range(int(limit_s * self.rate)):
-                if self._halt.is_set():
-                    raise _Halt
-                self._send(q_goal)
-                self.clock += 1.0 / self.rate
-                if self.config.realtime:
-                    time.sleep(1.0 / self.rate)
+                self._joint_step(q_goal)
                 if np.abs(self.q - q_goal).max() < 1e-6:
                     return
         raise ForkfulError(f"did not reach the ready pose within {limit_s:.0f} s")
