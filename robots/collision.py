@@ -13,6 +13,10 @@ convex hulls, so the two agree on what touches.
 - The board: a box on the table under the food, moved with :meth:`place_board`.
   The utensil touches the food on purpose, so only the arm's links are checked
   against the board, not the tool frame's link.
+- A tool (:class:`ToolBox`, the UR5's fork): a box fixed to the tool frame, checked
+  against the table, the board and every link not on the tool's joint or the one
+  before it. Its last ``free_tip`` metres (the prongs, which go into the food) are
+  left out of it.
 """
 
 from __future__ import annotations
@@ -36,13 +40,33 @@ class Board:
     size: tuple[float, float, float] = (0.30, 0.30, 0.02)
 
 
+@dataclass(frozen=True)
+class ToolBox:
+    """A straight tool out of the tool frame: ``T_tool_tip`` (4x4, the tip's +x along
+    the tool), its cross-section ``width`` × ``thickness`` [m], and ``free_tip`` [m] at
+    the tip left out (what touches the food)."""
+
+    T_tool_tip: np.ndarray
+    width: float = 0.022
+    thickness: float = 0.004
+    free_tip: float = 0.02
+
+    def placement(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box's centre pose in the tool frame (4x4) and its full size (3,) [m]."""
+        length = float(np.linalg.norm(self.T_tool_tip[:3, 3])) - self.free_tip
+        T = self.T_tool_tip.copy()
+        T[:3, 3] = T[:3, 3] - T[:3, 0] * (self.free_tip + length / 2)
+        return T, np.array([length, self.width, self.thickness])
+
+
 class CollisionChecker:
     """Answers "does configuration q touch anything?" for one robot and scene."""
 
     def __init__(self, robot: RobotModel, table_z: float = 0.0, board: Board | None = None,
-                 srdf: Path | None = None, mounted_links: int = 1, scene: bool = True) -> None:
+                 srdf: Path | None = None, mounted_links: int = 1, scene: bool = True,
+                 tool: ToolBox | None = None) -> None:
         """``scene=False`` checks the arm against itself only (a recording's own place,
-        whose table is not known)."""
+        whose table is not known). ``tool``: a tool box on the tool frame."""
         self.robot = robot
         geom = collision_geometry(robot)  # meshes as convex hulls (what PyBullet collides)
         robot_ids = list(range(len(geom.geometryObjects)))
@@ -71,6 +95,18 @@ class CollisionChecker:
         srdf = srdf if srdf is not None else srdf_path(robot)  # the arm's own matrix
         if srdf.is_file():
             pin.removeCollisionPairs(robot.model, geom, str(srdf))
+        if tool is not None:  # after the SRDF, which does not know it
+            frame = robot.model.frames[robot.model.getFrameId(robot.tool_frame)]
+            T_box, size = tool.placement()
+            T = frame.placement.homogeneous @ T_box
+            tool_id = geom.addGeometryObject(pin.GeometryObject(
+                "tool", tool_joint, pin.SE3(T[:3, :3], T[:3, 3]), coal.Box(*size)))
+            for i in robot_ids:
+                if not related(tool_joint, geom.geometryObjects[i].parentJoint):
+                    geom.addCollisionPair(pin.CollisionPair(i, tool_id))
+            if scene:
+                geom.addCollisionPair(pin.CollisionPair(tool_id, self.table_id))
+                geom.addCollisionPair(pin.CollisionPair(tool_id, self.board_id))
         self.geom = geom
         self.data = robot.model.createData()
         self.geom_data = pin.GeometryData(geom)
@@ -99,10 +135,10 @@ class CollisionChecker:
         for k, result in enumerate(self.geom_data.collisionResults):
             if result.isCollision():
                 a, b = self.pair_names[k]
-                if b == "table":
-                    return f"table:{a}"
-                if b == "board":
-                    return f"board:{a}"
+                if "table" in (a, b):
+                    return f"table:{a if b == 'table' else b}"
+                if "board" in (a, b):
+                    return f"board:{a if b == 'board' else b}"
                 return f"self_collision:{a}/{b}"
         return "collision"  # pragma: no cover
 

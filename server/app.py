@@ -26,6 +26,7 @@ from forkful.server.api.routes import (
     feeding,
     health,
     perception,
+    plating,
     proposals,
     robots,
     sessions,
@@ -51,6 +52,7 @@ from forkful.server.errors import (
 from forkful.server.events import EventBroker
 from forkful.server.feeding.service import FeedingService
 from forkful.server.perception.segmentation import ImageTooLargeError
+from forkful.server.plating.service import PlatingService
 from forkful.server.safety_service import SafetyService
 from forkful.server.skills.skill_service import SkillService
 from forkful.server.storage.database import Database
@@ -95,6 +97,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     skill_service = SkillService(service, check=safety.check_now)
     skill_service.seed_samples()  # every arm can feed before anything is taught
     feeding_service = FeedingService(broker, skill_service)
+    plating_service = PlatingService(broker, skill_service)
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -112,6 +115,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         safety.resume()  # proposals an earlier run left unchecked
         yield
         feeding_service.close()
+        plating_service.close()
         drivers.close()
         safety.close()
         db.dispose()
@@ -123,6 +127,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.service = service
     app.state.safety = safety
     app.state.feeding = feeding_service
+    app.state.plating = plating_service
     app.state.drivers = drivers
     app.state.skills = skill_service
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
@@ -130,7 +135,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
     for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,
-                   stop):
+                   plating, stop):
         api.include_router(module.router)
     api.include_router(skills.router)
     api.include_router(skills.promote_router)

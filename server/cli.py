@@ -12,6 +12,7 @@ and needs no running server.
     forkful mouth CLOUD --guess X Y Z YAW --viewpoint X Y Z
     forkful ablation [--food rice|nuts|both] [--bites 20] [--trials 3] [--json] [--plot OUT]
     forkful skill list|show|create|teach|promote|rollback|transfer|feed ...  (skill_cli.py)
+    forkful plate [--slices 6] [--layouts K] [--no-rotation] [--json] ...  (plate_cli.py)
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from forkful.robots.errors import ForkfulError
+from forkful.server.plate_cli import add_plate_command
 from forkful.server.skill_cli import add_skill_commands
 
 
@@ -112,7 +114,8 @@ def _serve(args: argparse.Namespace) -> int:
         # which checks their origin and token (forkful.server.api.routes.studio).
         viser_server = viser.ViserServer(host="127.0.0.1", port=studio_port, verbose=False)
         studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
-                        drivers=app.state.drivers, skills=app.state.skills)
+                        drivers=app.state.drivers, skills=app.state.skills,
+                        plating=app.state.plating)
         app.state.studio_gate = studio.access
         print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()
@@ -527,6 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
     ab.add_argument("--quiet", action="store_true", help="no progress bar")
     ab.set_defaults(func=_ablation)
     add_skill_commands(sub, common)
+    add_plate_command(sub, common)
     return parser
 
 

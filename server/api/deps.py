@@ -14,6 +14,7 @@ from forkful.server.auth import Authenticator, TokenInfo
 from forkful.server.config import Settings
 from forkful.server.drivers_service import DriverService
 from forkful.server.feeding.service import FeedingService
+from forkful.server.plating.service import PlatingService
 from forkful.server.teaching_service import TeachingService
 
 _bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
@@ -28,6 +29,10 @@ async def get_service(request: Request) -> TeachingService:
 
 async def get_feeding(request: Request) -> FeedingService:
     return request.app.state.feeding
+
+
+async def get_plating(request: Request) -> PlatingService:
+    return request.app.state.plating
 
 
 async def get_drivers(request: Request) -> DriverService:
@@ -71,6 +76,7 @@ def get_admin(token: Annotated[TokenInfo, Depends(get_token)]) -> TokenInfo:
 
 ServiceDep = Annotated[TeachingService, Depends(get_service)]
 FeedingDep = Annotated[FeedingService, Depends(get_feeding)]
+PlatingDep = Annotated[PlatingService, Depends(get_plating)]
 DriversDep = Annotated[DriverService, Depends(get_drivers)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 HeavyDep = Annotated[HeavyWork, Depends(get_heavy)]

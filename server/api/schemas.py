@@ -347,3 +347,4 @@ class StopRequest(BaseModel):
 class StopResult(BaseModel):
     stopped: list[str] = Field(description="robots told to stop")
     feeding: str = Field(description="the feeding run's state afterwards")
+    plating: str = Field(default="idle", description="the plating run's state afterwards")

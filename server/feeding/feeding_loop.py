@@ -3,43 +3,37 @@
     move to plate -> scoop -> check spoon -> (re-scoop) -> move to mouth
       -> wait for the bite -> return -> (next bite) ... -> done
 
-Every move goes through the pose tracker, one cycle per control period, and every
-joint command goes through the safety layer (:mod:`forkful.robots.safety_layer`): each move is
-one motion with a planned duration, under the watchdog, with the tool slowed near
-the mouth. The scoop replays a recorded spoon
+The shared plumbing (safety layer, motions, cycles, stop and e-stop, the log) is
+:class:`forkful.server.tasks.arm_loop.ArmLoop`'s; the tool is slowed near the mouth.
+The scoop replays a recorded spoon
 trajectory (:class:`forkful.robots.control.trajectory_player.TrajectoryPlayer`) at the
 chosen place on the plate. The simulated plate then loses what the spoon's real tip
 path swept. The spoon camera and the spoon check decide "enough?" and, at the
 mouth, "eaten?". Moving to the mouth tracks wherever the mouth is located at each
 cycle (``set_mouth``).
 
-``stop()`` ends the run at the next cycle and holds the arm. ``estop()`` also holds
-the arm at once, from the caller's thread. Every transition is logged, with the
-simulated time and the reason.
+Every transition is logged, with the simulated time and the reason.
 """
 
 from __future__ import annotations
 
-import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
-from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
+from forkful.robots.control.pose_tracker import TrackerConfig
 from forkful.robots.control.trajectory_player import TrajectoryPlayer
-from forkful.robots.errors import MotionAbortedError
 from forkful.robots.robot import Robot
-from forkful.robots.safety_layer import Motion, SafetyLayer, SafetyLimits
+from forkful.robots.safety_layer import SafetyLimits
 from forkful.robots.simulation.food import Plate, Spoon, food
-from forkful.robots.simulation.replay import sample
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.ablation import RECTANGLE
 from forkful.server.feeding.spoon_camera import SpoonCamera, tuned_checker
 from forkful.server.skills.samples import sample_scoop
 from forkful.server.skills.skill_motion import SkillMotion, SkillReachError
+from forkful.server.tasks.arm_loop import ArmLoop, LoopStatus
 
 STATES = ("idle", "move_to_ready", "move_to_plate", "scoop", "check_spoon", "move_to_mouth",
           "wait_for_bite", "return", "done", "stopped", "estopped", "failed")
@@ -81,32 +75,18 @@ class FeedingConfig:
 
 
 @dataclass
-class Transition:
-    t: float  # [s] robot time
-    state: str
-    note: str = ""
-
-
-@dataclass
-class FeedingStatus:
-    state: str = "idle"
+class FeedingStatus(LoopStatus):
     bite: int = 0
     scoops: int = 0
     grams_fed: float = 0.0  # [g] eaten by the user so far
     grams_on_spoon: float = 0.0  # [g]
-    target: list[float] = field(default_factory=list)  # [m] tool target position
     mouth: list[float] = field(default_factory=list)  # [m]
     skill: str = ""  # the scoop skill and version every bite uses
-    log: list[Transition] = field(default_factory=list)
     # per scoop: its bite, the skill version, the place on the plate [m], the grams
     scoop_log: list[dict[str, Any]] = field(default_factory=list)
 
 
-class _Halt(Exception):
-    pass
-
-
-class FeedingLoop:
+class FeedingLoop(ArmLoop):
     """One feeding run of ``config.bites`` bites on a connected ``robot``."""
 
     def __init__(self, robot: Robot, config: FeedingConfig | None = None,
@@ -116,21 +96,16 @@ class FeedingLoop:
                  scoop_label: str = "") -> None:
         """``scoop``: the robot's scoop skill at the version to use (default: the built-in
         sample stroke), its task frame the plate; ``scoop_label`` names it in the log."""
-        self.robot, self.config = robot, config or FeedingConfig()
-        c = self.config
-        self.model = robot.model
-        self.rate = 1.0 / robot.config.control_period  # [Hz]
+        self.config = c = config or FeedingConfig()
+        rate = 1.0 / robot.config.control_period  # [Hz]
         # An arm of fewer than 6 joints (Pepper's 5) cannot hold the spoon's orientation
         # everywhere it can reach: it tracks the position alone.
-        position_only = self.model.dof < 6
-        self.tracker = PoseTracker(self.model, TrackerConfig(
-            translation_step=c.speed / self.rate, rotation_step=0.6 / self.rate,
+        position_only = robot.model.dof < 6
+        super().__init__(robot, TrackerConfig(
+            translation_step=c.speed / rate, rotation_step=0.6 / rate,
             cylindrical=c.cylindrical, rotation_weight=0.0 if position_only else 1.0,
-            rotation_tolerance=np.pi if position_only else 0.01))
-        self.on_event = on_event or (lambda _kind, _data: None)
-        advance = getattr(robot, "advance", None)  # a simulation moves on by itself
-        self.step_physics = step_physics or (
-            (lambda: advance(robot.config.control_period)) if advance else None)
+            rotation_tolerance=np.pi if position_only else 0.01), on_event, step_physics,
+            limits, c.realtime)
         self.scoop = scoop or sample_scoop(self.model.name)
         self.frame = self.scoop.frame  # the plate: where the skill's food is
         self.plate_origin = self.frame.position.copy()
@@ -145,28 +120,12 @@ class FeedingLoop:
             self.model.name, (0.30, -0.45, 0.40)), dtype=float)
         self.status = FeedingStatus(mouth=self.mouth.tolist(),
                                     skill=scoop_label or self.scoop.name)
-        self._halt = threading.Event()
-        self._estop = False
-        self._lock = threading.Lock()
-        self.layer = SafetyLayer(robot, limits)
         self.layer.mouth = self.mouth
-        self.q = robot.read_state().q
         self.ready = np.array(READY_POSES.get(self.model.name, self.q), dtype=float)
         self.carry = self.model.fk(self.ready)[:3, :3]  # the spoon's orientation carrying
-        self.clock = 0.0  # [s] control time since the start
         self._mouth_clock = 0.0  # [s] control time of the last mouth update
 
     # -- control from outside ----------------------------------------------------------
-    def stop(self) -> None:
-        """End the run at the next control cycle; the arm holds where it is."""
-        self._halt.set()
-
-    def estop(self) -> None:
-        """Emergency stop: hold the arm now (from this thread) and end the run."""
-        self._estop = True
-        self._halt.set()
-        self.layer.stop("emergency stop")
-
     def set_mouth(self, position: np.ndarray) -> None:
         """Where the mouth is now [m, base frame]; tracked from the next cycle on.
 
@@ -196,46 +155,11 @@ class FeedingLoop:
         self.status.mouth = p.tolist()
 
     # -- the run ---------------------------------------------------------------------
-    def _enter(self, state: str, note: str = "") -> None:
-        self.status.state = state
-        entry = Transition(round(self.clock, 3), state, note)
-        self.status.log.append(entry)
-        self.on_event("state", {"state": state, "t": entry.t, "note": note,
-                                "bite": self.status.bite, "grams_fed": self.status.grams_fed})
+    def event_fields(self) -> dict[str, Any]:
+        return {"bite": self.status.bite, "grams_fed": self.status.grams_fed}
 
-    def _cycle(self, T_target: np.ndarray) -> str:
-        """One control period toward ``T_target``: track, send, advance; returns status."""
-        if self._halt.is_set():
-            raise _Halt
-        step = self.tracker.step(self.q, T_target)
-        self._send(step.q)
-        self.clock += 1.0 / self.rate
-        self.status.target = T_target[:3, 3].round(4).tolist()
-        if int(self.clock * self.rate) % max(1, int(self.rate / 10)) == 0:
-            self.on_event("tick", {"t": round(self.clock, 2), "q": self.q.tolist(),
-                                   "target": self.status.target,
-                                   "grams_on_spoon": self.status.grams_on_spoon})
-        if self.config.realtime:
-            time.sleep(1.0 / self.rate)
-        if step.status == "stuck":
-            raise ForkfulError(f"the arm cannot get there: {step.reason}")
-        return step.status
-
-    def _send(self, q: np.ndarray) -> None:
-        """Through the safety layer; then the simulation (if any) moves on a period."""
-        with self._lock:
-            if self._halt.is_set():
-                raise _Halt
-            try:
-                self.q = self.layer.send(q)
-            except MotionAbortedError as exc:
-                raise _Halt if self._halt.is_set() else ForkfulError(str(exc)) from None
-            if self.step_physics is not None:
-                self.step_physics()
-
-    def _motion(self, plan_s: float, name: str) -> Motion:
-        """One safety-layer motion (one at a time, watchdog, overrun limit)."""
-        return self.layer.begin(plan_s, name=name)
+    def tick_fields(self) -> dict[str, Any]:
+        return {"grams_on_spoon": self.status.grams_on_spoon}
 
     def _pose(self, position: np.ndarray) -> np.ndarray:
         T = np.eye(4)
@@ -249,11 +173,8 @@ class FeedingLoop:
                                           - np.arctan2(here[1], here[0])))))
         length = abs(np.hypot(*there[:2]) - np.hypot(*here[:2])) + r * turn + abs(
             there[2] - here[2])  # [m] the cylindrical path, at most
-        with self._motion(2.0 * length / self.config.speed + 2.0, "move"):
-            for _ in range(int(limit_s * self.rate)):
-                if self._cycle(self._pose(position_fn())) == "reached":
-                    return
-        raise ForkfulError(f"did not arrive within {limit_s:.0f} s")
+        self._track(lambda: self._pose(position_fn()),
+                    2.0 * length / self.config.speed + 2.0, "move", limit_s)
 
     def _scoop(self) -> None:
         c = self.config
@@ -295,8 +216,7 @@ class FeedingLoop:
             try:
                 self._joint_scoops[key] = self.scoop.joints_at(shifted)
             except SkillReachError as exc:
-                self.status.log.append(Transition(round(self.clock, 3), "scoop",
-                                                  f"at the taught place instead: {exc}"))
+                self._note(f"at the taught place instead: {exc}")
                 self._joint_scoops[key] = self.scoop.joints_at()
         return self._joint_scoops[key]
 
@@ -306,97 +226,43 @@ class FeedingLoop:
         q = self._joints_for(centre)
         times = self.scoop.times * self._slowdown(self.scoop.times, q)
         self._joint_move(q[0], name="scoop_start")
-        tip = []
-        with self._motion(1.2 * float(times[-1]) + 2.0, "scoop"):
-            for k in range(int(times[-1] * self.rate) + 2):
-                self._joint_step(sample(times, q, k / self.rate))
-                tip.append(self.model.fk(self.robot.read_state().q)[:3, 3])
+        tip: list[np.ndarray] = []
+        self._replay(times, q, "scoop", lambda _t: tip.append(
+            self.model.fk(self.robot.read_state().q)[:3, 3]))
         return tip
-
-    def _slowdown(self, times: np.ndarray, q: np.ndarray) -> float:
-        """The least time stretch (>= 1) keeping ``q`` inside 90 % of the layer's joint
-        speed, joint acceleration and tool speed caps (speeds scale by 1/s, accelerations
-        by 1/s²), so the layer never has to bend the path."""
-        limits, m = self.layer.limits, self.model
-        dt = np.diff(times)
-        v = np.diff(q, axis=0) / dt[:, None]
-        a = np.diff(v, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None]
-        tips = np.array([m.fk(row)[:3, 3] for row in q])
-        tool = np.linalg.norm(np.diff(tips, axis=0), axis=1) / dt
-        need = [1.0, float(np.max(np.abs(v) / (0.9 * limits.velocity_scale
-                                               * m.velocity_limits))),
-                float(np.max(tool)) / (0.9 * limits.tool_speed)]
-        if len(a):
-            need.append(float(np.sqrt(np.max(np.abs(a) / (
-                0.9 * limits.acceleration_scale * m.acceleration_limits)))))
-        return max(need)
-
-    def _joint_step(self, q: np.ndarray) -> None:
-        """One control period commanding joints ``q`` [rad] (the layer caps the step)."""
-        if self._halt.is_set():
-            raise _Halt
-        self._send(q)
-        self.clock += 1.0 / self.rate
-        if self.config.realtime:
-            time.sleep(1.0 / self.rate)
-
-    def _joint_move(self, q_goal: np.ndarray, limit_s: float = 30.0,
-                    name: str = "move_to_ready") -> None:
-        """Straight to ``q_goal`` in joint space (the layer caps each period's travel)."""
-        limits = self.layer.limits
-        plan = float(np.max(np.abs(q_goal - self.q) / (
-            self.model.velocity_limits * limits.velocity_scale))) * 2.0 + 2.0
-        with self._motion(plan, name):
-            for _ in range(int(limit_s * self.rate)):
-                self._joint_step(q_goal)
-                if np.abs(self.q - q_goal).max() < 1e-6:
-                    return
-        raise ForkfulError(f"did not reach the ready pose within {limit_s:.0f} s")
-
-    def _wait(self, seconds: float) -> None:
-        hold = self.model.fk(self.q)
-        with self._motion(seconds + 1.0, "hold"):
-            for _ in range(int(seconds * self.rate)):
-                self._cycle(hold)
 
     def run(self) -> FeedingStatus:
         """Feed until done, stopped or failed; returns the final status."""
+        self._finish(self._feed)
+        return self.status
+
+    def _feed(self) -> str:
         c, s = self.config, self.status
         above_plate = self.plate_origin + np.array([0.0, 0.0, 0.12])
-        try:
-            if np.abs(self.ready - self.q).max() > 0.01:
-                self._enter("move_to_ready", "joint move out of the home pose")
-                self._joint_move(self.ready)
-            for bite in range(c.bites):
-                s.bite = bite + 1
-                self._enter("move_to_plate")
-                self._move_to(lambda: above_plate)
-                self._enter("scoop", f"at {c.location} location, with {s.skill}")
+        if np.abs(self.ready - self.q).max() > 0.01:
+            self._enter("move_to_ready", "joint move out of the home pose")
+            self._joint_move(self.ready)
+        for bite in range(c.bites):
+            s.bite = bite + 1
+            self._enter("move_to_plate")
+            self._move_to(lambda: above_plate)
+            self._enter("scoop", f"at {c.location} location, with {s.skill}")
+            self._scoop()
+            for attempt in range(c.max_rescoops + 1):
+                self._enter("check_spoon")
+                self._hold(0.3)
+                enough = self.checker.has_enough(self.camera.image(s.grams_on_spoon))
+                if enough or not c.feedback or attempt == c.max_rescoops:
+                    break
+                self._enter("scoop", "re-scoop: not enough food on the spoon")
                 self._scoop()
-                for attempt in range(c.max_rescoops + 1):
-                    self._enter("check_spoon")
-                    self._wait(0.3)
-                    enough = self.checker.has_enough(self.camera.image(s.grams_on_spoon))
-                    if enough or not c.feedback or attempt == c.max_rescoops:
-                        break
-                    self._enter("scoop", "re-scoop: not enough food on the spoon")
-                    self._scoop()
-                self._enter("move_to_mouth", f"{s.grams_on_spoon:.1f} g on the spoon")
-                self._move_to(lambda: self.mouth)
-                self._enter("wait_for_bite")
-                self._wait_for_bite()
-                self._enter("return")
-                self._move_to(lambda: above_plate)
-            self._enter("done", f"{s.grams_fed:.1f} g in {c.bites} bites")
-        except _Halt:
-            self.layer.stop("emergency stop" if self._estop else "stopped")
-            self._enter("estopped" if self._estop else "stopped")
-        except ForkfulError as exc:
-            self.layer.stop(str(exc))
-            self._enter("failed", str(exc))
-        finally:
-            self.layer.close()
-        return s
+            self._enter("move_to_mouth", f"{s.grams_on_spoon:.1f} g on the spoon")
+            self._move_to(lambda: self.mouth)
+            self._enter("wait_for_bite")
+            self._wait_for_bite()
+            self._enter("return")
+            self._move_to(lambda: above_plate)
+        return f"{s.grams_fed:.1f} g in {c.bites} bites"
 
     def _wait_for_bite(self) -> None:
         """The simulated user eats after ``bite_delay``; the spoon camera notices."""
@@ -413,5 +279,4 @@ class FeedingLoop:
                     s.grams_on_spoon = 0.0
                 if not self.checker.has_food(self.camera.image(s.grams_on_spoon)):
                     return
-        self.status.log.append(Transition(round(self.clock, 3), "wait_for_bite",
-                                          f"no bite within {c.bite_timeout:g} s"))
+        self._note(f"no bite within {c.bite_timeout:g} s")

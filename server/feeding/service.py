@@ -8,7 +8,6 @@ broker on the ``feeding`` channel, which ``GET /api/feeding/events`` streams.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import asdict
 from typing import Any
 
@@ -16,32 +15,29 @@ from forkful.robots.robot import make_robot
 from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from forkful.server.errors import ConflictError, NotFoundError
 from forkful.server.events import EventBroker
-from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop, FeedingStatus
+from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop
 from forkful.server.skills.samples import SCOOP
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.skills.skill_service import SkillService
+from forkful.server.tasks.task_service import TaskService
 
 CHANNEL = "feeding"
 CONTROL_RATE_HZ = 120.0  # [Hz] tracker cycles (two 240 Hz physics steps each)
 
 
-class FeedingService:
+class FeedingService(TaskService):
+    channel = CHANNEL
+    stop_route = "/api/feeding/stop"
+    loop: FeedingLoop | None
+
     def __init__(self, broker: EventBroker | None = None,
                  skills: SkillService | None = None) -> None:
         """``skills``: where the robot's "scoop" skill is looked up (None: the built-in
         sample stroke, for tests of the loop alone)."""
-        self.broker = broker or EventBroker()
+        super().__init__(broker)
         self.skills = skills
-        self._guard = threading.Lock()
-        self.loop: FeedingLoop | None = None
         self.robot: SimRobot | None = None
         self.robot_name: str | None = None
-        self._thread: threading.Thread | None = None
-        self.last: FeedingStatus | None = None
-
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
 
     def scoop(self, robot: str, version: int | None = None
               ) -> tuple[SkillMotion | None, str]:
@@ -64,9 +60,7 @@ class FeedingService:
         ``scoop_version``, default the current one); ConflictError if a run is going."""
         scoop, label = self.scoop(robot, scoop_version)
         with self._guard:
-            if self.running:
-                raise ConflictError("a feeding run is already going; stop it first "
-                                    "(POST /api/feeding/stop)")
+            self._check_idle()
             if self.robot is not None:  # the previous run's simulation
                 self.robot.disconnect()
             sim = make_robot(SimRobotConfig(model=robot, control_period=1 / CONTROL_RATE_HZ,
@@ -74,40 +68,9 @@ class FeedingService:
             assert isinstance(sim, SimRobot)
             sim.connect()
             self.robot, self.robot_name = sim, robot
-            self.loop = FeedingLoop(sim, config, on_event=self._publish, scoop=scoop,
-                                    scoop_label=label)
-            self._thread = threading.Thread(target=self._run, name="forkful-feeding",
-                                            daemon=True)
-            self._thread.start()
+            self._launch(FeedingLoop(sim, config, on_event=self._publish, scoop=scoop,
+                                     scoop_label=label))
             return self.status()
-
-    def _run(self) -> None:
-        assert self.loop is not None and self.robot is not None
-        try:
-            self.last = self.loop.run()
-        finally:
-            self._publish("status", self.status())
-
-    def _publish(self, kind: str, data: dict[str, Any]) -> None:
-        self.broker.publish(CHANNEL, kind, data)
-
-    def stop(self, emergency: bool = False, wait: bool = True) -> dict[str, Any]:
-        """Stop the run (hold the arm); ``emergency`` holds it at once. Idempotent.
-        ``wait=False`` only tells the loop, for callers that must not block (STOP); then
-        :meth:`wait_stopped` waits for it to end."""
-        loop, thread = self.loop, self._thread
-        if loop is not None and thread is not None and thread.is_alive():
-            loop.estop() if emergency else loop.stop()
-            if wait:
-                self.wait_stopped()
-        return self.status()
-
-    def wait_stopped(self, timeout_s: float = 5.0) -> dict[str, Any]:
-        """Wait (at most ``timeout_s``) for a stopped run's thread to end; its status."""
-        thread = self._thread
-        if thread is not None:
-            thread.join(timeout=timeout_s)
-        return self.status()
 
     def set_mouth(self, position: list[float]) -> dict[str, Any]:
         if self.loop is None:

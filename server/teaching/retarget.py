@@ -15,7 +15,9 @@ wins; cost is the joint-space path length Σ‖Δq‖ [rad].
 - Other arms: damped-least-squares IK in Pinocchio from several seeds, each waypoint
   seeded with the last.
 - Collisions: coal convex hulls through Pinocchio (:mod:`forkful.robots.collision`), checked in
-  cost order so that most candidates never need a check.
+  cost order so that most candidates never need a check. The UR5's fork is a box on
+  its flange (its prongs left free to touch the food), checked against the arm, the
+  table and the board.
 
 Frames: poses are ``T_base_tip`` in the target robot's base frame, +z up, the table
 top at z = 0. The utensil points along the tip frame's +x axis, as in the Niryo
@@ -31,7 +33,7 @@ from typing import Any
 import numpy as np
 import ur_analytic_ik
 
-from forkful.robots.collision import Board, CollisionChecker
+from forkful.robots.collision import Board, CollisionChecker, ToolBox
 from forkful.robots.kinematics import ur_ik
 from forkful.robots.kinematics.dls import DLSIK
 from forkful.robots.models.registry import load_robot
@@ -133,14 +135,17 @@ class Transfer:
             raise ForkfulError(f"rotations must be at least 1, got {self.config.rotations}")
         self.robot = load_robot(robot)
         self.is_ur5 = robot == "ur5"
+        tool = None
         if T_flange_tip is None:
             T_flange_tip = fork_on_flange() if self.is_ur5 else np.eye(4)
+            tool = ToolBox(T_flange_tip) if self.is_ur5 else None
+        self.tool = tool
         self.T_tip_flange = np.linalg.inv(T_flange_tip)
         self.angles = 2 * np.pi * np.arange(self.config.rotations) / self.config.rotations
         self.checker: CollisionChecker | None = None
         self._self_checker: CollisionChecker | None = None
         if self.config.check_collisions:  # with the arm's own allowed-collision matrix
-            self.checker = CollisionChecker(self.robot, board=self.config.board)
+            self.checker = CollisionChecker(self.robot, board=self.config.board, tool=tool)
         self._dls = None if self.is_ur5 else DLSIK(self.robot)
 
     # -- candidates ---------------------------------------------------------------
@@ -276,15 +281,16 @@ class Transfer:
 
     # -- choosing -----------------------------------------------------------------
     def choose(self, candidates: list[Candidate], food_xy: np.ndarray,
-               rotations: set[int] | None = None, checker: CollisionChecker | None = None
-               ) -> Candidate | None:
+               rotations: set[int] | None = None, checker: CollisionChecker | None = None,
+               board_xy: np.ndarray | None = None) -> Candidate | None:
         """The cheapest collision-free feasible candidate (collision-checked in cost order;
-        a candidate found colliding keeps that reason)."""
+        a candidate found colliding keeps that reason). The board lies centred under
+        the food unless ``board_xy`` [m] says where it is."""
         checker = checker or self.checker
         pool = [c for c in candidates if c.feasible and (rotations is None or
                                                           c.rotation in rotations)]
         if checker is not None and pool:
-            checker.place_board(food_xy)
+            checker.place_board(food_xy if board_xy is None else board_xy)
         for c in sorted(pool, key=lambda c: c.cost):
             if checker is None:
                 return c
@@ -308,21 +314,23 @@ class Transfer:
         if self.config.check_collisions and self._self_checker is None:
             # Only the arm itself: the table of the recording is not known (the UR5 file's
             # fork goes 4 cm below the base's plane), and is not this model's to answer for.
-            self._self_checker = CollisionChecker(self.robot, scene=False)
+            self._self_checker = CollisionChecker(self.robot, scene=False, tool=self.tool)
         return self._result(poses, cands, pick[:2], pick, self._self_checker)
 
     def transfer(self, poses: PoseTrajectory, food_xy: np.ndarray,
-                 rotate: bool = True) -> TransferResult:
-        """The best replay of ``poses`` on this robot for food at ``food_xy`` [m]."""
+                 rotate: bool = True, board_xy: np.ndarray | None = None) -> TransferResult:
+        """The best replay of ``poses`` on this robot for food at ``food_xy`` [m] (on a
+        board centred there, or at ``board_xy``)."""
         T_tip = poses.matrices()
         cands = self.candidates(poses.times, T_tip, np.asarray(food_xy, dtype=float),
                                 None if rotate else np.array([0]))
         return self._result(poses, cands, np.asarray(food_xy, dtype=float),
-                            self.food_point(food_xy))
+                            self.food_point(food_xy), board_xy=board_xy)
 
     def _result(self, poses: PoseTrajectory, cands: list[Candidate], food_xy: np.ndarray,
-                food: np.ndarray, checker: CollisionChecker | None = None) -> TransferResult:
-        best = self.choose(cands, food_xy, checker=checker)
+                food: np.ndarray, checker: CollisionChecker | None = None,
+                board_xy: np.ndarray | None = None) -> TransferResult:
+        best = self.choose(cands, food_xy, checker=checker, board_xy=board_xy)
         traj = None
         if best is not None:
             assert best.q is not None

@@ -47,3 +47,31 @@ def test_primitive_robots_have_pairs() -> None:
     checker = CollisionChecker(load_robot("kinova_mico"))
     assert len(checker.pair_names) > 10
     assert checker.check(load_robot("kinova_mico").home) is None
+
+
+def test_the_ur5_fork_collides_with_the_table_and_the_board() -> None:
+    from forkful.robots.collision import ToolBox
+    from forkful.robots.kinematics.dls import DLSIK
+    from forkful.server.teaching.retarget import fork_on_flange
+
+    robot = load_robot("ur5")
+    fork = CollisionChecker(robot, tool=ToolBox(fork_on_flange()))
+    bare = CollisionChecker(robot)
+    ik = DLSIK(robot, tolerance=1e-7)
+
+    def flange_down(z: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # flange z (the fork) straight down
+        T[:3, 3] = [0.5, 0.1, z]
+        result = ik.solve(T, np.array([0.0, -1.2, 1.2, -1.57, -1.57, 0.0]))
+        assert result.converged
+        return result.q
+
+    high, low = flange_down(0.30), flange_down(0.10)  # fork tip 14 cm up / 6 cm under
+    assert fork.check(high) is None and bare.check(high) is None
+    assert bare.check(low) is None
+    assert fork.check(low) == "table:tool"
+    fork.place_board([0.5, 0.1])
+    tip_on_board = flange_down(0.16 + 0.02 + 0.01)  # the prongs may touch the board ...
+    assert fork.check(tip_on_board) is None
+    assert fork.check(flange_down(0.16)) == "board:tool"  # ... the fork's body not

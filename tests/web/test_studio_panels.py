@@ -158,3 +158,38 @@ def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> No
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             server.stop()
+
+
+def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> None:
+    from forkful.server.plating.service import PlatingService
+
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    bootstrap(db, settings)
+    plating = PlatingService()
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    st = Studio(server, TeachingService(db), plating=plating)
+    try:
+        assert st.plating is not None and not st.plating.update()  # nothing to show yet
+        st.plating.slices.value = 2
+        assert st.plating.start_run() == "Starting…"
+        assert "already going" in st.plating.start_run()  # one run at a time
+        deadline = time.monotonic() + 60
+        while plating.status()["state"] != "turn" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        with st._lock:
+            assert st.plating.update()
+            status = plating.status()
+            assert st.robot_view is not None and st.robot_view.model.name == "ur5"
+            np.testing.assert_allclose(st.robot_view.q, status["q"], atol=0.05)
+            assert st.plating.path is not None  # the chosen rotation's tip path
+            assert st.plating.frame.image.shape == (240, 320, 3)  # the wrist camera's frame
+            assert "**turn**, place 1 of 2" in st.plating.status.content
+        assert st.stop_everything() == "**STOPPED** plating."
+        assert plating.status()["state"] == "estopped"
+    finally:
+        st.close()
+        plating.close()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            server.stop()

@@ -523,7 +523,7 @@
     }
     try {
       const res = await api("/stop", { method: "POST", body: JSON.stringify({ emergency: false }) });
-      box.textContent = `STOPPED: ${res.stopped.length ? res.stopped.join(", ") : "no robot was connected"}; feeding ${res.feeding}.`;
+      box.textContent = `STOPPED: ${res.stopped.length ? res.stopped.join(", ") : "no robot was connected"}; feeding ${res.feeding}; plating ${res.plating}.`;
     } catch (err) {
       box.textContent = `STOP failed (${err.message}). Use the robot's own e-stop.`;
     }

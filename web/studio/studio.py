@@ -28,12 +28,14 @@ from forkful.server.api.schemas import (
 from forkful.server.drivers_service import DriverService
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.service import FeedingService
+from forkful.server.plating.service import PlatingService
 from forkful.server.skills.skill_service import SkillService
 from forkful.server.teaching_service import TeachingService
 from forkful.web.studio.access import StudioAccess
 from forkful.web.studio.feeding_panel import FeedingPanel
 from forkful.web.studio.label_panel import LabelPanel
 from forkful.web.studio.markdown import escape
+from forkful.web.studio.plating_panel import PlatingPanel
 from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
 from forkful.web.studio.skills_panel import SkillsPanel
@@ -50,7 +52,8 @@ class Studio:
     def __init__(self, server: viser.ViserServer, service: TeachingService,
                  poll_s: float = 0.5, feeding: FeedingService | None = None,
                  drivers: DriverService | None = None,
-                 skills: SkillService | None = None) -> None:
+                 skills: SkillService | None = None,
+                 plating: PlatingService | None = None) -> None:
         self.server, self.service, self.poll_s = server, service, poll_s
         self._lock = threading.RLock()
         self.lock = self._lock  # for the panels
@@ -73,11 +76,12 @@ class Studio:
         server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
         server.initial_camera.look_at = (0.2, 0.05, 0.1)
         self.drivers, self.feeding_service = drivers, feeding
+        self.plating_service = plating
         self._syncing = False  # set while the studio itself changes a picker
         self.access = StudioAccess(server)
         gui = server.gui
         self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
-                                          hint="stop every robot and the feeding run now")
+                                          hint="stop every robot, feeding and plating now")
         self.stop_button.on_click(self.access.gated("token", lambda _: self.stop_everything()))
         sessions = service.list_sessions()
         first_robot = sessions[0].robot if sessions and sessions[0].robot else robot_names()[0]
@@ -102,6 +106,7 @@ class Studio:
         self.recording = RecordingPanel(server, self)
         self.message = gui.add_markdown("")
         self.feeding = None if feeding is None else FeedingPanel(server, feeding, self)
+        self.plating = None if plating is None else PlatingPanel(server, plating, self)
         self.skills = None if skills is None else SkillsPanel(server, skills, self)
         self.picker.on_update(lambda _: self._picked(force=True))
         self.robot_picker.on_update(lambda _: self._robot_picked())
@@ -294,11 +299,12 @@ class Studio:
                                               aspect=1.6, order=self.info.order + 0.5)
 
     def stop_everything(self) -> str:
-        """The STOP button: feeding, every connected driver, and the replay."""
+        """The STOP button: feeding, plating, every connected driver, and the replay."""
         stopped = []
-        if self.feeding_service is not None and self.feeding_service.running:
-            self.feeding_service.stop(emergency=True)
-            stopped.append("feeding")
+        for name, task in (("feeding", self.feeding_service), ("plating", self.plating_service)):
+            if task is not None and task.running:
+                task.stop(emergency=True)
+                stopped.append(name)
         if self.drivers is not None:
             stopped += self.drivers.stop_all()
         self.playing.value = False
@@ -324,7 +330,8 @@ class Studio:
         """Nobody watches and nothing runs: the loops wait for a browser instead of polling."""
         if self.access.watched.is_set() or self.recording.active:
             return False
-        if self.feeding_service is not None and self.feeding_service.running:
+        if any(t is not None and t.running for t in (self.feeding_service,
+                                                     self.plating_service)):
             return False
         self.access.watched.wait(IDLE_WAIT_S)
         return True
@@ -397,6 +404,8 @@ class Studio:
             with self._lock:
                 if self.feeding is not None and self.feeding.update():
                     continue  # a feeding run owns the drawn robot
+                if self.plating is not None and self.plating.update():
+                    continue  # so does a plating run
                 if self.skills is not None and self.skills.update(period):
                     continue  # so does a comparison of skill versions
                 replay, view, sim = self.replay, self.robot_view, self.sim

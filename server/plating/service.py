@@ -1,0 +1,99 @@
+"""One plating run at a time, on a simulated UR5, for the REST API and the studio.
+
+``start`` connects a simulated UR5 (the ``sim`` kind of :mod:`forkful.robots.robot`) and
+runs a :class:`PlatingLoop` in a thread with the Niryo One's "pickup" skill at its
+current version (the built-in sample where nobody has taught one). Every transition, a
+10 Hz tick and each camera frame's detections go to the broker on the ``plating``
+channel, which ``GET /api/plating/events`` streams.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from typing import Any
+
+import cv2
+
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.server.events import EventBroker
+from forkful.server.plating.pickup import PICKUP, sample_pickup
+from forkful.server.plating.plating_loop import PlatingConfig, PlatingLoop
+from forkful.server.skills.skill_motion import SkillMotion
+from forkful.server.skills.skill_service import SkillService
+from forkful.server.tasks.task_service import TaskService
+
+CHANNEL = "plating"
+CONTROL_RATE_HZ = 125.0  # [Hz] the UR5's servo rate
+PICKUP_ROBOT = "niryo_one"  # where the pickup is taught (thesis §5.1)
+
+
+class PlatingService(TaskService):
+    channel = CHANNEL
+    stop_route = "/api/plating/stop"
+    loop: PlatingLoop | None
+
+    def __init__(self, broker: EventBroker | None = None,
+                 skills: SkillService | None = None) -> None:
+        super().__init__(broker)
+        self.skills = skills
+        self.robot: SimRobot | None = None
+
+    def pickup(self) -> tuple[SkillMotion, str]:
+        """The Niryo One's "pickup" skill at its current version, or the sample."""
+        skill = self.skills.find(PICKUP_ROBOT, PICKUP) if self.skills is not None else None
+        if skill is None:
+            return sample_pickup(), f"{PICKUP} (built-in sample)"
+        motion, number = self.skills.motion(skill.id)  # type: ignore[union-attr]
+        return motion, f"{PICKUP} v{number} (skill {skill.id}, {PICKUP_ROBOT})"
+
+    def start(self, config: PlatingConfig) -> dict[str, Any]:
+        """Start plating; ConflictError while a run (of this service) is going."""
+        pickup, label = self.pickup()
+        with self._guard:
+            self._check_idle()
+            if self.robot is not None:
+                self.robot.disconnect()
+            sim = make_robot(SimRobotConfig(model="ur5", control_period=1 / CONTROL_RATE_HZ,
+                                            with_scene=False))
+            assert isinstance(sim, SimRobot)
+            sim.connect()
+            self.robot = sim
+            self._launch(PlatingLoop(sim, config, pickup=pickup, pickup_label=label,
+                                     on_event=self._publish))
+            return self.status()
+
+    def frame_png(self) -> bytes | None:
+        """The last wrist-camera frame as PNG, its detections boxed; None before one."""
+        loop = self.loop
+        image = loop.image if loop is not None else None
+        if image is None:
+            return None
+        out = image.copy()
+        for d in loop.status.detections:  # type: ignore[union-attr]
+            u, v = (round(x) for x in d["pixel"])
+            colour = (40, 40, 230) if d["class"] == "tomato" else (240, 240, 240)
+            cv2.circle(out, (u, v), 14, colour, 2)
+            cv2.putText(out, d["class"][:4], (u - 14, v - 17), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
+                        colour, 1, cv2.LINE_AA)
+        ok, png = cv2.imencode(".png", out)
+        return png.tobytes() if ok else None
+
+    def status(self) -> dict[str, Any]:
+        loop = self.loop
+        if loop is None:
+            return {"running": False, "state": "idle", "place": 0, "slices": 0, "placed": 0,
+                    "rotation": True, "skill": "", "detections": [], "plan": {},
+                    "served": [], "skipped": [], "target": [], "q": [], "log": []}
+        s = loop.status
+        return {"running": self.running, "state": s.state, "place": s.place,
+                "slices": loop.config.slices, "placed": s.placed,
+                "rotation": loop.config.rotation, "skill": s.skill,
+                "detections": list(s.detections), "plan": dict(s.plan),
+                "served": list(s.served), "skipped": list(s.skipped), "target": s.target,
+                "q": loop.q.tolist(), "log": [asdict(e) for e in s.log]}
+
+    def close(self) -> None:
+        self.stop(emergency=True)
+        if self.robot is not None:
+            self.robot.disconnect()

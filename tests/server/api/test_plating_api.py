@@ -1,0 +1,64 @@
+"""The plating task through the REST API and SSE, on a real server on loopback."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+from server_process import poll_json
+
+
+def test_a_run_through_the_api_plates_and_shows_its_frame(server) -> None:
+    admin = server.admin()
+    assert admin.get("/api/plating").json()["state"] == "idle"
+    assert server.client().get("/api/plating/frame").status_code == 404  # none yet
+    assert server.client().post("/api/plating/start", json={}).status_code == 401
+    started = admin.post("/api/plating/start", json={"slices": 2, "seed": 1,
+                                                     "realtime": False})
+    assert started.status_code == 201, started.text
+    again = admin.post("/api/plating/start", json={"slices": 2})
+    assert again.status_code in (201, 409)  # 409 while the first is going
+    status = poll_json(admin, "/api/plating", lambda s: not s["running"], 120)
+    assert status["state"] == "done" and status["placed"] == 2, status["log"][-3:]
+    assert status["skill"].startswith("pickup") and status["plan"]["tip_path"]
+    assert [s["kind"] for s in status["served"]] == ["tomato", "mozzarella"]
+    states = [e["state"] for e in status["log"]]
+    assert {"look", "locate", "plan", "approach", "turn", "lift", "carry", "release"} <= set(
+        states)
+    frame = server.client().get("/api/plating/frame")
+    assert frame.status_code == 200 and frame.content[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_stop_sse_and_bad_requests(server) -> None:
+    admin = server.admin()
+    events: list[tuple[str, dict]] = []
+    ready = threading.Event()
+
+    def listen() -> None:
+        kind = ""
+        with server.client().stream("GET", "/api/plating/events", timeout=60) as r:
+            for line in r.iter_lines():
+                if line.startswith("event:"):
+                    kind = line.split(":", 1)[1].strip()
+                elif line.startswith("data:"):
+                    events.append((kind, json.loads(line[5:])))
+                    ready.set()
+                    if kind == "state" and events[-1][1]["state"] in ("stopped", "estopped"):
+                        return
+
+    thread = threading.Thread(target=listen, daemon=True)
+    thread.start()
+    assert ready.wait(10)
+    assert admin.post("/api/plating/start", json={"slices": 2}).status_code == 201
+    poll_json(admin, "/api/plating", lambda s: s["state"] in ("approach", "turn"), 60)
+    assert server.client().post("/api/plating/stop").status_code == 401  # needs a token
+    stopped = admin.post("/api/stop").json()  # the big STOP stops plating too
+    assert stopped["plating"] == "estopped"
+    thread.join(20)
+    assert {"status", "state", "frame"} <= {k for k, _ in events}
+    for body in ({"slices": 0}, {"slices": 9}, {"pattern": "spiral"}, {"ring_radius": 1.0},
+                 {"seed": -1}, {"rotation": "yes"}, {"nonsense": 1}):
+        bad = admin.post("/api/plating/start", json=body)
+        assert bad.status_code == 422, (body, bad.text)
+    rim = admin.post("/api/plating/start", json={"pattern": "row", "row_spacing": 0.08})
+    assert rim.status_code == 422 and "rim" in rim.json()["detail"]
