@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -106,6 +108,31 @@ def poll_json(client: httpx.Client, path: str, until: Callable[[Any], bool],
         if until(body) or time.monotonic() > deadline:
             return body
         time.sleep(every_s)
+
+
+def listen_events(server: LiveServer, path: str, until: Callable[[str, dict], bool],
+                  timeout: float = 60) -> tuple[list[tuple[str, dict]], threading.Event,
+                                                 threading.Thread]:
+    """Read the SSE stream ``path`` in a thread until ``until(kind, data)``: the events so
+    far, an event set at the first one, and the thread."""
+    events: list[tuple[str, dict]] = []
+    ready = threading.Event()
+
+    def listen() -> None:
+        kind = ""
+        with server.client().stream("GET", path, timeout=timeout) as r:
+            for line in r.iter_lines():
+                if line.startswith("event:"):
+                    kind = line.split(":", 1)[1].strip()
+                elif line.startswith("data:"):
+                    events.append((kind, json.loads(line[5:])))
+                    ready.set()
+                    if until(*events[-1]):
+                        return
+
+    thread = threading.Thread(target=listen, daemon=True)
+    thread.start()
+    return events, ready, thread
 
 
 def ur5_wave_session(admin: httpx.Client, seconds: float, wait_for_check: bool) -> int:

@@ -1,6 +1,7 @@
 """The "pick up a slice" skill, placed on a slice and turned to suit the UR5 (chapter 5).
 
-The skill is a fork-tip path taught on the Niryo One (a recording such as
+The skill (the Niryo One's "pickup", seeded with the sample) is a fork-tip path taught
+on the Niryo One (a recording such as
 ``acquire_tomato.txt`` arm 1, or the generated sample of
 :func:`forkful.server.teaching.synthetic.fork_pickup`). For each slice, its pick point
 (the lowest tip position) goes onto the slice, and the rotation search of
@@ -23,13 +24,12 @@ from forkful.server.errors import ForkfulError
 from forkful.server.plating.fork_rule import prong_angles
 from forkful.server.plating.layout import PlatingLayout
 from forkful.server.plating.wrist_camera import FORK_LENGTH
+from forkful.server.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.retarget import Transfer, TransferConfig, fork_on_flange
-from forkful.server.teaching.synthetic import fork_pickup
 from forkful.server.teaching.task_frame import TaskFrame
 
-PICKUP = "pickup"  # the skill's name
 PHASE_SETTLED = np.radians(8)  # [rad] an angle this close to its end value has settled
 PICK_HEIGHT = 0.004  # [m] the pick point lies this far above the board (inside the slice)
 
@@ -42,14 +42,7 @@ class SliceSkipped(ForkfulError):
         self.reasons = reasons
 
 
-def sample_pickup() -> SkillMotion:
-    """The generated pickup as a Niryo One pose skill, its task frame the pick point."""
-    poses = fork_pickup(name="fork pickup (built-in sample)")
-    return SkillMotion(robot="niryo_one", frame=TaskFrame.at(0.25, 0.0, 0.0),
-                       times=poses.times, tool=poses.matrices(), name=poses.name)
-
-
-def pickup_from_poses(poses: PoseTrajectory, robot: str = "niryo_one") -> SkillMotion:
+def pickup_from_poses(poses: PoseTrajectory, robot: str = PICKUP_ROBOT) -> SkillMotion:
     """A recorded fork-tip path (in ``robot``'s base frame) as a pose skill."""
     return SkillMotion(robot=robot, frame=TaskFrame.at(0.0, 0.0, 0.0),
                        times=poses.times - poses.times[0], tool=poses.matrices(),
@@ -117,3 +110,7 @@ class PickupPlanner:
         return PickupPlan(result.trajectory.times, result.trajectory.positions,
                           result.best.angle, result.best.cost, self.turn_at, self.lift_at,
                           reasons)
+
+
+__all__ = ["PICKUP", "PickupPlan", "PickupPlanner", "SliceSkipped", "phases",
+           "pickup_from_poses", "sample_pickup", "tip_path"]

@@ -13,19 +13,19 @@ from dataclasses import asdict
 from typing import Any
 
 import cv2
+import numpy as np
 
 from forkful.robots.robot import make_robot
 from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from forkful.server.events import EventBroker
-from forkful.server.plating.pickup import PICKUP, sample_pickup
 from forkful.server.plating.plating_loop import PlatingConfig, PlatingLoop
+from forkful.server.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.skills.skill_service import SkillService
 from forkful.server.tasks.task_service import TaskService
 
 CHANNEL = "plating"
 CONTROL_RATE_HZ = 125.0  # [Hz] the UR5's servo rate
-PICKUP_ROBOT = "niryo_one"  # where the pickup is taught (thesis §5.1)
 
 
 class PlatingService(TaskService):
@@ -63,20 +63,28 @@ class PlatingService(TaskService):
                                      on_event=self._publish))
             return self.status()
 
-    def frame_png(self) -> bytes | None:
-        """The last wrist-camera frame as PNG, its detections boxed; None before one."""
+    def annotated_frame(self) -> np.ndarray | None:
+        """The last wrist-camera frame (BGR), each slice found on the board circled and
+        named; None before the first."""
         loop = self.loop
         image = loop.image if loop is not None else None
-        if image is None:
+        if loop is None or image is None:
             return None
         out = image.copy()
-        for d in loop.status.detections:  # type: ignore[union-attr]
+        for d in loop.status.detections:
             u, v = (round(x) for x in d["pixel"])
             colour = (40, 40, 230) if d["class"] == "tomato" else (240, 240, 240)
             cv2.circle(out, (u, v), 14, colour, 2)
             cv2.putText(out, d["class"][:4], (u - 14, v - 17), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
                         colour, 1, cv2.LINE_AA)
-        ok, png = cv2.imencode(".png", out)
+        return out
+
+    def frame_png(self) -> bytes | None:
+        """:meth:`annotated_frame` as PNG; None before the first frame."""
+        image = self.annotated_frame()
+        if image is None:
+            return None
+        ok, png = cv2.imencode(".png", image)
         return png.tobytes() if ok else None
 
     def status(self) -> dict[str, Any]:

@@ -5,6 +5,10 @@ with the spoon pitching from -0.35 to +0.35 rad as it drags (over 2 s), a pose s
 whose task frame is the centre of the robot's plate in its teaching scene. It is
 seeded as each robot's "scoop" skill, version 1 (origin ``sample``), so feeding works
 before anything is taught; teaching a scoop and promoting it replaces it.
+
+:func:`sample_pickup` is the generated caprese pickup of thesis Fig. 5.1
+(:func:`forkful.server.teaching.synthetic.fork_pickup`), seeded as the Niryo One's
+"pickup" skill: the plating task picks every slice with it.
 """
 
 from __future__ import annotations
@@ -16,9 +20,12 @@ from forkful.robots.simulation.food import scoop_stroke
 from forkful.robots.simulation.scene import LAYOUTS, layout_for
 from forkful.robots.transforms import pose_to_matrix, xyzw_to_wxyz
 from forkful.server.skills.skill_motion import SkillMotion
+from forkful.server.teaching.synthetic import fork_pickup
 from forkful.server.teaching.task_frame import TaskFrame
 
 SCOOP = "scoop"
+PICKUP = "pickup"
+PICKUP_ROBOT = "niryo_one"  # where the pickup is taught (thesis §5.1)
 SAMPLE_THICKNESS = 0.05  # [m] the stroke starts this far above the food, plus 1 cm
 
 
@@ -37,6 +44,13 @@ def sample_scoop(robot: str) -> SkillMotion:
     quats = xyzw_to_wxyz(Rotation.from_rotvec(np.outer(pitch, [0, 1, 0])).as_quat())
     return SkillMotion(robot, plate_frame(robot), times, pose_to_matrix(stroke, quats),
                        None, "scoop stroke (built-in sample)")
+
+
+def sample_pickup() -> SkillMotion:
+    """The generated pickup as a Niryo One pose skill, its task frame the pick point."""
+    poses = fork_pickup(name="fork pickup (built-in sample)")
+    return SkillMotion(robot=PICKUP_ROBOT, frame=TaskFrame.at(0.25, 0.0, 0.0),
+                       times=poses.times, tool=poses.matrices(), name=poses.name)
 
 
 def sample_robots() -> list[str]:

@@ -28,7 +28,15 @@ from forkful.server.api.skill_schemas import (
     SkillVersionSummary,
 )
 from forkful.server.errors import ConflictError, NotFoundError
-from forkful.server.skills.samples import SCOOP, plate_frame, sample_robots, sample_scoop
+from forkful.server.skills.samples import (
+    PICKUP,
+    PICKUP_ROBOT,
+    SCOOP,
+    plate_frame,
+    sample_pickup,
+    sample_robots,
+    sample_scoop,
+)
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.storage.models import (
     SessionRow,
@@ -230,14 +238,16 @@ class SkillService:
             return self._public(s, row)
 
     def seed_samples(self) -> int:
-        """Give every robot with a teaching scene the sample scoop, if it has no scoop."""
+        """Give every robot with a teaching scene the sample scoop, if it has no scoop,
+        and the Niryo One the sample pickup (plating), if it has none."""
         added = 0
+        samples = [(robot, SCOOP, sample_scoop) for robot in sample_robots()]
+        samples.append((PICKUP_ROBOT, PICKUP, lambda _robot: sample_pickup()))
         with self.db.write() as s:
-            for robot in sample_robots():
+            for robot, name, make in samples:
                 if s.scalar(select(SkillRow.id).where(SkillRow.robot == robot,
-                                                      SkillRow.name == SCOOP)) is None:
-                    self._new_skill(s, SCOOP, sample_scoop(robot), "sample", None,
-                                    ("unchecked", ""))
+                                                      SkillRow.name == name)) is None:
+                    self._new_skill(s, name, make(robot), "sample", None, ("unchecked", ""))
                     added += 1
         return added
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -124,23 +125,41 @@ def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
     assert "Passed the simulation check" in st.labels.safety.content
 
 
-def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> None:
-    from forkful.server.feeding.service import FeedingService
-
+@contextmanager
+def task_studio(tmp_path: Path, **tasks: object) -> Iterator[Studio]:
+    """A studio over a fresh store with the given task services (feeding=..., plating=...)."""
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)
     bootstrap(db, settings)
-    feeding = FeedingService()
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    st = Studio(server, TeachingService(db), feeding=feeding)
+    st = Studio(server, TeachingService(db), **tasks)  # type: ignore[arg-type]
     try:
+        yield st
+    finally:
+        st.close()
+        for task in tasks.values():
+            task.close()  # type: ignore[attr-defined]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            server.stop()
+
+
+def _wait_state(service: object, state: str, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while service.status()["state"] != state and time.monotonic() < deadline:  # type: ignore[attr-defined]
+        time.sleep(0.05)
+
+
+def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> None:
+    from forkful.server.feeding.service import FeedingService
+
+    feeding = FeedingService()
+    with task_studio(tmp_path, feeding=feeding) as st:
         assert st.feeding is not None and not st.feeding.update()  # nothing to show yet
         st.feeding.bites.value = 2
         assert st.feeding.start_run() == "Starting…"
         assert "already going" in st.feeding.start_run()  # one run at a time
-        deadline = time.monotonic() + 30
-        while feeding.status()["state"] != "scoop" and time.monotonic() < deadline:
-            time.sleep(0.05)
+        _wait_state(feeding, "scoop", 30)
         with st._lock:
             assert st.feeding.update()
             status = feeding.status()
@@ -152,31 +171,18 @@ def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> No
         assert feeding.status()["state"] == "estopped" and not feeding.status()["running"]
         st.feeding.update()
         assert st.feeding.target is None  # markers gone with the run
-    finally:
-        st.close()
-        feeding.close()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            server.stop()
 
 
 def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> None:
     from forkful.server.plating.service import PlatingService
 
-    settings = Settings(data_dir=tmp_path)
-    db = open_database(settings)
-    bootstrap(db, settings)
     plating = PlatingService()
-    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    st = Studio(server, TeachingService(db), plating=plating)
-    try:
+    with task_studio(tmp_path, plating=plating) as st:
         assert st.plating is not None and not st.plating.update()  # nothing to show yet
         st.plating.slices.value = 2
         assert st.plating.start_run() == "Starting…"
         assert "already going" in st.plating.start_run()  # one run at a time
-        deadline = time.monotonic() + 60
-        while plating.status()["state"] != "turn" and time.monotonic() < deadline:
-            time.sleep(0.05)
+        _wait_state(plating, "turn", 60)
         with st._lock:
             assert st.plating.update()
             status = plating.status()
@@ -187,9 +193,3 @@ def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> No
             assert "**turn**, place 1 of 2" in st.plating.status.content
         assert st.stop_everything() == "**STOPPED** plating."
         assert plating.status()["state"] == "estopped"
-    finally:
-        st.close()
-        plating.close()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            server.stop()

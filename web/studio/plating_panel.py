@@ -66,10 +66,11 @@ class PlatingPanel:
             return False
         status = self.plating.status()
         self.update_status(status)
-        image = loop.image
-        if image is not None and id(image) != self._image_id:
-            self._image_id = id(image)
-            self.frame.image = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+        if loop.image is not None and id(loop.image) != self._image_id:
+            self._image_id = id(loop.image)
+            framed = self.plating.annotated_frame()  # the slices found, circled
+            if framed is not None:
+                self.frame.image = cv2.cvtColor(framed, cv2.COLOR_BGR2RGB)
         self.update_path(status["plan"].get("tip_path", []))
         self.update_discs(status["served"])
         if not status["running"]:

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import json
-import threading
 import time
 
-from server_process import poll_json
+from server_process import listen_events, poll_json
 
 
 def test_a_quick_run_finishes_and_logs_every_transition(server) -> None:
@@ -23,23 +21,9 @@ def test_a_quick_run_finishes_and_logs_every_transition(server) -> None:
 
 def test_start_conflict_mouth_sse_and_stop(server) -> None:
     admin = server.admin()
-    events: list[tuple[str, dict]] = []
-    ready = threading.Event()
-
-    def listen() -> None:
-        kind = ""
-        with server.client().stream("GET", "/api/feeding/events", timeout=30) as r:
-            for line in r.iter_lines():
-                if line.startswith("event:"):
-                    kind = line.split(":", 1)[1].strip()
-                elif line.startswith("data:"):
-                    events.append((kind, json.loads(line[5:])))
-                    ready.set()
-                    if kind == "state" and events[-1][1]["state"] == "stopped":
-                        return
-
-    thread = threading.Thread(target=listen, daemon=True)
-    thread.start()
+    events, ready, thread = listen_events(
+        server, "/api/feeding/events",
+        lambda kind, data: kind == "state" and data["state"] == "stopped", timeout=30)
     assert ready.wait(10)
     assert admin.post("/api/feeding/start", json={"bites": 3}).status_code == 201
     again = admin.post("/api/feeding/start", json={"bites": 3})

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import json
-import threading
-
-from server_process import poll_json
+from server_process import listen_events, poll_json
 
 
 def test_a_run_through_the_api_plates_and_shows_its_frame(server) -> None:
@@ -20,7 +17,7 @@ def test_a_run_through_the_api_plates_and_shows_its_frame(server) -> None:
     assert again.status_code in (201, 409)  # 409 while the first is going
     status = poll_json(admin, "/api/plating", lambda s: not s["running"], 120)
     assert status["state"] == "done" and status["placed"] == 2, status["log"][-3:]
-    assert status["skill"].startswith("pickup") and status["plan"]["tip_path"]
+    assert status["skill"].startswith("pickup v1 (skill ") and status["plan"]["tip_path"]
     assert [s["kind"] for s in status["served"]] == ["tomato", "mozzarella"]
     states = [e["state"] for e in status["log"]]
     assert {"look", "locate", "plan", "approach", "turn", "lift", "carry", "release"} <= set(
@@ -31,23 +28,9 @@ def test_a_run_through_the_api_plates_and_shows_its_frame(server) -> None:
 
 def test_stop_sse_and_bad_requests(server) -> None:
     admin = server.admin()
-    events: list[tuple[str, dict]] = []
-    ready = threading.Event()
-
-    def listen() -> None:
-        kind = ""
-        with server.client().stream("GET", "/api/plating/events", timeout=60) as r:
-            for line in r.iter_lines():
-                if line.startswith("event:"):
-                    kind = line.split(":", 1)[1].strip()
-                elif line.startswith("data:"):
-                    events.append((kind, json.loads(line[5:])))
-                    ready.set()
-                    if kind == "state" and events[-1][1]["state"] in ("stopped", "estopped"):
-                        return
-
-    thread = threading.Thread(target=listen, daemon=True)
-    thread.start()
+    events, ready, thread = listen_events(
+        server, "/api/plating/events",
+        lambda kind, data: kind == "state" and data["state"] in ("stopped", "estopped"))
     assert ready.wait(10)
     assert admin.post("/api/plating/start", json={"slices": 2}).status_code == 201
     poll_json(admin, "/api/plating", lambda s: s["state"] in ("approach", "turn"), 60)
