@@ -52,7 +52,6 @@ class Slice:
     z: float  # [m] the slice's bottom
     state: str = "free"  # free | held
     where: str = "board"  # board | plate | table (for a free slice)
-    picked_from: float = 0.0  # [m] the surface it was pierced on
     offset: np.ndarray = field(default_factory=lambda: np.zeros(2))  # [m] centre - tip
     history: list[str] = field(default_factory=list)
 
@@ -106,7 +105,7 @@ class SliceWorld:
             for s in self.slices:
                 if (s.state == "free" and np.hypot(*(tip[:2] - s.xy)) < r.pierce_radius * s.radius
                         and s.z - r.pierce_depth <= tip[2] <= s.top):
-                    s.state, s.picked_from, s.offset = "held", s.z, s.xy - tip[:2]
+                    s.state, s.offset = "held", s.xy - tip[:2]
                     self._event(s, "pierced")
                     break
             return

@@ -141,7 +141,7 @@ class PlatingLoop(ArmLoop):
         self._enter("move_to_look", "joint move to the camera pose above board and plate")
         self._joint_move(self.q_look, name="look")
         avoid: list[np.ndarray] = []
-        misses: dict[int, int] = {}
+        misses: dict[tuple[float, float], int] = {}
         k = 0
         for _ in range(6 * c.slices):  # every pass serves, skips, misses or re-picks
             if k >= c.slices:
@@ -165,8 +165,8 @@ class PlatingLoop(ArmLoop):
                       "xy": target.xy.round(4).tolist(), "tip_path": self._tip_path(plan)}
             self._pick(plan)
             held = self.slices.held
-            if held is None:
-                key = len(avoid) * 1000 + int(target.xy[0] * 1000) * 7 + int(target.xy[1] * 1000)
+            if held is None:  # counted per place on the board, to the centimetre
+                key = (round(float(target.xy[0]), 2), round(float(target.xy[1]), 2))
                 misses[key] = misses.get(key, 0) + 1
                 self._note(f"missed: nothing on the fork after the lift ({misses[key]} of "
                            f"{c.max_misses})")
@@ -320,13 +320,4 @@ class PlatingLoop(ArmLoop):
         self._track(lambda: target, plan, self.status.state)
 
 
-def kinds_on(loop: PlatingLoop) -> dict[str, int]:
-    """How many slices of each kind lie where (for reports): ``{"plate": n, ...}``."""
-    out: dict[str, int] = {}
-    for s in loop.slices.slices:
-        where = "fork" if s.state == "held" else s.where
-        out[where] = out.get(where, 0) + 1
-    return out
-
-
-__all__ = ["KINDS", "STATES", "PlatingConfig", "PlatingLoop", "PlatingStatus", "kinds_on"]
+__all__ = ["STATES", "PlatingConfig", "PlatingLoop", "PlatingStatus"]

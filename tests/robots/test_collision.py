@@ -71,7 +71,8 @@ def test_the_ur5_fork_collides_with_the_table_and_the_board() -> None:
     assert fork.check(high) is None and bare.check(high) is None
     assert bare.check(low) is None
     assert fork.check(low) == "table:tool"
-    fork.place_board([0.5, 0.1])
-    tip_on_board = flange_down(0.16 + 0.02 + 0.01)  # the prongs may touch the board ...
-    assert fork.check(tip_on_board) is None
-    assert fork.check(flange_down(0.16)) == "board:tool"  # ... the fork's body not
+    fork.place_board([0.5, 0.1])  # its top at z = 0.02 m
+    # The prongs (the last 2 cm) may touch it: the tip on the board's top ...
+    assert fork.check(flange_down(0.16 + 0.02)) is None
+    # ... the fork's body not: pushed 5 mm past its prongs' length into the board.
+    assert fork.check(flange_down(0.14 + 0.02 - 0.005)) == "board:tool"
