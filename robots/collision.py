@@ -21,6 +21,7 @@ convex hulls, so the two agree on what touches.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,7 +110,7 @@ class CollisionChecker:
                 geom.addCollisionPair(pin.CollisionPair(tool_id, self.board_id))
         self.geom = geom
         self.data = robot.model.createData()
-        self.geom_data = pin.GeometryData(geom)
+        self.geom_data = self._geometry_data()
         self.pair_names = [(geom.geometryObjects[p.first].name,
                             geom.geometryObjects[p.second].name)
                            for p in geom.collisionPairs]
@@ -120,7 +121,21 @@ class CollisionChecker:
         z = self.table_z + self.board.size[2] / 2
         self.geom.geometryObjects[self.board_id].placement = pin.SE3(
             np.eye(3), np.array([float(xy[0]), float(xy[1]), z]))
-        self.geom_data = pin.GeometryData(self.geom)
+        self.geom_data = self._geometry_data()
+
+    def _geometry_data(self) -> pin.GeometryData:
+        """Fresh GeometryData whose GJK starts from its default guess every call.
+
+        By default each pair warm-starts GJK from the last query's separating vector;
+        after a query where a pair was apart, that missed the same pair overlapping
+        1 cm in the next (the fork in the board). Every answer must stand alone."""
+        data = pin.GeometryData(self.geom)
+        with warnings.catch_warnings():  # coal deprecates the switch, yet still obeys it
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for request in data.collisionRequests:
+                request.enable_cached_gjk_guess = False
+                request.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+        return data
 
     @property
     def board_top(self) -> float:
