@@ -52,6 +52,7 @@ from forkful.server.storage.models import (
     utcnow,
 )
 from forkful.server.teaching.costs import roughness
+from forkful.server.teaching.multi_demo import combine
 from forkful.server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
 from forkful.server.teaching.robust_search import RobustDeltaSearch, search_from_dict
 from forkful.server.teaching.scoop_teacher import ScoopTeacher
@@ -100,7 +101,8 @@ class TeachingService(SafetyRecords):
                                 tool_frame=r.tool_frame) for r in rows]
 
     # -- demonstrations ---------------------------------------------------------
-    def add_demonstration(self, traj: Trajectory) -> DemonstrationSummary:
+    def add_demonstration(self, traj: Trajectory,
+                          combination: dict[str, Any] | None = None) -> DemonstrationSummary:
         """Store a validated trajectory as a demonstration, its times starting at 0.
 
         Recordings carry the time they were made (ROS stamps are Unix times, 1.5e9 s),
@@ -114,7 +116,8 @@ class TeachingService(SafetyRecords):
                 joint_names=list(traj.names), n=traj.n, dof=traj.dof,
                 times=encode_array(traj.times - origin), positions=encode_array(traj.positions),
                 roughness=roughness(traj.times, traj.positions),
-                time_origin=origin + float(traj.meta.get("time_origin", 0.0)))
+                time_origin=origin + float(traj.meta.get("time_origin", 0.0)),
+                combination=combination)
             s.add(row)
             s.flush()
             return self._demo_summary(row)
@@ -127,7 +130,9 @@ class TeachingService(SafetyRecords):
             joint_names=row.joint_names, n=row.n, dof=row.dof,
             duration=float(times[-1] - times[0]), roughness=row.roughness,
             time_origin=row.time_origin or 0.0,
-            created_at=aware(row.created_at), deleted=row.deleted_at is not None)
+            created_at=aware(row.created_at), deleted=row.deleted_at is not None,
+            combination=None if row.combination is None else {
+                k: v for k, v in row.combination.items() if k not in ("weights", "spread")})
 
     def list_demonstrations(self, include_deleted: bool = False) -> list[DemonstrationSummary]:
         with self.db.read() as s:
@@ -148,7 +153,28 @@ class TeachingService(SafetyRecords):
             traj = self._trajectory(row)
             return DemonstrationPublic(**self._demo_summary(row).model_dump(),
                                        times=traj.times.tolist(),
-                                       positions=traj.positions.tolist())
+                                       positions=traj.positions.tolist(),
+                                       spread=None if row.combination is None
+                                       else row.combination.get("spread"))
+
+    def combine_demonstrations(self, ids: list[int], name: str = "") -> DemonstrationPublic:
+        """One reference of several demonstrations of a task, stored as a new demonstration
+        (source ``combined``) whose spread weights its sessions' distance
+        (:mod:`forkful.server.teaching.multi_demo`); a misfit is flagged, not averaged in."""
+        if len(set(ids)) != len(ids):
+            raise ConflictError("each demonstration may be combined once; the list repeats one")
+        with self.db.read() as s:
+            rows = [self._demo_row(s, i, allow_deleted=False) for i in ids]
+            demos = [self._trajectory(r) for r in rows]
+        combined = combine(demos, name)
+        flagged = [{"id": ids[i], "reason": why} for i, why in combined.flagged]
+        combination = {"members": [ids[i] for i in combined.members], "flagged": flagged,
+                       "distances": [round(d, 6) for d in combined.distances],
+                       "spread_median": float(np.median(combined.spread)),
+                       "spread_max": float(np.max(combined.spread)),
+                       "weights": combined.weights.tolist(), "spread": combined.spread.tolist()}
+        summary = self.add_demonstration(combined.reference, combination)
+        return self.get_demonstration(summary.id)
 
     def delete_demonstration(self, demo_id: int) -> DemonstrationSummary:
         """Soft-delete: hidden from lists and new sessions; its sessions keep working."""
@@ -166,7 +192,9 @@ class TeachingService(SafetyRecords):
         traj = Trajectory(times=decode_array(row.times, (row.n,)),
                           positions=decode_array(row.positions, (row.n, row.dof)),
                           names=tuple(row.joint_names), robot=row.robot, source=row.source,
-                          space=row.space, name=row.name)
+                          space=row.space, name=row.name,
+                          meta={} if row.combination is None else
+                          {"weights": row.combination["weights"]})
         with self._demos_guard:
             self._demos[row.id] = traj
             while len(self._demos) > 64:

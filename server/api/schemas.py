@@ -71,11 +71,25 @@ class DemonstrationSummary(BaseModel):
         "the first sample's time as recorded [s] (e.g. a Unix time); times start at 0"))
     created_at: datetime
     deleted: bool
+    combination: dict[str, Any] | None = Field(default=None, description=(
+        "for a reference combined from several demonstrations: its members' ids, the "
+        "flagged ones with why, each one's distance to it and the spread's median and max"))
 
 
 class DemonstrationPublic(DemonstrationSummary):
     times: list[float]
     positions: list[list[float]]
+    spread: list[float] | None = Field(default=None, description=(
+        "a combined reference's per-sample spread (its demonstrations' RMS distance)"))
+
+
+class DemonstrationCombine(BaseModel):
+    """Several demonstrations of one task on one robot, made one reference."""
+
+    model_config = STRICT
+    demonstration_ids: list[Annotated[int, Field(ge=1, le=2**31)]] = Field(
+        min_length=2, max_length=20, description="2 to 20 demonstration ids")
+    name: Name = ""
 
 
 SafetyMode = Literal["auto", "warn", "off"]
@@ -126,8 +140,10 @@ class SessionCreate(BaseModel):
     teacher: TeacherCreate | None = Field(default=None, description=(
         "an automatic teacher in simulation; default: a person answers"))
     search: SearchMode = Field(default="algorithm1", description=SEARCH_HELP)
-    label_error: float = Field(default=0.1, gt=0, lt=0.5, allow_inf_nan=False, description=(
-        "robust search: how often an answer is wrong (a wrong tap, a chance failure)"))
+    label_error: float | None = Field(default=0.1, gt=0, lt=0.5, allow_inf_nan=False,
+                                      description=(
+        "robust search: how often an answer is wrong (a wrong tap, a chance failure); "
+        "null: estimate it from the answers"))
 
 
 class SessionUpdate(BaseModel):

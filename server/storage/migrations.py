@@ -42,6 +42,9 @@ MIGRATIONS: dict[int, list[AddColumn]] = {
         AddColumn("teaching_sessions", "skill_id", "INTEGER"),
         AddColumn("teaching_sessions", "teacher", "JSON"),
     ],
+    5: [  # several demonstrations of one task (issue 19): the combined reference's members
+        AddColumn("demonstrations", "combination", "JSON"),
+    ],
 }
 LATEST = max(MIGRATIONS)
 

@@ -79,6 +79,9 @@ class DemonstrationRow(Base):
     # The first sample's time as recorded [s] (a Unix time for ROS recordings); the
     # stored times start at 0 (schema version 3).
     time_origin: Mapped[float] = mapped_column(Float, default=0.0, server_default="0")
+    # A reference combined from several demonstrations (schema version 5): the member
+    # ids, the flagged ones with why, and the per-sample spread and distance weights.
+    combination: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     deleted_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 

@@ -182,6 +182,18 @@ def propose(demo: Trajectory, delta: float, weights: np.ndarray, n: int = 0,
                     distance=step.distance)
 
 
+def demo_weights(demo: Trajectory) -> np.ndarray | float:
+    """The demonstration's own distance weights (n,): a combined reference's spread
+    weights (:mod:`forkful.server.teaching.multi_demo`), else 1."""
+    w = demo.meta.get("weights")
+    if w is None:
+        return 1.0
+    w = np.asarray(w, dtype=float)
+    if w.shape != (demo.n,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise TrajectoryError(f"a demonstration's weights are {demo.n} positive numbers")
+    return w
+
+
 class PSPS:
     """A PSPS run on one demonstration: propose, take the label, propose again."""
 
@@ -191,7 +203,7 @@ class PSPS:
                  search: DeltaSearch | None = None, demo_cost: float | None = None) -> None:
         self.demo = demo
         self.search = search or DeltaSearch(delta0)
-        self.base_weights = default_weights(demo.n, endpoint_weight)
+        self.base_weights = default_weights(demo.n, endpoint_weight) * demo_weights(demo)
         self.failure_weight = failure_weight
         self.demo_cost = roughness(demo.times, demo.positions) if demo_cost is None else demo_cost
         self.proposals: list[Proposal] = []

@@ -60,12 +60,28 @@ def _walls() -> np.ndarray:
 WALLS = _walls()
 
 
-def demonstration(seed: int = 7, n: int = DEMO_SAMPLES) -> Trajectory:
-    """The generated mouse-drawn demonstration: ``n`` points at 60 Hz, integer pixels."""
+#: The waypoints in free space (over the bowls, between them): where people differ.
+FREE_WAYPOINTS = (1, 6, 7)
+
+
+def demonstration(seed: int = 7, n: int = DEMO_SAMPLES, wander: float = 0.0,
+                  warp: float = 0.0) -> Trajectory:
+    """The generated mouse-drawn demonstration: ``n`` points at 60 Hz, integer pixels.
+
+    ``wander`` [px] moves the free-space waypoints at random (another person's route
+    between the bowls), ``warp`` shifts the inner waypoints' times by up to that share
+    of their gaps (faster here, slower there); both 0 for the thesis's one demo."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) / DEMO_RATE_HZ
-    frac = _WAYPOINTS[:, 0] * t[-1]
-    path = PchipInterpolator(frac, _WAYPOINTS[:, 1:], axis=0)(t)
+    points = _WAYPOINTS.copy()
+    if wander:
+        points[list(FREE_WAYPOINTS), 1:] += rng.normal(0.0, wander, (len(FREE_WAYPOINTS), 2))
+    if warp:
+        gaps = np.diff(points[:, 0])
+        points[1:-1, 0] += rng.uniform(-warp, warp, len(points) - 2) * np.minimum(
+            gaps[:-1], gaps[1:]) / 2
+    frac = points[:, 0] * t[-1]
+    path = PchipInterpolator(frac, points[:, 1:], axis=0)(t)
     # The hand's wobble: a slow random drift plus jitter, zero at both ends.
     drift = np.cumsum(rng.normal(0.0, 0.6, (n, 2)), axis=0)
     drift -= np.linspace(drift[0], drift[-1], n)

@@ -26,6 +26,15 @@ Two changes keep it safe on a robot, as Algorithm 1 is:
 
 It is done when the 90 % belief interval of δ* is narrower than ``tolerance`` (its
 ends within that ratio), or when the session's label budget is spent.
+
+**The label-error rate may be estimated** (``label_error=None``) instead of given. The
+belief is then over (δ*, ε) jointly, ε on the grid ``ERROR_GRID`` with a Beta(2, 14)
+prior (mean 1/8: most answers are right), and each δ* is weighed by every ε:
+P(answers | δ*) = Σ_ε prior(ε) (1 − ε)^c ε^w, with c the answers consistent with δ* and
+w the others. Answers that contradict each other raise the estimate, and with it
+the evidence the search asks for; consistent answers lower it, and the search
+converges as quickly as Algorithm 1 would. It is rebuilt from the answers each time
+(a session has tens), so nothing but the history is stored.
 """
 
 from __future__ import annotations
@@ -45,21 +54,30 @@ LOW, HIGH = 1 / 8, 2.0**12  # grid span, as multiples of δ0
 KEEP = 0.9  # belief that a kept δ works
 GROW = 0.7  # belief that a δ works before the search may ask twice it
 CREDIBLE = 0.9  # the belief interval shown and used to stop
+#: Label-error rates weighed when ε is estimated, and their Beta(2, 14) prior.
+ERROR_GRID = np.array([0.01, 0.03, 0.05, 0.08, 0.12, 0.17, 0.23, 0.3, 0.4])
+ERROR_PRIOR = ERROR_GRID * (1 - ERROR_GRID) ** 13 / np.sum(ERROR_GRID * (1 - ERROR_GRID) ** 13)
 
 
 @dataclass
 class RobustDeltaSearch(DeltaSearch):
-    """Probabilistic bisection over δ*, with ``label_error`` ε in (0, 0.5)."""
+    """Probabilistic bisection over δ*, with ``label_error`` ε in (0, 0.5), or None to
+    estimate it from the answers."""
 
-    label_error: float = 0.1
+    label_error: float | None = 0.1
     tolerance: float = 1.1  # done when the 90 % interval's ends are within this ratio
     log_belief: list[float] = field(default_factory=list)
+    _joint_cache: tuple[int, np.ndarray] | None = field(default=None, init=False, repr=False,
+                                                        compare=False)
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not 0.0 < self.label_error < 0.5:
-            raise TrajectoryError(f"label_error must be in (0, 0.5), got {self.label_error}")
-        if not self.log_belief:
+        if self.label_error is not None and not 0.0 < self.label_error < 0.5:
+            raise TrajectoryError(f"label_error must be in (0, 0.5), or None to estimate it; "
+                                  f"got {self.label_error}")
+        if self.label_error is None:
+            self.log_belief = []  # rebuilt from the history when asked
+        elif not self.log_belief:
             self.log_belief = [0.0] * GRID
             for delta, ok in self.history:  # rebuilt from the answers alone
                 self._update(delta, ok)
@@ -69,12 +87,42 @@ class RobustDeltaSearch(DeltaSearch):
     def grid(self) -> np.ndarray:
         return self.delta0 * np.geomspace(LOW, HIGH, GRID)
 
+    def _consistent(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per δ* on the grid: how many answers agree with it, and how many do not."""
+        grid = self.grid
+        agree = np.zeros(GRID)
+        for delta, ok in self.history:
+            agree += (grid >= delta) == ok
+        return agree, len(self.history) - agree
+
+    def _joint(self) -> np.ndarray:
+        """P(δ*, ε | answers) on GRID × ERROR_GRID (estimated ε only; kept per history)."""
+        if self._joint_cache is not None and self._joint_cache[0] == len(self.history):
+            return self._joint_cache[1]
+        agree, wrong = self._consistent()
+        log = (agree[:, None] * np.log1p(-ERROR_GRID)[None] + wrong[:, None]
+               * np.log(ERROR_GRID)[None] + np.log(ERROR_PRIOR)[None])
+        p = np.exp(log - log.max())
+        self._joint_cache = (len(self.history), p / p.sum())
+        return self._joint_cache[1]
+
     def _posterior(self) -> np.ndarray:
+        if self.label_error is None:
+            return self._joint().sum(axis=1)
         lb = np.array(self.log_belief)
         p = np.exp(lb - lb.max())
         return p / p.sum()
 
+    @property
+    def error_estimate(self) -> float:
+        """The label-error rate: given, or the posterior mean of ε."""
+        if self.label_error is not None:
+            return self.label_error
+        return float(self._joint().sum(axis=0) @ ERROR_GRID)
+
     def _update(self, delta: float, success: bool) -> None:
+        if self.label_error is None:
+            return  # the joint belief is rebuilt from the history
         eps = self.label_error
         works = self.grid >= delta  # where δ* ≥ δ, the proposal at δ works
         right = np.log1p(-eps)
@@ -134,7 +182,10 @@ class RobustDeltaSearch(DeltaSearch):
 
     def confidence(self) -> str:
         lo, hi = self.interval()
-        return f"δ* in [{lo:.3g}, {hi:.3g}] with {CREDIBLE:.0%} belief"
+        text = f"δ* in [{lo:.3g}, {hi:.3g}] with {CREDIBLE:.0%} belief"
+        if self.label_error is None and self.history:
+            text += f"; answers wrong about {self.error_estimate:.0%} of the time (estimated)"
+        return text
 
     def to_dict(self) -> dict[str, Any]:
         out = super().to_dict()
@@ -146,7 +197,8 @@ class RobustDeltaSearch(DeltaSearch):
         return cls(delta0=float(data["delta0"]),
                    history=[(float(d), bool(ok)) for d, ok in data.get("history", [])],
                    failure_intervals=_intervals(data.get("failure_intervals")),
-                   label_error=float(data.get("label_error", 0.1)),
+                   label_error=(None if data.get("label_error", 0.1) is None
+                                else float(data.get("label_error", 0.1))),
                    tolerance=float(data.get("tolerance", 1.1)))
 
 

@@ -36,6 +36,7 @@ class Source(StrEnum):
     UPLOAD = "upload"
     GENERATED = "generated"
     RETARGETED = "retargeted"
+    COMBINED = "combined"  # several demonstrations made one (multi_demo.py)
 
 
 def parse_source(value: str | Source) -> Source:

@@ -297,6 +297,12 @@
     renderSafety(s, cur);
     $("model-note").hidden = !s.model_note;
     $("model-note").textContent = s.model_note ? `Model note: ${s.model_note}.` : "";
+    const combo = state.demo && state.demo.combination;
+    $("combined-note").hidden = !combo;
+    $("combined-note").textContent = combo
+      ? `The reference combines demonstrations ${combo.members.join(", ")}: proposals stay close where they agree and are freer where they differ.`
+        + (combo.flagged.length ? ` Left out, as not the same motion: ${combo.flagged.map((f) => f.id).join(", ")}.` : "")
+      : "";
     renderHistory(s);
     $("btn-success").disabled = !canLabel;
     $("btn-failure").disabled = !canLabel;

@@ -14,6 +14,7 @@ from starlette.datastructures import UploadFile
 from forkful.server.api.deps import AdminDep, DemoId, HeavyDep, ServiceDep
 from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.schemas import (
+    DemonstrationCombine,
     DemonstrationCreate,
     DemonstrationPublic,
     DemonstrationSummary,
@@ -189,6 +190,15 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
     else:
         raise ForkfulError(f"send application/json or multipart/form-data, not {content_type}")
     return await run_in_threadpool(service.add_demonstration, traj)
+
+
+@router.post("/combine", response_model=DemonstrationPublic, status_code=201)
+async def combine_demonstrations(body: DemonstrationCombine, service: ServiceDep, heavy: HeavyDep,
+                           _admin: AdminDep) -> DemonstrationPublic:
+    """Several demonstrations of one task made one reference (a new demonstration, source
+    ``combined``): aligned in time, averaged, with a per-sample spread that weights its
+    sessions' distance. A demonstration that does not fit is flagged, not averaged in."""
+    return await heavy.run(service.combine_demonstrations, body.demonstration_ids, body.name)
 
 
 @router.get("", response_model=list[DemonstrationSummary])

@@ -224,3 +224,17 @@ def test_a_robust_session_shows_its_mode_and_belief(server) -> None:
     assert bad.status_code == 422
     assert admin.post("/api/sessions", json={"demonstration_id": demo,
                                              "search": "bayes"}).status_code == 422
+
+
+def test_a_robust_session_may_estimate_the_label_error(server) -> None:
+    admin = server.admin()
+    demo = admin.get("/api/demonstrations").json()[0]["id"]
+    made = admin.post("/api/sessions", json={"demonstration_id": demo, "search": "robust",
+                                             "label_error": None, "safety_check": "off"})
+    assert made.status_code == 201, made.text
+    sid = made.json()["id"]
+    for n, ok in enumerate((True, True, False)):
+        r = admin.post(f"/api/sessions/{sid}/proposals/{n}/label", json={"success": ok})
+        assert r.status_code == 200, r.text
+    confidence = admin.get(f"/api/sessions/{sid}").json()["confidence"]
+    assert "90% belief" in confidence and "(estimated)" in confidence

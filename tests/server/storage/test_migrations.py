@@ -26,6 +26,7 @@ def _downgrade_to_v1(db: Database) -> None:
         conn.execute(text("ALTER TABLE demonstrations DROP COLUMN time_origin"))
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN skill_id"))
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN teacher"))
+        conn.execute(text("ALTER TABLE demonstrations DROP COLUMN combination"))
         conn.execute(text("DROP TABLE skill_versions"))
         conn.execute(text("DROP TABLE skills"))
 
@@ -52,7 +53,7 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
 
     db = Database(f"sqlite:///{tmp_path / 'old.db'}")
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3, 4]
+    assert db.create_all() == [2, 3, 4, 5]
     columns = {c["name"] for c in inspect(db.engine).get_columns("proposals")}
     assert {"safety", "safety_reason"} <= columns
     s = TeachingService(db).get_session(session.id)

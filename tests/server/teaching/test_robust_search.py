@@ -82,3 +82,24 @@ def test_psps_keeps_the_confirmed_success_and_the_state_survives_a_restart() -> 
     assert type(search_from_dict(DeltaSearch(5.0).to_dict())) is DeltaSearch
     with pytest.raises(TrajectoryError, match="label_error"):
         RobustDeltaSearch(1.0, label_error=0.6)
+
+
+def test_the_label_error_rate_is_estimated_from_the_answers() -> None:
+    """Consistent answers lower the estimate (and it converges as fast as with a small
+    given rate); contradicting answers raise it."""
+    clean = _run(RobustDeltaSearch(0.1, label_error=None), limit=1.3, budget=30)
+    assert clean.error_estimate < 0.08 and clean.converged  # the prior (1/8) pulled down
+    assert 1.15 < clean.best <= 1.3
+    given = _run(RobustDeltaSearch(0.1, label_error=0.05), limit=1.3, budget=30)
+    assert clean.iteration <= given.iteration + 3
+    noisy = RobustDeltaSearch(0.1, label_error=None)
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        ok = noisy.next_delta() <= 1.3
+        noisy.report((not ok) if rng.random() < 0.25 else ok)
+    assert noisy.error_estimate > 0.12
+    assert "estimated" in noisy.confidence()
+    again = search_from_dict(noisy.to_dict())
+    assert isinstance(again, RobustDeltaSearch) and again.label_error is None
+    assert again.error_estimate == pytest.approx(noisy.error_estimate)
+    assert again.next_delta() == noisy.next_delta()
