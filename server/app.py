@@ -22,6 +22,7 @@ from forkful.robots.robot import RobotConnectionError
 from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.limits import BodySizeLimit, ServerTiming
 from forkful.server.api.routes import (
+    datasets,
     demonstrations,
     feeding,
     health,
@@ -139,6 +140,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         api.include_router(module.router)
     api.include_router(skills.router)
     api.include_router(skills.promote_router)
+    api.include_router(datasets.router)
     api.include_router(studio.api_router)
     app.include_router(api)
     app.include_router(studio.page_router)

@@ -13,6 +13,8 @@ and needs no running server.
     forkful ablation [--food rice|nuts|both] [--bites 20] [--trials 3] [--json] [--plot OUT]
     forkful skill list|show|create|teach|promote|rollback|transfer|feed ...  (skill_cli.py)
     forkful plate [--slices 6] [--layouts K] [--no-rotation] [--json] ...  (plate_cli.py)
+    forkful import FILE [--list] --robot R [--topic T] [--start S --end E]  (import_cli.py)
+    forkful export SESSION|--skill ID --format lerobot|mcap|json|csv --out PATH  (export_cli.py)
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from forkful.robots.errors import ForkfulError
+from forkful.server.export_cli import add_export_command
+from forkful.server.import_cli import add_import_command
 from forkful.server.plate_cli import add_plate_command
 from forkful.server.skill_cli import add_skill_commands
 
@@ -531,6 +535,8 @@ def build_parser() -> argparse.ArgumentParser:
     ab.set_defaults(func=_ablation)
     add_skill_commands(sub, common)
     add_plate_command(sub, common)
+    add_import_command(sub, common)
+    add_export_command(sub, common)
     return parser
 
 

@@ -52,6 +52,7 @@ from forkful.server.storage.models import (
     utcnow,
 )
 from forkful.server.teaching.costs import roughness
+from forkful.server.teaching.dataset_export import Episode
 from forkful.server.teaching.multi_demo import combine
 from forkful.server.teaching.psps import PSPS, DeltaSearch, Proposal, propose
 from forkful.server.teaching.robust_search import RobustDeltaSearch, search_from_dict
@@ -485,6 +486,20 @@ class TeachingService(SafetyRecords):
                                            session=view, next_proposal=nxt, replayed=True)
 
     # -- export -----------------------------------------------------------------
+    def episodes(self, session_id: int) -> tuple[Trajectory, list[Episode]]:
+        """The session's demonstration and every proposal with its label, as episodes."""
+        with self.db.read() as s:
+            rec = self._session_record(s, session_id)
+            demo = self._demo_by_id(s, rec.demonstration_id)
+            out = [Episode("demonstration", demo.times, demo.positions, session_id)]
+            for p in self._summaries(s, rec.id):
+                prop = self._proposal_record(s, session_id, p.n, with_samples=True)
+                out.append(Episode("proposal", demo.times,
+                                   decode_array(prop.positions, (demo.n, demo.dof)),
+                                   session_id, p.n, p.label, p.delta,
+                                   [list(i) for i in p.failure_intervals], p.reason))
+        return demo, out
+
     def export(self, session_id: int) -> dict[str, Any]:
         """The best trajectory (or the demonstration, if nothing succeeded) and the history."""
         with self.db.read() as s:

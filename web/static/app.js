@@ -315,6 +315,12 @@
         node("a", { href: `/api/sessions/${id}/export?format=json` }, "JSON"), " · ",
         node("a", { href: `/api/sessions/${id}/export?format=csv` }, "CSV"));
     }
+    // Every episode with its label, as a dataset, at any time.
+    const sid = encodeURIComponent(s.id);
+    $("downloads").replaceChildren("Download the episodes: ",
+      ...["lerobot", "mcap", "json", "csv"].flatMap((f, i) => [i ? " · " : "",
+        node("a", { href: `/api/sessions/${sid}/dataset?format=${f}`, download: "" },
+          { lerobot: "LeRobot dataset", mcap: "MCAP (Foxglove)", json: "JSON", csv: "CSV" }[f])]));
     drawJoints(); drawDeltas(); drawRough();
     updateRunBox();
     announce(s, cur);
@@ -495,6 +501,25 @@
     const robots = await api("/robots").catch(() => []);
     $("up-robot").replaceChildren(...robots.map((r) => node("option", { value: r.name }, r.name)));
     $("upload").hidden = false;
+    // A bag: list its topics to pick one (JointState for joints, PoseStamped for poses).
+    const listTopics = async () => {
+      const bag = $("up-format").value === "bag" && $("up-file").files[0];
+      $("up-topic-label").hidden = !bag;
+      if (!bag) return;
+      const form = new FormData();
+      form.append("file", $("up-file").files[0]);
+      try {
+        const res = await fetch("/api/demonstrations/topics", { method: "POST", body: form,
+          headers: { Authorization: `Bearer ${token()}` } });
+        const topics = await res.json();
+        if (!res.ok) throw new Error(topics.detail || res.statusText);
+        $("up-topic").replaceChildren(...topics.map((t) => node("option", { value: t.topic },
+          `${t.topic} (${t.type}, ${t.messages} messages)`)));
+        $("up-message").textContent = "";
+      } catch (err) { $("up-message").textContent = `Cannot read this bag: ${err.message}`; }
+    };
+    $("up-format").addEventListener("change", listTopics);
+    $("up-file").addEventListener("change", listTopics);
     $("upload").addEventListener("submit", async (event) => {
       event.preventDefault();
       const form = new FormData();
@@ -503,6 +528,7 @@
       form.append("robot", $("up-robot").value);
       form.append("kind", $("up-kind").value);
       if ($("up-arm").value !== "") form.append("arm", $("up-arm").value);
+      if ($("up-format").value === "bag" && $("up-topic").value) form.append("topic", $("up-topic").value);
       form.append("source", $("up-kinesthetic").checked ? "kinesthetic" : "upload");
       $("up-message").textContent = "Uploading…";
       try {

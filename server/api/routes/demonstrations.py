@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from forkful.server.api.schemas import (
     Name,
 )
 from forkful.server.errors import ForkfulError
+from forkful.server.teaching import bag_import
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.retarget import Transfer
 from forkful.server.teaching.trajectory import Source, Trajectory
@@ -98,7 +100,8 @@ def _form_int(form: Any, key: str, low: int, high: int) -> int | None:
     return value
 
 
-def _form_float(form: Any, key: str) -> float | None:
+def _form_number(form: Any, key: str, low: float, high: float, what: str) -> float | None:
+    """A number field within [low, high] (None when absent); the error says ``what``."""
     raw = form.get(key)
     if raw in (None, ""):
         return None
@@ -106,21 +109,50 @@ def _form_float(form: Any, key: str) -> float | None:
         value = float(str(raw))
     except ValueError:
         value = float("nan")
-    if not -10.0 <= value <= 10.0:
-        raise ForkfulError(f"the '{key}' field is a position in metres, within ±10")
+    if not low <= value <= high:
+        raise ForkfulError(f"the '{key}' field is {what}")
     return value
+
+
+def _form_float(form: Any, key: str) -> float | None:
+    return _form_number(form, key, -10.0, 10.0, "a position in metres, within ±10")
+
+
+def _form_seconds(form: Any, key: str) -> float | None:
+    return _form_number(form, key, 0.0, 1e7, "a time in seconds from the topic's first "
+                                             "message, 0 or more")
+
+
+def _from_bag(data: bytes, filename: str, kind: str, robot: str | None, topic: str,
+              window: tuple[float | None, float | None], decimate: int, joint_map: str,
+              frame: str | None, source: Source, name: str) -> Trajectory | PoseTrajectory:
+    """A bag upload read in a folder of its own, removed after."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="forkful-bag-") as folder:
+        path = bag_import.unpack_upload(data, filename, Path(folder))
+        if kind == "pose":
+            return bag_import.import_poses(path, topic, *window, decimate, frame=frame,
+                                           robot=robot, name=name)
+        if robot is None:
+            raise ForkfulError("say which robot's joints the bag holds: add a 'robot' field")
+        return bag_import.import_joint_states(path, robot, topic, *window, decimate,
+                                              bag_import.parse_joint_map(joint_map),
+                                              source, name)
 
 
 async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
     """A joint demonstration from an uploaded file. Tool poses (``kind=pose``, one arm of
     a two-arm file with ``arm``) become joints of ``robot`` through the transfer
-    pipeline: replayed where they were recorded, or placed at ``food_x``, ``food_y``."""
+    pipeline: replayed where they were recorded, or placed at ``food_x``, ``food_y``.
+    ``format=bag`` reads a ROS bag or MCAP file (``topic``, ``start``, ``end``,
+    ``decimate``, ``joint_map``; for poses ``frame`` of ``/tf``)."""
     form = await request.form()
     upload, fmt = form.get("file"), form.get("format")
     if not isinstance(upload, UploadFile):
         raise ForkfulError("the upload needs a 'file' field with the trajectory file")
-    if fmt not in FORMATS:
-        raise ForkfulError(f"the 'format' field must be one of: {', '.join(FORMATS)}")
+    if fmt not in (*FORMATS, "bag"):
+        raise ForkfulError(f"the 'format' field must be one of: {', '.join(FORMATS)}, bag")
     kind = str(form.get("kind") or "joint")
     if kind not in ("joint", "pose"):
         raise ForkfulError("the 'kind' field is joint (joint angles) or pose (tool poses)")
@@ -140,8 +172,20 @@ async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
         raise ForkfulError("name: at most 200 characters, one line, no control characters"
                            ) from None
     raw = await upload.read()
-    traj = parse_trajectory(raw, str(fmt), kind=kind, arm=arm,  # type: ignore[arg-type]
-                            robot=str(robot) if robot else None, name=name, source=source)
+    if fmt == "bag":
+        default_topic = "/joint_states" if kind == "joint" else "/tool_pose"
+        frame = str(form.get("frame") or "") or None
+        topic = str(form.get("topic") or ("/tf" if frame else default_topic))
+        traj = await heavy.run(
+            _from_bag, raw, str(upload.filename or "upload.bag"), kind,
+            str(robot) if robot else None, topic,
+            (_form_seconds(form, "start"), _form_seconds(form, "end")),
+            _form_int(form, "decimate", 1, 10_000) or 1, str(form.get("joint_map") or ""),
+            frame, Source(source), name)
+    else:
+        traj = parse_trajectory(raw, str(fmt), kind=kind, arm=arm,  # type: ignore[arg-type]
+                                robot=str(robot) if robot else None, name=name,
+                                source=source)
     if isinstance(traj, PoseTrajectory):
         if not robot:
             raise ForkfulError("this file holds tool poses: add a 'robot' field to turn them "
@@ -190,6 +234,28 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
     else:
         raise ForkfulError(f"send application/json or multipart/form-data, not {content_type}")
     return await run_in_threadpool(service.add_demonstration, traj)
+
+
+def _list_topics(data: bytes, filename: str) -> list[dict[str, Any]]:
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="forkful-bag-") as folder:
+        path = bag_import.unpack_upload(data, filename, Path(folder))
+        return [t.to_dict() for t in bag_import.bag_topics(path)]
+
+
+@router.post("/topics", response_model=list[dict[str, Any]])
+async def bag_topics(request: Request, heavy: HeavyDep, _admin: AdminDep
+                     ) -> list[dict[str, Any]]:
+    """The topics of an uploaded ROS bag or MCAP file (multipart ``file``: a ``.bag``, an
+    ``.mcap`` or a ``.zip`` of a ROS 2 bag folder), with their types and message counts,
+    to pick one for the upload."""
+    form = await request.form()
+    upload = form.get("file")
+    if not isinstance(upload, UploadFile):
+        raise ForkfulError("the upload needs a 'file' field with the bag")
+    return await heavy.run(_list_topics, await upload.read(),
+                           str(upload.filename or "upload.bag"))
 
 
 @router.post("/combine", response_model=DemonstrationPublic, status_code=201)
