@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import io
 import zipfile
+import zlib
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -252,7 +253,12 @@ def unpack_upload(data: bytes, filename: str, folder: Path) -> Path:
     for member in members:  # flat: a name's folders are dropped, so nothing escapes
         name = Path(member.filename).name
         if name.endswith((".yaml", ".db3", ".mcap")):
-            (bag / name).write_bytes(archive.read(member))
+            try:
+                (bag / name).write_bytes(archive.read(member))
+            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError,
+                    RuntimeError) as exc:  # corrupt, truncated, encrypted
+                raise TrajectoryFormatError(f"{member.filename} in {filename!r} cannot be "
+                                            f"unpacked: {exc}") from None
     if not (bag / "metadata.yaml").is_file():
         raise TrajectoryFormatError(f"{filename!r} holds no metadata.yaml: zip the ROS 2 bag "
                                     "folder itself")

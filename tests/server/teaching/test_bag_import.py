@@ -113,3 +113,28 @@ def test_the_cli_lists_imports_and_stores(scoop, tmp_path: Path) -> None:
     bad = subprocess.run([str(FORKFUL), "import", str(bag), "--robot", "niryo_one",
                           "--topic", "/nope"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "no topic '/nope'" in bad.stderr
+
+
+def test_a_corrupt_zip_is_refused_not_crashed(tmp_path: Path) -> None:
+    """Every 8-byte corruption of a zipped ROS 2 bag folder is either unpacked or refused
+    with a TrajectoryFormatError; nothing else escapes (no 500 at the upload)."""
+    import io
+    import zipfile
+
+    buf = io.BytesIO()
+    rng = np.random.default_rng(0)
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("run/metadata.yaml", rng.integers(0, 255, 600).tobytes().hex())
+        z.writestr("run/run.db3", rng.integers(0, 255, 3000).tobytes().hex())
+    raw = buf.getvalue()
+    refused = 0
+    for k, offset in enumerate(range(30, len(raw) - 30, 61)):
+        data = bytearray(raw)
+        data[offset:offset + 8] = b"\xff" * 8
+        folder = tmp_path / str(k)
+        folder.mkdir()
+        try:
+            unpack_upload(bytes(data), "run.zip", folder)
+        except TrajectoryFormatError:
+            refused += 1
+    assert refused > 0
