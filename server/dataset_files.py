@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import json
-import shutil
 import tempfile
 import zipfile
 from pathlib import Path
@@ -92,5 +91,4 @@ def as_bytes(service: TeachingService, sessions: list[int], fmt: str, task: str
             for f in sorted(path.rglob("*")):
                 if f.is_file():
                     z.write(f, f.relative_to(path.parent).as_posix())
-        shutil.rmtree(path)
         return buf.getvalue(), "application/zip", "dataset.zip"

@@ -84,7 +84,6 @@ class SliceWorld:
         self.slices = [Slice(i, s.kind, np.asarray(s.xy, dtype=float).copy(),
                              layout.board_top) for i, s in enumerate(slices)]
         self._tip_prev: np.ndarray | None = None
-        self.events: list[tuple[int, str]] = []  # (slice, what happened)
 
     @property
     def held(self) -> Slice | None:
@@ -106,7 +105,7 @@ class SliceWorld:
                 if (s.state == "free" and np.hypot(*(tip[:2] - s.xy)) < r.pierce_radius * s.radius
                         and s.z - r.pierce_depth <= tip[2] <= s.top):
                     s.state, s.offset = "held", s.xy - tip[:2]
-                    self._event(s, "pierced")
+                    s.history.append("pierced")
                     break
             return
         self._seat(held, T_tip)
@@ -136,9 +135,5 @@ class SliceWorld:
         s.state, s.z = "free", under
         s.where = ("plate" if self.layout.on_plate(s.xy)
                    else "board" if self.layout.on_board(s.xy) else "table")
-        self._event(s, f"{why}; landed on the {s.where}")
+        s.history.append(f"{why}; landed on the {s.where}")
         return s
-
-    def _event(self, s: Slice, what: str) -> None:
-        s.history.append(what)
-        self.events.append((s.index, what))

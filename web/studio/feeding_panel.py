@@ -68,7 +68,7 @@ class FeedingPanel:
             return False
         self._marker("target", status["target"], (220, 40, 40), 0.012)
         self._marker("mouth", status["mouth"], (240, 120, 170), 0.025)
-        self.studio.show_feeding(status["robot"], status["q"])
+        self.studio.show_run(status["robot"], status["q"])
         return True
 
     def _marker(self, which: str, position: list[float], color: tuple[int, int, int],

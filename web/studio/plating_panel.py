@@ -75,7 +75,7 @@ class PlatingPanel:
         self.update_discs(status["served"])
         if not status["running"]:
             return False
-        self.studio.show_feeding("ur5", status["q"])
+        self.studio.show_run("ur5", status["q"])
         return True
 
     def update_status(self, status: dict) -> None:

@@ -389,8 +389,8 @@ class Studio:
             except Exception:
                 time.sleep(self.poll_s)
 
-    def show_feeding(self, model_name: str, q: list[float]) -> None:
-        """Draw the feeding run's arm (the replay pauses meanwhile)."""
+    def show_run(self, model_name: str, q: list[float]) -> None:
+        """Draw a task run's arm, feeding or plating (the replay pauses meanwhile)."""
         if self.robot_picker.value != model_name:
             self.robot_picker.value = model_name  # loads that robot and its sessions
         if self.robot_view is not None and self.robot_view.model.name == model_name:

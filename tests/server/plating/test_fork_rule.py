@@ -42,7 +42,7 @@ def test_pierced_from_above_near_the_centre_only() -> None:
     w.update(tip(0.55, -0.30, TOP + 0.004, 0.0), 0.02)  # prongs level: no piercing
     assert w.held is None
     pierce(w)
-    assert w.held is not None and w.events[-1] == (0, "pierced")
+    assert w.held is not None and w.slices[0].history == ["pierced"]
 
 
 def test_held_level_and_lifted_it_stays_on() -> None:
