@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict
 from typing import Any
 
-from forkful.robots.robot import make_robot
-from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.robots.simulation.sim_robot import SimRobotConfig
 from forkful.server.errors import ConflictError, NotFoundError
 from forkful.server.events import EventBroker
 from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop
@@ -36,8 +35,6 @@ class FeedingService(TaskService):
         sample stroke, for tests of the loop alone)."""
         super().__init__(broker)
         self.skills = skills
-        self.robot: SimRobot | None = None
-        self.robot_name: str | None = None
 
     def scoop(self, robot: str, version: int | None = None
               ) -> tuple[SkillMotion | None, str]:
@@ -61,13 +58,8 @@ class FeedingService(TaskService):
         scoop, label = self.scoop(robot, scoop_version)
         with self._guard:
             self._check_idle()
-            if self.robot is not None:  # the previous run's simulation
-                self.robot.disconnect()
-            sim = make_robot(SimRobotConfig(model=robot, control_period=1 / CONTROL_RATE_HZ,
-                                            velocity_scale=1.0))
-            assert isinstance(sim, SimRobot)
-            sim.connect()
-            self.robot, self.robot_name = sim, robot
+            sim = self._simulation(SimRobotConfig(
+                model=robot, control_period=1 / CONTROL_RATE_HZ, velocity_scale=1.0))
             self._launch(FeedingLoop(sim, config, on_event=self._publish, scoop=scoop,
                                      scoop_label=label))
             return self.status()
@@ -86,14 +78,9 @@ class FeedingService(TaskService):
                     "scoops": 0, "grams_fed": 0.0, "grams_on_spoon": 0.0, "target": [],
                     "mouth": [], "q": [], "skill": "", "scoop_log": [], "log": []}
         s = loop.status
-        return {"running": self.running, "robot": self.robot_name, "state": s.state,
+        return {"running": self.running, "robot": loop.model.name, "state": s.state,
                 "bite": s.bite, "bites": loop.config.bites, "scoops": s.scoops,
                 "grams_fed": round(s.grams_fed, 3), "grams_on_spoon": round(s.grams_on_spoon, 3),
                 "target": s.target, "mouth": s.mouth, "q": loop.q.tolist(),
                 "skill": s.skill, "scoop_log": list(s.scoop_log),
                 "log": [asdict(e) for e in s.log]}
-
-    def close(self) -> None:
-        self.stop(emergency=True)
-        if self.robot is not None:
-            self.robot.disconnect()

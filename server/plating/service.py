@@ -15,8 +15,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from forkful.robots.robot import make_robot
-from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
+from forkful.robots.simulation.sim_robot import SimRobotConfig
 from forkful.server.events import EventBroker
 from forkful.server.plating.plating_loop import PlatingConfig, PlatingLoop
 from forkful.server.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
@@ -37,7 +36,6 @@ class PlatingService(TaskService):
                  skills: SkillService | None = None) -> None:
         super().__init__(broker)
         self.skills = skills
-        self.robot: SimRobot | None = None
 
     def pickup(self) -> tuple[SkillMotion, str]:
         """The Niryo One's "pickup" skill at its current version, or the sample."""
@@ -52,13 +50,8 @@ class PlatingService(TaskService):
         pickup, label = self.pickup()
         with self._guard:
             self._check_idle()
-            if self.robot is not None:
-                self.robot.disconnect()
-            sim = make_robot(SimRobotConfig(model="ur5", control_period=1 / CONTROL_RATE_HZ,
-                                            with_scene=False))
-            assert isinstance(sim, SimRobot)
-            sim.connect()
-            self.robot = sim
+            sim = self._simulation(SimRobotConfig(
+                model="ur5", control_period=1 / CONTROL_RATE_HZ, with_scene=False))
             self._launch(PlatingLoop(sim, config, pickup=pickup, pickup_label=label,
                                      on_event=self._publish))
             return self.status()
@@ -100,8 +93,3 @@ class PlatingService(TaskService):
                 "detections": list(s.detections), "plan": dict(s.plan),
                 "served": list(s.served), "skipped": list(s.skipped), "target": s.target,
                 "q": loop.q.tolist(), "log": [asdict(e) for e in s.log]}
-
-    def close(self) -> None:
-        self.stop(emergency=True)
-        if self.robot is not None:
-            self.robot.disconnect()

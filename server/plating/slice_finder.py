@@ -95,19 +95,14 @@ class SliceFinder:
                 z: float, share: float = 0.5) -> bool:
         """Whether a ``kind`` slice shows at table point ``xy`` (height ``z``) [m]: at
         least ``share`` of the pixels within half its radius carry its class."""
-        T = self.camera.pose(self.model, q)
         r = KINDS[kind].radius / 2
-        ring = np.array([[xy[0] + r * np.cos(a), xy[1] + r * np.sin(a), z]
-                         for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)])
-        centre = project(self.camera, T, np.array([[xy[0], xy[1], z]]))[0]
-        radius_px = float(np.max(np.linalg.norm(project(self.camera, T, ring) - centre,
-                                                axis=1)))
-        labels = self.segmenter.label(image)
-        h, w = labels.shape
-        yy, xx = np.mgrid[0:h, 0:w]
-        disc = (xx - centre[0]) ** 2 + (yy - centre[1]) ** 2 <= radius_px ** 2
+        a = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        disc = table_roi_mask(self.camera.camera, self.camera.pose(self.model, q),
+                              np.column_stack([xy[0] + r * np.cos(a), xy[1] + r * np.sin(a)]),
+                              z) > 0
         if not disc.any():
             return False
+        labels = self.segmenter.label(image)
         return bool(np.mean(labels[disc] == self.segmenter.classes.index(kind)) >= share)
 
 

@@ -1,8 +1,10 @@
-"""One run of a task loop at a time, in a thread, for the REST API and the studio.
+"""One run of a task loop at a time, in a thread, on a simulated arm, for the REST API
+and the studio.
 
 A second start while one runs is a conflict. ``stop`` and ``estop`` always win. Every
 event of the loop goes to the broker on the service's channel, which the task's
-``/events`` route streams; the final status follows when the run ends.
+``/events`` route streams; the final status follows when the run ends. Each run gets a
+fresh simulation; the previous run's is closed then, or at :meth:`close`.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import threading
 from typing import Any
 
+from forkful.robots.robot import make_robot
+from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from forkful.server.errors import ConflictError
 from forkful.server.events import EventBroker
 from forkful.server.tasks.arm_loop import ArmLoop
@@ -25,6 +29,7 @@ class TaskService:
         self.broker = broker or EventBroker()
         self._guard = threading.Lock()
         self.loop: ArmLoop | None = None
+        self.robot: SimRobot | None = None
         self._thread: threading.Thread | None = None
 
     @property
@@ -36,6 +41,17 @@ class TaskService:
         if self.running:
             raise ConflictError(f"a {self.channel} run is already going; stop it first "
                                 f"(POST {self.stop_route})")
+
+    def _simulation(self, config: SimRobotConfig) -> SimRobot:
+        """Under ``_guard``: a connected simulated arm for the next run (the previous
+        run's simulation closed)."""
+        if self.robot is not None:
+            self.robot.disconnect()
+        sim = make_robot(config)
+        assert isinstance(sim, SimRobot)
+        sim.connect()
+        self.robot = sim
+        return sim
 
     def _launch(self, loop: ArmLoop) -> None:
         """Under ``_guard``: run ``loop`` in a thread."""
@@ -49,11 +65,7 @@ class TaskService:
         try:
             self.loop.run()  # type: ignore[attr-defined]
         finally:
-            self.ended()
             self._publish("status", self.status())
-
-    def ended(self) -> None:
-        """Called in the run's thread when it is over (before the final status)."""
 
     def _publish(self, kind: str, data: dict[str, Any]) -> None:
         self.broker.publish(self.channel, kind, data)
@@ -78,3 +90,9 @@ class TaskService:
 
     def status(self) -> dict[str, Any]:
         raise NotImplementedError
+
+    def close(self) -> None:
+        """E-stop any run and close the simulation."""
+        self.stop(emergency=True)
+        if self.robot is not None:
+            self.robot.disconnect()

@@ -263,3 +263,13 @@ def unpack_upload(data: bytes, filename: str, folder: Path) -> Path:
         raise TrajectoryFormatError(f"{filename!r} holds no metadata.yaml: zip the ROS 2 bag "
                                     "folder itself")
     return bag
+
+
+@contextmanager
+def uploaded(data: bytes, filename: str) -> Iterator[Path]:
+    """An uploaded bag unpacked (:func:`unpack_upload`) in a temporary folder of its own,
+    removed after."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="forkful-bag-") as folder:
+        yield unpack_upload(data, filename, Path(folder))

@@ -177,6 +177,11 @@ def read_lerobot(path: str | Path) -> tuple[dict[str, Any], list[Episode]]:
     return info, out
 
 
+def _time(t: float) -> dict[str, int]:
+    """A time [s] as Foxglove's ``{sec, nsec}``."""
+    return {"sec": int(t), "nsec": round((t % 1) * 1e9)}
+
+
 def write_mcap(episodes: list[Episode], out: str | Path, joint_names: list[str],
                tool_poses: list[np.ndarray] | None = None, frame: str = "base_link") -> Path:
     """The episodes as an MCAP file (JSON messages): joints, tool poses and labels.
@@ -216,7 +221,7 @@ def write_mcap(episodes: list[Episode], out: str | Path, joint_names: list[str],
         clock = 0.0
         for k, e in enumerate(episodes):
             t0 = clock
-            stamp = {"sec": int(t0), "nsec": round((t0 % 1) * 1e9)}
+            stamp = _time(t0)
             level = {True: 2, False: 4, None: 1}[e.success] if e.kind == "proposal" else 2
             emit("log", t0, {"timestamp": stamp, "level": level, "message": e.label_text(),
                              "name": "forkful", "file": e.kind, "line": k,
@@ -229,7 +234,7 @@ def write_mcap(episodes: list[Episode], out: str | Path, joint_names: list[str],
                 if tool_poses is not None:
                     p, quat = matrix_to_pose(tool_poses[k][i])
                     ts = t0 + t
-                    emit("pose", ts, {"timestamp": {"sec": int(ts), "nsec": round(ts % 1 * 1e9)},
+                    emit("pose", ts, {"timestamp": _time(ts),
                                       "frame_id": frame, "pose": {
                                           "position": dict(zip("xyz", map(float, p), strict=True)),
                                           "orientation": dict(zip("wxyz", map(float, quat),

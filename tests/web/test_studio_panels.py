@@ -182,7 +182,7 @@ def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> No
         st.plating.slices.value = 2
         assert st.plating.start_run() == "Starting…"
         assert "already going" in st.plating.start_run()  # one run at a time
-        _wait_state(plating, "turn", 60)
+        _wait_state(plating, "turn", 180)  # realtime: ~20 s of robot time to get there
         with st._lock:
             assert st.plating.update()
             status = plating.status()

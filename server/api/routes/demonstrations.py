@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -126,11 +125,8 @@ def _form_seconds(form: Any, key: str) -> float | None:
 def _from_bag(data: bytes, filename: str, kind: str, robot: str | None, topic: str,
               window: tuple[float | None, float | None], decimate: int, joint_map: str,
               frame: str | None, source: Source, name: str) -> Trajectory | PoseTrajectory:
-    """A bag upload read in a folder of its own, removed after."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="forkful-bag-") as folder:
-        path = bag_import.unpack_upload(data, filename, Path(folder))
+    """A bag upload, read."""
+    with bag_import.uploaded(data, filename) as path:
         if kind == "pose":
             return bag_import.import_poses(path, topic, *window, decimate, frame=frame,
                                            robot=robot, name=name)
@@ -237,10 +233,7 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
 
 
 def _list_topics(data: bytes, filename: str) -> list[dict[str, Any]]:
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="forkful-bag-") as folder:
-        path = bag_import.unpack_upload(data, filename, Path(folder))
+    with bag_import.uploaded(data, filename) as path:
         return [t.to_dict() for t in bag_import.bag_topics(path)]
 
 

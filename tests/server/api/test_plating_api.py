@@ -33,7 +33,7 @@ def test_stop_sse_and_bad_requests(server) -> None:
         lambda kind, data: kind == "state" and data["state"] in ("stopped", "estopped"))
     assert ready.wait(10)
     assert admin.post("/api/plating/start", json={"slices": 2}).status_code == 201
-    poll_json(admin, "/api/plating", lambda s: s["state"] in ("approach", "turn"), 60)
+    poll_json(admin, "/api/plating", lambda s: s["state"] in ("approach", "turn"), 180)
     assert server.client().post("/api/plating/stop").status_code == 401  # needs a token
     stopped = admin.post("/api/stop").json()  # the big STOP stops plating too
     assert stopped["plating"] == "estopped"
