@@ -14,6 +14,15 @@ Also, in the same run: the ICP registration rate, tracking a head model against
 noisy partial clouds of it (a 15-iteration warm start per frame, as the tracker runs)
 and from a cold start 20 degrees and 5 cm off; and the time of one spoon check
 (score + decision) on a 160 x 120 spoon image.
+
+Mouth registration against Open3D (``icp``), when Open3D is installed (the ``bench``
+extra; skipped otherwise, with ``open3d_ms: null``): 36 PyBullet-rendered head clouds
+(12 poses x front, oblique, occluded views), each from the same starts:
+- 20 degrees / 5 cm off, moved by ``coarse_start``: ours (``register``) against Open3D's
+  point-to-plane ``registration_icp`` with the same gate schedule (one iteration per
+  gate value), and with one 2 cm gate; time per registration and mouth error;
+- a raw guess 30 degrees / 6 cm off, nothing else: ours (``locate``) against Open3D
+  point-to-plane with a Tukey kernel and the same schedule. Success: mouth within 1 cm.
 """
 
 from __future__ import annotations
@@ -92,7 +101,7 @@ def run(frames: int) -> dict:
     icp = _icp()
     spoon_ms = _spoon()
     return {"benchmark": "perception", "source": source, "frames": frames,
-            **icp, "spoon_check_ms": spoon_ms,
+            **icp, "icp": compare_icp(), "spoon_check_ms": spoon_ms,
             "frame": [image.shape[1], image.shape[0]], "fps": 1.0 / ours,
             "ms_per_frame": ours * 1e3, "baseline_labels_ms": brute * 1e3,
             "ratio": brute / ours, "labels_equal_brute_force": same,
@@ -147,6 +156,90 @@ def _icp() -> dict:
             "icp_cloud_points": len(clouds[0]), "goal_tracking_hz": GOAL_TRACK_HZ}
 
 
+def _open3d_icp(o3d, target, cloud: np.ndarray, T_init: np.ndarray, gates: list[float],
+                kernel: float | None = None) -> np.ndarray:
+    """Open3D point-to-plane ICP over a gate schedule [m] (one gate per iteration; a
+    run of equal gates is one call), or 30 iterations at one gate when ``gates`` has
+    one value; returns T_head_world."""
+    reg = o3d.pipelines.registration
+    source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
+    loss = reg.TukeyLoss(k=kernel) if kernel else None
+    method = (reg.TransformationEstimationPointToPlane(loss) if loss
+              else reg.TransformationEstimationPointToPlane())
+    T = T_init
+    steps: list[tuple[float, int]] = []  # runs of one gate value become one call
+    for g in gates if len(gates) > 1 else [gates[0]] * 30:
+        if steps and steps[-1][0] == g:
+            steps[-1] = (g, steps[-1][1] + 1)
+        else:
+            steps.append((g, 1))
+    for gate, iterations in steps:
+        T = reg.registration_icp(source, target, gate, T, method,
+                                 reg.ICPConvergenceCriteria(max_iteration=iterations)
+                                 ).transformation
+    return np.asarray(T)
+
+
+def compare_icp(poses: int = 12) -> dict:
+    """Ours against Open3D on rendered head clouds (see the module's docstring)."""
+    from forkful.server.perception.head_scene import HeadScene, perturbed
+    from forkful.server.perception.registration import locate
+
+    model = make_head_model()
+    with HeadScene() as scene:
+        cases = scene.cases(poses=poses, seed=0)
+    rng = np.random.default_rng(5)
+    coarse = [coarse_start(model, c.cloud, perturbed(c.T_true, rng, 20.0, 0.05), c.eye)
+              for c in cases]
+    raw = [perturbed(c.T_true, rng, 30.0, 0.06) for c in cases]
+
+    def err(c, T_world_head) -> float:
+        return float(np.linalg.norm((T_world_head[:3, :3] @ model.mouth + T_world_head[:3, 3])
+                                    - (c.T_true[:3, :3] @ model.mouth + c.T_true[:3, 3])))
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    ours = [register(model, c.cloud, s).T_world_head for c, s in zip(cases, coarse, strict=True)]
+    ours_ms = (time.perf_counter() - t0) / len(cases) * 1e3
+    ours_cpu_ms = (time.process_time() - c0) / len(cases) * 1e3  # = wall: one thread
+    t0 = time.perf_counter()
+    ours_raw = [locate(model, c.cloud, g, c.eye).T_world_head
+                for c, g in zip(cases, raw, strict=True)]
+    ours_raw_ms = (time.perf_counter() - t0) / len(cases) * 1e3
+    out = {"cases": len(cases), "ours_ms": ours_ms, "ours_cpu_ms": ours_cpu_ms,
+           "ours_raw_guess_ms": ours_raw_ms,
+           "open3d_ms": None, "open3d_one_gate_ms": None, "ratio": None,
+           "median_mouth_error_mm": {"ours": 1e3 * float(np.median(
+               [err(c, T) for c, T in zip(cases, ours, strict=True)])), "open3d": None},
+           "success_raw_guess": {"ours": float(np.mean(
+               [err(c, T) <= 0.01 for c, T in zip(cases, ours_raw, strict=True)])),
+               "open3d": None}}
+    try:
+        import open3d as o3d
+    except ImportError:
+        return out
+    target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(model.points))
+    target.normals = o3d.utility.Vector3dVector(model.normals)
+    iterations = 30
+    schedule = [0.05 + (0.01 - 0.05) * min(1.0, k / (iterations // 2)) for k in range(iterations)]
+    inv = np.linalg.inv
+    t0 = time.perf_counter()
+    theirs = [inv(_open3d_icp(o3d, target, c.cloud, inv(s), schedule))
+              for c, s in zip(cases, coarse, strict=True)]
+    o3d_ms = (time.perf_counter() - t0) / len(cases) * 1e3
+    t0 = time.perf_counter()
+    for c, s in zip(cases, coarse, strict=True):
+        _open3d_icp(o3d, target, c.cloud, inv(s), [0.02])
+    one_ms = (time.perf_counter() - t0) / len(cases) * 1e3
+    theirs_raw = [inv(_open3d_icp(o3d, target, c.cloud, inv(g), schedule, kernel=0.01))
+                  for c, g in zip(cases, raw, strict=True)]
+    out.update(open3d_ms=o3d_ms, open3d_one_gate_ms=one_ms, ratio=o3d_ms / ours_ms)
+    out["median_mouth_error_mm"]["open3d"] = 1e3 * float(np.median(
+        [err(c, T) for c, T in zip(cases, theirs, strict=True)]))
+    out["success_raw_guess"]["open3d"] = float(np.mean(
+        [err(c, T) <= 0.01 for c, T in zip(cases, theirs_raw, strict=True)]))
+    return out
+
+
 def _spoon() -> float:
     rng = np.random.default_rng(0)
     checker = SpoonChecker(calibrate([spoon_image(rng)[0] for _ in range(5)]))
@@ -183,6 +276,23 @@ def main(argv: list[str] | None = None) -> int:
           f"clouds (goal >= {GOAL_TRACK_HZ:g} Hz), worst mouth error "
           f"{r['icp_tracking_max_mouth_error_mm']:.1f} mm; cold start 20 deg / 5 cm: "
           f"{r['icp_cold_start_ms']:.0f} ms, {r['icp_cold_start_mouth_error_mm']:.1f} mm")
+    icp = r["icp"]
+    print(f"mouth registration, {icp['cases']} rendered head clouds (front, oblique, "
+          f"occluded):")
+    print(f"{'':34} {'ours':>9} {'Open3D':>9}")
+
+    def cell(v, fmt):
+        return f"{'absent':>9}" if v is None else format(v, fmt)
+
+    print(f"{'ms per registration (same gates)':<34} {icp['ours_ms']:>9.1f} "
+          f"{cell(icp['open3d_ms'], '>9.1f')}")
+    print(f"{'median mouth error [mm]':<34} {icp['median_mouth_error_mm']['ours']:>9.2f} "
+          f"{cell(icp['median_mouth_error_mm']['open3d'], '>9.2f')}")
+    print(f"{'success from a raw guess':<34} {icp['success_raw_guess']['ours']:>9.0%} "
+          f"{cell(icp['success_raw_guess']['open3d'], '>9.0%')}")
+    if icp["ratio"] is not None:
+        print(f"Open3D / ours time: {icp['ratio']:.2f}x (Open3D with one gate: "
+              f"{icp['open3d_one_gate_ms']:.1f} ms)")
     print(f"spoon check: {r['spoon_check_ms']:.2f} ms per image")
     return 0
 

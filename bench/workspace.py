@@ -1,15 +1,23 @@
-"""Benchmark: both workspace maps (Figs. 5.5-5.6) for the UR5, against a naive method.
+"""Benchmark: both workspace maps (Figs. 5.5-5.6) of one arm, against a slow method.
 
-    python bench/workspace.py [--json] [--resolution 0.02] [--baseline-cells 24]
+    python bench/workspace.py [--robot ur5] [--json] [--resolution 0.02] [--runs 3]
+                              [--baseline-cells 24] [--reference-cells 16]
 
-Ours: ``forkful.server.teaching.workspace.compute_maps``: 1.6 m x 1.6 m around the base at
-2 cm (6400 cells), 16 rotations, a 100-waypoint fork pickup, 2 worker processes;
-closed-form IK for every branch, collision checks (coal) only in cost order.
+Ours: ``forkful.server.teaching.workspace.compute_maps`` over the arm's reachable
+square (1.6 m for the UR5, as in the thesis) at 2 cm, 16 rotations, 2 worker
+processes; the UR5 with closed-form IK for every branch, the other arms with compiled
+damped least squares carried from cell to cell; collision checks (coal) in cost order.
 
-Baseline, in the same run: PyBullet's numerical IK (``calculateInverseKinematics``,
-seeded from the last waypoint) and a PyBullet collision check (self, table, board) at
-every waypoint of every rotation, on an even subsample of cells. Its time per cell is
-scaled to the whole grid for the ratio. Goal: ours <= 60 s.
+Baseline, in the same run, on an even subsample of cells, scaled to the grid for the
+ratio. UR5: PyBullet's numerical IK (``calculateInverseKinematics``, seeded from the
+last waypoint) and a PyBullet collision check at every waypoint of every rotation.
+Other arms: the per-cell method this replaced, Pinocchio's DLS from 8 random seeds at
+every rotation (:class:`~forkful.server.teaching.workspace_reference.ReferenceMap`).
+
+Reference check: on ``--reference-cells`` cells, Pinocchio's DLS from 64 random seeds;
+a cell it finds feasible must be feasible in our map.
+
+Goals: UR5 <= 20 s, every other arm <= 60 s.
 """
 
 from __future__ import annotations
@@ -26,12 +34,14 @@ import pybullet as pb
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from forkful.robots.models.registry import load_robot
+from forkful.robots.models.utensils import fork_on_flange
 from forkful.robots.transforms import matrix_to_pose, wxyz_to_xyzw
-from forkful.server.teaching.retarget import TransferConfig, fork_on_flange, place
+from forkful.server.teaching.pose_trajectory import PoseTrajectory
+from forkful.server.teaching.retarget import Transfer, TransferConfig, place
 from forkful.server.teaching.synthetic import fork_pickup
-from forkful.server.teaching.workspace import compute_maps
-
-GOAL_S = 60.0
+from forkful.server.teaching.trajectory_io import load_trajectory
+from forkful.server.teaching.workspace import compute_maps, reachable_extent
+from forkful.server.teaching.workspace_reference import ReferenceMap, sample_cells
 
 
 class NaivePyBullet:
@@ -112,60 +122,127 @@ class NaivePyBullet:
         return best
 
 
-def run(resolution: float, baseline_cells: int, workers: int) -> dict:
-    poses = fork_pickup(n=100)
+GOALS_S = {"ur5": 20.0}
+GOAL_OTHER_S = 60.0
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "demonstrations"
+
+
+def pickup_for(robot: str) -> tuple[PoseTrajectory, str]:
+    """The pickup to map: the generated fork pickup, except on the Niryo One, whose
+    spoon-tipped wrist cannot hold prongs vertical low over the table (the reference
+    finds no cell either): there, its own recorded fork pickup when the data is here."""
+    recorded = DATA / "niryo_one" / "acquire_tomato.txt"
+    if robot.startswith("niryo") and recorded.is_file():
+        poses = load_trajectory(recorded, kind="pose", arm=1)
+        return poses, "acquire_tomato.txt, arm 1 (real)"
+    return fork_pickup(n=100), "generated fork pickup, 100 waypoints"
+
+
+def run(robot: str, resolution: float, baseline_cells: int, reference_cells: int,
+        workers: int, runs: int) -> dict:
+    poses, pickup = pickup_for(robot)
     config = TransferConfig(rotations=16)
+    transfer = Transfer(robot, config)
+    extent = 1.6 if robot == "ur5" else reachable_extent(transfer)
+    # Compiled code is cached on disk (numba): the first map after an install compiles
+    # it, in each worker. A one-row map first keeps that out of the timed runs.
     t0 = time.perf_counter()
-    maps = compute_maps("ur5", poses, extent=1.6, resolution=resolution, config=config,
-                        workers=workers, progress=False)
-    ours_s = time.perf_counter() - t0
+    compute_maps(robot, poses, extent=2 * resolution, resolution=resolution, config=config,
+                 workers=workers, progress=False)
+    warmup_s = time.perf_counter() - t0
+    seconds, maps = [], None
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        maps = compute_maps(robot, poses, extent=extent, resolution=resolution, config=config,
+                            workers=workers, progress=False)
+        seconds.append(time.perf_counter() - t0)
+    assert maps is not None
+    ours_s = float(np.median(seconds))
     cells = maps.xs.size * maps.ys.size
-    naive = NaivePyBullet(config)
     X, Y = np.meshgrid(maps.xs, maps.ys)
-    pick = np.linspace(0, cells - 1, baseline_cells).astype(int)
     T_tip = poses.matrices()
-    t0 = time.perf_counter()
-    naive_costs = [naive.cell(poses.times, T_tip, np.array([X.flat[k], Y.flat[k]]))
-                   for k in pick]
-    naive_per_cell = (time.perf_counter() - t0) / baseline_cells
+    if robot == "ur5":
+        naive = NaivePyBullet(config)
+        pick = np.linspace(0, cells - 1, baseline_cells).astype(int)
+        t0 = time.perf_counter()
+        naive_costs = [naive.cell(poses.times, T_tip, np.array([X.flat[k], Y.flat[k]]))
+                       for k in pick]
+        baseline = "PyBullet IK + PyBullet collisions at every waypoint"
+    else:
+        old = ReferenceMap(transfer, seeds=config.dls_seeds)
+        pick = np.array(sample_cells(maps, baseline_cells, extent / 2,
+                                      np.random.default_rng(2)))
+        t0 = time.perf_counter()
+        naive_costs = [old.cell(poses, np.array([X.flat[k], Y.flat[k]])).cost_with
+                       for k in pick]
+        naive_costs = [np.inf if c is None else c for c in naive_costs]
+        baseline = f"Pinocchio DLS, {config.dls_seeds} random seeds a cell (before)"
+    naive_per_cell = (time.perf_counter() - t0) / max(1, len(pick))
+    reference = ReferenceMap(transfer, seeds=64)
+    checked = sample_cells(maps, reference_cells, extent / 2, np.random.default_rng(3))
+    missed = []
+    for k in checked:
+        ref = reference.cell(poses, np.array([X.flat[k], Y.flat[k]]))
+        ours_with, ours_without = maps.cost_with.flat[k], maps.cost_without.flat[k]
+        if (ref.cost_with is not None and not np.isfinite(ours_with)) or (
+                ref.cost_without is not None and not np.isfinite(ours_without)):
+            missed.append(list(ref.xy))
     ours_per_cell = ours_s / cells
     stats = maps.stats()
+    goal = GOALS_S.get(robot, GOAL_OTHER_S)
     ours_costs = maps.cost_with.flat[pick]
     return {
-        "benchmark": "workspace", "cells": cells, "rotations": config.rotations,
-        "waypoints": poses.n, "resolution": resolution, "workers": workers,
-        "ours_s": ours_s, "ours_ms_per_cell": ours_per_cell * 1e3,
-        "baseline_cells": baseline_cells, "baseline_ms_per_cell": naive_per_cell * 1e3,
+        "benchmark": "workspace", "robot": robot, "pickup": pickup, "extent_m": extent,
+        "cells": cells, "rotations": config.rotations, "waypoints": poses.n,
+        "resolution": resolution, "workers": workers,
+        "ours_s": ours_s, "runs": seconds, "warmup_s": warmup_s,
+        "ours_ms_per_cell": ours_per_cell * 1e3,
+        "baseline": baseline, "baseline_cells": len(pick),
+        "baseline_ms_per_cell": naive_per_cell * 1e3,
         "baseline_full_grid_s_estimate": naive_per_cell * cells,
-        "ratio": naive_per_cell / ours_per_cell, "goal_s": GOAL_S, "met": ours_s <= GOAL_S,
+        "ratio": naive_per_cell / ours_per_cell, "goal_s": goal, "goal_ratio": ours_s / goal,
+        "met": bool(max(seconds) <= goal and not missed),
         "feasible_cells_ours_on_sample": int(np.isfinite(ours_costs).sum()),
         "feasible_cells_baseline_on_sample": int(np.isfinite(naive_costs).sum()),
+        "reference": {"cells": len(checked), "seeds": 64, "missed": missed},
         "maps": stats,
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="ur5", help="the arm to map (ur5)")
     parser.add_argument("--json", action="store_true", help="print machine-readable figures")
     parser.add_argument("--resolution", type=float, default=0.02)
+    parser.add_argument("--runs", type=int, default=3, help="maps timed (3)")
     parser.add_argument("--baseline-cells", type=int, default=24)
+    parser.add_argument("--reference-cells", type=int, default=16)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
-    r = run(args.resolution, args.baseline_cells, args.workers)
+    r = run(args.robot, args.resolution, args.baseline_cells, args.reference_cells,
+            args.workers, max(1, args.runs))
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
-    print(f"UR5 workspace maps: {r['cells']} cells, {r['rotations']} rotations, "
-          f"{r['waypoints']} waypoints, {r['workers']} workers")
-    print(f"{'method':<34} {'ms/cell':>9} {'full grid s':>12}")
-    print(f"{'ours (closed form + coal, sorted)':<34} {r['ours_ms_per_cell']:>9.2f} "
-          f"{r['ours_s']:>12.1f}")
-    print(f"{'naive (PyBullet IK + collisions)':<34} {r['baseline_ms_per_cell']:>9.1f} "
+    runs = ", ".join(f"{s:.1f}" for s in r["runs"])
+    print(f"{r['robot']} workspace maps: {r['cells']} cells ({r['extent_m']:g} m square), "
+          f"{r['rotations']} rotations, {r['pickup']}, {r['workers']} workers")
+    print(f"{'method':<44} {'ms/cell':>9} {'full grid s':>12}")
+    print(f"{'ours':<44} {r['ours_ms_per_cell']:>9.2f} {r['ours_s']:>12.1f}  (runs {runs})")
+    print(f"{r['baseline'][:44]:<44} {r['baseline_ms_per_cell']:>9.1f} "
           f"{r['baseline_full_grid_s_estimate']:>12.0f}  (estimated from "
           f"{r['baseline_cells']} cells)")
     print(f"ratio {r['ratio']:.0f}x; feasible on the sample: ours "
-          f"{r['feasible_cells_ours_on_sample']}, naive {r['feasible_cells_baseline_on_sample']}")
-    print(f"goal: both maps <= {GOAL_S:g} s: {'met' if r['met'] else 'NOT met'}")
+          f"{r['feasible_cells_ours_on_sample']}, baseline "
+          f"{r['feasible_cells_baseline_on_sample']}")
+    m = r["maps"]
+    print(f"feasible area: {m['with_rotation']['feasible_area_m2']:.3f} m² with rotation, "
+          f"{m['without_rotation']['feasible_area_m2']:.3f} m² as recorded")
+    ref = r["reference"]
+    print(f"reference (64 random seeds) on {ref['cells']} cells: "
+          f"{len(ref['missed'])} feasible cells the map missed")
+    print(f"goal: both maps <= {r['goal_s']:g} s every run: {'met' if r['met'] else 'NOT met'} "
+          f"(median / goal {r['goal_ratio']:.2f})")
     return 0
 
 

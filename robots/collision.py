@@ -24,6 +24,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import coal
@@ -111,6 +112,10 @@ class CollisionChecker:
         self.geom = geom
         self.data = robot.model.createData()
         self.geom_data = self._geometry_data()
+        # The same pairs behind an AABB tree: pairs whose boxes are apart cost nothing.
+        self._broad = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+            robot.model, geom, self.geom_data)
+        self._board_xy = (np.nan, np.nan)
         self.pair_names = [(geom.geometryObjects[p.first].name,
                             geom.geometryObjects[p.second].name)
                            for p in geom.collisionPairs]
@@ -118,10 +123,12 @@ class CollisionChecker:
 
     def place_board(self, xy: Sequence[float]) -> None:
         """Centre the board at (x, y) [m] on the table."""
+        if (float(xy[0]), float(xy[1])) == self._board_xy:
+            return
         z = self.table_z + self.board.size[2] / 2
         self.geom.geometryObjects[self.board_id].placement = pin.SE3(
             np.eye(3), np.array([float(xy[0]), float(xy[1]), z]))
-        self.geom_data = self._geometry_data()
+        self._board_xy = (float(xy[0]), float(xy[1]))
 
     def _geometry_data(self) -> pin.GeometryData:
         """Fresh GeometryData whose GJK starts from its default guess every call.
@@ -142,8 +149,18 @@ class CollisionChecker:
         """Height of the board's top face [m]."""
         return self.table_z + self.board.size[2]
 
+    def collides(self, q: np.ndarray) -> bool:
+        """Whether q touches anything: the pairs of :meth:`check`, through the AABB tree
+        (about half the time of checking every pair on a free configuration)."""
+        pin.updateGeometryPlacements(self.robot.model, self.data, self.geom, self.geom_data,
+                                     np.asarray(q, dtype=float))
+        self._broad.update(False)
+        return bool(pin.computeCollisions(self._broad, True))
+
     def check(self, q: np.ndarray) -> str | None:
         """None when q is free; else a reason: ``self_collision:a/b``, ``table:a``, ``board:a``."""
+        if not self.collides(q):
+            return None
         if not pin.computeCollisions(self.robot.model, self.data, self.geom, self.geom_data,
                                      np.asarray(q, dtype=float), True):
             return None
@@ -157,6 +174,19 @@ class CollisionChecker:
                 return f"self_collision:{a}/{b}"
         return "collision"  # pragma: no cover
 
+    def any_collision(self, path: np.ndarray, hot: tuple[int, ...] = ()
+                      ) -> tuple[int, str] | None:
+        """A waypoint of ``path`` (n, dof) that collides, or None when every one is free.
+
+        Checks the ``hot`` waypoints first (where a collision is likely: the pick, where
+        the tool meets the board), then coarse to fine (every 16th, 8th, ..., each), so
+        a colliding path is usually found in a few checks; a free one costs n checks."""
+        for i in check_order(len(path), hot):
+            reason = self.check(path[i])
+            if reason is not None:
+                return int(i), reason
+        return None
+
     def first_collision(self, path: np.ndarray, stride: int = 1) -> tuple[int, str] | None:
         """The first waypoint of ``path`` (n, dof) that collides, checked every ``stride``."""
         for i in range(0, len(path), stride):
@@ -168,3 +198,23 @@ class CollisionChecker:
             if reason is not None:
                 return len(path) - 1, reason
         return None
+
+
+@lru_cache(maxsize=64)
+def check_order(n: int, hot: tuple[int, ...] = ()) -> np.ndarray:
+    """The indices 0..n-1, ``hot`` ones first, then the ends, then coarse to fine."""
+    order, seen = [], np.zeros(n, dtype=bool)
+    stride = 1 << max(0, (n - 1).bit_length() - 1)
+    for i in [*hot, 0, n - 1]:
+        if 0 <= i < n and not seen[i]:
+            order.append(i)
+            seen[i] = True
+    while stride >= 1:
+        for i in range(0, n, stride):
+            if not seen[i]:
+                order.append(i)
+                seen[i] = True
+        stride //= 2
+    out = np.array(order, dtype=np.int64)
+    out.flags.writeable = False
+    return out

@@ -183,12 +183,16 @@ def _transfer_config(args: argparse.Namespace):
 
 
 def _workspace(args: argparse.Namespace) -> int:
-    from forkful.server.teaching.workspace import compute_maps, plot_maps
+    from forkful.server.teaching.retarget import Transfer
+    from forkful.server.teaching.workspace import compute_maps, plot_maps, reachable_extent
 
-    if not 0 < args.resolution <= args.extent:
-        raise ForkfulError(f"--resolution must be in (0, {args.extent}] m")
+    extent = args.extent
+    if extent is None:  # the thesis's 1.6 m for the UR5, else the arm's reachable square
+        extent = 1.6 if args.robot == "ur5" else reachable_extent(Transfer(args.robot))
+    if not 0 < args.resolution <= extent:
+        raise ForkfulError(f"--resolution must be in (0, {extent}] m")
     poses = _tool_path(args)
-    maps = compute_maps(args.robot, poses, extent=args.extent, resolution=args.resolution,
+    maps = compute_maps(args.robot, poses, extent=extent, resolution=args.resolution,
                         config=_transfer_config(args), workers=args.workers,
                         progress=not args.quiet)
     stats = maps.stats()
@@ -348,7 +352,7 @@ def _proxy(args: argparse.Namespace) -> int:
 def _mouth(args: argparse.Namespace) -> int:
     from scipy.spatial.transform import Rotation
 
-    from forkful.server.perception.registration import coarse_start, make_head_model, register
+    from forkful.server.perception.registration import locate, make_head_model
 
     try:
         cloud = (np.load(args.cloud) if str(args.cloud).endswith(".npy")
@@ -360,9 +364,8 @@ def _mouth(args: argparse.Namespace) -> int:
     guess[:3, :3] = Rotation.from_euler("z", yaw).as_matrix()
     guess[:3, 3] = [x, y, z]
     model = make_head_model()
-    start = coarse_start(model, np.asarray(cloud, dtype=float)[:, :3], guess,
-                         np.asarray(args.viewpoint, dtype=float))
-    result = register(model, np.asarray(cloud, dtype=float)[:, :3], start)
+    result = locate(model, np.asarray(cloud, dtype=float)[:, :3], guess,
+                    np.asarray(args.viewpoint, dtype=float))
     if args.json:
         print(json.dumps({"mouth": result.mouth.tolist(),
                           "T_world_head": result.T_world_head.tolist(), "rmse": result.rmse,
@@ -457,7 +460,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_psps_demo)
 
     pickup = argparse.ArgumentParser(add_help=False)
-    pickup.add_argument("--robot", default="ur5", help="target robot (ur5)")
+    pickup.add_argument("--robot", default="ur5",
+                        help="target robot: ur5 (default), kinova_mico, niryo_one, "
+                             "niryo_one_v2, pepper_left_arm")
     pickup.add_argument("--trajectory", default=None,
                         help="pickup file: tool poses (t,x,y,z,qx,qy,qz,qw) or, with "
                              "--source-robot, joints; default a generated fork pickup")
@@ -470,7 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
     ws = sub.add_parser("workspace", parents=[common, pickup],
                         help="map where on the table a pickup can be replayed (Figs. 5.5-5.6)")
     ws.add_argument("--resolution", type=float, default=0.02, help="cell size in m (0.02)")
-    ws.add_argument("--extent", type=float, default=1.6, help="side of the square in m (1.6)")
+    ws.add_argument("--extent", type=float, default=None,
+                    help="side of the square in m (1.6 for the UR5, else the arm's reach)")
     ws.add_argument("--workers", type=int, default=2, help="processes (2)")
     ws.add_argument("--plot", default=None, help="write the side-by-side heatmap PNG here")
     ws.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -107,13 +107,27 @@ def inverse(T: np.ndarray) -> np.ndarray:
 
 
 # -- compiled version: the same algorithm as `inverse`, one pose at a time --------------
+_COS_ALPHA, _SIN_ALPHA = np.cos(ALPHA), np.sin(ALPHA)
+
+
 @njit(cache=True)
 def _dh_into(i: int, theta: float, out: np.ndarray) -> None:
     ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(ALPHA[i]), np.sin(ALPHA[i])
+    ca, sa = _COS_ALPHA[i], _SIN_ALPHA[i]
     out[0, 0], out[0, 1], out[0, 2], out[0, 3] = ct, -st * ca, st * sa, A[i] * ct
     out[1, 0], out[1, 1], out[1, 2], out[1, 3] = st, ct * ca, -ct * sa, A[i] * st
     out[2, 0], out[2, 1], out[2, 2], out[2, 3] = 0.0, sa, ca, D[i]
+    out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@njit(cache=True)
+def _dh_inv_into(i: int, ct: float, st: float, out: np.ndarray) -> None:
+    """The inverse of joint ``i``'s DH transform at cos/sin of its angle, written out:
+    Rx(-α) Tx(-a) Tz(-d) Rz(-θ)."""
+    ca, sa = _COS_ALPHA[i], _SIN_ALPHA[i]
+    out[0, 0], out[0, 1], out[0, 2], out[0, 3] = ct, st, 0.0, -A[i]
+    out[1, 0], out[1, 1], out[1, 2], out[1, 3] = -st * ca, ct * ca, sa, -sa * D[i]
+    out[2, 0], out[2, 1], out[2, 2], out[2, 3] = st * sa, -ct * sa, ca, -ca * D[i]
     out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
@@ -145,6 +159,7 @@ def _wrap1(x: float) -> float:
 @njit(cache=True)
 def _inverse_one(T: np.ndarray, out: np.ndarray, a: np.ndarray, b: np.ndarray,
                  Ti: np.ndarray, T14: np.ndarray, tmp: np.ndarray) -> None:
+    T1 = np.empty((4, 4))
     _rigid_inv(T, Ti)
     out[:, :] = np.nan
     p5x = T[0, 3] - D[5] * T[0, 2]
@@ -161,23 +176,23 @@ def _inverse_one(T: np.ndarray, out: np.ndarray, a: np.ndarray, b: np.ndarray,
         if abs(c5) > 1.0 + 1e-12:
             continue
         c5 = min(1.0, max(-1.0, c5))
+        _dh_inv_into(0, c1, s1, b)
+        _mul_into(b, T, T1)  # A1^-1 T, shared by both wrist branches
         for w in range(2):
             t5 = np.arccos(c5) * (1.0 if w == 0 else -1.0)
             s5 = np.sin(t5)
             if abs(s5) < 1e-10:
-                t6 = 0.0
+                t6, c6, s6 = 0.0, 1.0, 0.0
             else:
-                t6 = np.arctan2((-Ti[1, 0] * s1 + Ti[1, 1] * c1) / s5,
-                                (Ti[0, 0] * s1 - Ti[0, 1] * c1) / s5)
+                y6 = (-Ti[1, 0] * s1 + Ti[1, 1] * c1) / s5
+                x6 = (Ti[0, 0] * s1 - Ti[0, 1] * c1) / s5
+                t6 = np.arctan2(y6, x6)
+                h6 = np.hypot(x6, y6)
+                c6, s6 = (x6 / h6, y6 / h6) if h6 > 0 else (1.0, 0.0)
             # T14 = A1^-1 T A6^-1 A5^-1
-            _dh_into(0, t1, a)
-            _rigid_inv(a, b)
-            _mul_into(b, T, tmp)
-            _dh_into(5, t6, a)
-            _rigid_inv(a, b)
-            _mul_into(tmp, b, T14)
-            _dh_into(4, t5, a)
-            _rigid_inv(a, b)
+            _dh_inv_into(5, c6, s6, b)
+            _mul_into(T1, b, T14)
+            _dh_inv_into(4, c5, s5, b)
             _mul_into(T14, b, tmp)
             T14[:, :] = tmp
             px = T14[0, 3] - D[3] * T14[0, 1]
@@ -195,10 +210,10 @@ def _inverse_one(T: np.ndarray, out: np.ndarray, a: np.ndarray, b: np.ndarray,
                 k = 4 * s + 2 * w + e
                 out[k, 0] = t1
                 out[k, 1] = _wrap1(t2)
-                out[k, 2] = _wrap1(t3)
+                out[k, 2] = t3 if t3 < np.pi else t3 - 2 * np.pi  # in [-pi, pi] already
                 out[k, 3] = _wrap1(t234 - t2 - t3)
-                out[k, 4] = _wrap1(t5)
-                out[k, 5] = _wrap1(t6)
+                out[k, 4] = t5 if t5 < np.pi else t5 - 2 * np.pi
+                out[k, 5] = t6 if t6 < np.pi else t6 - 2 * np.pi
 
 
 @njit(cache=True)
@@ -227,11 +242,38 @@ FOLLOW_OK, FOLLOW_UNREACHABLE, FOLLOW_JUMP = 0, 1, 2
 def _angle_diff(a: float, b: float) -> float:
     """a - b wrapped into [-pi, pi) (b may be unwrapped; a is in [-pi, pi))."""
     d = a - b
-    while d >= np.pi:
-        d -= 2 * np.pi
-    while d < -np.pi:
-        d += 2 * np.pi
-    return d
+    return d - 2 * np.pi * np.floor((d + np.pi) / (2 * np.pi))
+
+
+@njit(cache=True)
+def _step(options: np.ndarray, prev: np.ndarray, out: np.ndarray, max_step: float,
+          first: int = 0) -> int:
+    """The closest of 8 ``options`` (8, 6) to ``prev`` into ``out``, unwrapped; a code.
+    Option ``first`` (the branch taken last time) is measured first, so the others
+    are given up on after a joint or two."""
+    best, best_k = np.inf, -1
+    for kk in range(8):
+        k = (first + kk) % 8
+        if np.isnan(options[k, 0]):
+            continue
+        dist = 0.0
+        for j in range(6):
+            d = _angle_diff(options[k, j], prev[j])
+            dist += d * d
+            if dist >= best:
+                break
+        if dist < best:
+            best, best_k = dist, k
+    if best_k < 0:
+        return FOLLOW_UNREACHABLE
+    jump = 0.0
+    for j in range(6):
+        d = _angle_diff(options[best_k, j], prev[j])
+        out[j] = prev[j] + d  # continuous: no wrap at ±pi
+        jump = max(jump, abs(d))
+    if jump > max_step:
+        return FOLLOW_JUMP
+    return -1 - best_k  # followed, along branch best_k
 
 
 @njit(cache=True)
@@ -244,30 +286,68 @@ def _follow(solutions: np.ndarray, starts: np.ndarray, start_path: np.ndarray,
             paths[s, 0, j] = starts[s, j]
         status[s] = FOLLOW_OK
         where[s] = 0
+        branch = 0
         for i in range(1, n):
-            best, best_k = np.inf, -1
-            for k in range(8):
-                if np.isnan(solutions[r, i, k, 0]):
-                    continue
-                dist = 0.0
-                for j in range(6):
-                    d = _angle_diff(solutions[r, i, k, j], paths[s, i - 1, j])
-                    dist += d * d
-                    if dist >= best:
-                        break
-                if dist < best:
-                    best, best_k = dist, k
-            if best_k < 0:
-                status[s], where[s] = FOLLOW_UNREACHABLE, i
+            code = _step(solutions[r, i], paths[s, i - 1], paths[s, i], max_step, branch)
+            if code >= 0:
+                status[s], where[s] = code, i
                 break
-            jump = 0.0
+            branch = -1 - code
+
+
+@njit(cache=True)
+def _follow_all(T: np.ndarray, max_step: float, solutions: np.ndarray, solved: np.ndarray,
+                paths: np.ndarray, status: np.ndarray, where: np.ndarray,
+                start_path: np.ndarray, branch: np.ndarray) -> int:
+    a, b, Ti = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    T14, tmp = np.empty((4, 4)), np.empty((4, 4))
+    n, count = T.shape[1], 0
+    for r in range(T.shape[0]):
+        _inverse_one(T[r, 0], solutions[r, 0], a, b, Ti, T14, tmp)
+        solved[r, 0] = True
+        for k in range(8):
+            if np.isnan(solutions[r, 0, k, 0]):
+                continue
+            s = count
+            count += 1
+            start_path[s], branch[s] = r, k
             for j in range(6):
-                d = _angle_diff(solutions[r, i, best_k, j], paths[s, i - 1, j])
-                paths[s, i, j] = paths[s, i - 1, j] + d  # continuous: no wrap at ±pi
-                jump = max(jump, abs(d))
-            if jump > max_step:
-                status[s], where[s] = FOLLOW_JUMP, i
-                break
+                paths[s, 0, j] = solutions[r, 0, k, j]
+            status[s], where[s] = FOLLOW_OK, 0
+            last = k
+            for i in range(1, n):
+                if not solved[r, i]:  # solved once, when a path first gets there
+                    _inverse_one(T[r, i], solutions[r, i], a, b, Ti, T14, tmp)
+                    solved[r, i] = True
+                code = _step(solutions[r, i], paths[s, i - 1], paths[s, i], max_step, last)
+                if code >= 0:
+                    status[s], where[s] = code, i
+                    break
+                last = -1 - code
+    return count
+
+
+def follow_all(T: np.ndarray, max_step: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`follow` from every branch at the first pose of each of P paths ``T``
+    (P, n, 4, 4), solving a pose only when a path gets there (a path stopped early
+    costs none of the poses after it).
+
+    Returns the paths (S, n, 6), their status and stopping waypoint, and for each the
+    path it follows (S,) and its branch at the start (S,)."""
+    T = np.ascontiguousarray(T, dtype=float)
+    P, n = T.shape[:2]
+    solutions = np.full((P, n, 8, 6), np.nan)
+    solved = np.zeros((P, n), dtype=np.bool_)
+    paths = np.full((8 * P, n, 6), np.nan)
+    status = np.zeros(8 * P, dtype=np.int64)
+    where = np.zeros(8 * P, dtype=np.int64)
+    start_path = np.zeros(8 * P, dtype=np.int64)
+    branch = np.zeros(8 * P, dtype=np.int64)
+    count = _follow_all(T, float(max_step), solutions, solved, paths, status, where,
+                        start_path, branch)
+    return (paths[:count], status[:count], where[:count], start_path[:count],
+            branch[:count])
 
 
 def follow(solutions: np.ndarray, starts: np.ndarray, start_path: np.ndarray,

@@ -9,19 +9,28 @@ from training perturbations of one model. That is a training step per user, and
 bounded to the perturbations it was trained on. Point-to-plane ICP needs only the
 model and a coarse start. From the starts the feeding loop has (the last pose while
 tracking, or a rough guess), it converges in a few iterations on this 2-core machine.
-The coarse start is improved before ICP by matching the centroid of the model's
-camera-facing side to the centroid of the cloud. Correspondences are pruned by a
-shrinking distance gate and a trimmed share of the worst matches.
+
+- Tracking (:func:`register`): correspondences within a shrinking distance gate, the
+  worst share trimmed, the rest weighted by Tukey's biweight; one compiled 6 × 6
+  Gauss-Newton step per iteration, BLAS held to one thread.
+- A raw guess (:func:`locate`): the guess and eight turns of it, each moved so the
+  centroid of the model's camera-facing side meets the cloud's, each refined briefly;
+  the one overlapping the cloud most is refined fully.
+
+``bench/perception.py`` compares both with Open3D's point-to-plane ICP.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from forkful.server.perception import icp_step
 from forkful.server.perception.segmentation import PerceptionError
 
 
@@ -120,41 +129,119 @@ def coarse_start(model: HeadModel, cloud: np.ndarray, T_guess: np.ndarray,
     return T
 
 
-def register(model: HeadModel, cloud: np.ndarray, T_init: np.ndarray,
-             iterations: int = 30, gate: tuple[float, float] = (0.05, 0.01),
-             trim: float = 0.9, tolerance: float = 1e-5) -> Registration:
-    """Point-to-plane ICP of a world cloud (m, 3) [m] to the model, from ``T_init``."""
-    cloud = np.asarray(cloud, dtype=float)
+@cache
+def _threadpools() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def _single_threaded() -> Any:
+    """BLAS held to one thread: these solves are tiny, and two threads on a busy
+    2-core machine only wait for each other."""
+    return _threadpools().limit(limits=1, user_api="blas")
+
+
+def _checked_cloud(cloud: np.ndarray) -> np.ndarray:
+    cloud = np.ascontiguousarray(cloud, dtype=float)
     if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) < 50:
         raise PerceptionError(f"need a point cloud of at least 50 points (m, 3), got "
                               f"{cloud.shape}")
+    if not np.all(np.isfinite(cloud)):
+        raise PerceptionError("the point cloud has NaN or infinite coordinates")
+    return cloud
+
+#: Tukey's scale as a multiple of the gate: residuals past it weigh nothing.
+KERNEL_SCALE = 1.0
+
+
+def register(model: HeadModel, cloud: np.ndarray, T_init: np.ndarray,
+             iterations: int = 30, gate: tuple[float, float] = (0.05, 0.01),
+             trim: float = 1.0, tolerance: float = 1e-5, coarse_stride: int = 8
+             ) -> Registration:
+    """Point-to-plane ICP of a world cloud (m, 3) [m] to the model, from ``T_init``.
+
+    Each iteration matches cloud points to their nearest model points within the gate
+    [m] (shrinking from ``gate[0]`` to ``gate[1]`` over the first half), keeps the
+    closest ``trim`` share (all by default), weighs them by Tukey's biweight with the
+    gate as its scale, and takes one Gauss-Newton step
+    (:mod:`~forkful.server.perception.icp_step`). While the gate shrinks, every
+    ``coarse_stride``-th point is enough to find the basin; from then on every point
+    counts, until a step is smaller than ``tolerance``."""
+    cloud = _checked_cloud(cloud)
     T_head_world = np.linalg.inv(rigid(T_init, "T_init"))
+    sparse = np.ascontiguousarray(cloud[::max(1, coarse_stride)])
+    delta, move = np.zeros(6), np.eye(4)
     it = 0
     rmse = fitness = float("nan")
-    for it in range(1, iterations + 1):
-        limit = gate[0] + (gate[1] - gate[0]) * min(1.0, (it - 1) / max(1, iterations // 2))
-        src = _apply(T_head_world, cloud)  # the cloud in the head frame
-        dist, idx = model.tree.query(src, distance_upper_bound=limit)
-        ok = np.isfinite(dist)
-        if ok.sum() < 30:
-            raise PerceptionError("the cloud does not overlap the head model from this start")
-        keep = np.flatnonzero(ok)
-        keep = keep[np.argsort(dist[keep])[: max(30, int(trim * keep.size))]]
-        s, q, n = src[keep], model.points[idx[keep]], model.normals[idx[keep]]
-        A = np.hstack([np.cross(s, n), n])  # d/d(ω, t) of ((Rs + t - q)·n)
-        r = np.sum((s - q) * n, axis=1)
-        delta = np.linalg.lstsq(A, -r, rcond=None)[0]
-        step = np.eye(4)
-        step[:3, :3] = Rotation.from_rotvec(delta[:3]).as_matrix()
-        step[:3, 3] = delta[3:]
-        T_head_world = step @ T_head_world
-        rmse = float(np.sqrt(np.mean(r**2)))
-        fitness = float(ok.mean())
-        if np.linalg.norm(delta) < tolerance:
-            break
+    with _single_threaded():
+        for it in range(1, iterations + 1):
+            shrink = min(1.0, (it - 1) / max(1, iterations // 2))
+            limit = gate[0] + (gate[1] - gate[0]) * shrink
+            points = sparse if shrink < 1.0 else cloud  # every point once the gate is set
+            src = np.empty_like(points)
+            icp_step.transform(T_head_world, points, src)  # the cloud in the head frame
+            dist, idx = model.tree.query(src, distance_upper_bound=limit)
+            matched = dist[np.isfinite(dist)]
+            if matched.size < min(30, len(points)):
+                raise PerceptionError("the cloud does not overlap the head model from this "
+                                      "start")
+            keep_below = limit
+            if trim < 1.0:
+                kth = max(30, int(trim * matched.size)) - 1
+                keep_below = float(np.partition(matched, kth)[kth])
+            # Robust while finding the basin; plain least squares within the last gate.
+            scale = KERNEL_SCALE * limit if shrink < 1.0 else np.inf
+            rmse, _ = icp_step.step(src, dist, idx, model.points, model.normals, keep_below,
+                                    scale, delta)
+            icp_step.motion(delta, move)
+            T_head_world = move @ T_head_world
+            fitness = matched.size / len(points)
+            if np.linalg.norm(delta) < tolerance and shrink >= 1.0:
+                break
     T_world_head = np.linalg.inv(T_head_world)
-    return Registration(T_world_head, _apply(T_world_head, model.mouth[None])[0], rmse,
-                        fitness, it)
+    return Registration(T_world_head, _apply(T_world_head, model.mouth[None])[0], float(rmse),
+                        float(fitness), it)
+
+
+#: The cold start's hypotheses about the guess: head turns (yaw, pitch) [rad].
+HYPOTHESES = tuple((yaw, pitch) for yaw in (0.0, -0.45, 0.45) for pitch in (0.0, -0.35, 0.35))
+
+
+def overlap(model: HeadModel, cloud: np.ndarray, T_world_head: np.ndarray,
+            within: float = 0.005) -> float:
+    """The share of the cloud within ``within`` [m] of the model posed at T_world_head."""
+    src = _apply(np.linalg.inv(T_world_head), cloud)
+    dist, _ = model.tree.query(src, distance_upper_bound=within)
+    return float(np.isfinite(dist).mean())
+
+
+def locate(model: HeadModel, cloud: np.ndarray, T_guess: np.ndarray, viewpoint: np.ndarray,
+           ) -> Registration:
+    """Registration from a raw guess (a cold start, no tracking yet).
+
+    The guess is tried as it is and turned by each of :data:`HYPOTHESES` about the
+    head's own centre, each moved onto the cloud by :func:`coarse_start` and refined
+    by a short ICP; the one whose model meets most of the cloud (within 5 mm) is
+    refined fully. A guess 30° off converges where one try would settle on a wrong
+    fit of the smooth back of the head."""
+    cloud = _checked_cloud(cloud)
+    T_guess = rigid(T_guess, "the guess")
+    best, best_overlap = None, -1.0
+    for yaw, pitch in HYPOTHESES:
+        turn = np.eye(4)
+        turn[:3, :3] = Rotation.from_euler("zy", [yaw, pitch]).as_matrix()
+        start = coarse_start(model, cloud, T_guess @ turn, viewpoint)
+        try:
+            short = register(model, cloud, start, iterations=8, gate=(0.05, 0.02))
+        except PerceptionError:
+            continue
+        score = overlap(model, cloud, short.T_world_head)
+        if score > best_overlap:
+            best, best_overlap = short, score
+    if best is None:
+        raise PerceptionError("the cloud does not overlap the head model near this guess")
+    return register(model, cloud, best.T_world_head, gate=(0.02, 0.01))
 
 
 class HeadTracker:
@@ -169,9 +256,10 @@ class HeadTracker:
         self._started = False
 
     def update(self, cloud: np.ndarray) -> Registration:
-        start = self.T if self._started else coarse_start(self.model, cloud, self.T,
-                                                          self.viewpoint)
-        result = register(self.model, cloud, start, iterations=self.iterations,
-                          gate=(0.03, 0.01) if self._started else (0.05, 0.01))
+        if not self._started:  # the first frame: from the raw guess
+            result = locate(self.model, cloud, self.T, self.viewpoint)
+        else:
+            result = register(self.model, cloud, self.T, iterations=self.iterations,
+                              gate=(0.03, 0.01))
         self.T, self._started = result.T_world_head, True
         return result

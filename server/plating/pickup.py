@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from forkful.robots.collision import Board
+from forkful.robots.models.utensils import fork_on_flange
 from forkful.robots.transforms import matrix_to_pose
 from forkful.server.errors import ForkfulError
 from forkful.server.plating.fork_rule import prong_angles
@@ -27,7 +28,7 @@ from forkful.server.plating.wrist_camera import FORK_LENGTH
 from forkful.server.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
-from forkful.server.teaching.retarget import Transfer, TransferConfig, fork_on_flange
+from forkful.server.teaching.retarget import Transfer, TransferConfig
 from forkful.server.teaching.task_frame import TaskFrame
 
 PHASE_SETTLED = np.radians(8)  # [rad] an angle this close to its end value has settled

@@ -3,7 +3,7 @@
 The camera sits on the flange (``tool0``) beside the fork, looking the way the fork
 points, as the thesis's RealSense does: 7 cm off the fork's axis, 3 cm out. The fork
 is a straight 16 cm tool out of the flange; its tip frame's +x runs along the prongs
-(:func:`forkful.server.teaching.retarget.fork_on_flange`).
+(:func:`forkful.robots.models.utensils.fork_on_flange`).
 
 The look pose puts the camera straight above the middle of the board and plate, high
 enough to see both; the arm's joints there come from damped-least-squares IK.
@@ -17,10 +17,10 @@ import numpy as np
 
 from forkful.robots.kinematics.dls import DLSIK
 from forkful.robots.models.robot_model import RobotModel
+from forkful.robots.models.utensils import fork_on_flange
 from forkful.server.errors import ForkfulError
 from forkful.server.perception.camera import PinholeCamera
 from forkful.server.plating.layout import PlatingLayout
-from forkful.server.teaching.retarget import fork_on_flange
 
 FORK_LENGTH = 0.16  # [m] flange to tip
 #: Seeds for the look pose's IK [rad]: elbow up, wrist down, over the table's right.

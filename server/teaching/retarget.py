@@ -10,10 +10,14 @@ order: reachable at every waypoint, no joint jump, within the joint limits, with
 velocity limits at the replay speed, and free of collision. The cheapest survivor
 wins; cost is the joint-space path length Σ‖Δq‖ [rad].
 
-- UR5: start configurations from ``ur_analytic_ik`` (every branch); following with
+- UR5: start configurations from every branch of the closed form; following with
   the same closed form, compiled (:mod:`forkful.robots.kinematics.ur_ik`).
-- Other arms: damped-least-squares IK in Pinocchio from several seeds, each waypoint
-  seeded with the last.
+- Other arms: compiled damped-least-squares IK on the chain read from the model
+  (:mod:`forkful.robots.kinematics.chain_ik`), each waypoint seeded with the last.
+  Starts: every branch of the closed form where the wrist is spherical (the Niryo
+  One, :mod:`forkful.robots.kinematics.spherical_wrist`); elsewhere a neighbouring
+  cell's starts (in a workspace map), the sampled configurations nearest the start
+  pose, and fixed random seeds.
 - Collisions: coal convex hulls through Pinocchio (:mod:`forkful.robots.collision`), checked in
   cost order so that most candidates never need a check. The UR5's fork is a box on
   its flange (its prongs left free to touch the food), checked against the arm, the
@@ -31,27 +35,25 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import ur_analytic_ik
 
 from forkful.robots.collision import Board, CollisionChecker, ToolBox
-from forkful.robots.kinematics import ur_ik
-from forkful.robots.kinematics.dls import DLSIK
+from forkful.robots.kinematics import path_limits, ur_ik
+from forkful.robots.kinematics.chain_follow import follow_chain
+from forkful.robots.kinematics.chain_ik import Chain, SeedAtlas
+from forkful.robots.kinematics.spherical_wrist import SphericalWrist
 from forkful.robots.models.registry import load_robot
+from forkful.robots.models.utensils import default_utensil
 from forkful.server.errors import ForkfulError
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.trajectory import Source, Trajectory
 
+#: Fixed seeds tried beside a neighbouring cell's starts (all of them without any), and
+#: the sampled configurations nearest the start pose tried too.
+WARM_RANDOM_SEEDS, ATLAS_SEEDS = 3, 4
+
 #: Why a candidate was kept or dropped, in the order the checks run.
 REASONS = ("feasible", "unreachable", "joint_jump", "joint_limits", "velocity",
            "self_collision", "table", "board")
-
-
-def fork_on_flange(length: float = 0.16) -> np.ndarray:
-    """``T_tool0_tip`` of a fork ``length`` [m] straight out of a UR flange (tip x = flange z)."""
-    T = np.eye(4)
-    T[:3, :3] = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-    T[2, 3] = length
-    return T
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,8 @@ class Candidate:
     detail: str = ""
     q: np.ndarray | None = None
     cost: float = float("inf")  # [rad] joint-space path length
+    pick: int = 0  # the waypoint where the tool meets the food
+    free_in: tuple[int, float, float] | None = None  # (checker, board x, y) found free in
 
     @property
     def feasible(self) -> bool:
@@ -136,9 +140,10 @@ class Transfer:
         self.robot = load_robot(robot)
         self.is_ur5 = robot == "ur5"
         tool = None
-        if T_flange_tip is None:
-            T_flange_tip = fork_on_flange() if self.is_ur5 else np.eye(4)
-            tool = ToolBox(T_flange_tip) if self.is_ur5 else None
+        if T_flange_tip is None:  # the arm's own utensil, checked as a box
+            utensil = default_utensil(robot)
+            T_flange_tip = np.eye(4) if utensil is None else utensil
+            tool = None if utensil is None else ToolBox(utensil)
         self.tool = tool
         self.T_tip_flange = np.linalg.inv(T_flange_tip)
         self.angles = 2 * np.pi * np.arange(self.config.rotations) / self.config.rotations
@@ -146,7 +151,14 @@ class Transfer:
         self._self_checker: CollisionChecker | None = None
         if self.config.check_collisions:  # with the arm's own allowed-collision matrix
             self.checker = CollisionChecker(self.robot, board=self.config.board, tool=tool)
-        self._dls = None if self.is_ur5 else DLSIK(self.robot)
+        # The chain ends at the utensil's tip: a five-joint arm's free roll is about it.
+        self._chain = None if self.is_ur5 else Chain.from_robot(self.robot, T_flange_tip)
+        self._atlas = None if self._chain is None else SeedAtlas(self._chain)
+        # A spherical wrist (the Niryo One): every start branch in closed form.
+        self._wrist = None if self._chain is None else SphericalWrist.from_chain(self._chain)
+        rng = np.random.default_rng(0)  # the same seeds in every process
+        self._seeds = np.array([self.robot.home] + [
+            self.robot.random_configuration(rng) for _ in range(self.config.dls_seeds - 1)])
 
     # -- candidates ---------------------------------------------------------------
     def food_point(self, xy: np.ndarray) -> np.ndarray:
@@ -155,23 +167,28 @@ class Transfer:
         return np.array([float(xy[0]), float(xy[1]), z])
 
     def candidates(self, times: np.ndarray, T_tip: np.ndarray, food_xy: np.ndarray,
-                   rotations: np.ndarray | None = None) -> list[Candidate]:
-        """Every (angle, branch) candidate at ``food_xy``, checked except for collisions."""
+                   rotations: np.ndarray | None = None,
+                   warm: dict[int, np.ndarray] | None = None) -> list[Candidate]:
+        """Every (angle, branch) candidate at ``food_xy``, checked except for collisions.
+
+        ``warm`` (arms without a closed form): the IK starts found at a neighbouring
+        cell, by rotation index; they seed this cell first, and are replaced by this
+        cell's (continuation across a workspace map)."""
         rot_idx = np.arange(len(self.angles)) if rotations is None else np.asarray(rotations)
         targets = place(T_tip, self.food_point(food_xy), self.angles[rot_idx])
-        return self._candidates(times, targets, rot_idx)
+        return self._candidates(times, targets, rot_idx, warm)
 
-    def _candidates(self, times: np.ndarray, targets: np.ndarray, rot_idx: np.ndarray
-                    ) -> list[Candidate]:
+    def _candidates(self, times: np.ndarray, targets: np.ndarray, rot_idx: np.ndarray,
+                    warm: dict[int, np.ndarray] | None = None) -> list[Candidate]:
         """Candidates for tool paths ``targets`` (R, n, 4, 4), one per rotation index."""
-        flange = targets @ self.T_tip_flange
         if self.is_ur5:
-            paths, status, where, starts_of = self._follow_ur5(flange)
+            paths, status, where, starts_of = self._follow_ur5(targets @ self.T_tip_flange)
         else:
-            paths, status, where, starts_of = self._follow_dls(flange)
+            paths, status, where, starts_of = self._follow_dls(targets, rot_idx, warm)
         ok = status == ur_ik.FOLLOW_OK
-        judged = self._judge_all(paths[ok], times) if ok.any() else ([], [], paths[ok], [])
+        judged = self.judge(paths[ok], times) if ok.any() else ([], [], paths[ok], [])
         verdicts = iter(zip(*judged, strict=True))
+        pick = pick_index(targets[0])
         out: list[Candidate] = []
         for s, (r, k) in enumerate(starts_of):
             angle, rot = float(self.angles[rot_idx[r]]), int(rot_idx[r])
@@ -184,99 +201,96 @@ class Transfer:
                                      f"at waypoint {where[s]}"))
             else:
                 reason, detail, q, cost = next(verdicts)
-                out.append(Candidate(angle, rot, k, reason, detail, q, cost))
+                out.append(Candidate(angle, rot, k, reason, detail, q, cost, pick))
+        started = {r for r, _ in starts_of}
         for r in range(len(rot_idx)):  # angles where not even the start was reachable
-            if not any(rr == r for rr, _ in starts_of):
+            if r not in started:
                 out.append(Candidate(float(self.angles[rot_idx[r]]), int(rot_idx[r]), -1,
                                      "unreachable", "no IK solution at the start"))
         return out
 
     def _follow_ur5(self, flange: np.ndarray) -> tuple:
         T_ur = ur_ik.FLIP @ flange  # Pinocchio's base_link -> UR's base
-        solutions = ur_ik.inverse_fast(T_ur)
-        starts, start_path, starts_of = [], [], []
-        for r in range(T_ur.shape[0]):
-            if not np.any(np.isfinite(solutions[r, 0, :, 0])):
-                continue
-            for k, q0 in enumerate(ur_analytic_ik.ur5.inverse_kinematics(T_ur[r, 0])):
-                starts.append(np.asarray(q0, dtype=float).ravel())
-                start_path.append(r)
-                starts_of.append((r, k))
-        if not starts:
-            return np.empty((0, flange.shape[1], 6)), np.empty(0), np.empty(0), []
-        paths, status, where = ur_ik.follow(solutions, np.array(starts), np.array(start_path),
-                                            self.config.max_joint_step)
+        # Every branch of the closed form at the first waypoint starts a path.
+        paths, status, where, start_path, branch = ur_ik.follow_all(
+            T_ur, self.config.max_joint_step)
+        starts_of = list(zip(start_path.tolist(), branch.tolist(), strict=True))
         return paths, status, where, starts_of
 
-    def _follow_dls(self, flange: np.ndarray) -> tuple:
-        assert self._dls is not None
-        rng = np.random.default_rng(0)
-        robot, n = self.robot, flange.shape[1]
-        seeds = [robot.home] + [robot.random_configuration(rng)
-                                for _ in range(self.config.dls_seeds - 1)]
-        paths, status, where, starts_of = [], [], [], []
-        for r in range(flange.shape[0]):
-            found: list[np.ndarray] = []
-            for seed in seeds:
-                res = self._dls.solve(flange[r, 0], seed)
-                if res.converged and not any(np.allclose(res.q, f, atol=1e-3) for f in found):
-                    found.append(res.q)
-            for k, q0 in enumerate(found):
-                path = np.full((n, robot.dof), np.nan)
-                path[0] = q0
-                code, at = ur_ik.FOLLOW_OK, 0
-                for i in range(1, n):
-                    res = self._dls.solve(flange[r, i], path[i - 1])
-                    if not res.converged:
-                        code, at = ur_ik.FOLLOW_UNREACHABLE, i
-                        break
-                    if np.max(np.abs(res.q - path[i - 1])) > self.config.max_joint_step:
-                        code, at = ur_ik.FOLLOW_JUMP, i
-                        break
-                    path[i] = res.q
-                paths.append(path)
-                status.append(code)
-                where.append(at)
-                starts_of.append((r, k))
-        return np.array(paths), np.array(status), np.array(where), starts_of
+    def _follow_dls(self, tips: np.ndarray, rot_idx: np.ndarray,
+                    warm: dict[int, np.ndarray] | None) -> tuple:
+        """Compiled DLS from the fixed seeds, and first from ``warm`` starts (rotation
+        index -> starts (k, dof) found at a neighbouring cell), which are updated."""
+        assert self._chain is not None
+        assert self._atlas is not None
+        R, dof = tips.shape[0], self.robot.dof
+        if self._wrist is not None:  # the closed form's branches are the starts
+            seeds = self._wrist.solve(tips[:, 0])  # (R, 8, dof)
+            finite = np.all(np.isfinite(seeds), axis=2)
+            n_seeds = finite.sum(axis=1)
+            seeds = np.array([np.vstack([s[f], s[~f]]) for s, f in zip(seeds, finite,
+                                                                         strict=True)])
+            return self._followed(tips, seeds, n_seeds, rot_idx, None)
+        near = self._atlas.near(tips[:, 0], ATLAS_SEEDS)  # (R, k, dof)
+        extra = 0 if warm is None else max((len(v) for v in warm.values()), default=0)
+        seeds = np.zeros((R, extra + ATLAS_SEEDS + len(self._seeds), dof))
+        n_seeds = np.zeros(R, dtype=np.int64)
+        for r in range(R):
+            carried = np.empty((0, dof)) if warm is None else warm.get(int(rot_idx[r]),
+                                                                       np.empty((0, dof)))
+            # A neighbour's starts first, then the sampled poses nearest this start,
+            # then the fixed seeds (all of them where the neighbour had none).
+            fixed = self._seeds[:WARM_RANDOM_SEEDS] if len(carried) else self._seeds
+            mine = np.vstack([carried, near[r], fixed])
+            seeds[r, :len(mine)] = mine
+            n_seeds[r] = len(mine)
+        return self._followed(tips, seeds, n_seeds, rot_idx, warm)
 
-    def _judge_all(self, q: np.ndarray, times: np.ndarray,
-                   ) -> tuple[list[str], list[str], np.ndarray, list[float]]:
+    def _followed(self, tips: np.ndarray, seeds: np.ndarray, n_seeds: np.ndarray,
+                  rot_idx: np.ndarray, warm: dict[int, np.ndarray] | None) -> tuple:
+        """:func:`follow_chain` from the seeds, its starts kept in ``warm``."""
+        assert self._chain is not None
+        R = tips.shape[0]
+        paths, status, where, start_path, starts, n_starts = follow_chain(
+            self._chain, tips, np.nan_to_num(seeds), n_seeds, self.config.max_joint_step)
+        if warm is not None:
+            for r in range(R):
+                warm[int(rot_idx[r])] = starts[r, :n_starts[r]].copy()
+        counter: Counter[int] = Counter()
+        starts_of = []
+        for r in start_path.tolist():
+            starts_of.append((r, counter[r]))
+            counter[r] += 1
+        return paths, status, where, starts_of
+
+    def judge(self, q: np.ndarray, times: np.ndarray,
+              ) -> tuple[list[str], list[str], np.ndarray, list[float]]:
         """Joint limits, velocity and cost of followed paths q (S, n, dof), all at once.
 
         A joint whose range spans a full turn may be shifted by 2πk as a whole (the
         closed form returns angles in [-π, π)); the k nearest to centring it is used.
         """
         robot = self.robot
-        lo, hi = q.min(axis=1), q.max(axis=1)  # (S, dof)
-        k_min = np.ceil((robot.lower - lo) / (2 * np.pi) - 1e-12)
-        k_max = np.floor((robot.upper - hi) / (2 * np.pi) + 1e-12)
-        limits_ok = k_min <= k_max
-        k = np.clip(np.round(-(lo + hi) / 2 / (2 * np.pi)), k_min, k_max)
-        q = q + 2 * np.pi * np.where(limits_ok, k, 0.0)[:, None, :]
-        step = np.diff(q, axis=1)
         dt = np.diff(times) * self.config.duration_scale
-        speed = np.abs(step) / dt[None, :, None]
         limit = robot.velocity_limits * self.config.velocity_scale
-        too_fast = speed > limit
-        costs = np.sum(np.linalg.norm(step, axis=2), axis=1)
+        v = path_limits.judge_paths(q, dt, robot.lower, robot.upper, limit)
         reasons, details, cost_out = [], [], []
-        for s in range(q.shape[0]):
-            if not limits_ok[s].all():
-                j = int(np.argmin(limits_ok[s]))
+        for s, code in enumerate(v["code"]):
+            j = int(v["joint"][s])
+            if code == path_limits.OUT_OF_LIMITS:
                 reasons.append("joint_limits")
-                details.append(f"{robot.joint_names[j]} needs [{lo[s, j]:.2f}, {hi[s, j]:.2f}] rad")
-                cost_out.append(float("inf"))
-            elif too_fast[s].any():
-                i, j = np.argwhere(too_fast[s])[0]
+                details.append(f"{robot.joint_names[j]} needs [{v['lo'][s, j]:.2f}, "
+                               f"{v['hi'][s, j]:.2f}] rad")
+            elif code == path_limits.TOO_FAST:
+                i = int(v["index"][s])
                 reasons.append("velocity")
-                details.append(f"{robot.joint_names[j]} at {speed[s, i, j]:.2f} rad/s (limit "
+                details.append(f"{robot.joint_names[j]} at {v['speed'][s]:.2f} rad/s (limit "
                                f"{limit[j]:.2f}) at t = {times[i + 1] - times[0]:.2f} s")
-                cost_out.append(float("inf"))
             else:
                 reasons.append("feasible")
                 details.append("")
-                cost_out.append(float(costs[s]))
+            cost_out.append(float(v["cost"][s]))
+        q = v["q"]
         return reasons, details, q, cost_out
 
     # -- choosing -----------------------------------------------------------------
@@ -289,14 +303,17 @@ class Transfer:
         checker = checker or self.checker
         pool = [c for c in candidates if c.feasible and (rotations is None or
                                                           c.rotation in rotations)]
+        board = np.asarray(food_xy if board_xy is None else board_xy, dtype=float)
+        scene = (id(checker), float(board[0]), float(board[1]))
         if checker is not None and pool:
-            checker.place_board(food_xy if board_xy is None else board_xy)
+            checker.place_board(board)
         for c in sorted(pool, key=lambda c: c.cost):
-            if checker is None:
+            if checker is None or c.free_in == scene:  # already checked in this scene
                 return c
             assert c.q is not None
-            hit = checker.first_collision(c.q)
+            hit = checker.any_collision(c.q, hot=(c.pick,))
             if hit is None:
+                c.free_in = scene
                 return c
             where, what = hit
             c.reason = what.split(":", 1)[0]

@@ -12,6 +12,7 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -104,9 +105,10 @@ def _row(args: tuple[int, float, np.ndarray]) -> tuple[int, np.ndarray, np.ndarr
     transfer: Transfer = _WORKER["transfer"]
     without, with_, angle = (np.full(xs.size, np.nan) for _ in range(3))
     reasons = []
+    warm: dict[int, np.ndarray] = {}  # IK starts carried from cell to cell (continuation)
     for i, x in enumerate(xs):
         xy = np.array([x, y])
-        cands = transfer.candidates(_WORKER["times"], _WORKER["T_tip"], xy)
+        cands = transfer.candidates(_WORKER["times"], _WORKER["T_tip"], xy, warm=warm)
         # Candidates found colliding lose their "feasible" mark, so the second choice
         # never checks one twice.
         best0 = transfer.choose(cands, xy, rotations={0})
@@ -122,9 +124,10 @@ def _row(args: tuple[int, float, np.ndarray]) -> tuple[int, np.ndarray, np.ndarr
 
 def compute_maps(robot: str, poses: PoseTrajectory, extent: float = 1.6,
                  resolution: float = 0.02, config: TransferConfig | None = None,
-                 workers: int = 2, progress: bool = True) -> WorkspaceMaps:
+                 workers: int = 2, progress: bool = True,
+                 on_row: Callable[[int, int], None] | None = None) -> WorkspaceMaps:
     """Both maps over a square of side ``extent`` [m] centred on the base, cells of
-    ``resolution`` [m]."""
+    ``resolution`` [m]. ``on_row(done, total)`` is called as rows finish."""
     if resolution <= 0 or extent <= 0:
         raise ForkfulError("extent and resolution must be positive")
     config = config or TransferConfig()
@@ -150,11 +153,13 @@ def compute_maps(robot: str, poses: PoseTrajectory, extent: float = 1.6,
                                        initargs=(robot, config, times, T_tip, os.getpid()))
             results = (f.result() for f in as_completed([pool.submit(_row, job)
                                                           for job in jobs]))
-        for j, without, with_, angle, why in results:
+        for done, (j, without, with_, angle, why) in enumerate(results, start=1):
             maps[0][j], maps[1][j], maps[2][j] = without, with_, angle
             reasons[j] = why
             if bar is not None:
                 bar.update(1)
+            if on_row is not None:
+                on_row(done, len(jobs))
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
@@ -164,6 +169,21 @@ def compute_maps(robot: str, poses: PoseTrajectory, extent: float = 1.6,
     return WorkspaceMaps(xs, ys, maps[0], maps[1], maps[2], reasons, resolution,
                          config.rotations, time.perf_counter() - start,
                          T_tip[:, :2, 3] - pick)
+
+
+def reachable_extent(transfer: Transfer, height: float = 0.3, samples: int = 20000,
+                     step: float = 0.1) -> float:
+    """The side [m] of the square around the base that holds every utensil-tip position
+    within ``height`` [m] above the table, over random configurations (seeded),
+    rounded up to ``step``: the arm's reachable square."""
+    robot = transfer.robot
+    rng = np.random.default_rng(0)
+    T_flange_tip = np.linalg.inv(transfer.T_tip_flange)
+    tips = np.array([(robot.fk(robot.random_configuration(rng)) @ T_flange_tip)[:3, 3]
+                     for _ in range(samples)])
+    low = tips[(tips[:, 2] >= 0.0) & (tips[:, 2] <= height)]
+    radius = float(np.max(np.abs(low[:, :2]))) if len(low) else step
+    return round(2 * step * float(np.ceil(radius / step - 1e-9)), 6)
 
 
 def _progress(total: int, label: str) -> Any:

@@ -52,7 +52,7 @@ def test_primitive_robots_have_pairs() -> None:
 def test_the_ur5_fork_collides_with_the_table_and_the_board() -> None:
     from forkful.robots.collision import ToolBox
     from forkful.robots.kinematics.dls import DLSIK
-    from forkful.server.teaching.retarget import fork_on_flange
+    from forkful.robots.models.utensils import fork_on_flange
 
     robot = load_robot("ur5")
     fork = CollisionChecker(robot, tool=ToolBox(fork_on_flange()))
@@ -76,3 +76,52 @@ def test_the_ur5_fork_collides_with_the_table_and_the_board() -> None:
     assert fork.check(flange_down(0.16 + 0.02)) is None
     # ... the fork's body not: pushed 5 mm past its prongs' length into the board.
     assert fork.check(flange_down(0.14 + 0.02 - 0.005)) == "board:tool"
+
+
+def _every_pair(checker: CollisionChecker, q: np.ndarray) -> bool:
+    """Whether any pair touches, each pair asked alone (no AABB tree, no early stop)."""
+    import pinocchio as pin
+
+    data = checker._geometry_data()
+    pin.updateGeometryPlacements(checker.robot.model, checker.data, checker.geom, data, q)
+    return any(pin.computeCollision(checker.geom, data, k)
+               for k in range(len(checker.geom.collisionPairs)))
+
+
+def test_the_aabb_tree_answers_as_every_pair_does() -> None:
+    """The broad phase only skips pairs whose boxes are apart: the same answers, on
+    random configurations, with the board moved between queries (a stale box would
+    miss it)."""
+    from forkful.robots.collision import ToolBox
+    from forkful.robots.models.utensils import fork_on_flange
+
+    for name, tool in (("ur5", ToolBox(fork_on_flange())), ("kinova_mico", None)):
+        robot = load_robot(name)
+        checker = CollisionChecker(robot, tool=tool)
+        rng = np.random.default_rng(8)
+        free = hit = 0
+        for k in range(600):
+            q = robot.random_configuration(rng)
+            tip = robot.fk(q)[:3, 3]
+            checker.place_board(tip[:2] if k % 2 else tip[:2] + 3.0)
+            expected = _every_pair(checker, q)
+            assert checker.collides(q) == expected == (checker.check(q) is not None)
+            free, hit = free + (not expected), hit + expected
+        assert free > 50 and hit > 50
+
+
+def test_any_collision_agrees_with_first_collision_on_paths() -> None:
+    from forkful.robots.collision import check_order
+
+    robot = load_robot("ur5")
+    checker = CollisionChecker(robot)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        a, b = robot.random_configuration(rng), robot.home + rng.normal(0, 0.3, 6)
+        path = a + np.linspace(0, 1, 40)[:, None] * (b - a)
+        first, found = checker.first_collision(path), checker.any_collision(path, hot=(20,))
+        assert (first is None) == (found is None)
+        if found is not None:
+            assert checker.check(path[found[0]]) == found[1]
+    order = check_order(40, (20,))
+    assert order[0] == 20 and sorted(order.tolist()) == list(range(40))

@@ -193,3 +193,27 @@ def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> No
             assert "**turn**, place 1 of 2" in st.plating.status.content
         assert st.stop_everything() == "**STOPPED** plating."
         assert plating.status()["state"] == "estopped"
+
+
+def test_the_workspace_map_is_drawn_on_the_table(studio) -> None:
+    st, _ = studio
+    st.robot_picker.value = "ur5"
+    panel = st.workspace
+    assert panel.grid is None and "No map" in panel.status.content
+    assert panel.start().startswith("Mapping **ur5**")
+    panel.wait(300)
+    assert panel.maps is not None and panel.robot == "ur5"
+    assert "m²** with rotation" in panel.status.content
+    with_rotation, costs = panel.cells()
+    assert panel.grid is not None and len(with_rotation) == np.isfinite(panel.maps.cost_with).sum()
+    assert np.hypot(*with_rotation[:, :2].T).max() < 1.0  # within the UR5's reach with its fork
+    colours = np.asarray(panel.grid.colors)
+    assert colours.shape == (len(costs), 3)
+    cheap, dear = int(np.argmin(costs)), int(np.argmax(costs))
+    assert colours[cheap].tolist() != colours[dear].tolist()
+    panel.rotation.value = False  # as recorded: fewer cells
+    as_recorded, _ = panel.cells()
+    assert 0 < len(as_recorded) < len(with_rotation)
+    assert len(np.asarray(panel.grid.points)) == len(as_recorded)
+    st.robot_picker.value = "kinova_mico"  # another arm: not this map
+    assert panel.grid is None and panel.maps is None

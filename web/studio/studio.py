@@ -39,6 +39,7 @@ from forkful.web.studio.plating_panel import PlatingPanel
 from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
 from forkful.web.studio.skills_panel import SkillsPanel
+from forkful.web.studio.workspace_panel import WorkspacePanel
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 IDLE_WAIT_S = 1.0  # [s] a loop with nobody watching sleeps this long, or until a browser comes
@@ -108,6 +109,7 @@ class Studio:
         self.feeding = None if feeding is None else FeedingPanel(server, feeding, self)
         self.plating = None if plating is None else PlatingPanel(server, plating, self)
         self.skills = None if skills is None else SkillsPanel(server, skills, self)
+        self.workspace = WorkspacePanel(server, self)
         self.picker.on_update(lambda _: self._picked(force=True))
         self.robot_picker.on_update(lambda _: self._robot_picked())
         self.safety_mode.on_update(self.access.gated(
@@ -190,6 +192,7 @@ class Studio:
             return
         if self.recording.active:
             self.recording.end()
+        self.workspace.forget(model_name)
         for part in (self.robot_view, self.table):
             if part is not None:
                 part.remove()

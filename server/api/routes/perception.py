@@ -146,14 +146,13 @@ class MouthRequest(BaseModel):
 @router.post("/mouth")
 async def mouth(body: MouthRequest, _token: TokenDep, heavy: HeavyDep) -> dict[str, Any]:
     """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
-    from forkful.server.perception.registration import coarse_start, make_head_model, register
+    from forkful.server.perception.registration import locate, make_head_model
 
     def work() -> dict[str, Any]:
         model = make_head_model()
         cloud = np.array(body.points, dtype=float)
-        start = coarse_start(model, cloud, np.array(body.guess, dtype=float),
-                             np.array(body.viewpoint, dtype=float))
-        result = register(model, cloud, start)
+        result = locate(model, cloud, np.array(body.guess, dtype=float),
+                        np.array(body.viewpoint, dtype=float))
         return {"mouth": result.mouth.tolist(), "T_world_head": result.T_world_head.tolist(),
                 "rmse": result.rmse, "fitness": result.fitness,
                 "iterations": result.iterations}

@@ -6,20 +6,10 @@ import numpy as np
 import pybullet as pb
 
 from forkful.server.perception.camera import PinholeCamera
+from forkful.server.perception.head_scene import depth_cloud, look_at
 
-
-def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """``T_world_camera`` in OpenCV axes (z forward, y down) looking from eye at target."""
-    z = np.asarray(target, float) - np.asarray(eye, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    if np.linalg.norm(x) < 1e-6:
-        x = np.array([1.0, 0.0, 0.0]) if abs(z[2]) > 0 else np.cross(z, [0, 1, 0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, eye
-    return T
+__all__ = ["add_disc", "add_mesh", "add_sphere", "add_table", "depth_cloud", "look_at",
+           "render"]
 
 
 def render(cid: int, camera: PinholeCamera, T_world_camera: np.ndarray
@@ -67,25 +57,3 @@ def add_mesh(cid: int, vertices: np.ndarray, indices: np.ndarray, T_world: np.nd
     pos, quat = matrix_to_pose(T_world)
     return pb.createMultiBody(0, -1, vis, basePosition=pos.tolist(),
                               baseOrientation=wxyz_to_xyzw(quat).tolist(), physicsClientId=cid)
-
-
-def depth_cloud(cid: int, camera: PinholeCamera, T_world_camera: np.ndarray,
-                body: int | None = None, near: float = 0.05, far: float = 3.0) -> np.ndarray:
-    """World points (m, 3) [m] of a depth render (only ``body``'s pixels if given)."""
-    T_gl = T_world_camera @ np.diag([1.0, -1.0, -1.0, 1.0])
-    view = np.linalg.inv(T_gl).T.flatten().tolist()
-    fov = np.degrees(2 * np.arctan(camera.height / (2 * camera.K[1, 1])))
-    proj = pb.computeProjectionMatrixFOV(fov, camera.width / camera.height, near, far)
-    _, _, _, depth, seg = pb.getCameraImage(camera.width, camera.height, view, proj,
-                                            renderer=pb.ER_TINY_RENDERER,
-                                            physicsClientId=cid)
-    depth = np.reshape(depth, (camera.height, camera.width))
-    seg = np.reshape(seg, (camera.height, camera.width))
-    z = far * near / (far - (far - near) * depth)
-    keep = (seg == body) if body is not None else (depth < 1.0)
-    v, u = np.nonzero(keep)
-    zz = z[v, u]
-    x = (u - camera.K[0, 2]) / camera.K[0, 0] * zz
-    y = (v - camera.K[1, 2]) / camera.K[1, 1] * zz
-    pts = np.column_stack([x, y, zz])
-    return pts @ T_world_camera[:3, :3].T + T_world_camera[:3, 3]

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from forkful.robots import load_robot
+from forkful.robots.models.utensils import fork_on_flange
 from forkful.server.errors import ForkfulError
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
 from forkful.server.teaching.retarget import (
     Transfer,
     TransferConfig,
-    fork_on_flange,
     pick_index,
     place,
 )
