@@ -6,8 +6,10 @@ Starts a real ``forkful serve`` (uvicorn on loopback, a fresh SQLite store unles
 is given), uploads a 5-joint x 2000-sample kinesthetic demonstration (Pepper's arm at
 100 Hz) and opens one teaching session per client. Every client then labels its own
 session's current proposal, waits, and labels the next one. A label's latency is
-the time until the response carrying the next proposal (its 2000 x 5 samples
-included) has arrived.
+the time until the next proposal's 2000 x 5 samples have arrived: the small label
+reply names them, and the client fetches them from its ``samples_url`` (before
+2026-12-16 the reply carried them inline). ``label_reply_bytes`` is the largest
+label reply of the pass.
 
 Two passes run in one go. **teaching**: each client thinks 0.5-1.5 s between labels,
 as a fast person on a tablet does; a person watching a replay takes longer. This
@@ -92,35 +94,47 @@ def percentile(values: list[float], q: float) -> float:
 
 def client_group(base: str, token: str, sessions: list[int], labels: int,
                  think: tuple[float, float], start_at: float,
-                 ) -> tuple[list[float], list[float], list[str]]:
+                 ) -> tuple[list[float], list[float], list[str], list[int]]:
     """One client process: a thread per session, each labelling ``labels`` proposals."""
     auth = {"Authorization": f"Bearer {token}"}
     latencies: list[float] = []
     server_ms: list[float] = []
+    reply_bytes: list[int] = []
     errors: list[str] = []
     lock = threading.Lock()
 
     def client(sid: int) -> None:
         pause = random.Random(sid)
         with httpx.Client(base_url=base, headers=auth, timeout=60) as c:
+
+            def checked(n: int) -> None:  # as the tablet does: answer once it is checked
+                while c.get(f"/api/sessions/{sid}").json()["current_proposal"]["safety"] == \
+                        "checking":
+                    time.sleep(0.25)
+
             current = c.get(f"/api/sessions/{sid}").json()["current_proposal"]
             time.sleep(max(0.0, start_at - time.time()) + pause.uniform(0, think[1]))
             for _ in range(labels):
+                if current["safety"] == "checking":
+                    checked(current["n"])
                 t0 = time.perf_counter()
                 r = c.post(f"/api/sessions/{sid}/proposals/{current['n']}/label",
                            json={"success": current["delta"] <= 0.05})
                 body = parse_json(r.content)
-                elapsed = time.perf_counter() - t0
                 if r.status_code != 200 or body["next_proposal"] is None:
                     with lock:
                         errors.append(f"{r.status_code}: {r.text[:200]}")
                     return
-                assert len(body["next_proposal"]["positions"]) == 2000
+                # The small reply names the samples; the client fetches them (cacheable).
+                samples = parse_json(c.get(body["next_proposal"]["samples_url"]).content)
+                elapsed = time.perf_counter() - t0
+                assert len(samples["positions"]) == 2000
                 current = body["next_proposal"]
                 timing = r.headers.get("server-timing", "dur=nan").split("dur=")[1]
                 with lock:
                     latencies.append(elapsed * 1e3)
                     server_ms.append(float(timing))
+                    reply_bytes.append(len(r.content))
                 time.sleep(pause.uniform(*think))
 
     threads = [threading.Thread(target=client, args=(sid,)) for sid in sessions]
@@ -128,7 +142,7 @@ def client_group(base: str, token: str, sessions: list[int], labels: int,
         t.start()
     for t in threads:
         t.join()
-    return latencies, server_ms, errors
+    return latencies, server_ms, errors, reply_bytes
 
 
 def run(clients: int, labels: int, database_url: str | None,
@@ -155,6 +169,7 @@ def run(clients: int, labels: int, database_url: str | None,
             latencies = [x for r in results for x in r[0]]
             server_ms = [x for r in results for x in r[1]]
             errors = [x for r in results for x in r[2]]
+            reply_bytes = [x for r in results for x in r[3]]
         finally:
             proc.terminate()
             proc.wait(10)
@@ -170,6 +185,7 @@ def run(clients: int, labels: int, database_url: str | None,
         "server_p50_ms": percentile(server_ms, 0.50), "server_p99_ms": percentile(server_ms, 0.99),
         "labels_per_s": len(latencies) / wall, "goal_p99_ms": GOAL_P99_MS,
         "p99_over_goal": p99 / GOAL_P99_MS, "met": p99 <= GOAL_P99_MS,
+        "label_reply_bytes": max(reply_bytes),
     }
 
 
@@ -212,6 +228,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['p99_over_goal']:>9.2f}")
     print(f"goal (teaching pass): p99 <= {GOAL_P99_MS:g} ms: "
           f"{'met' if passes[0]['met'] else 'NOT met'}")
+    reply = max(r["label_reply_bytes"] for r in passes)
+    print(f"largest label reply: {reply} bytes (goal <= 5000: "
+          f"{'met' if reply <= 5000 else 'NOT met'})")
     return 0
 
 

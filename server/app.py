@@ -36,6 +36,7 @@ from forkful.server.api.routes import (
     studio,
 )
 from forkful.server.api.routes.docs import add_docs
+from forkful.server.api.samples_cache import SamplesCache
 from forkful.server.api.security_headers import SecurityHeaders
 from forkful.server.api.sse import StreamSlots
 from forkful.server.auth import Authenticator
@@ -133,6 +134,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.skills = skill_service
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     app.state.heavy = HeavyWork()
+    app.state.samples = SamplesCache()  # the samples a label's reply names, rendered
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
     for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,

@@ -10,6 +10,7 @@ from pydantic import BaseModel
 
 from forkful.server.api.client_address import client_address
 from forkful.server.api.heavy_work import HeavyWork
+from forkful.server.api.samples_cache import SamplesCache
 from forkful.server.auth import Authenticator, TokenInfo
 from forkful.server.config import Settings
 from forkful.server.drivers_service import DriverService
@@ -47,6 +48,10 @@ async def get_heavy(request: Request) -> HeavyWork:
     return request.app.state.heavy
 
 
+async def get_samples_cache(request: Request) -> SamplesCache:
+    return request.app.state.samples
+
+
 def _authenticate(request: Request, credentials: HTTPAuthorizationCredentials | None,
                   limited: bool) -> TokenInfo:
     auth: Authenticator = request.app.state.auth
@@ -80,6 +85,7 @@ PlatingDep = Annotated[PlatingService, Depends(get_plating)]
 DriversDep = Annotated[DriverService, Depends(get_drivers)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 HeavyDep = Annotated[HeavyWork, Depends(get_heavy)]
+SamplesCacheDep = Annotated[SamplesCache, Depends(get_samples_cache)]
 TokenDep = Annotated[TokenInfo, Depends(get_token)]
 StopTokenDep = Annotated[TokenInfo, Depends(get_stop_token)]
 AdminDep = Annotated[TokenInfo, Depends(get_admin)]

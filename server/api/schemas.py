@@ -221,10 +221,28 @@ class LabelCreate(BaseModel):
     note: Note | None = None
 
 
+class ProposalNext(ProposalSummary):
+    """The next proposal without its samples: they never change, so fetch (and cache)
+    them once from ``samples_url``."""
+
+    samples_url: str = Field(description=(
+        "GET it for joint_names, times and positions; immutable (ETag, cached a year)"))
+
+
+class ProposalSamples(BaseModel):
+    joint_names: list[str]
+    times: list[float] = Field(description="[s]")
+    positions: list[list[float]] = Field(description="[rad], one row per time")
+
+
 class LabelResult(BaseModel):
     done: bool
-    session: SessionPublic
-    next_proposal: ProposalPublic | None
+    session: SessionPublic = Field(description=(
+        "the session after the label; its history is left out unless samples=inline "
+        "(GET the session for it)"))
+    next_proposal: ProposalPublic | ProposalNext | None = Field(description=(
+        "the next proposal: its metadata and samples_url, or with samples=inline its "
+        "samples too"))
     replayed: bool = Field(description="true when this exact label was already recorded")
 
 

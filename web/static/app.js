@@ -397,8 +397,9 @@
       $("message").textContent = `Recorded ${success ? "success" : "failure"} for δ = ${fmt(cur.delta)}.` +
         (res.next_proposal ? ` Next: δ = ${fmt(res.next_proposal.delta)}.` : " Session done.");
       state.interval = null; showInterval();
-      if (res.next_proposal) state.proposal = res.next_proposal;
-      state.session = res.session;
+      // The reply names the next proposal; its samples come once from samples_url
+      // (they never change, so the browser caches them) when refresh() draws it.
+      if (res.next_proposal) state.proposal = null;
     } catch (err) {
       $("message").textContent = err.status === 401 || err.status === 403
         ? `Not allowed: ${err.message}` : `Could not record the label: ${err.message}`;

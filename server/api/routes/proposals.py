@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+import hashlib
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Header, Query, Response
 
 from forkful.server.api.deps import (
     AdminDep,
     DriversDep,
     ProposalN,
+    SamplesCacheDep,
     ServiceDep,
     SessionId,
     TokenDep,
@@ -18,7 +22,9 @@ from forkful.server.api.schemas import (
     ExecuteRequest,
     LabelCreate,
     LabelResult,
+    ProposalNext,
     ProposalPublic,
+    ProposalSamples,
     ProposalSummary,
 )
 
@@ -36,16 +42,81 @@ def get_proposal(session_id: SessionId, n: ProposalN, service: ServiceDep) -> Re
     return rendered(service.get_proposal(session_id, n))
 
 
+#: Samples never change once a proposal exists: cache them for a year.
+IMMUTABLE = "public, max-age=31536000, immutable"
+SamplesMode = Literal["url", "inline"]
+
+
+def samples_version(session_id: int, created_at: str, n: int, delta: float) -> str:
+    """A tag naming one proposal's samples for good (its session's creation time makes
+    it differ from a later session given the same id)."""
+    key = f"{session_id}:{created_at}:{n}:{delta!r}".encode()
+    return hashlib.sha256(key).hexdigest()[:16]
+
+
+def _samples_json(p: ProposalPublic) -> bytes:
+    return ProposalSamples.model_construct(joint_names=p.joint_names, times=p.times,
+                                           positions=p.positions).model_dump_json().encode()
+
+
+def _samples_reply(body: bytes | None, version: str, if_none_match: str | None) -> Response:
+    etag = f'"{version}"'
+    headers = {"ETag": etag, "Cache-Control": IMMUTABLE}
+    if if_none_match is not None and etag in [t.strip() for t in if_none_match.split(",")]:
+        return Response(status_code=304, headers=headers)
+    return Response(body, media_type="application/json", headers=headers)
+
+
+Version = Annotated[str | None, Query(pattern="^[0-9a-f]{16}$", description=(
+    "the version tag of samples_url (any value names the same samples)"))]
+
+
+@router.get("/{n}/samples", response_model=ProposalSamples,
+            responses={304: {"description": "the samples you have are current"}})
+def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
+                cache: SamplesCacheDep, v: Version = None,
+                if_none_match: Annotated[str | None, Header(max_length=200)] = None
+                ) -> Response:
+    """Proposal ``n``'s joint names, times [s] and positions [rad]. They never change:
+    the reply carries an ETag and may be cached for a year (304 for a matching
+    ``If-None-Match``). Just after a label they come from memory, rendered with it."""
+    if v is not None and (body := cache.get((session_id, n, v))) is not None:
+        return _samples_reply(body, v, if_none_match)
+    session = service.get_session(session_id)
+    prop = service.get_proposal(session_id, n)
+    version = samples_version(session_id, session.created_at.isoformat(), n, prop.delta)
+    return _samples_reply(_samples_json(prop), version, if_none_match)
+
+
 @router.post("/{n}/label", response_model=LabelResult)
 def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
-                   token: TokenDep) -> Response:
+                   token: TokenDep, cache: SamplesCacheDep,
+                   samples: Annotated[SamplesMode, Query(description=(
+                       "url (default): the next proposal's samples at its samples_url; "
+                       "inline: in the reply, with the session's history"))] = "url",
+                   ) -> Response:
     """Success or failure for proposal ``n``; returns the next proposal, or ``done``.
 
+    The reply is small: the next proposal's metadata and the URL of its samples (which
+    never change and may be cached), unless ``samples=inline`` asks for them here.
     The same answer twice is a replay (200, ``replayed: true``); a different answer
     for a labelled proposal is 409.
     """
     token.require_session(session_id)
-    return rendered(service.label(session_id, n, body, token_id=token.id))
+    result = service.label(session_id, n, body, token_id=token.id)
+    if samples == "inline" or result.next_proposal is None:
+        return rendered(result if samples == "inline" else result.model_copy(
+            update={"session": result.session.model_copy(update={"history": []})}))
+    nxt = result.next_proposal
+    version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
+                              nxt.delta)
+    cache.put((session_id, nxt.n, version), _samples_json(nxt))  # the client asks next
+    compact = ProposalNext.model_construct(
+        **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
+        samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
+    return rendered(result.model_copy(update={
+        "next_proposal": compact,
+        "session": result.session.model_copy(update={"history": []})}))
 
 
 @router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
