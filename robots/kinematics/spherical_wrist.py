@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from forkful.robots.kinematics.chain_ik import Chain, _fk
+from forkful.robots.kinematics.ur_ik import _wrap1
 
 _TOL = 1e-9  # [m, rad] the structure's checks
 
@@ -117,11 +118,6 @@ def _sp1(w: np.ndarray, u: np.ndarray, v: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _wrap(x: float) -> float:
-    return (x + np.pi) % (2 * np.pi) - np.pi
-
-
-@njit(cache=True)
 def _solve(T: np.ndarray, w: np.ndarray, r: np.ndarray, T0: np.ndarray, W0: np.ndarray,
            w_tip: np.ndarray, P: np.ndarray, ax: np.ndarray, tool: np.ndarray,
            out: np.ndarray) -> None:
@@ -196,7 +192,7 @@ def _solve(T: np.ndarray, w: np.ndarray, r: np.ndarray, T0: np.ndarray, W0: np.n
                 k = 4 * a + 2 * e + f
                 sol = np.array([q1, q2, q3, q4, q5, q6])
                 for j in range(6):
-                    out[k, j] = _wrap(sol[j])
+                    out[k, j] = _wrap1(sol[j])
     # keep only branches that reproduce the pose
     Tk = np.empty((4, 4))
     o, aw = np.empty((6, 3)), np.empty((6, 3))

@@ -153,9 +153,11 @@ class Transfer:
             self.checker = CollisionChecker(self.robot, board=self.config.board, tool=tool)
         # The chain ends at the utensil's tip: a five-joint arm's free roll is about it.
         self._chain = None if self.is_ur5 else Chain.from_robot(self.robot, T_flange_tip)
-        self._atlas = None if self._chain is None else SeedAtlas(self._chain)
-        # A spherical wrist (the Niryo One): every start branch in closed form.
+        # A spherical wrist (the Niryo One): every start branch in closed form; other
+        # chains search from sampled poses near the start.
         self._wrist = None if self._chain is None else SphericalWrist.from_chain(self._chain)
+        self._atlas = (None if self._chain is None or self._wrist is not None
+                       else SeedAtlas(self._chain))
         rng = np.random.default_rng(0)  # the same seeds in every process
         self._seeds = np.array([self.robot.home] + [
             self.robot.random_configuration(rng) for _ in range(self.config.dls_seeds - 1)])
@@ -222,7 +224,6 @@ class Transfer:
         """Compiled DLS from the fixed seeds, and first from ``warm`` starts (rotation
         index -> starts (k, dof) found at a neighbouring cell), which are updated."""
         assert self._chain is not None
-        assert self._atlas is not None
         R, dof = tips.shape[0], self.robot.dof
         if self._wrist is not None:  # the closed form's branches are the starts
             seeds = self._wrist.solve(tips[:, 0])  # (R, 8, dof)
@@ -231,6 +232,7 @@ class Transfer:
             seeds = np.array([np.vstack([s[f], s[~f]]) for s, f in zip(seeds, finite,
                                                                          strict=True)])
             return self._followed(tips, seeds, n_seeds, rot_idx, None)
+        assert self._atlas is not None
         near = self._atlas.near(tips[:, 0], ATLAS_SEEDS)  # (R, k, dof)
         extra = 0 if warm is None else max((len(v) for v in warm.values()), default=0)
         seeds = np.zeros((R, extra + ATLAS_SEEDS + len(self._seeds), dof))

@@ -104,19 +104,18 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     """
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
-    if samples == "inline" or result.next_proposal is None:
-        return rendered(result if samples == "inline" else result.model_copy(
-            update={"session": result.session.model_copy(update={"history": []})}))
+    if samples == "inline":
+        return rendered(result)
+    small = {"session": result.session.model_copy(update={"history": []})}
     nxt = result.next_proposal
-    version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
-                              nxt.delta)
-    cache.put((session_id, nxt.n, version), _samples_json(nxt))  # the client asks next
-    compact = ProposalNext.model_construct(
-        **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
-        samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
-    return rendered(result.model_copy(update={
-        "next_proposal": compact,
-        "session": result.session.model_copy(update={"history": []})}))
+    if nxt is not None:
+        version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
+                                  nxt.delta)
+        cache.put((session_id, nxt.n, version), _samples_json(nxt))  # the client asks next
+        small["next_proposal"] = ProposalNext.model_construct(
+            **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
+            samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
+    return rendered(result.model_copy(update=small))
 
 
 @router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
