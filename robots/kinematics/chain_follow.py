@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from forkful.robots.kinematics.chain_ik import Chain, _solve, _Work
+from forkful.robots.kinematics.chain_ik import Chain, _solve, scratch
 from forkful.robots.kinematics.ur_ik import FOLLOW_JUMP, FOLLOW_OK, FOLLOW_UNREACHABLE
 
 #: Iterations allowed for a start from a far seed, and for a step along a path.
@@ -25,7 +25,8 @@ START_ITERATIONS, STEP_ITERATIONS = 80, 25
 
 
 @njit(cache=True)
-def _same_start(a: np.ndarray, b: np.ndarray) -> bool:
+def same_start(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two configurations [rad] are one, joint by joint modulo a turn (1 mrad)."""
     for j in range(a.shape[0]):
         d = (a[j] - b[j] + np.pi) % (2 * np.pi) - np.pi
         if abs(d) > 1e-3:
@@ -63,7 +64,7 @@ def _follow_many(T: np.ndarray, seeds: np.ndarray, n_seeds: np.ndarray, P: np.nd
                 continue
             new = True
             for k in range(n_starts[r]):
-                if _same_start(q, starts[r, k]):
+                if same_start(q, starts[r, k]):
                     new = False
                     break
             if new and n_starts[r] < max_starts:
@@ -123,7 +124,7 @@ def follow_chain(chain: Chain, T: np.ndarray, seeds: np.ndarray, n_seeds: np.nda
     count = _follow_many(T, np.ascontiguousarray(seeds, dtype=float),
                          np.ascontiguousarray(n_seeds, dtype=np.int64), chain.placements,
                          chain.axes, chain.tool, chain.lower, chain.upper, chain.free_roll,
-                         chain.reach, float(max_step), float(tolerance), _Work.make(dof),
+                         chain.reach, float(max_step), float(tolerance), scratch(dof),
                          paths, status, where, start_path, starts, n_starts)
     return (paths[:count], status[:count], where[:count], start_path[:count], starts,
             n_starts)

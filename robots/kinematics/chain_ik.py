@@ -106,17 +106,14 @@ class Chain:
         q = np.clip(np.asarray(seed, dtype=float), self.lower, self.upper)
         err = _solve(np.ascontiguousarray(T_target, dtype=float), q, self.placements,
                      self.axes, self.tool, self.lower, self.upper, self.free_roll,
-                     tolerance, max_iterations, max_step, _Work.make(self.dof))
+                     tolerance, max_iterations, max_step, scratch(self.dof))
         return q, bool(err < tolerance), float(err)
 
 
-class _Work:
+def scratch(dof: int) -> tuple[np.ndarray, ...]:
     """Scratch arrays for the compiled solver (no allocation inside its loops)."""
-
-    @staticmethod
-    def make(dof: int) -> tuple[np.ndarray, ...]:
-        return (np.empty((4, 4)), np.empty((dof, 3)), np.empty((dof, 3)),
-                np.empty((6, dof)), np.empty((dof, dof)), np.empty(dof), np.empty(6))
+    return (np.empty((4, 4)), np.empty((dof, 3)), np.empty((dof, 3)), np.empty((6, dof)),
+            np.empty((dof, dof)), np.empty(dof), np.empty(6))
 
 
 @njit(cache=True)

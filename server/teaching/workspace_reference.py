@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from forkful.robots.kinematics import ur_ik
+from forkful.robots.kinematics.chain_follow import same_start
 from forkful.robots.kinematics.chain_ik import Chain
 from forkful.robots.kinematics.dls import DLSIK
 from forkful.server.teaching.pose_trajectory import PoseTrajectory
@@ -77,9 +78,7 @@ class ReferenceMap:
             starts: list[np.ndarray] = []
             for seed in self.seeds:
                 q = self._solve(tips[r, 0], seed)
-                if q is not None and not any(
-                        np.all(np.abs((q - s + np.pi) % (2 * np.pi) - np.pi) < 1e-3)
-                        for s in starts):
+                if q is not None and not any(same_start(q, s) for s in starts):
                     starts.append(q)
             for q0 in starts:
                 status, _, path = self._follow(tips[r], q0, tr.config.max_joint_step)
