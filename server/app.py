@@ -52,6 +52,7 @@ from forkful.server.errors import (
     ServerBusyError,
 )
 from forkful.server.events import EventBroker
+from forkful.server.events_postgres import PostgresRelay
 from forkful.server.feeding.service import FeedingService
 from forkful.server.perception.segmentation import ImageTooLargeError
 from forkful.server.plating.service import PlatingService
@@ -93,6 +94,8 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     db = db or Database(settings.resolved_database_url())
     db.create_all()
     broker = EventBroker()
+    relay = None if db.is_sqlite else PostgresRelay(db, broker)  # replicas hear each other
+    broker.relay = relay
     service = TeachingService(db, broker)
     safety = SafetyService(service, settings.safety_config())
     drivers = DriverService(service)
@@ -114,8 +117,12 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.worker_threads
         gc.collect()
         gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
+        if relay is not None:
+            relay.start()  # listening before the first request: no event is missed
         safety.resume()  # proposals an earlier run left unchecked
         yield
+        if relay is not None:
+            relay.close()
         feeding_service.close()
         plating_service.close()
         drivers.close()
@@ -126,6 +133,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
                   redoc_url=None,
                   description="Teach feeding robots by demonstration; improve them with PSPS.")
     app.state.settings = settings
+    app.state.relay = relay
     app.state.service = service
     app.state.safety = safety
     app.state.feeding = feeding_service

@@ -2,6 +2,11 @@
 
 Publishing happens in worker threads (the sync endpoints); each subscriber is an
 asyncio queue on the server's event loop, fed thread-safely.
+
+One process (SQLite) delivers its own events. Replicas over PostgreSQL give the
+broker a relay (:class:`~forkful.server.events_postgres.PostgresRelay`): every event
+then goes out as a ``NOTIFY`` and comes back to every replica, this one included,
+in commit order, so all of them deliver the same events in the same order.
 """
 
 from __future__ import annotations
@@ -11,7 +16,16 @@ import json
 import threading
 from collections import defaultdict
 from collections.abc import Hashable
-from typing import Any
+from typing import Any, Protocol
+
+from sqlalchemy import Connection
+
+
+class Relay(Protocol):
+    """Carries formatted events between processes (see :mod:`events_postgres`)."""
+
+    def send(self, channel: Hashable, message: str, conn: Connection | None = None) -> None:
+        """Send ``message`` to every process; inside ``conn``'s transaction if given."""
 
 
 class EventBroker:
@@ -22,6 +36,7 @@ class EventBroker:
         self._subscribers: dict[Hashable, set[asyncio.Queue[str]]] = defaultdict(set)
         self._lock = threading.Lock()
         self.loop: asyncio.AbstractEventLoop | None = None
+        self.relay: Relay | None = None  # set when replicas share a PostgreSQL store
 
     def subscribe(self, session_id: Hashable) -> asyncio.Queue[str]:
         """A queue that receives every event of ``session_id`` (call from the loop)."""
@@ -39,9 +54,24 @@ class EventBroker:
         with self._lock:
             return len(self._subscribers[session_id])
 
-    def publish(self, session_id: Hashable, event: str, data: dict[str, Any]) -> None:
-        """Send ``event`` to every subscriber of the session (safe from any thread)."""
+    def publish(self, session_id: Hashable, event: str, data: dict[str, Any],
+                conn: Connection | None = None) -> None:
+        """Send ``event`` to every subscriber of the channel (safe from any thread).
+
+        Given ``conn`` (a write transaction), it is heard once that transaction commits:
+        with a relay, as part of the commit, so events of one session are heard on every
+        replica in the order their changes committed.
+        """
         message = f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"
+        if self.relay is not None:
+            self.relay.send(session_id, message, conn)
+        elif conn is not None and "after_commit" in conn.info:
+            conn.info["after_commit"].append(lambda: self.deliver(session_id, message))
+        else:
+            self.deliver(session_id, message)
+
+    def deliver(self, session_id: Hashable, message: str) -> None:
+        """Hand a formatted event to this process's subscribers of the channel."""
         with self._lock:
             queues = list(self._subscribers[session_id])
         if not queues or self.loop is None or self.loop.is_closed():

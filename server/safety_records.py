@@ -97,7 +97,8 @@ class SafetyRecords:
             if model_note and model_note != rec.model_note:
                 changes["model_note"] = model_note  # said once, for the whole session
             s.execute(update(SessionRow).where(SessionRow.id == session_id).values(changes))
-        self.broker.publish(session_id, "safety", {"n": n, "safety": state, "reason": reason})
+            self.broker.publish(session_id, "safety", {"n": n, "safety": state,
+                                                       "reason": reason}, conn=s)
         if state == "unsafe" and rec.safety_check == "auto":
             self._fail_in_simulation(session_id, n, reason, violation_times or [])
 

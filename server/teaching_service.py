@@ -459,15 +459,15 @@ class TeachingService(SafetyRecords):
                     s.execute(insert(ProposalRow).values(**self._proposal_values(
                         session_id, nxt, safety)))
                 view = self._session_view(s, SimpleNamespace(**{**rec._asdict(), **changes}))
+                # Heard with the commit (on every replica, in commit order).
+                self.broker.publish(session_id, "label", {
+                    "session": view.model_dump(mode="json", exclude={"history"}),
+                    "labelled": n, "success": body.success}, conn=s)
         if nxt is not None:
             self._announce(session_id, nxt.n, safety)
-        result = LabelResult.model_construct(
+        return LabelResult.model_construct(
             done=nxt is None, session=view, replayed=False,
             next_proposal=None if nxt is None else self._proposal_from(nxt, demo, safety))
-        self.broker.publish(session_id, "label", {
-            "session": view.model_dump(mode="json", exclude={"history"}),
-            "labelled": n, "success": body.success})
-        return result
 
     def _replay(self, s: Session | Connection, rec: Any, demo: Trajectory, n: int, recorded: bool,
                 body: LabelCreate) -> LabelResult:

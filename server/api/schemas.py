@@ -31,6 +31,9 @@ class Health(BaseModel):
     status: Literal["ok"] = "ok"
     database: str
     version: str
+    events: Literal["local", "listening"] = Field(
+        default="local", description="how events reach this replica's streams: in process "
+        "(SQLite), or LISTEN/NOTIFY shared with every replica (PostgreSQL)")
 
 
 class RobotPublic(BaseModel):

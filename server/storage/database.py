@@ -9,8 +9,8 @@ on a lock upgrade; on PostgreSQL the session row is locked ``FOR UPDATE``.
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from sqlalchemy import Connection, Engine, create_engine, event
@@ -95,14 +95,21 @@ class Database:
 
     @contextmanager
     def write_connection(self) -> Iterator[Connection]:
-        """A Core write transaction: committed on success, rolled back on any error."""
+        """A Core write transaction: committed on success, rolled back on any error.
+
+        Callables appended to ``conn.info["after_commit"]`` run once it has committed
+        (the event broker delivers there what the transaction changed).
+        """
         engine = self._write.kw["bind"]
-        if self._write_lock is None:
-            with engine.begin() as conn:
+        after: list[Callable[[], None]] = []
+        with self._write_lock or nullcontext(), engine.begin() as conn:
+            conn.info["after_commit"] = after
+            try:
                 yield conn
-            return
-        with self._write_lock, engine.begin() as conn:
-            yield conn
+            finally:
+                conn.info.pop("after_commit", None)
+        for callback in after:
+            callback()
 
     def dispose(self) -> None:
         """Close every pooled connection."""

@@ -216,3 +216,13 @@ class TokenRow(Base):
     note: Mapped[str] = mapped_column(String(200), default="")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     revoked_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class EventPayloadRow(Base):
+    """An event too large for one PostgreSQL ``NOTIFY`` (8000 bytes): the notification
+    names this row instead (:mod:`forkful.server.events_postgres`); pruned after an hour."""
+
+    __tablename__ = "event_payloads"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    body: Mapped[str] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
