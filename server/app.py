@@ -35,6 +35,7 @@ from forkful.server.api.routes import (
     stop,
     studio,
 )
+from forkful.server.api.routes import jobs as jobs_routes
 from forkful.server.api.routes.docs import add_docs
 from forkful.server.api.samples_cache import SamplesCache
 from forkful.server.api.security_headers import SecurityHeaders
@@ -54,6 +55,7 @@ from forkful.server.errors import (
 from forkful.server.events import EventBroker
 from forkful.server.events_postgres import PostgresRelay
 from forkful.server.feeding.service import FeedingService
+from forkful.server.jobs.job_queue import make_queue
 from forkful.server.perception.segmentation import ImageTooLargeError
 from forkful.server.plating.service import PlatingService
 from forkful.server.safety_service import SafetyService
@@ -103,6 +105,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     skill_service.seed_samples()  # every arm can feed before anything is taught
     feeding_service = FeedingService(broker, skill_service)
     plating_service = PlatingService(broker, skill_service)
+    jobs = make_queue(db, broker, settings, safety, lambda: skill_service)
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -119,8 +122,10 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
         if relay is not None:
             relay.start()  # listening before the first request: no event is missed
-        safety.resume()  # proposals an earlier run left unchecked
+        if jobs.runner == "in-process":  # (queue workers re-queue them themselves)
+            safety.resume()  # proposals an earlier run left unchecked
         yield
+        jobs.close()
         if relay is not None:
             relay.close()
         feeding_service.close()
@@ -140,13 +145,14 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.plating = plating_service
     app.state.drivers = drivers
     app.state.skills = skill_service
+    app.state.jobs = jobs
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     app.state.heavy = HeavyWork()
     app.state.samples = SamplesCache()  # the samples a label's reply names, rendered
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
     for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,
-                   plating, stop):
+                   plating, stop, jobs_routes):
         api.include_router(module.router)
     api.include_router(skills.router)
     api.include_router(skills.promote_router)

@@ -2,6 +2,7 @@
 and needs no running server.
 
     forkful serve [--host 127.0.0.1] [--port 8000]
+    forkful worker --database-url postgresql://...   (the queue's safety checks and jobs)
     forkful token create [--role admin|labeler] [--session ID] [--expires 8h]
     forkful psps-demo [--iterations 6] [--delta0 5] [--json] [--plot PATH]
     forkful workspace --robot ur5 [--trajectory FILE] [--rotations 16] [--resolution 0.02]
@@ -134,6 +135,12 @@ def _serve(args: argparse.Namespace) -> int:
         if viser_server is not None:
             viser_server.stop()
     return 0
+
+
+def _worker(args: argparse.Namespace) -> int:
+    from forkful.server.jobs.worker import run_worker
+
+    return run_worker(_settings(args))
 
 
 def _token_create(args: argparse.Namespace) -> int:
@@ -439,6 +446,10 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)
+    worker = sub.add_parser("worker", parents=[common],
+                            help="run safety checks and jobs from the PostgreSQL queue "
+                                 "(beside `forkful serve` replicas)")
+    worker.set_defaults(func=_worker)
     token = sub.add_parser("token", help="manage API tokens")
     token_sub = token.add_subparsers(dest="token_command", metavar="ACTION", required=True)
     create = token_sub.add_parser("create", parents=[common],

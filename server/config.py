@@ -6,6 +6,8 @@
   ``FORKFUL_MAX_IMAGE_PIXELS``, default 25 megapixels
 - reverse proxies: ``FORKFUL_TRUSTED_PROXIES``, ``FORKFUL_ALLOWED_ORIGINS`` (JSON lists)
 - safety check: ``FORKFUL_SAFETY_VELOCITY_SCALE`` / ``..._ACCELERATION_SCALE`` (1.0)
+- jobs and safety checks: ``FORKFUL_JOBS`` (auto: in process on SQLite, on the
+  PostgreSQL queue for ``forkful worker`` otherwise; or in-process, queue)
 - database password: ``FORKFUL_DATABASE_PASSWORD_FILE`` (a compose secret), if any
 - initial admin token: ``FORKFUL_ADMIN_TOKEN`` or ``FORKFUL_ADMIN_TOKEN_FILE`` (a compose
   secret); otherwise one is generated and printed once
@@ -14,7 +16,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -57,6 +59,9 @@ class Settings(BaseSettings):
     seed: bool = Field(default=True, description="seed sample data into an empty database")
     studio_port: int | None = Field(
         default=None, description="the studio's viser port on loopback, if it runs")
+    jobs: Literal["auto", "in-process", "queue"] = Field(
+        default="auto", description="where jobs and safety checks run: auto is in this "
+        "process on SQLite and on the PostgreSQL queue (`forkful worker`) otherwise")
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
     safety_velocity_scale: float = Field(

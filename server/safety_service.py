@@ -138,10 +138,7 @@ class SafetyService:
                 return
             session_id, n, answer_only = item
             try:
-                if answer_only:
-                    self._answer(session_id, n)
-                else:
-                    self._check(session_id, n)
+                self.check_one(session_id, n, answer_only)
             except Exception:  # a check must never take the server down
                 log.exception("safety check of proposal %s failed", item)
             finally:
@@ -149,6 +146,14 @@ class SafetyService:
                     self.checked += 1
                     self._outstanding -= 1
                     self._idle.notify_all()
+
+    def check_one(self, session_id: int, n: int, answer_only: bool = False) -> None:
+        """Check proposal ``n`` now and record it (a queue worker calls this directly);
+        ``answer_only``: only its automatic teacher's answer is still to come."""
+        if answer_only:
+            self._answer(session_id, n)
+        else:
+            self._check(session_id, n)
 
     def _check(self, session_id: int, n: int) -> None:
         robot, times, positions, demo = self.service.check_input(session_id, n)
@@ -161,6 +166,14 @@ class SafetyService:
                                    [v["t"] for v in result["violations"]],
                                    model_note=result["model_note"])
         self.teacher.answer(session_id, n, result["safe"], result["reason"], self._worker())
+
+    def check_here(self, robot: str, times: np.ndarray, positions: np.ndarray,
+                   performed: bool) -> tuple[bool, str]:
+        """:meth:`check_now` in this very process (a job's process, which has no server
+        to keep responsive)."""
+        result = check_trajectory(robot, times, positions, self.config,
+                                  positions if performed else None)
+        return bool(result["safe"]), str(result["reason"])
 
     def check_now(self, robot: str, times: np.ndarray, positions: np.ndarray,
                   performed: bool) -> tuple[bool, str]:

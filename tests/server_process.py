@@ -96,6 +96,36 @@ class LiveServer:
         return self.client(self.admin_token)
 
 
+class LiveWorker:
+    """One ``forkful worker`` process over a PostgreSQL store."""
+
+    def __init__(self, database_url: str, log: Path, env: dict[str, str] | None = None) -> None:
+        self.database_url, self.log = database_url, log
+        self.env = {**os.environ, **(env or {})}
+        self.proc: subprocess.Popen[bytes] | None = None
+
+    def start(self, timeout: float = 60.0) -> LiveWorker:
+        cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "worker", "--database-url",
+               self.database_url]
+        with self.log.open("ab") as log:
+            self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env)
+        deadline = time.monotonic() + timeout
+        while "forkful worker" not in self.log.read_text(errors="replace"):
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"forkful worker did not start:\n{self.log.read_text()}")
+            time.sleep(0.1)
+        return self
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(10)
+
+
 def poll_json(client: httpx.Client, path: str, until: Callable[[Any], bool],
               limit_s: float = 60.0, every_s: float = 0.05) -> Any:
     """GET ``path`` until ``until(body)`` holds or ``limit_s`` passes; the last body.

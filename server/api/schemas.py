@@ -34,6 +34,11 @@ class Health(BaseModel):
     events: Literal["local", "listening"] = Field(
         default="local", description="how events reach this replica's streams: in process "
         "(SQLite), or LISTEN/NOTIFY shared with every replica (PostgreSQL)")
+    jobs: Literal["in-process", "queue"] = Field(
+        default="in-process", description="where jobs and safety checks run")
+    workers: int | None = Field(default=None, description=(
+        "queue consumers with a heartbeat in the last 30 s (each `forkful worker` runs "
+        "two: safety checks and jobs); None in process"))
 
 
 class RobotPublic(BaseModel):

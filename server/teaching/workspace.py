@@ -45,6 +45,32 @@ class WorkspaceMaps:
     seconds: float
     path_xy: np.ndarray  # the tool tip's path around its pick point, (n, 2) [m]
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON of the maps (NaN as null), for a job's result; the per-cell reasons are
+        left out (counted in ``stats``)."""
+        def grid(a: np.ndarray) -> list[list[float | None]]:
+            return [[None if not np.isfinite(v) else round(float(v), 6) for v in row]
+                    for row in a]
+
+        return {"xs": self.xs.tolist(), "ys": self.ys.tolist(),
+                "cost_without": grid(self.cost_without), "cost_with": grid(self.cost_with),
+                "angle_with": grid(self.angle_with), "resolution": self.resolution,
+                "rotations": self.rotations, "seconds": self.seconds,
+                "path_xy": self.path_xy.round(6).tolist(), "stats": self.stats()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> WorkspaceMaps:
+        """The maps :meth:`to_dict` wrote (reasons empty)."""
+        def grid(rows: list[list[float | None]]) -> np.ndarray:
+            return np.array([[np.nan if v is None else v for v in row] for row in rows],
+                            dtype=float).reshape(len(d["ys"]), len(d["xs"]))
+
+        return cls(np.array(d["xs"], float), np.array(d["ys"], float), grid(d["cost_without"]),
+                   grid(d["cost_with"]), grid(d["angle_with"]),
+                   [[""] * len(d["xs"]) for _ in d["ys"]], float(d["resolution"]),
+                   int(d["rotations"]), float(d["seconds"]),
+                   np.array(d["path_xy"], float).reshape(-1, 2))
+
     def cell(self, x: float, y: float) -> tuple[int, int]:
         """(row, column) of the cell nearest (x, y) [m]."""
         return int(np.argmin(np.abs(self.ys - y))), int(np.argmin(np.abs(self.xs - x)))

@@ -21,6 +21,8 @@ def health(service: ServiceDep, request: Request) -> Health:
     if relay is not None and not relay.listening:
         raise ServerBusyError("this replica is not hearing events from the others yet "
                               "(its LISTEN connection is reconnecting)", retry_after_s=2)
+    jobs = request.app.state.jobs
     return Health(database="sqlite" if service.db.is_sqlite else "postgresql",
-                  version=__version__, events="local" if relay is None else "listening")
+                  version=__version__, events="local" if relay is None else "listening",
+                  jobs=jobs.runner, workers=jobs.workers())
 

@@ -25,7 +25,9 @@ def pg_url() -> Iterator[str]:
 
 @pytest.fixture(scope="module")
 def pg_server(pg_url: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
-    live = LiveServer(tmp_path_factory.mktemp("pg-data"), database_url=pg_url).start()
+    # One server on PostgreSQL running its own checks (the replicas test adds a worker).
+    live = LiveServer(tmp_path_factory.mktemp("pg-data"), database_url=pg_url,
+                      env={"FORKFUL_JOBS": "in-process"}).start()
     yield live
     live.stop()
 

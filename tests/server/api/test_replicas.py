@@ -1,8 +1,12 @@
-"""Two ``forkful serve`` replicas over one PostgreSQL, as the compose deployment runs them.
+"""Two ``forkful serve`` replicas and one ``forkful worker`` over one PostgreSQL, as the
+compose deployment runs them (without docker).
 
 Nothing correct may depend on which replica a request lands on: labels taken on
 alternate replicas keep one δ sequence, an event stream on one replica hears the
-other's labels in commit order, and racing labels on both give one answer.
+other's labels in commit order, and racing labels on both give one answer. Safety
+checks and jobs run on the worker: a job submitted on one replica streams its
+progress on the other, a job whose process dies is tried again, one that overruns
+its limit is ended.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres_fixture import postgres_server
-from server_process import LiveServer, label, listen_events
+from server_process import LiveServer, LiveWorker, label, listen_events, poll_json
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +34,11 @@ def replicas(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveSer
     second = LiveServer(tmp_path_factory.mktemp("replica-b"), database_url=url)
     second.admin_token = first.admin_token  # one store, one set of tokens
     second.start()
+    worker = LiveWorker(url, tmp_path_factory.mktemp("worker") / "worker.log").start()
     try:
         yield first, second
     finally:
+        worker.stop()
         second.stop()
         first.stop()
         cm.__exit__(None, None, None)
@@ -46,10 +52,11 @@ def _session(admin, **extra) -> int:
     return made.json()["id"]
 
 
-def test_both_replicas_listen(replicas) -> None:
+def test_both_replicas_listen_and_see_the_worker(replicas) -> None:
     for replica in replicas:
         health = replica.client().get("/api/health").json()
         assert (health["database"], health["events"]) == ("postgresql", "listening")
+        assert health["jobs"] == "queue" and health["workers"] >= 1
 
 
 def test_alternate_labels_keep_one_delta_sequence_and_stream_everywhere(replicas) -> None:
@@ -109,3 +116,53 @@ def test_a_safety_verdict_reaches_the_other_replica(replicas) -> None:
     kinds = [kind for kind, _ in events]
     assert kinds[0] == "state" and kinds[-1] == "label"
     assert set(kinds[1:-1]) <= {"safety"}
+
+
+def _job_done(client, job_id: int, limit_s: float = 300) -> dict:
+    return poll_json(client, f"/api/jobs/{job_id}",
+                     lambda j: j["state"] in ("done", "failed"), limit_s=limit_s, every_s=0.2)
+
+
+def test_a_job_submitted_on_one_replica_runs_on_the_worker_and_streams_on_the_other(
+        replicas) -> None:
+    a, b = replicas
+    events, ready, thread = listen_events(
+        b, "/api/jobs/events", lambda kind, data: kind in ("done", "failed"))
+    assert ready.wait(20)
+    assert events[0][1]["runner"] == "queue" and events[0][1]["workers"] >= 1
+    made = a.admin().post("/api/jobs/workspace-maps", json={"robot": "ur5", "resolution": 0.2,
+                                                            "rotations": 4})
+    assert made.status_code == 202 and made.json()["runner"] == "queue", made.text
+    done = _job_done(b.client(), made.json()["id"])
+    thread.join(30)
+    assert done["state"] == "done", done
+    kinds = [kind for kind, data in events[1:] if data["id"] == done["id"]]
+    assert kinds[0] == "queued" and kinds[-1] == "done" and "progress" in kinds
+    assert done["result"]["stats"]["with_rotation"]["feasible_area_m2"] > 0
+
+
+def test_a_job_whose_process_dies_is_tried_again(replicas) -> None:
+    import os
+    import signal
+
+    a, _ = replicas
+    admin = a.admin()
+    made = admin.post("/api/jobs/workspace-maps", json={
+        "robot": "kinova_mico", "resolution": 0.1, "rotations": 4}).json()
+    running = poll_json(admin, f"/api/jobs/{made['id']}",
+                        lambda j: j["state"] == "running", limit_s=120, every_s=0.05)
+    assert running["state"] == "running" and running["attempts"] == 1, running
+    os.kill(int(running["message"].rsplit(" ", 1)[1]), signal.SIGKILL)  # "... in process N"
+    done = _job_done(admin, made["id"], limit_s=600)
+    assert done["state"] == "done" and done["attempts"] == 2, done
+
+
+def test_a_job_past_its_limit_is_ended_and_failed(replicas) -> None:
+    a, _ = replicas
+    admin = a.admin()
+    # A 2 cm MICO map takes over 30 s on a quiet machine: it cannot finish in 10 s.
+    made = admin.post("/api/jobs/workspace-maps", json={
+        "robot": "kinova_mico", "resolution": 0.02, "timeout_s": 10}).json()
+    done = _job_done(admin, made["id"], limit_s=300)
+    assert done["state"] == "failed" and "10 s limit" in done["error"], done
+    assert done["attempts"] == 1  # an overrun is not tried again
