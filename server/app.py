@@ -60,6 +60,7 @@ from forkful.server.perception.segmentation import ImageTooLargeError
 from forkful.server.plating.service import PlatingService
 from forkful.server.safety_service import SafetyService
 from forkful.server.skills.skill_service import SkillService
+from forkful.server.stop_everywhere import obey
 from forkful.server.storage.database import Database
 from forkful.server.teaching_service import TeachingService
 
@@ -106,6 +107,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     feeding_service = FeedingService(broker, skill_service)
     plating_service = PlatingService(broker, skill_service)
     jobs = make_queue(db, broker, settings, safety, lambda: skill_service)
+    obey(broker, drivers, [feeding_service, plating_service])  # STOPs from other processes
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:

@@ -27,7 +27,7 @@ from forkful.server.errors import (
     RateLimitedError,
 )
 from forkful.server.storage.database import Database
-from forkful.server.storage.models import TokenRow, utcnow
+from forkful.server.storage.models import TokenRow, aware, utcnow
 
 ROLES = ("admin", "labeler")
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*([smhd])\s*$")
@@ -152,13 +152,20 @@ class Authenticator:
             raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
         with self.db.read() as s:
             row = s.scalar(select(TokenRow).where(TokenRow.token_hash == hash_token(token.strip())))
-        if row is None or row.revoked_at is not None:
-            raise AuthenticationError("unknown or revoked token")
-        expires = row.expires_at
-        if expires is not None and expires.tzinfo is None:  # SQLite drops the zone
-            from datetime import UTC
+        return token_info(row)
 
-            expires = expires.replace(tzinfo=UTC)
-        if expires is not None and expires <= utcnow():
-            raise AuthenticationError("this token has expired; ask for a new share link")
-        return TokenInfo(row.id, row.role, row.session_id, expires)
+
+def token_by_id(db: Database, token_id: int) -> TokenInfo:
+    """The info of token ``token_id`` if it is still good (AuthenticationError if not)."""
+    with db.read() as s:
+        return token_info(s.get(TokenRow, token_id))
+
+
+def token_info(row: TokenRow | None) -> TokenInfo:
+    """A token row's info, if the token is known, not revoked and not expired."""
+    if row is None or row.revoked_at is not None:
+        raise AuthenticationError("unknown or revoked token")
+    expires = aware(row.expires_at) if row.expires_at is not None else None  # SQLite: naive
+    if expires is not None and expires <= utcnow():
+        raise AuthenticationError("this token has expired; ask for a new share link")
+    return TokenInfo(row.id, row.role, row.session_id, expires)

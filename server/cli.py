@@ -3,6 +3,7 @@ and needs no running server.
 
     forkful serve [--host 127.0.0.1] [--port 8000]
     forkful worker --database-url postgresql://...   (the queue's safety checks and jobs)
+    forkful studio --database-url postgresql://... [--viser-host H] [--viser-port 8080]
     forkful token create [--role admin|labeler] [--session ID] [--expires 8h]
     forkful psps-demo [--iterations 6] [--delta0 5] [--json] [--plot PATH]
     forkful workspace --robot ur5 [--trajectory FILE] [--rotations 16] [--resolution 0.02]
@@ -96,7 +97,8 @@ def _serve(args: argparse.Namespace) -> int:
     from forkful.server.bootstrap import bootstrap, open_database
 
     studio_port = None if args.viser_port == 0 else args.viser_port
-    settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port)
+    settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port,
+                         studio_upstream=args.studio_upstream)
     db = open_database(settings)
     first = bootstrap(db, settings)
     base = settings.base_url()
@@ -110,7 +112,12 @@ def _serve(args: argparse.Namespace) -> int:
         print(f"  {first.admin_token}")
     app = create_app(settings, db)
     studio = viser_server = None
-    if studio_port:
+    if settings.studio_upstream:  # a `forkful studio` process elsewhere, behind /studio
+        from forkful.server.studio_tickets import RemoteStudio
+
+        app.state.studio_gate = RemoteStudio(db, settings.studio_upstream)
+        print(f"  3D studio {settings.studio_url()} (relayed to {settings.studio_upstream})")
+    elif studio_port:
         import viser
 
         from forkful.web.studio.studio import Studio
@@ -120,7 +127,7 @@ def _serve(args: argparse.Namespace) -> int:
         viser_server = viser.ViserServer(host="127.0.0.1", port=studio_port, verbose=False)
         studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
                         drivers=app.state.drivers, skills=app.state.skills,
-                        plating=app.state.plating)
+                        plating=app.state.plating, jobs=app.state.jobs)
         app.state.studio_gate = studio.access
         print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()
@@ -141,6 +148,12 @@ def _worker(args: argparse.Namespace) -> int:
     from forkful.server.jobs.worker import run_worker
 
     return run_worker(_settings(args))
+
+
+def _studio(args: argparse.Namespace) -> int:
+    from forkful.web.studio.studio_process import run_studio
+
+    return run_studio(_settings(args), args.viser_host, args.viser_port)
 
 
 def _token_create(args: argparse.Namespace) -> int:
@@ -443,6 +456,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--viser-port", type=int, default=8080,
                        help="loopback port of the 3D studio's viser server (8080; 0 turns the "
                             "studio off); browsers open it at /studio/ on the API's port")
+    serve.add_argument("--studio-upstream", default=None, metavar="WS_URL",
+                       help="relay /studio/ to a `forkful studio` process at this address "
+                            "(e.g. ws://studio:8080) instead of running the studio here")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)
@@ -450,6 +466,14 @@ def build_parser() -> argparse.ArgumentParser:
                             help="run safety checks and jobs from the PostgreSQL queue "
                                  "(beside `forkful serve` replicas)")
     worker.set_defaults(func=_worker)
+    studio = sub.add_parser("studio", parents=[common],
+                            help="run the 3D studio as its own process on the PostgreSQL "
+                                 "store (the API replicas relay /studio/ to it)")
+    studio.add_argument("--viser-host", default="127.0.0.1",
+                        help="address its viser server listens on (127.0.0.1; the API "
+                             "replicas must reach it, browsers never do)")
+    studio.add_argument("--viser-port", type=int, default=8080, help="its port (8080)")
+    studio.set_defaults(func=_studio)
     token = sub.add_parser("token", help="manage API tokens")
     token_sub = token.add_subparsers(dest="token_command", metavar="ACTION", required=True)
     create = token_sub.add_parser("create", parents=[common],

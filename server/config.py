@@ -6,6 +6,7 @@
   ``FORKFUL_MAX_IMAGE_PIXELS``, default 25 megapixels
 - reverse proxies: ``FORKFUL_TRUSTED_PROXIES``, ``FORKFUL_ALLOWED_ORIGINS`` (JSON lists)
 - safety check: ``FORKFUL_SAFETY_VELOCITY_SCALE`` / ``..._ACCELERATION_SCALE`` (1.0)
+- a studio of its own process: ``FORKFUL_STUDIO_UPSTREAM`` (ws://host:port)
 - jobs and safety checks: ``FORKFUL_JOBS`` (auto: in process on SQLite, on the
   PostgreSQL queue for ``forkful worker`` otherwise; or in-process, queue)
 - database password: ``FORKFUL_DATABASE_PASSWORD_FILE`` (a compose secret), if any
@@ -62,6 +63,10 @@ class Settings(BaseSettings):
     jobs: Literal["auto", "in-process", "queue"] = Field(
         default="auto", description="where jobs and safety checks run: auto is in this "
         "process on SQLite and on the PostgreSQL queue (`forkful worker`) otherwise")
+    studio_upstream: str | None = Field(
+        default=None, pattern=r"^wss?://[^\s/?#]+(/[^\s?#]*)?$", description=(
+            "the WebSocket address of a `forkful studio` process (e.g. ws://studio:8080); "
+            "the API's /studio/ then relays there instead of running a studio itself"))
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
     safety_velocity_scale: float = Field(
@@ -98,7 +103,8 @@ class Settings(BaseSettings):
     def studio_url(self) -> str | None:
         """Where the 3D studio is, when ``forkful serve`` started it: the API's ``/studio/``
         (its viser server listens on loopback only, behind that route)."""
-        return f"{self.base_url()}/studio/" if self.studio_port else None
+        return (f"{self.base_url()}/studio/" if self.studio_port or self.studio_upstream
+                else None)
 
     def initial_admin_token(self) -> str | None:
         """The admin token given by the deployment (a compose secret), if any."""

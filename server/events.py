@@ -15,7 +15,7 @@ import asyncio
 import json
 import threading
 from collections import defaultdict
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from typing import Any, Protocol
 
 from sqlalchemy import Connection
@@ -34,6 +34,8 @@ class EventBroker:
 
     def __init__(self) -> None:
         self._subscribers: dict[Hashable, set[asyncio.Queue[str]]] = defaultdict(set)
+        self._watchers: dict[Hashable, list[Callable[[str, dict[str, Any]], None]]] = (
+            defaultdict(list))
         self._lock = threading.Lock()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.relay: Relay | None = None  # set when replicas share a PostgreSQL store
@@ -70,10 +72,22 @@ class EventBroker:
         else:
             self.deliver(session_id, message)
 
+    def watch(self, channel: Hashable, callback: Callable[[str, dict[str, Any]], None]) -> None:
+        """Call ``callback(event, data)`` for every event of ``channel`` this process
+        hears (in the thread that delivers it: keep it short and never blocking)."""
+        with self._lock:
+            self._watchers[channel].append(callback)
+
     def deliver(self, session_id: Hashable, message: str) -> None:
         """Hand a formatted event to this process's subscribers of the channel."""
         with self._lock:
             queues = list(self._subscribers[session_id])
+            watchers = list(self._watchers.get(session_id, ()))
+        if watchers:
+            head, _, body = message.partition("\ndata: ")
+            event, data = head.removeprefix("event: "), json.loads(body)
+            for callback in watchers:
+                callback(event, data)
         if not queues or self.loop is None or self.loop.is_closed():
             return
         for queue in queues:

@@ -96,23 +96,25 @@ class LiveServer:
         return self.client(self.admin_token)
 
 
-class LiveWorker:
-    """One ``forkful worker`` process over a PostgreSQL store."""
+class LiveCommand:
+    """One long-running ``forkful ARGS...`` (``worker``, ``studio``), up once its log
+    shows ``ready``."""
 
-    def __init__(self, database_url: str, log: Path, env: dict[str, str] | None = None) -> None:
-        self.database_url, self.log = database_url, log
+    def __init__(self, args: list[str], log: Path, ready: str,
+                 env: dict[str, str] | None = None) -> None:
+        self.args, self.log, self.ready = args, log, ready
         self.env = {**os.environ, **(env or {})}
         self.proc: subprocess.Popen[bytes] | None = None
 
-    def start(self, timeout: float = 60.0) -> LiveWorker:
-        cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "worker", "--database-url",
-               self.database_url]
+    def start(self, timeout: float = 60.0) -> LiveCommand:
+        cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", *self.args]
         with self.log.open("ab") as log:
             self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env)
         deadline = time.monotonic() + timeout
-        while "forkful worker" not in self.log.read_text(errors="replace"):
+        while self.ready not in self.log.read_text(errors="replace"):
             if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"forkful worker did not start:\n{self.log.read_text()}")
+                raise RuntimeError(f"forkful {self.args[0]} did not start:\n"
+                                   f"{self.log.read_text()}")
             time.sleep(0.1)
         return self
 
@@ -124,6 +126,11 @@ class LiveWorker:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(10)
+
+
+def live_worker(database_url: str, log: Path) -> LiveCommand:
+    """``forkful worker`` over a PostgreSQL store (not started)."""
+    return LiveCommand(["worker", "--database-url", database_url], log, "forkful worker")
 
 
 def poll_json(client: httpx.Client, path: str, until: Callable[[Any], bool],

@@ -71,7 +71,7 @@ class InProcessQueue(JobQueue):
 
     runner = "in-process"
 
-    def __init__(self, store: JobStore, safety: SafetyService,
+    def __init__(self, store: JobStore, safety: SafetyService | None,
                  skills: Callable[[], SkillService]) -> None:
         super().__init__(store)
         self.safety, self.skills = safety, skills
@@ -88,6 +88,8 @@ class InProcessQueue(JobQueue):
             self.store.fail(job_id, f"internal error: {type(exc).__name__}: {exc}")
 
     def check_safety(self, session_id: int, n: int) -> None:
+        if self.safety is None:
+            raise ForkfulError("this job queue runs no safety checks")
         self.safety.submit(session_id, n)
 
     def wait_idle(self) -> None:

@@ -251,3 +251,13 @@ class JobRow(Base):
     started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True),
                                                          nullable=True)
+
+
+class StudioTicketRow(Base):
+    """A one-time ticket the API gave a checked studio connection, for a studio running
+    in its own process (:mod:`forkful.server.studio_tickets`); used once, or void."""
+
+    __tablename__ = "studio_tickets"
+    ticket_hash: Mapped[str] = mapped_column(String(64), primary_key=True)
+    token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)  # None: view only
+    expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), index=True)

@@ -4,19 +4,14 @@ WebSockets against a real ``forkful serve``)."""
 
 from __future__ import annotations
 
-import asyncio
 import sqlite3
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-import viser
 from server_process import LiveServer, poll_json
-from websockets.asyncio.client import connect
-from websockets.exceptions import ConnectionClosed, InvalidStatus
-
-PROTOCOL = f"viser-v{viser.__version__}"
+from studio_probe import open_socket as _open
+from studio_probe import run as _run
 
 
 @pytest.fixture(scope="module")
@@ -92,30 +87,6 @@ def test_an_admin_label_carries_its_token(studio_server: LiveServer, browser) ->
     with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
         (role,) = db.execute("SELECT role FROM tokens WHERE id = ?", (token_id,)).fetchone()
     assert token_id is not None and role == "admin"
-
-
-def _run(coro) -> str:
-    """``asyncio.run`` in a thread of its own (Playwright's loop owns this one)."""
-    with ThreadPoolExecutor(1) as pool:
-        return pool.submit(asyncio.run, coro).result()
-
-
-async def _open(url: str, origin: str | None) -> str:
-    """How a WebSocket to ``url`` fares: refused at the upgrade, open (it keeps sending),
-    or closed by the server within 15 s."""
-    headers = {"Origin": origin} if origin else {}
-    try:
-        async with connect(url, subprotocols=[PROTOCOL],  # type: ignore[list-item]
-                           additional_headers=headers, open_timeout=10) as ws:
-            async with asyncio.timeout(15):
-                while True:
-                    await ws.recv()
-    except InvalidStatus as exc:
-        return f"refused {exc.response.status_code}"
-    except ConnectionClosed as exc:
-        return f"closed {exc.rcvd.code if exc.rcvd else ''}"
-    except TimeoutError:
-        return "open"
 
 
 def test_origins_are_checked_and_viser_is_not_reachable_directly(

@@ -3,8 +3,10 @@
 viser has no authentication of its own. The studio's viser server listens on loopback
 only; browsers reach it through the API's ``/studio`` route, which checks the origin
 and the token at the WebSocket upgrade (:mod:`forkful.server.api.routes.studio`) and
-then relays the connection here with a one-time ticket in the URL. A connection that
-arrives without a valid ticket (someone dialling the loopback port directly) is closed.
+then relays the connection here with a one-time ticket in the URL
+(:mod:`forkful.server.studio_tickets`: in memory, or in the store when the studio runs
+as its own process). A connection that arrives without a valid ticket (someone
+dialling the studio's port directly) is closed.
 
 The roles are the API's:
 
@@ -19,9 +21,7 @@ passes the client's token on, so a label made in the studio carries it.
 from __future__ import annotations
 
 import asyncio
-import secrets
 import threading
-import time
 from collections.abc import Callable
 from typing import Any, Literal
 from urllib.parse import parse_qs, urlsplit
@@ -30,9 +30,9 @@ import viser
 
 from forkful.server.auth import TokenInfo
 from forkful.server.errors import PermissionDeniedError
+from forkful.server.studio_tickets import MemoryTickets, Tickets
 
 Need = Literal["token", "session", "admin"]
-TICKET_S = 30.0  # [s] a ticket not used by then is void
 
 
 def _connection(server: viser.ViserServer, client_id: int) -> Any:
@@ -44,10 +44,10 @@ def _connection(server: viser.ViserServer, client_id: int) -> Any:
 class StudioAccess:
     """Tickets from the authenticating route, and the token of every connected client."""
 
-    def __init__(self, server: viser.ViserServer) -> None:
+    def __init__(self, server: viser.ViserServer, tickets: Tickets | None = None) -> None:
         self.server = server
         self._lock = threading.Lock()
-        self._tickets: dict[str, tuple[TokenInfo | None, float]] = {}
+        self.tickets = tickets or MemoryTickets()
         self._clients: dict[int, TokenInfo | None] = {}
         #: Set while at least one browser is connected: with nobody watching, the studio's
         #: loops sleep (an idle server costs no CPU).
@@ -66,25 +66,23 @@ class StudioAccess:
 
     def issue_ticket(self, token: TokenInfo | None) -> str:
         """A one-time ticket for a connection the route has checked (None: view only)."""
-        ticket = secrets.token_urlsafe(24)
-        now = time.monotonic()
-        with self._lock:
-            self._tickets = {k: v for k, v in self._tickets.items() if v[1] > now}
-            self._tickets[ticket] = (token, now + TICKET_S)
-        return ticket
+        return self.tickets.issue(token)
+
+    def upstream(self, ticket: str) -> str:
+        """Where the route relays a connection holding ``ticket``."""
+        return f"ws://127.0.0.1:{self.port}/?ticket={ticket}"
 
     def _opened(self, connection: Any) -> None:
         """A WebSocket opened: keep it if it brought a valid ticket, else close it."""
         conn = _connection(self.server, connection.client_id)
         path = getattr(getattr(conn, "request", None), "path", "") or ""
         ticket = parse_qs(urlsplit(path).query).get("ticket", [""])[0]
-        with self._lock:
-            entry = self._tickets.pop(ticket, None)
-            valid = entry is not None and entry[1] > time.monotonic()
-            if valid:
-                self._clients[connection.client_id] = entry[0]
+        valid, token = self.tickets.redeem(ticket)
+        if valid:
+            with self._lock:
+                self._clients[connection.client_id] = token
                 self.watched.set()
-        if not valid:  # not through the route: no origin or token was checked
+        else:  # not through the route: no origin or token was checked
             self._close(conn)
 
     def _connected(self, client: viser.ClientHandle) -> None:

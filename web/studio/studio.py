@@ -1,10 +1,12 @@
 """The 3D teaching studio: the robot, the scene, every proposal, and Success / Failure.
 
 It runs in the ``forkful serve`` process on the same :class:`TeachingService` as the
-REST API, so a label given in either place shows in both (the studio polls the store
-twice a second). The current proposal replays in PyBullet under position control
-(240 Hz) and is streamed to the browser at 40 frames per second, at 1/5 speed by
-default, as the thesis replays were. The viser server is passed in explicitly.
+REST API, or as its own process on the same store (``forkful studio``,
+:mod:`forkful.web.studio.studio_process`); either way a label given in the studio or
+the API shows in both (the studio polls the store twice a second). The current
+proposal replays in PyBullet under position control (240 Hz) and is streamed to the
+browser at 40 frames per second, at 1/5 speed by default, as the thesis replays were.
+The viser server is passed in explicitly.
 """
 
 from __future__ import annotations
@@ -28,8 +30,12 @@ from forkful.server.api.schemas import (
 from forkful.server.drivers_service import DriverService
 from forkful.server.errors import ForkfulError
 from forkful.server.feeding.service import FeedingService
+from forkful.server.jobs.job_queue import InProcessQueue, JobQueue
+from forkful.server.jobs.job_store import JobStore
 from forkful.server.plating.service import PlatingService
 from forkful.server.skills.skill_service import SkillService
+from forkful.server.stop_everywhere import announce, stop_here
+from forkful.server.studio_tickets import Tickets
 from forkful.server.teaching_service import TeachingService
 from forkful.web.studio.access import StudioAccess
 from forkful.web.studio.feeding_panel import FeedingPanel
@@ -54,8 +60,14 @@ class Studio:
                  poll_s: float = 0.5, feeding: FeedingService | None = None,
                  drivers: DriverService | None = None,
                  skills: SkillService | None = None,
-                 plating: PlatingService | None = None) -> None:
+                 plating: PlatingService | None = None, jobs: JobQueue | None = None,
+                 tickets: Tickets | None = None) -> None:
         self.server, self.service, self.poll_s = server, service, poll_s
+        # Long work (the workspace map) goes out as jobs: the server's queue, or one of
+        # the studio's own in this process.
+        self._own_jobs = jobs is None
+        self.jobs = jobs or InProcessQueue(JobStore(service.db, service.broker, "in-process"),
+                                           None, lambda: skills)  # type: ignore[arg-type,return-value]
         self._lock = threading.RLock()
         self.lock = self._lock  # for the panels
         self._stop = threading.Event()
@@ -79,7 +91,7 @@ class Studio:
         self.drivers, self.feeding_service = drivers, feeding
         self.plating_service = plating
         self._syncing = False  # set while the studio itself changes a picker
-        self.access = StudioAccess(server)
+        self.access = StudioAccess(server, tickets)
         gui = server.gui
         self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
                                           hint="stop every robot, feeding and plating now")
@@ -303,13 +315,12 @@ class Studio:
 
     def stop_everything(self) -> str:
         """The STOP button: feeding, plating, every connected driver, and the replay."""
-        stopped = []
-        for name, task in (("feeding", self.feeding_service), ("plating", self.plating_service)):
-            if task is not None and task.running:
-                task.stop(emergency=True)
-                stopped.append(name)
-        if self.drivers is not None:
-            stopped += self.drivers.stop_all()
+        tasks = [self.feeding_service, self.plating_service]
+        stopped = stop_here(self.drivers, tasks, emergency=False)
+        announce(self.service.broker, emergency=False)  # and every other process
+        for task in tasks:
+            if task is not None:
+                task.wait_stopped()
         self.playing.value = False
         text = f"**STOPPED** {', '.join(stopped) or 'the replay'}."
         self.message.content = text
@@ -426,6 +437,8 @@ class Studio:
         self._stop.set()
         for t in self._threads:
             t.join(timeout=2)
+        if self._own_jobs:
+            self.jobs.close()
         if self.skills is not None:
             self.skills.end()
         if self.sim is not None:

@@ -1,7 +1,8 @@
 """The studio's workspace map: where on the table the shown arm can pick (Figs. 5.5-5.6).
 
-"Compute map" maps the generated fork pickup for the robot shown, in a background
-thread with a progress line, over the arm's reachable square. The map is drawn on
+"Compute map" submits a workspace-map job for the robot shown (the same job as
+``POST /api/jobs/workspace-maps``: in the server's process on SQLite, on a
+``forkful worker`` with PostgreSQL) and follows its progress line. The map is drawn on
 the table as a grid of coloured squares, one per cell where the pickup is feasible:
 yellow for the cheapest joint motion, dark blue for the dearest (viridis, as in the
 saved plot). "With rotation" switches between the best of 16 turns about the food
@@ -11,16 +12,16 @@ and the pickup as recorded.
 from __future__ import annotations
 
 import threading
+import time
 from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
 from matplotlib import colormaps
 
-from forkful.server.errors import ForkfulError
-from forkful.server.teaching.retarget import Transfer
-from forkful.server.teaching.synthetic import fork_pickup
-from forkful.server.teaching.workspace import WorkspaceMaps, compute_maps, reachable_extent
+from forkful.server.api.job_schemas import WorkspaceMapCreate
+from forkful.server.auth import TokenInfo
+from forkful.server.teaching.workspace import WorkspaceMaps
 from forkful.web.studio.markdown import escape
 
 if TYPE_CHECKING:
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
 
 RESOLUTIONS = {"10 cm (fast)": 0.10, "5 cm": 0.05, "2 cm (as the bench)": 0.02}
 GRID_HEIGHT = 0.003  # [m] the squares float this far above the table top
+FOLLOW_S = 0.25  # [s] between looks at the job's progress
 
 
 def cell_colours(costs: np.ndarray) -> np.ndarray:
@@ -50,7 +52,7 @@ class WorkspacePanel:
                                              hint="the best of 16 turns about the food")
             self.compute = gui.add_button("Compute map")
             self.status = gui.add_markdown("No map yet.")
-        self.compute.on_click(studio.access.gated("admin", lambda _: self.start()))
+        self.compute.on_click(studio.access.gated("admin", self.start))
         self.rotation.on_update(lambda _: self.update_grid())
         self.maps: WorkspaceMaps | None = None
         self.robot: str | None = None  # whose map is shown
@@ -61,8 +63,8 @@ class WorkspacePanel:
     def busy(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
-    def start(self) -> str:
-        """Map the shown robot in the background (one map at a time)."""
+    def start(self, token: TokenInfo | None = None) -> str:
+        """Submit a map of the shown robot as a job and follow it (one at a time)."""
         if self.busy:
             self.status.content = "A map is being computed; wait for it."
             return str(self.status.content)
@@ -71,8 +73,10 @@ class WorkspacePanel:
             return str(self.status.content)
         robot = self.studio.robot_view.model.name
         resolution = RESOLUTIONS[str(self.resolution.value)]
-        self.status.content = f"Mapping **{escape(robot)}**…"
-        self._thread = threading.Thread(target=self._run, args=(robot, resolution),
+        job = self.studio.jobs.submit("workspace-map", WorkspaceMapCreate(
+            robot=robot, resolution=resolution), None if token is None else token.id)
+        self.status.content = f"Mapping **{escape(robot)}** (job {job.id})…"
+        self._thread = threading.Thread(target=self._follow, args=(job.id, robot, resolution),
                                         daemon=True)
         self._thread.start()
         return str(self.status.content)
@@ -81,24 +85,28 @@ class WorkspacePanel:
         if self._thread is not None:
             self._thread.join(timeout)
 
-    def _run(self, robot: str, resolution: float) -> None:
-        def progress(done: int, total: int) -> None:
-            filled = round(20 * done / total)
-            self.status.content = (f"Mapping **{escape(robot)}**: row {done} of {total}  \n"
+    def _follow(self, job_id: int, robot: str, resolution: float) -> None:
+        store = self.studio.jobs.store
+        while True:
+            job = store.get(job_id)
+            if job.state in ("done", "failed"):
+                break
+            filled = round(20 * job.progress)
+            self.status.content = (f"Mapping **{escape(robot)}** (job {job_id}, {job.state}): "
+                                   f"{escape(job.message)}  \n"
                                    f"`{'█' * filled}{'░' * (20 - filled)}`")
-
-        try:
-            extent = reachable_extent(Transfer(robot))
-            maps = compute_maps(robot, fork_pickup(), extent=extent, resolution=resolution,
-                                workers=1, progress=False, on_row=progress)
-            self.maps, self.robot = maps, robot
-        except ForkfulError as exc:
-            self.status.content = f"Could not map {escape(robot)}: {escape(exc)}"
+            time.sleep(FOLLOW_S)
+        if job.state == "failed" or job.result is None:
+            self.status.content = f"Could not map {escape(robot)}: {escape(job.error)}"
             return
-        stats = maps.stats()
+        maps = WorkspaceMaps.from_dict(job.result)
+        if self.studio.robot_view is not None and self.studio.robot_view.model.name != robot:
+            return  # another robot is shown now: not this map
+        self.maps, self.robot = maps, robot
+        stats = job.result["stats"]
         self.status.content = (
             f"**{escape(robot)}**, generated fork pickup, {resolution * 100:g} cm cells, "
-            f"{stats['seconds']:.1f} s  \nfeasible: "
+            f"{stats['seconds']:.1f} s (job {job_id})  \nfeasible: "
             f"**{stats['with_rotation']['feasible_area_m2']:.2f} m²** with rotation, "
             f"**{stats['without_rotation']['feasible_area_m2']:.2f} m²** as recorded  \n"
             "yellow: least joint motion; dark blue: most; empty: not feasible")

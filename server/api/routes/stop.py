@@ -1,6 +1,10 @@
 """The big STOP: every connected robot and the feeding and plating runs, ahead of
 anything else.
 
+It stops this process's runs and drivers first, then tells every other process of
+the deployment (replicas, a studio of its own) to stop theirs
+(:mod:`forkful.server.stop_everywhere`).
+
 STOP runs on the event loop itself, not in the worker threads that other requests
 queue for, and its token is never rate limited: however busy the server is, and
 however many bad tokens came from the same address, a valid token stops the arm.
@@ -14,6 +18,7 @@ from fastapi import APIRouter
 
 from forkful.server.api.deps import DriversDep, FeedingDep, PlatingDep, StopTokenDep
 from forkful.server.api.schemas import StopRequest, StopResult
+from forkful.server.stop_everywhere import announce, stop_here
 
 router = APIRouter(tags=["stop"])
 
@@ -24,10 +29,11 @@ async def stop_everything(drivers: DriversDep, feeding: FeedingDep, plating: Pla
     """Stop all motion now. Any valid token may (a labeler's too): stopping is always safe."""
     emergency = bool(body and body.emergency)
     tasks = [t for t in (feeding, plating) if t.running]
-    for task in tasks:
-        task.stop(emergency=True, wait=False)  # all stop now, on the loop ...
-    stopped = drivers.stop_all(emergency)
-    # ... and the reply waits for the runs to end, in a thread: STOP has acted.
+    stopped = [s for s in stop_here(drivers, tasks, emergency)  # all stop now, on the loop
+               if s not in ("feeding", "plating")]
+    # ... then every other process of the deployment is told, and the reply waits for
+    # the runs to end, in threads: STOP has acted.
+    await asyncio.to_thread(announce, feeding.broker, emergency)
     for task in tasks:
         await asyncio.to_thread(task.wait_stopped)
     return StopResult(stopped=stopped, feeding=feeding.status()["state"],

@@ -1,7 +1,9 @@
 """The 3D studio through the API: its page, its WebSocket, and signing a browser in.
 
-The studio's viser server listens on loopback only. Browsers reach it here, on the
-API's own port and origin, so one set of rules covers both:
+The studio's viser server listens on loopback only (inside ``forkful serve``), or on
+an internal address as its own process (``forkful studio``, ``FORKFUL_STUDIO_UPSTREAM``
+here). Browsers reach it here, on the API's own port and origin, so one set of rules
+covers both:
 
 - ``GET /studio/`` serves viser's page with the API's security headers (no framing).
 - ``WS /studio`` checks the ``Origin`` (this server's own, or a configured one) and
@@ -44,10 +46,10 @@ page_router = APIRouter(tags=["studio"])  # at the top level, beside the tablet 
 class StudioGate(Protocol):
     """What the studio offers the route (:class:`forkful.web.studio.access.StudioAccess`)."""
 
-    @property
-    def port(self) -> int: ...
-
     def issue_ticket(self, token: TokenInfo | None) -> str: ...
+
+    def upstream(self, ticket: str) -> str:
+        """The studio's WebSocket URL for a connection holding ``ticket``."""
 
 
 @cache
@@ -144,11 +146,11 @@ async def studio_socket(websocket: WebSocket) -> None:
         await websocket.close(code=1008)  # before accept: the upgrade gets HTTP 403
         return
     token = await asyncio.to_thread(_token, websocket)
-    ticket = gate.issue_ticket(token)
+    ticket = await asyncio.to_thread(gate.issue_ticket, token)  # may write to the store
     offered = [p.strip() for p in websocket.headers.get("sec-websocket-protocol", "").split(",")
                if p.strip()]
     try:
-        upstream = await connect(f"ws://127.0.0.1:{gate.port}/?ticket={ticket}",
+        upstream = await connect(gate.upstream(ticket),
                                  subprotocols=offered or None,  # type: ignore[arg-type]
                                  max_size=MAX_MESSAGE, compression=None, open_timeout=10)
     except (OSError, websockets.WebSocketException, TimeoutError):

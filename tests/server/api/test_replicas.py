@@ -20,7 +20,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres_fixture import postgres_server
-from server_process import LiveServer, LiveWorker, label, listen_events, poll_json
+from server_process import LiveServer, label, listen_events, live_worker, poll_json
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def replicas(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveSer
     second = LiveServer(tmp_path_factory.mktemp("replica-b"), database_url=url)
     second.admin_token = first.admin_token  # one store, one set of tokens
     second.start()
-    worker = LiveWorker(url, tmp_path_factory.mktemp("worker") / "worker.log").start()
+    worker = live_worker(url, tmp_path_factory.mktemp("worker") / "worker.log").start()
     try:
         yield first, second
     finally:
@@ -166,3 +166,14 @@ def test_a_job_past_its_limit_is_ended_and_failed(replicas) -> None:
     done = _job_done(admin, made["id"], limit_s=300)
     assert done["state"] == "failed" and "10 s limit" in done["error"], done
     assert done["attempts"] == 1  # an overrun is not tried again
+
+
+def test_stop_on_one_replica_stops_a_run_on_the_other(replicas) -> None:
+    a, b = replicas
+    with a.admin() as c:
+        assert c.post("/api/feeding/start", json={"bites": 3}).status_code == 201
+        assert poll_json(c, "/api/feeding", lambda s: s["state"] == "scoop", 60)["running"]
+    with b.admin() as c:  # B runs nothing itself: the run is A's
+        assert c.post("/api/stop", json={"emergency": False}).status_code == 200
+    status = poll_json(a.client(), "/api/feeding", lambda s: not s["running"], 30)
+    assert status["state"] == "estopped" and not status["running"], status["state"]

@@ -1,0 +1,36 @@
+"""Probing the studio's WebSocket the way an attacker or a browser would."""
+
+from __future__ import annotations
+
+import asyncio
+from concurrent.futures import ThreadPoolExecutor
+
+import viser
+from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+
+PROTOCOL = f"viser-v{viser.__version__}"
+
+
+def run(coro) -> str:
+    """``asyncio.run`` in a thread of its own (Playwright's loop owns this one)."""
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
+
+
+async def open_socket(url: str, origin: str | None) -> str:
+    """How a WebSocket to ``url`` fares: refused at the upgrade, open (it keeps sending),
+    or closed by the server within 15 s."""
+    headers = {"Origin": origin} if origin else {}
+    try:
+        async with connect(url, subprotocols=[PROTOCOL],  # type: ignore[list-item]
+                           additional_headers=headers, open_timeout=10) as ws:
+            async with asyncio.timeout(15):
+                while True:
+                    await ws.recv()
+    except InvalidStatus as exc:
+        return f"refused {exc.response.status_code}"
+    except ConnectionClosed as exc:
+        return f"closed {exc.rcvd.code if exc.rcvd else ''}"
+    except TimeoutError:
+        return "open"
