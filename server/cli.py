@@ -100,7 +100,9 @@ def _serve(args: argparse.Namespace) -> int:
     settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port,
                          studio_upstream=args.studio_upstream)
     db = open_database(settings)
-    first = bootstrap(db, settings)
+    with db.exclusive():  # replicas starting together: one seeds, the others see it done
+        first = bootstrap(db, settings)
+        app = create_app(settings, db)
     base = settings.base_url()
     print(f"Forkful {'(new store) ' if first.admin_token else ''}serving at {base}")
     print(f"  tablet page {base}/   API docs {base}/docs   store {db.safe_url}")
@@ -110,7 +112,6 @@ def _serve(args: argparse.Namespace) -> int:
     if first.admin_token and not first.admin_token_from_settings:
         print("  admin token (shown only this once; `forkful token create` makes more):")
         print(f"  {first.admin_token}")
-    app = create_app(settings, db)
     studio = viser_server = None
     if settings.studio_upstream:  # a `forkful studio` process elsewhere, behind /studio
         from forkful.server.studio_tickets import RemoteStudio
@@ -145,9 +146,11 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _worker(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from forkful.server.jobs.worker import run_worker
 
-    return run_worker(_settings(args))
+    return run_worker(_settings(args), Path(args.heartbeat_file) if args.heartbeat_file else None)
 
 
 def _studio(args: argparse.Namespace) -> int:
@@ -465,6 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     worker = sub.add_parser("worker", parents=[common],
                             help="run safety checks and jobs from the PostgreSQL queue "
                                  "(beside `forkful serve` replicas)")
+    worker.add_argument("--heartbeat-file", default=None, metavar="PATH",
+                        help="a file touched every 30 s while the worker runs (for a "
+                             "container health check)")
     worker.set_defaults(func=_worker)
     studio = sub.add_parser("studio", parents=[common],
                             help="run the 3D studio as its own process on the PostgreSQL "

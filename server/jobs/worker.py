@@ -24,6 +24,7 @@ import multiprocessing
 import os
 import signal
 import threading
+from pathlib import Path
 
 from forkful.server.config import Settings
 from forkful.server.events import EventBroker
@@ -73,11 +74,11 @@ def _job_process(settings: Settings, job_id: int) -> None:
 class Worker:
     """The queue's two consumers in one process."""
 
-    def __init__(self, settings: Settings) -> None:
+    def __init__(self, settings: Settings, heartbeat: Path | None = None) -> None:
         from forkful.server.safety_service import SafetyService
         from forkful.server.teaching_service import TeachingService
 
-        self.settings = settings
+        self.settings, self.heartbeat = settings, heartbeat
         self.db = Database(settings.resolved_database_url())
         if self.db.is_sqlite:
             from forkful.server.errors import ForkfulError
@@ -134,6 +135,8 @@ class Worker:
     # -- running --------------------------------------------------------------------------
     async def _sweep(self) -> None:
         while not self._stop.is_set():
+            if self.heartbeat is not None:  # the container's health check reads its age
+                self.heartbeat.touch()
             try:
                 await asyncio.to_thread(self.requeue_unchecked)
             except Exception:  # the database may be restarting: try again next time
@@ -175,7 +178,8 @@ class Worker:
         self.db.dispose()
 
 
-def run_worker(settings: Settings) -> int:
-    """``forkful worker``: serve both queues until SIGTERM or Ctrl-C."""
-    asyncio.run(Worker(settings).run())
+def run_worker(settings: Settings, heartbeat: Path | None = None) -> int:
+    """``forkful worker``: serve both queues until SIGTERM or Ctrl-C; ``heartbeat`` is a
+    file touched every ``SWEEP_S`` while it runs."""
+    asyncio.run(Worker(settings, heartbeat).run())
     return 0

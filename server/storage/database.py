@@ -13,12 +13,14 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
-from sqlalchemy import Connection, Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
 from forkful.server.errors import ForkfulError
 from forkful.server.storage.migrations import migrate
+
+STARTUP_LOCK = 7_311_001  # advisory lock key: creating tables and first-start seeding
 
 
 class Database:
@@ -46,6 +48,7 @@ class Database:
         # SQLite has one writer at a time; queueing writers here, rather than in SQLite's
         # sleeping busy handler, keeps the wait short and fair under many clients.
         self._write_lock = threading.Lock() if self.is_sqlite else None
+        self._held = threading.local()  # the advisory lock this thread holds, if any
         self._read = sessionmaker(self.engine, expire_on_commit=False)
         self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
                                    expire_on_commit=False)
@@ -68,8 +71,28 @@ class Database:
             conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
 
     def create_all(self) -> list[int]:
-        """Create any missing tables and migrate old ones; returns migrations applied."""
-        return migrate(self.engine)
+        """Create any missing tables and migrate old ones; returns migrations applied.
+        Replicas starting together take turns (:meth:`exclusive`)."""
+        with self.exclusive():
+            return migrate(self.engine)
+
+    @contextmanager
+    def exclusive(self, key: int = STARTUP_LOCK) -> Iterator[None]:
+        """One process at a time in the block: a PostgreSQL advisory lock, held on a
+        connection of its own (SQLite has one process, so nothing to take)."""
+        if self.is_sqlite or getattr(self._held, "key", None) == key:  # (re-entered)
+            yield
+            return
+        with self.engine.connect() as conn:
+            conn.execute(text("SELECT pg_advisory_lock(:key)"), {"key": key})
+            conn.commit()
+            self._held.key = key
+            try:
+                yield
+            finally:
+                self._held.key = None
+                conn.execute(text("SELECT pg_advisory_unlock(:key)"), {"key": key})
+                conn.commit()
 
     @contextmanager
     def read(self) -> Iterator[Session]:

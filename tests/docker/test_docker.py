@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -24,20 +25,62 @@ def _compose() -> list[str]:
     pytest.skip("no compose client (docker compose or docker-compose) on this machine")
 
 
-def test_compose_file_parses(tmp_path: Path) -> None:
+def _config(tmp_path: Path) -> dict:
     out = subprocess.run([*_compose(), "-f", str(DOCKER / "compose.yaml"), "config"],
                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    config = yaml.safe_load(out.stdout)
-    app, db = config["services"]["forkful"], config["services"]["db"]
-    assert app["command"][:2] == ["forkful", "serve"]
-    assert {"pgdata", "forkful-data"} <= set(config["volumes"])
-    assert any(str(v).startswith("forkful-data:/data") for v in app["volumes"])
-    assert {s["source"] for s in app["secrets"]} == {"admin_token", "db_password"}
-    assert app["environment"]["FORKFUL_ADMIN_TOKEN_FILE"] == "/run/secrets/admin_token"
-    assert app["environment"]["FORKFUL_DATABASE_URL"].startswith("postgresql://")
-    assert app["depends_on"]["db"]["condition"] == "service_healthy"
+    return yaml.safe_load(out.stdout)
+
+
+def test_compose_file_parses(tmp_path: Path) -> None:
+    config = _config(tmp_path)
+    services = config["services"]
+    assert set(services) == {"db", "api", "worker", "studio", "proxy"}
+    db = services["db"]
     assert db["image"].startswith("postgres")
+    for name in ("api", "worker", "studio"):
+        app = services[name]
+        assert app["depends_on"]["db"]["condition"] == "service_healthy"
+        assert any(str(v).startswith("forkful-data:/data") or
+                   (isinstance(v, dict) and v.get("source") == "forkful-data")
+                   for v in app["volumes"])
+        assert {s["source"] for s in app["secrets"]} == {"admin_token", "db_password"}
+        env = app["environment"]
+        assert env["FORKFUL_ADMIN_TOKEN_FILE"] == "/run/secrets/admin_token"
+        assert env["FORKFUL_DATABASE_URL"].startswith("postgresql://")
+        assert env["FORKFUL_JOBS"] == "queue"
+    assert {"pgdata", "forkful-data"} <= set(config["volumes"])
+    for name, service in services.items():  # every part says whether it is healthy
+        assert service["healthcheck"]["test"], name
+
+
+def test_compose_runs_two_replicas_two_workers_and_the_studio(tmp_path: Path) -> None:
+    """What each service runs parses with Forkful's own command line, and the parts
+    point at each other: the replicas relay /studio/ to the studio's port and believe
+    X-Forwarded-For from the proxy alone."""
+    from forkful.server.cli import build_parser
+
+    services = _config(tmp_path)["services"]
+    api, worker, studio, proxy = (services[n] for n in ("api", "worker", "studio", "proxy"))
+    assert api["deploy"]["replicas"] == 2 and worker["deploy"]["replicas"] == 2
+    parser = build_parser()
+    serve = parser.parse_args(api["command"][1:])
+    assert serve.command == "serve" and serve.viser_port == 0 and serve.host == "0.0.0.0"
+    assert parser.parse_args(worker["command"][1:]).command == "worker"
+    studio_args = parser.parse_args(studio["command"][1:])
+    assert studio_args.command == "studio" and studio_args.viser_host == "0.0.0.0"
+    assert api["environment"]["FORKFUL_STUDIO_UPSTREAM"] == (
+        f"ws://studio:{studio_args.viser_port}")
+    assert "ports" not in api and "ports" not in studio  # only the proxy is published
+    address = proxy["networks"]["forkful"]["ipv4_address"]
+    assert json.loads(api["environment"]["FORKFUL_TRUSTED_PROXIES"]) == [address]
+    assert proxy["depends_on"]["api"]["condition"] == "service_healthy"
+    nginx = (DOCKER / "nginx.conf").read_text()
+    assert f"server api:{serve.port}" in nginx and "proxy_buffering off" in nginx
+    assert "Upgrade $http_upgrade" in nginx  # the studio's WebSocket
+    worker_check = " ".join(worker["healthcheck"]["test"])
+    heartbeat = parser.parse_args(worker["command"][1:]).heartbeat_file
+    assert heartbeat and heartbeat in worker_check
 
 
 def test_dockerfile_is_multistage_non_root_and_runs_forkful_serve() -> None:
