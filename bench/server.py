@@ -1,38 +1,47 @@
-"""Benchmark: label -> next proposal latency of ``forkful serve`` under 20 concurrent clients.
+"""Benchmark: label -> next proposal latency of ``forkful serve`` replicas under many clients.
 
-    python bench/server.py [--json] [--clients 20] [--labels 15] [--think 0.5:1.5]
+    python bench/server.py [--json] [--replicas 2] [--clients 100] [--labels 15]
+                           [--think 0.5:1.5] [--database-url URL|sqlite] [--safety-check off]
 
-Starts a real ``forkful serve`` (uvicorn on loopback, a fresh SQLite store unless a URL
-is given), uploads a 5-joint x 2000-sample kinesthetic demonstration (Pepper's arm at
-100 Hz) and opens one teaching session per client. Every client then labels its own
-session's current proposal, waits, and labels the next one. A label's latency is
-the time until the next proposal's 2000 x 5 samples have arrived: the small label
-reply names them, and the client fetches them from its ``samples_url`` (before
-2026-12-16 the reply carried them inline). ``label_reply_bytes`` is the largest
-label reply of the pass.
+Starts real ``forkful serve`` replicas (uvicorn on loopback) over one store: a
+throwaway PostgreSQL server by default (Debian's binaries), or the URL given
+(``sqlite`` for a fresh SQLite file, one replica only), and one ``forkful worker``
+per replica for the safety checks. It uploads a 5-joint x 2000-sample kinesthetic
+demonstration (Pepper's arm at 100 Hz) and opens one teaching session per client.
+Every client then labels its own session's current proposal, once its check is
+done, waits, and labels the next one, each request going to the next replica in
+turn (as a load balancer would send it). A label's latency is the time until the next
+proposal's 2000 x 5 samples have arrived: the small label reply names them, and the
+client fetches them from its ``samples_url``. ``label_reply_bytes`` is the largest
+label reply.
 
-Two passes run in one go. **teaching**: each client thinks 0.5-1.5 s between labels,
-as a fast person on a tablet does; a person watching a replay takes longer. This
-pass is judged against the goal, p99 <= 50 ms. **saturation**: the same clients with
-no pause at all, closed loop. This measures capacity (labels/s) and the queueing that
-capacity implies. The ratio column is p99 over the goal.
+Passes, in one run:
+- **teaching** on all replicas: each client thinks 0.5-1.5 s between labels, as a fast
+  person on a tablet does. Judged against p99 <= 50 ms.
+- **saturation** on one replica, then on all: no pause at all, closed loop. The ratio
+  of their throughputs is judged against >= 1.6 (2 replicas).
+- **cross-replica events**, during the teaching pass: for a few sessions, an SSE
+  client on another replica than the one that took each label; the delay from the
+  label's reply to that replica's ``label`` event (0 if the event came first). Judged
+  against p99 <= 100 ms.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import multiprocessing
 import os
 import random
 import re
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
@@ -42,47 +51,84 @@ try:  # the clients parse 2000 x 5 samples per reply; orjson keeps the harness o
 except ImportError:  # pragma: no cover
     from json import loads as parse_json
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path[:0] = [str(REPO / "tests"), str(REPO / "tests" / "server")]
 
-from forkful.server.teaching.synthetic import kinesthetic_demo
+from postgres_fixture import postgres_server  # noqa: E402  (the tests' throwaway server)
+from server_process import free_port  # noqa: E402
 
-GOAL_P99_MS = 50.0
-#: Client threads are spread over processes, as 20 tablets do not share one interpreter.
+from forkful.server.teaching.synthetic import kinesthetic_demo  # noqa: E402
+
+GOAL_P99_MS = 50.0  # teaching pass
+GOAL_SCALING = 1.6  # saturation throughput, 2 replicas over 1
+GOAL_EVENT_P99_MS = 100.0  # label accepted -> SSE heard on another replica
+GOAL_REPLY_BYTES = 5000
+#: Client threads are spread over processes, as tablets do not share one interpreter.
 CLIENT_PROCESSES = 4
+EVENT_SESSIONS = 8  # sessions also watched over SSE on another replica
 FORKFUL = Path(sys.executable).with_name("forkful")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _forkful(*args: str) -> list[str]:
+    return [str(FORKFUL) if FORKFUL.is_file() else "forkful", *args]
 
 
-def start_server(data_dir: Path, database_url: str | None) -> tuple[subprocess.Popen, str, str]:
-    port = _free_port()
-    cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "serve", "--data-dir",
-           str(data_dir), "--port", str(port), "--log-level", "warning", "--viser-port", "0"]
-    if database_url:
-        cmd += ["--database-url", database_url]
-    log = data_dir / "server.log"
-    data_dir.mkdir(parents=True, exist_ok=True)
-    proc = subprocess.Popen(cmd, stdout=log.open("wb"), stderr=subprocess.STDOUT,
-                            env={**os.environ, "FORKFUL_SEED": "false"})
-    base = f"http://127.0.0.1:{port}"
-    for _ in range(300):
-        try:
-            if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
-                break
-        except httpx.HTTPError:
+class Deployment:
+    """``replicas`` ``forkful serve`` processes (and as many workers) over one store."""
+
+    def __init__(self, root: Path, database_url: str, replicas: int) -> None:
+        self.root, self.url, self.procs = root, database_url, []
+        self.bases: list[str] = []
+        self.api_pids: list[int] = []
+        self.worker_pids: list[int] = []
+        self.token = ""
+        sqlite = database_url.startswith("sqlite")
+        # Every client is on loopback: one address, so its stream cap is lifted.
+        env = {**os.environ, "FORKFUL_SEED": "false", "FORKFUL_SSE_PER_ADDRESS": "5000",
+               "FORKFUL_SSE_TOTAL": "10000"}
+        for i in range(replicas):
+            port = free_port()
+            log = root / f"api{i}.log"
+            self.procs.append(subprocess.Popen(
+                _forkful("serve", "--data-dir", str(root / "data"), "--port", str(port),
+                         "--log-level", "warning", "--viser-port", "0", "--database-url",
+                         database_url), stdout=log.open("wb"), stderr=subprocess.STDOUT,
+                env=env))
+            self.api_pids.append(self.procs[-1].pid)
+            base = f"http://127.0.0.1:{port}"
+            self._wait(base, log)
+            self.bases.append(base)
+            if i == 0:
+                token = re.findall(r"^\s+(fk_[A-Za-z0-9_-]+)\s*$", log.read_text(), re.M)
+                if not token:
+                    raise SystemExit("no admin token printed: give a fresh --database-url")
+                self.token = token[0]
+            if not sqlite:
+                wlog = root / f"worker{i}.log"
+                self.procs.append(subprocess.Popen(
+                    _forkful("worker", "--database-url", database_url),
+                    stdout=wlog.open("wb"), stderr=subprocess.STDOUT, env=env))
+                self.worker_pids.append(self.procs[-1].pid)
+
+    def _wait(self, base: str, log: Path) -> None:
+        for _ in range(600):
+            try:
+                if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
+                    return
+            except httpx.HTTPError:
+                pass
             time.sleep(0.1)
-    else:
-        proc.kill()
         raise SystemExit(f"server did not start:\n{log.read_text()}")
-    token = re.findall(r"^\s+(fk_[A-Za-z0-9_-]+)\s*$", log.read_text(), re.M)
-    if not token:
-        proc.kill()
-        raise SystemExit("no admin token printed: use a fresh --database-url")
-    return proc, base, token[0]
+
+    def close(self) -> None:
+        for proc in self.procs:
+            proc.terminate()
+        for proc in self.procs:
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -92,10 +138,57 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[lo] + (ordered[hi] - ordered[lo]) * (k - lo)
 
 
-def client_group(base: str, token: str, sessions: list[int], labels: int,
+def _tree(pid: int) -> list[int]:
+    """``pid`` and its descendants (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += children.get(p, [])
+    return out
+
+
+def cpu_seconds(pids: list[int]) -> float:
+    """User + system CPU [s] of these processes and their descendants, so far."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in {p for root in pids for p in _tree(root)}:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
+def db_counters(url: str) -> dict[str, float] | None:
+    """Rows written and WAL bytes so far (PostgreSQL), for writes per label."""
+    if url.startswith("sqlite"):
+        return None
+    import psycopg
+
+    conninfo = url.replace("postgresql+psycopg://", "postgresql://")
+    with psycopg.connect(conninfo, autocommit=True) as conn:
+        conn.execute("SELECT pg_stat_force_next_flush()")
+        rows = conn.execute("SELECT tup_inserted + tup_updated + tup_deleted, xact_commit "
+                            "FROM pg_stat_database WHERE datname = current_database()"
+                            ).fetchone()
+        wal = conn.execute("SELECT pg_wal_lsn_diff(pg_current_wal_lsn(), '0/0')").fetchone()
+    return {"rows": float(rows[0]), "commits": float(rows[1]), "wal_bytes": float(wal[0])}
+
+
+def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                  think: tuple[float, float], start_at: float,
                  ) -> tuple[list[float], list[float], list[str], list[int]]:
-    """One client process: a thread per session, each labelling ``labels`` proposals."""
+    """One client process: a thread per session, each labelling ``labels`` proposals,
+    every request to the next replica in turn."""
     auth = {"Authorization": f"Bearer {token}"}
     latencies: list[float] = []
     server_ms: list[float] = []
@@ -105,28 +198,34 @@ def client_group(base: str, token: str, sessions: list[int], labels: int,
 
     def client(sid: int) -> None:
         pause = random.Random(sid)
-        with httpx.Client(base_url=base, headers=auth, timeout=60) as c:
+        turn = [sid]
+        clients = [httpx.Client(base_url=b, headers=auth, timeout=60) for b in bases]
 
-            def checked(n: int) -> None:  # as the tablet does: answer once it is checked
-                while c.get(f"/api/sessions/{sid}").json()["current_proposal"]["safety"] == \
-                        "checking":
-                    time.sleep(0.25)
+        def next_client() -> httpx.Client:
+            turn[0] += 1
+            return clients[turn[0] % len(clients)]
 
-            current = c.get(f"/api/sessions/{sid}").json()["current_proposal"]
+        def current_proposal() -> dict:
+            return next_client().get(f"/api/sessions/{sid}").json()["current_proposal"]
+
+        try:
+            current = current_proposal()
             time.sleep(max(0.0, start_at - time.time()) + pause.uniform(0, think[1]))
             for _ in range(labels):
-                if current["safety"] == "checking":
-                    checked(current["n"])
+                while current["safety"] == "checking":  # as the tablet: answer once checked
+                    time.sleep(0.25)
+                    current = current_proposal()
                 t0 = time.perf_counter()
-                r = c.post(f"/api/sessions/{sid}/proposals/{current['n']}/label",
-                           json={"success": current["delta"] <= 0.05})
+                r = next_client().post(f"/api/sessions/{sid}/proposals/{current['n']}/label",
+                                       json={"success": current["delta"] <= 0.05})
                 body = parse_json(r.content)
                 if r.status_code != 200 or body["next_proposal"] is None:
                     with lock:
                         errors.append(f"{r.status_code}: {r.text[:200]}")
                     return
                 # The small reply names the samples; the client fetches them (cacheable).
-                samples = parse_json(c.get(body["next_proposal"]["samples_url"]).content)
+                samples = parse_json(next_client().get(
+                    body["next_proposal"]["samples_url"]).content)
                 elapsed = time.perf_counter() - t0
                 assert len(samples["positions"]) == 2000
                 current = body["next_proposal"]
@@ -136,6 +235,9 @@ def client_group(base: str, token: str, sessions: list[int], labels: int,
                     server_ms.append(float(timing))
                     reply_bytes.append(len(r.content))
                 time.sleep(pause.uniform(*think))
+        finally:
+            for c in clients:
+                c.close()
 
     threads = [threading.Thread(target=client, args=(sid,)) for sid in sessions]
     for t in threads:
@@ -145,48 +247,253 @@ def client_group(base: str, token: str, sessions: list[int], labels: int,
     return latencies, server_ms, errors, reply_bytes
 
 
-def run(clients: int, labels: int, database_url: str | None,
-        think: tuple[float, float], safety_check: str = "auto") -> dict:
-    with tempfile.TemporaryDirectory(prefix="forkful-bench-") as tmp:
-        proc, base, token = start_server(Path(tmp), database_url)
-        try:
-            auth = {"Authorization": f"Bearer {token}"}
-            demo = kinesthetic_demo(n=2000, robot="pepper_left_arm", rate_hz=100.0, seed=1)
-            with httpx.Client(base_url=base, headers=auth, timeout=60) as c:
-                demo_id = c.post("/api/demonstrations", json={
-                    "robot": "pepper_left_arm", "times": demo.times.tolist(),
-                    "positions": demo.positions.tolist(), "name": "bench 5x2000"}).json()["id"]
-                sessions = [c.post("/api/sessions", json={
-                    "demonstration_id": demo_id, "delta0": 0.01,
-                    "max_iterations": labels + 1, "safety_check": safety_check}).json()["id"]
-                    for _ in range(clients)]
-            start_at = time.time() + 2.0
-            groups = [sessions[i::CLIENT_PROCESSES] for i in range(CLIENT_PROCESSES)]
-            with multiprocessing.get_context("spawn").Pool(CLIENT_PROCESSES) as pool:
-                results = pool.starmap(client_group, [(base, token, g, labels, think, start_at)
-                                                      for g in groups if g])
-            wall = time.time() - start_at  # from the moment every client may start
-            latencies = [x for r in results for x in r[0]]
-            server_ms = [x for r in results for x in r[1]]
-            errors = [x for r in results for x in r[2]]
-            reply_bytes = [x for r in results for x in r[3]]
-        finally:
-            proc.terminate()
-            proc.wait(10)
+class EventWatch:
+    """Sessions labelled on one replica and watched over SSE on another: the delay from
+    each label's reply to the other replica's event [ms], all on this process's clock."""
+
+    def __init__(self, bases: list[str], token: str, sessions: list[int], labels: int,
+                 think: tuple[float, float]) -> None:
+        self.bases, self.token, self.sessions = bases, token, sessions
+        self.labels, self.think = labels, think
+        self.heard: dict[tuple[int, int], float] = {}
+        self.replied: dict[tuple[int, int], float] = {}
+        self.errors: list[str] = []
+        self._lock = threading.Lock()
+        self._ready = threading.Semaphore(0)
+
+    def _listen(self, sid: int, base: str) -> None:
+        with httpx.Client(base_url=base, timeout=None) as c, \
+                c.stream("GET", f"/api/sessions/{sid}/events") as r:
+            event = ""
+            for line in r.iter_lines():
+                if line.startswith("event:"):
+                    event = line[6:].strip()
+                    if event == "state":
+                        self._ready.release()
+                elif line.startswith("data:") and event == "label":
+                    n = json.loads(line[5:])["labelled"]
+                    with self._lock:
+                        self.heard[(sid, n)] = time.perf_counter()
+                    if n >= self.labels - 1:
+                        return
+
+    def _label(self, sid: int, base: str) -> None:
+        pause = random.Random(-sid)
+        with httpx.Client(base_url=base, timeout=60,
+                          headers={"Authorization": f"Bearer {self.token}"}) as c:
+            for _ in range(self.labels):
+                cur = c.get(f"/api/sessions/{sid}").json()["current_proposal"]
+                while cur["safety"] == "checking":
+                    time.sleep(0.25)
+                    cur = c.get(f"/api/sessions/{sid}").json()["current_proposal"]
+                r = c.post(f"/api/sessions/{sid}/proposals/{cur['n']}/label",
+                           json={"success": cur["delta"] <= 0.05})
+                with self._lock:
+                    self.replied[(sid, cur["n"])] = time.perf_counter()
+                if r.status_code != 200:
+                    self.errors.append(f"{r.status_code}: {r.text[:200]}")
+                    return
+                time.sleep(pause.uniform(*self.think))
+
+    def run(self) -> list[threading.Thread]:
+        """Start listening (waits until every stream is open), then labelling."""
+        n = len(self.bases)
+        listeners = [threading.Thread(target=self._listen, args=(sid, self.bases[(i + 1) % n]),
+                                      daemon=True) for i, sid in enumerate(self.sessions)]
+        for t in listeners:
+            t.start()
+        for _ in self.sessions:
+            self._ready.acquire(timeout=30)
+        labellers = [threading.Thread(target=self._label, args=(sid, self.bases[i % n]))
+                     for i, sid in enumerate(self.sessions)]
+        for t in labellers:
+            t.start()
+        return labellers + listeners
+
+    def delays_ms(self) -> list[float]:
+        return [max(0.0, self.heard[k] - self.replied[k]) * 1e3
+                for k in self.replied if k in self.heard]
+
+
+def _sessions(base: str, token: str, count: int, labels: int, safety_check: str) -> list[int]:
+    demo = kinesthetic_demo(n=2000, robot="pepper_left_arm", rate_hz=100.0, seed=1)
+    with httpx.Client(base_url=base, headers={"Authorization": f"Bearer {token}"},
+                      timeout=60) as c:
+        demo_id = c.post("/api/demonstrations", json={
+            "robot": "pepper_left_arm", "times": demo.times.tolist(),
+            "positions": demo.positions.tolist(), "name": "bench 5x2000"}).json()["id"]
+        return [c.post("/api/sessions", json={
+            "demonstration_id": demo_id, "delta0": 0.01, "max_iterations": labels + 1,
+            "safety_check": safety_check}).json()["id"] for _ in range(count)]
+
+
+def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, labels: int,
+             think: tuple[float, float], safety_check: str, watch_events: bool = False
+             ) -> dict:
+    """One pass on the first ``replicas`` replicas of the deployment."""
+    bases = deployment.bases[:replicas]
+    sessions = _sessions(bases[0], deployment.token, clients, labels, safety_check)
+    watch = None
+    threads: list[threading.Thread] = []
+    if watch_events and replicas > 1:
+        watch = EventWatch(bases, deployment.token,
+                           _sessions(bases[0], deployment.token, EVENT_SESSIONS, labels,
+                                     safety_check), labels, think)
+    time.sleep(1.0)  # the statistics of the set-up are flushed
+    before = db_counters(deployment.url)
+    api_cpu = cpu_seconds(deployment.api_pids[:replicas])
+    worker_cpu = cpu_seconds(deployment.worker_pids)
+    start_at = time.time() + 2.0
+    if watch is not None:
+        threads = watch.run()
+    groups = [sessions[i::CLIENT_PROCESSES] for i in range(CLIENT_PROCESSES)]
+    with multiprocessing.get_context("spawn").Pool(CLIENT_PROCESSES) as pool:
+        results = pool.starmap(client_group, [(bases, deployment.token, g, labels, think,
+                                               start_at) for g in groups if g])
+    wall = time.time() - start_at  # from the moment every client may start
+    for t in threads:
+        t.join(60)
+    api_cpu = cpu_seconds(deployment.api_pids[:replicas]) - api_cpu
+    worker_cpu = cpu_seconds(deployment.worker_pids) - worker_cpu
+    time.sleep(1.5)
+    after = db_counters(deployment.url)
+    latencies = [x for r in results for x in r[0]]
+    server_ms = [x for r in results for x in r[1]]
+    errors = [x for r in results for x in r[2]] + (watch.errors if watch else [])
+    reply_bytes = [x for r in results for x in r[3]]
     if errors:
-        raise SystemExit(f"{len(errors)} labels failed, first: {errors[0]}")
+        raise SystemExit(f"{len(errors)} labels failed in the {name} pass, first: {errors[0]}")
     p99 = percentile(latencies, 0.99)
-    return {
-        "pass": "teaching" if think[1] > 0 else "saturation", "safety_check": safety_check,
-        "think_s": list(think), "clients": clients, "labels": len(latencies),
-        "demonstration": "5 joints x 2000 samples", "database": database_url or "sqlite",
+    out = {
+        "name": name, "replicas": replicas, "clients": clients, "think_s": list(think),
+        "safety_check": safety_check, "labels": len(latencies),
         "p50_ms": percentile(latencies, 0.50), "p95_ms": percentile(latencies, 0.95),
         "p99_ms": p99, "max_ms": max(latencies), "mean_ms": statistics.fmean(latencies),
         "server_p50_ms": percentile(server_ms, 0.50), "server_p99_ms": percentile(server_ms, 0.99),
-        "labels_per_s": len(latencies) / wall, "goal_p99_ms": GOAL_P99_MS,
-        "p99_over_goal": p99 / GOAL_P99_MS, "met": p99 <= GOAL_P99_MS,
-        "label_reply_bytes": max(reply_bytes),
+        "labels_per_s": len(latencies) / wall, "label_reply_bytes": max(reply_bytes),
+        # CPU of the replicas (and the workers: safety checks) per label, and per second
+        # of the pass: labels per second per core = 1000 / api_cpu_ms_per_label.
+        "api_cpu_ms_per_label": 1e3 * api_cpu / len(latencies),
+        "worker_cpu_ms_per_label": 1e3 * worker_cpu / len(latencies),
+        "api_cpu_share": api_cpu / wall,
     }
+    if before is not None and after is not None:
+        labelled = len(latencies) + (len(watch.replied) if watch else 0)
+        out["db"] = {"rows_written_per_label": (after["rows"] - before["rows"]) / labelled,
+                     "commits_per_label": (after["commits"] - before["commits"]) / labelled,
+                     "wal_bytes_per_label": (after["wal_bytes"] - before["wal_bytes"]) / labelled}
+    if watch is not None:
+        delays = watch.delays_ms()
+        out["events"] = {"heard": len(delays), "sent": len(watch.replied),
+                         "p50_ms": percentile(delays, 0.5) if delays else None,
+                         "p99_ms": percentile(delays, 0.99) if delays else None}
+    return out
+
+
+def fanout_pass(deployment: Deployment, streams: int, labels: int = 10) -> dict:
+    """``streams`` SSE clients of one session on the last replica, its labels taken on
+    the first: what each event costs that replica per stream, and how late the last
+    stream hears it."""
+    base_in, base_out = deployment.bases[0], deployment.bases[-1]
+    (sid,) = _sessions(base_in, deployment.token, 1, labels, "off")
+    heard: list[dict[int, float]] = [{} for _ in range(streams)]
+    ready = threading.Semaphore(0)
+
+    def listen(k: int) -> None:
+        with httpx.Client(base_url=base_out, timeout=None) as c, \
+                c.stream("GET", f"/api/sessions/{sid}/events") as r:
+            event = ""
+            for line in r.iter_lines():
+                if line.startswith("event:"):
+                    event = line[6:].strip()
+                    if event == "state":
+                        ready.release()
+                elif line.startswith("data:") and event == "label":
+                    n = json.loads(line[5:])["labelled"]
+                    heard[k][n] = time.perf_counter()
+                    if n >= labels - 1:
+                        return
+
+    threads = [threading.Thread(target=listen, args=(k,), daemon=True) for k in range(streams)]
+    for t in threads:
+        t.start()
+    for _ in range(streams):
+        ready.acquire(timeout=60)
+    time.sleep(1.0)
+    pid = deployment.api_pids[len(deployment.bases) - 1]
+    cpu = cpu_seconds([pid])
+    replied: dict[int, float] = {}
+    with httpx.Client(base_url=base_in, timeout=60,
+                      headers={"Authorization": f"Bearer {deployment.token}"}) as c:
+        for n in range(labels):
+            c.post(f"/api/sessions/{sid}/proposals/{n}/label", json={"success": True})
+            replied[n] = time.perf_counter()
+            time.sleep(0.3)
+    for t in threads:
+        t.join(30)
+    cpu = cpu_seconds([pid]) - cpu
+    last = [max(0.0, max(h[n] for h in heard if n in h) - replied[n]) * 1e3
+            for n in replied if any(n in h for h in heard)]
+    delivered = sum(len(h) for h in heard)
+    return {"streams": streams, "events": labels, "delivered": delivered,
+            "last_stream_p50_ms": percentile(last, 0.5),
+            "last_stream_p99_ms": percentile(last, 0.99),
+            "cpu_us_per_delivery": 1e6 * cpu / max(1, delivered),
+            "replica_cpu_s": cpu}
+
+
+@contextlib.contextmanager
+def store(database_url: str | None, root: Path) -> Iterator[str]:
+    if database_url == "sqlite":
+        yield f"sqlite:///{root / 'bench.db'}"
+    elif database_url:
+        yield database_url
+    else:
+        with postgres_server() as url:
+            yield url
+
+
+def run(replicas: int, clients: int, labels: int, database_url: str | None,
+        think: tuple[float, float], safety_check: str, saturation_clients: int,
+        fanout_streams: int) -> dict:
+    with tempfile.TemporaryDirectory(prefix="forkful-bench-") as tmp, \
+            store(database_url, Path(tmp)) as url:
+        if url.startswith("sqlite") and replicas > 1:
+            raise SystemExit("replicas share a PostgreSQL store: drop --database-url sqlite")
+        deployment = Deployment(Path(tmp), url, replicas)
+        try:
+            passes = [run_pass("teaching", deployment, replicas, clients, labels, think,
+                               safety_check, watch_events=True)]
+            for n in sorted({1, replicas}):
+                passes.append(run_pass("saturation", deployment, n, saturation_clients,
+                                       labels, (0.0, 0.0), safety_check))
+            fanout = fanout_pass(deployment, fanout_streams) if fanout_streams else None
+        finally:
+            deployment.close()
+    teaching = passes[0]
+    saturation = {p["replicas"]: p["labels_per_s"] for p in passes if p["name"] == "saturation"}
+    scaling = saturation[replicas] / saturation[1] if replicas > 1 else None
+    event_p99 = teaching.get("events", {}).get("p99_ms")
+    reply = max(p["label_reply_bytes"] for p in passes)
+    goals = {
+        "teaching_p99": {"goal_ms": GOAL_P99_MS, "value_ms": teaching["p99_ms"],
+                         "ratio": teaching["p99_ms"] / GOAL_P99_MS,
+                         "met": teaching["p99_ms"] <= GOAL_P99_MS},
+        "saturation_scaling": {"goal": GOAL_SCALING, "value": scaling,
+                               "ratio": None if scaling is None else scaling / GOAL_SCALING,
+                               "met": None if scaling is None else scaling >= GOAL_SCALING},
+        "cross_replica_event_p99": {
+            "goal_ms": GOAL_EVENT_P99_MS, "value_ms": event_p99,
+            "ratio": None if event_p99 is None else event_p99 / GOAL_EVENT_P99_MS,
+            "met": None if event_p99 is None else event_p99 <= GOAL_EVENT_P99_MS},
+        "label_reply": {"goal_bytes": GOAL_REPLY_BYTES, "value_bytes": reply,
+                        "ratio": reply / GOAL_REPLY_BYTES, "met": reply <= GOAL_REPLY_BYTES},
+    }
+    return {"benchmark": "server", "database": "sqlite" if url.startswith("sqlite")
+            else "postgresql", "replicas": replicas, "passes": passes,
+            "cross_replica_event_p99_ms": event_p99, "label_reply_bytes": reply,
+            "saturation_scaling": scaling, "goals": goals, "fanout": fanout,
+            "cpus": os.cpu_count()}
 
 
 def _think(text: str) -> tuple[float, float]:
@@ -197,40 +504,60 @@ def _think(text: str) -> tuple[float, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print machine-readable figures")
-    parser.add_argument("--clients", type=int, default=20)
+    parser.add_argument("--replicas", type=int, default=2, help="forkful serve processes (2)")
+    parser.add_argument("--clients", type=int, default=100, help="teaching-pass clients (100)")
+    parser.add_argument("--saturation-clients", type=int, default=20,
+                        help="closed-loop clients of the saturation passes (20)")
     parser.add_argument("--labels", type=int, default=15, help="labels per client")
+    parser.add_argument("--fanout", type=int, default=200,
+                        help="SSE streams of the fan-out pass (200; 0 skips it)")
     parser.add_argument("--think", type=_think, default=(0.5, 1.5),
                         help="pause between a client's labels, MIN:MAX seconds (0.5:1.5)")
-    parser.add_argument("--database-url", default=None, help="default: a fresh SQLite file")
+    parser.add_argument("--database-url", default=None,
+                        help="default: a throwaway PostgreSQL; 'sqlite' for a fresh file")
     parser.add_argument("--safety-check", choices=("auto", "warn", "off"), default="auto",
                         help="the sessions' simulation check (auto, the default, checks "
-                             "every proposal in a worker process)")
+                             "every proposal on the workers)")
     args = parser.parse_args(argv)
-    passes = [run(args.clients, args.labels, args.database_url, args.think, args.safety_check),
-              run(args.clients, args.labels, args.database_url, (0.0, 0.0), args.safety_check)]
+    if args.replicas < 1 or args.clients < 1 or args.labels < 2:
+        raise SystemExit("--replicas and --clients must be at least 1, --labels at least 2")
+    out = run(args.replicas, args.clients, args.labels, args.database_url, args.think,
+              args.safety_check, args.saturation_clients, args.fanout)
     if args.json:
-        print(json.dumps({"benchmark": "server", "goal_p99_ms": GOAL_P99_MS,
-                          "met": passes[0]["met"], "passes": passes}, indent=2))
+        print(json.dumps(out, indent=2))
         return 0
-    print(f"label -> next proposal: {args.clients} concurrent clients x {args.labels} labels, "
-          f"5 joints x 2000 samples, {args.database_url or 'SQLite'}, "
-          f"safety check {args.safety_check}")
-    head = (f"{'pass':<11} {'think s':>9} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
-            f"{'max ms':>8} {'server p50':>11} {'server p99':>11} {'labels/s':>9} "
-            f"{'p99/goal':>9}")
+    print(f"label -> next proposal: 5 joints x 2000 samples, {out['database']}, "
+          f"{args.replicas} replica(s), safety check {args.safety_check}, {out['cpus']} cores")
+    head = (f"{'pass':<11} {'replicas':>8} {'clients':>7} {'p50 ms':>8} {'p95 ms':>8} "
+            f"{'p99 ms':>8} {'max ms':>8} {'server p99':>11} {'labels/s':>9}")
     print(head)
     print("-" * len(head))
-    for r in passes:
-        think = "-".join(f"{v:g}" for v in r["think_s"])
-        print(f"{r['pass']:<11} {think:>9} {r['p50_ms']:>8.1f} {r['p95_ms']:>8.1f} "
-              f"{r['p99_ms']:>8.1f} {r['max_ms']:>8.1f} {r['server_p50_ms']:>11.1f} "
-              f"{r['server_p99_ms']:>11.1f} {r['labels_per_s']:>9.1f} "
-              f"{r['p99_over_goal']:>9.2f}")
-    print(f"goal (teaching pass): p99 <= {GOAL_P99_MS:g} ms: "
-          f"{'met' if passes[0]['met'] else 'NOT met'}")
-    reply = max(r["label_reply_bytes"] for r in passes)
-    print(f"largest label reply: {reply} bytes (goal <= 5000: "
-          f"{'met' if reply <= 5000 else 'NOT met'})")
+    for r in out["passes"]:
+        print(f"{r['name']:<11} {r['replicas']:>8} {r['clients']:>7} {r['p50_ms']:>8.1f} "
+              f"{r['p95_ms']:>8.1f} {r['p99_ms']:>8.1f} {r['max_ms']:>8.1f} "
+              f"{r['server_p99_ms']:>11.1f} {r['labels_per_s']:>9.1f}")
+    for r in out["passes"]:
+        db = r.get("db")
+        print(f"{r['name']} x{r['replicas']}: replicas' CPU {r['api_cpu_ms_per_label']:.1f} ms a "
+              f"label ({1e3 / r['api_cpu_ms_per_label']:.0f} labels/s a core), workers' "
+              f"{r['worker_cpu_ms_per_label']:.1f} ms"
+              + ("" if db is None else f"; {db['rows_written_per_label']:.1f} rows, "
+                 f"{db['wal_bytes_per_label'] / 1e3:.1f} kB of WAL a label"))
+    if out["fanout"]:
+        f = out["fanout"]
+        print(f"fan-out: {f['streams']} streams x {f['events']} labels, "
+              f"{f['cpu_us_per_delivery']:.0f} µs of replica CPU a delivery, the last stream "
+              f"hears a label p50 {f['last_stream_p50_ms']:.1f} / p99 "
+              f"{f['last_stream_p99_ms']:.1f} ms after its reply")
+    print()
+    print(f"{'goal':<26} {'goal':>10} {'measured':>10} {'ratio':>7}  met")
+    for name, g in out["goals"].items():
+        goal = next(v for k, v in g.items() if k.startswith("goal"))
+        value = next(v for k, v in g.items() if k.startswith("value"))
+        show = "-" if value is None else f"{value:.3g}"
+        ratio = "-" if g["ratio"] is None else f"{g['ratio']:.2f}"
+        met = "-" if g["met"] is None else ("yes" if g["met"] else "NO")
+        print(f"{name:<26} {goal:>10g} {show:>10} {ratio:>7}  {met}")
     return 0
 
 

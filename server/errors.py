@@ -53,7 +53,7 @@ class PermissionDeniedError(ForkfulError):
 
 
 class RateLimitedError(ForkfulError):
-    """Too many failed authentication attempts from one client (HTTP 429)."""
+    """Too many requests of one kind: failed tokens, event streams, jobs (HTTP 429)."""
 
     def __init__(self, message: str, retry_after_s: int) -> None:
         super().__init__(message)

@@ -1,7 +1,8 @@
 """Bodies of the job routes: what a client asks to run, and the job it gets back.
 
-A job is long work done away from the request: a workspace map (thesis §5.4) or a
-skill's transfer to another arm (§5.3). Its ``progress`` is the finished share [0, 1];
+A job is long work done away from the request: a workspace map (thesis §5.4), a
+skill's transfer to another arm (§5.3), the food-acquisition ablation (§3.4) or the
+plating evaluation over seeded layouts (§5.5). Its ``progress`` is the finished share [0, 1];
 ``timeout_s`` [s] bounds one attempt.
 """
 
@@ -15,7 +16,7 @@ from pydantic import BaseModel, Field
 from forkful.server.api.schemas import STRICT
 from forkful.server.api.skill_schemas import MAX_ID, SkillTransferCreate
 
-JobKind = Literal["workspace-map", "transfer"]
+JobKind = Literal["workspace-map", "transfer", "ablation", "plating-evaluation"]
 JobState = Literal["queued", "running", "done", "failed"]
 
 
@@ -42,6 +43,29 @@ class TransferJobCreate(SkillTransferCreate):
     timeout_s: float = Field(default=300, ge=10, le=3600, description="one attempt's limit [s]")
 
 
+class AblationCreate(BaseModel):
+    """Feedback and random scoop locations against none, in simulated food."""
+
+    model_config = STRICT
+    food: Literal["rice", "nuts", "both"] = "both"
+    bites: int = Field(default=20, ge=2, le=100, description="bites per trial")
+    trials: int = Field(default=3, ge=1, le=20)
+    seed: int = Field(default=0, ge=0, le=2**31)
+    timeout_s: float = Field(default=1800, ge=10, le=3600, description="one attempt's limit [s]")
+
+
+class PlatingEvaluationCreate(BaseModel):
+    """The caprese plating task over seeded layouts, with or without the rotation search."""
+
+    model_config = STRICT
+    slices: int = Field(default=6, ge=1, le=8, description="slices on the board")
+    pattern: Literal["ring", "row"] = "ring"
+    layouts: int = Field(default=5, ge=1, le=200, description="layouts, seeds seed..seed+K-1")
+    seed: int = Field(default=0, ge=0, le=2**31)
+    rotation: bool = Field(default=True, description="turn the pickup about each slice")
+    timeout_s: float = Field(default=1800, ge=10, le=3600, description="one attempt's limit [s]")
+
+
 class JobPublic(BaseModel):
     id: int
     kind: JobKind
@@ -52,6 +76,7 @@ class JobPublic(BaseModel):
     result: dict[str, Any] | None = Field(description="the answer, once done")
     error: str = Field(description="why it failed, if it did")
     attempts: int
+    worker: str = Field(description="host:pid of the process running its last attempt")
     timeout_s: float
     runner: Literal["in-process", "queue"] = Field(
         description="run in the server's process (SQLite) or by `forkful worker` processes")

@@ -5,6 +5,10 @@
   (:meth:`WorkspaceMaps.to_dict`), which the studio draws.
 - ``transfer``: a skill moved to another arm by the rotation search (§5.3); the answer
   names the derived skill, which is in the store like any other.
+- ``ablation``: the food-acquisition ablation (§3.4), the figures ``forkful ablation
+  --json`` prints.
+- ``plating-evaluation``: the caprese plating task over seeded layouts (§5.5), the
+  summary ``forkful plate --json`` prints, with each layout's outcome.
 """
 
 from __future__ import annotations
@@ -16,7 +20,12 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel
 
-from forkful.server.api.job_schemas import TransferJobCreate, WorkspaceMapCreate
+from forkful.server.api.job_schemas import (
+    AblationCreate,
+    PlatingEvaluationCreate,
+    TransferJobCreate,
+    WorkspaceMapCreate,
+)
 from forkful.server.api.skill_schemas import SkillTransferCreate
 
 if TYPE_CHECKING:
@@ -63,7 +72,45 @@ def transfer(body: TransferJobCreate, context: JobContext) -> Answer:
             f"skill {skill.id} made for {skill.robot}")
 
 
+def ablation(body: AblationCreate, context: JobContext) -> Answer:
+    from forkful.server.feeding.ablation import CONDITIONS, AblationConfig, public, run_ablation
+
+    foods = ["rice", "nuts"] if body.food == "both" else [body.food]
+    total, done = len(foods) * len(CONDITIONS) * body.trials, [0]
+
+    def step(what: str) -> None:
+        done[0] += 1
+        context.progress(done[0] / total, f"trial {done[0]} of {total}: {what}")
+
+    results = public(run_ablation(foods, AblationConfig(bites=body.bites, trials=body.trials,
+                                                        seed=body.seed), progress=step))
+    gains = ", ".join(f"{food} p = {r['p_feedback']:.2g}" for food, r in results.items())
+    return results, f"feedback against none: {gains}"
+
+
+def plating_evaluation(body: PlatingEvaluationCreate, context: JobContext) -> Answer:
+    from forkful.server.plating.evaluation import evaluate
+    from forkful.server.plating.layout import Pattern, PlatingLayout
+    from forkful.server.plating.plating_loop import PlatingConfig
+
+    config = PlatingConfig(slices=body.slices, pattern=Pattern(kind=body.pattern),
+                           seed=body.seed, rotation=body.rotation)
+    config.pattern.places(PlatingLayout(), body.slices)  # a clear error before any run
+    done = [0]
+
+    def step(n: int) -> None:
+        done[0] += n
+        context.progress(done[0] / body.layouts, f"layout {done[0]} of {body.layouts}")
+
+    result = evaluate(config, body.layouts, None, workers=min(2, os.cpu_count() or 1),
+                      progress=step)
+    return result, (f"{result['placed']} of {result['slices']} slices placed "
+                    f"({result['success_rate']:.0%})")
+
+
 KINDS: dict[str, JobKind] = {
     "workspace-map": JobKind(WorkspaceMapCreate, workspace_map),
     "transfer": JobKind(TransferJobCreate, transfer),
+    "ablation": JobKind(AblationCreate, ablation),
+    "plating-evaluation": JobKind(PlatingEvaluationCreate, plating_evaluation),
 }

@@ -23,6 +23,11 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
+def clock() -> float:
+    """[s] the clock a job's time limit runs on (monotonic; tests give their own)."""
+    return time.monotonic()
+
+
 class JobTimeout(ForkfulError):
     """The attempt ran past its job's ``timeout_s``."""
 
@@ -36,11 +41,11 @@ class JobContext:
     timeout_s: float
     skills: Callable[[], SkillService]
     token_id: int | None = None  # who asked for it (a derived skill records it)
-    started: float = field(default_factory=time.monotonic)  # [s] monotonic clock
+    started: float = field(default_factory=lambda: clock())  # [s] on :func:`clock`
 
     def progress(self, fraction: float, message: str) -> None:
         """Report ``fraction`` [0, 1] done; raises :class:`JobTimeout` once overrun."""
-        if time.monotonic() - self.started > self.timeout_s:
+        if clock() - self.started > self.timeout_s:
             raise JobTimeout(f"job {self.job_id} ran past its {self.timeout_s:g} s limit")
         self.store.advance(self.job_id, fraction, message)
 

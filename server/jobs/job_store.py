@@ -8,12 +8,13 @@ process runs it.
 from __future__ import annotations
 
 import os
+import socket
 from typing import Any
 
-from sqlalchemy import Connection, insert, select, update
+from sqlalchemy import Connection, func, insert, select, update
 
 from forkful.server.api.job_schemas import JobPublic
-from forkful.server.errors import ConflictError, NotFoundError
+from forkful.server.errors import ConflictError, NotFoundError, RateLimitedError
 from forkful.server.events import EventBroker
 from forkful.server.storage.database import Database
 from forkful.server.storage.models import JobRow, utcnow
@@ -21,6 +22,7 @@ from forkful.server.storage.models import JobRow, utcnow
 CHANNEL = "jobs"
 EVENTS_URL = "/api/jobs/events"
 LIST_LIMIT = 50  # newest jobs listed
+MAX_PENDING = 16  # jobs queued or running at once, in the whole deployment
 
 
 class JobStore:
@@ -33,6 +35,7 @@ class JobStore:
         return JobPublic(
             id=row.id, kind=row.kind, args=row.args, state=row.state, progress=row.progress,
             message=row.message, result=row.result, error=row.error, attempts=row.attempts,
+            worker=row.worker,
             timeout_s=row.timeout_s, runner=self.runner, created_at=row.created_at,
             started_at=row.started_at, finished_at=row.finished_at, events_url=EVENTS_URL)
 
@@ -51,10 +54,17 @@ class JobStore:
 
     def create(self, kind: str, args: dict[str, Any], timeout_s: float,
                token_id: int | None = None) -> JobPublic:
+        """Store a queued job; 429 while ``MAX_PENDING`` are queued or running already."""
         with self.db.write_connection() as s:
+            pending = s.scalar(select(func.count()).select_from(JobRow)
+                               .where(JobRow.state.in_(("queued", "running"))))
+            if pending >= MAX_PENDING:
+                raise RateLimitedError(f"{pending} jobs are queued or running, the most this "
+                                       "deployment takes at once; wait for some to finish",
+                                       retry_after_s=30)
             job_id = s.execute(insert(JobRow).values(
                 kind=kind, args=args, state="queued", progress=0.0, message="queued",
-                error="", attempts=0, timeout_s=timeout_s, token_id=token_id,
+                error="", attempts=0, worker="", timeout_s=timeout_s, token_id=token_id,
                 created_at=utcnow()).returning(JobRow.id)).scalar_one()
             return self._changed(s, job_id, "queued")
 
@@ -82,8 +92,8 @@ class JobStore:
                 raise ConflictError(f"job {job_id} is {row.state} already")
             s.execute(update(JobRow).where(JobRow.id == job_id).values(
                 state="running", attempts=row.attempts + 1, started_at=utcnow(),
-                progress=0.0, message=f"attempt {row.attempts + 1} in process {os.getpid()}",
-                error=""))
+                progress=0.0, message=f"attempt {row.attempts + 1}", error="",
+                worker=f"{socket.gethostname()}:{os.getpid()}"))
             return self._changed(s, job_id, "running")
 
     def advance(self, job_id: int, fraction: float, message: str) -> None:

@@ -1,10 +1,10 @@
-"""Jobs: workspace maps and skill transfers run away from the request, with progress.
+"""Jobs: long work run away from the request, with progress.
 
-``POST /api/jobs/workspace-maps`` and ``POST /api/jobs/transfers`` (admin) answer 202
-with the stored job at once; ``GET /api/jobs/{id}`` reads it (its ``result`` once
-done) and ``GET /api/jobs/events`` streams every job's changes (open for reading, as
-the other streams). In process with SQLite; on the PostgreSQL queue, for
-``forkful worker``, otherwise.
+``POST /api/jobs/workspace-maps``, ``/transfers``, ``/ablations`` and
+``/plating-evaluations`` (admin) answer 202 with the stored job at once;
+``GET /api/jobs/{id}`` reads it (its ``result`` once done) and ``GET /api/jobs/events``
+streams every job's changes (open for reading, as the other streams). In process
+with SQLite; on the PostgreSQL queue, for ``forkful worker``, otherwise.
 """
 
 from __future__ import annotations
@@ -19,8 +19,10 @@ from starlette.concurrency import run_in_threadpool
 from forkful.robots.models.registry import robot_spec
 from forkful.server.api.deps import MAX_ID, AdminDep
 from forkful.server.api.job_schemas import (
+    AblationCreate,
     JobPublic,
     JobState,
+    PlatingEvaluationCreate,
     TransferJobCreate,
     WorkspaceMapCreate,
 )
@@ -64,6 +66,19 @@ def transfer_skill(body: TransferJobCreate, jobs: JobsDep, skills: SkillsDep,
         raise ConflictError(f"skill {body.skill_id} is already {body.robot}'s; a transfer "
                             "moves a skill to another robot")
     return jobs.submit("transfer", body, admin.id)
+
+
+@router.post("/ablations", response_model=JobPublic, status_code=202)
+def run_ablation(body: AblationCreate, jobs: JobsDep, admin: AdminDep) -> JobPublic:
+    """The food-acquisition ablation in simulated food (``forkful ablation``)."""
+    return jobs.submit("ablation", body, admin.id)
+
+
+@router.post("/plating-evaluations", response_model=JobPublic, status_code=202)
+def evaluate_plating(body: PlatingEvaluationCreate, jobs: JobsDep, admin: AdminDep
+                     ) -> JobPublic:
+    """The caprese plating task over seeded layouts (``forkful plate --layouts K``)."""
+    return jobs.submit("plating-evaluation", body, admin.id)
 
 
 @router.get("", response_model=list[JobPublic])

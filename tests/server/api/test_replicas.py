@@ -152,7 +152,7 @@ def test_a_job_whose_process_dies_is_tried_again(replicas) -> None:
     running = poll_json(admin, f"/api/jobs/{made['id']}",
                         lambda j: j["state"] == "running", limit_s=120, every_s=0.05)
     assert running["state"] == "running" and running["attempts"] == 1, running
-    os.kill(int(running["message"].rsplit(" ", 1)[1]), signal.SIGKILL)  # "... in process N"
+    os.kill(int(running["worker"].rsplit(":", 1)[1]), signal.SIGKILL)  # "host:pid"
     done = _job_done(admin, made["id"], limit_s=600)
     assert done["state"] == "done" and done["attempts"] == 2, done
 
