@@ -101,3 +101,22 @@ def test_a_transfer_job_makes_the_skill_the_route_makes(server: LiveServer) -> N
     failed = poll_json(admin, f"/api/jobs/{failing.json()['id']}",
                        lambda j: j["state"] in ("done", "failed"), limit_s=300, every_s=0.2)
     assert failed["state"] == "failed" and "unreachable" in failed["error"]
+
+
+def test_an_ablation_and_a_plating_evaluation_run_as_jobs(server: LiveServer) -> None:
+    admin = server.admin()
+    ablation = admin.post("/api/jobs/ablations", json={"food": "rice", "bites": 2, "trials": 1})
+    plating = admin.post("/api/jobs/plating-evaluations", json={"slices": 2, "layouts": 1})
+    assert ablation.status_code == plating.status_code == 202, (ablation.text, plating.text)
+    a = _done(admin, ablation.json()["id"], limit_s=600)
+    assert set(a["result"]["rice"]) >= {"random+feedback", "fixed", "p_feedback"}
+    assert a["result"]["rice"]["random+feedback"]["grams_per_bite"] > 0
+    assert a["progress"] == 1.0 and "feedback against none" in a["message"]
+    p = _done(admin, plating.json()["id"], limit_s=600)
+    assert p["result"]["layouts"] == 1 and p["result"]["slices"] == 2
+    assert p["result"]["placed"] == len(p["result"]["runs"][0]["errors_mm"])
+    for path, body in (("ablations", {"bites": 1}), ("ablations", {"food": "soup"}),
+                       ("plating-evaluations", {"slices": 9}),
+                       ("plating-evaluations", {"layouts": 0})):
+        assert admin.post(f"/api/jobs/{path}", json=body).status_code == 422, (path, body)
+    assert server.client().post("/api/jobs/ablations", json={}).status_code == 401
