@@ -168,27 +168,36 @@ def cpu_seconds(pids: list[int]) -> float:
     return total
 
 
-def db_counters(url: str) -> dict[str, float] | None:
-    """Rows written and WAL bytes so far (PostgreSQL), for writes per label."""
+def postgres_pids() -> list[int]:
+    """The PostgreSQL server processes on this machine (the bench's own, on a quiet one)."""
+    pids = []
+    for comm in Path("/proc").glob("[0-9]*/comm"):
+        try:
+            if comm.read_text().strip() == "postgres":
+                pids.append(int(comm.parent.name))
+        except OSError:
+            continue
+    return pids
+
+
+def wal_bytes(url: str) -> float | None:
+    """PostgreSQL's write-ahead log position [bytes]: what the writes so far weighed."""
     if url.startswith("sqlite"):
         return None
     import psycopg
 
-    conninfo = url.replace("postgresql+psycopg://", "postgresql://")
-    with psycopg.connect(conninfo, autocommit=True) as conn:
-        conn.execute("SELECT pg_stat_force_next_flush()")
-        rows = conn.execute("SELECT tup_inserted + tup_updated + tup_deleted, xact_commit "
-                            "FROM pg_stat_database WHERE datname = current_database()"
-                            ).fetchone()
-        wal = conn.execute("SELECT pg_wal_lsn_diff(pg_current_wal_lsn(), '0/0')").fetchone()
-    return {"rows": float(rows[0]), "commits": float(rows[1]), "wal_bytes": float(wal[0])}
+    with psycopg.connect(url.replace("postgresql+psycopg://", "postgresql://"),
+                         autocommit=True) as conn:
+        row = conn.execute("SELECT pg_wal_lsn_diff(pg_current_wal_lsn(), '0/0')").fetchone()
+    return float(row[0])
 
 
 def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                  think: tuple[float, float], start_at: float,
-                 ) -> tuple[list[float], list[float], list[str], list[int]]:
+                 ) -> tuple[list[float], list[float], list[str], list[int], float]:
     """One client process: a thread per session, each labelling ``labels`` proposals,
-    every request to the next replica in turn."""
+    every request to the next replica in turn. Also its CPU time [s]."""
+    cpu0 = time.process_time()
     auth = {"Authorization": f"Bearer {token}"}
     latencies: list[float] = []
     server_ms: list[float] = []
@@ -244,7 +253,7 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
         t.start()
     for t in threads:
         t.join()
-    return latencies, server_ms, errors, reply_bytes
+    return latencies, server_ms, errors, reply_bytes, time.process_time() - cpu0
 
 
 class EventWatch:
@@ -340,9 +349,10 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
                            _sessions(bases[0], deployment.token, EVENT_SESSIONS, labels,
                                      safety_check), labels, think)
     time.sleep(1.0)  # the statistics of the set-up are flushed
-    before = db_counters(deployment.url)
+    before = wal_bytes(deployment.url)
     api_cpu = cpu_seconds(deployment.api_pids[:replicas])
     worker_cpu = cpu_seconds(deployment.worker_pids)
+    pg_cpu = cpu_seconds(postgres_pids())
     start_at = time.time() + 2.0
     if watch is not None:
         threads = watch.run()
@@ -355,8 +365,9 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
         t.join(60)
     api_cpu = cpu_seconds(deployment.api_pids[:replicas]) - api_cpu
     worker_cpu = cpu_seconds(deployment.worker_pids) - worker_cpu
-    time.sleep(1.5)
-    after = db_counters(deployment.url)
+    pg_cpu = cpu_seconds(postgres_pids()) - pg_cpu
+    client_cpu = sum(r[4] for r in results)
+    after = wal_bytes(deployment.url)
     latencies = [x for r in results for x in r[0]]
     server_ms = [x for r in results for x in r[1]]
     errors = [x for r in results for x in r[2]] + (watch.errors if watch else [])
@@ -375,13 +386,13 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
         # of the pass: labels per second per core = 1000 / api_cpu_ms_per_label.
         "api_cpu_ms_per_label": 1e3 * api_cpu / len(latencies),
         "worker_cpu_ms_per_label": 1e3 * worker_cpu / len(latencies),
+        "postgres_cpu_ms_per_label": 1e3 * pg_cpu / len(latencies),
+        "client_cpu_ms_per_label": 1e3 * client_cpu / len(latencies),
         "api_cpu_share": api_cpu / wall,
     }
-    if before is not None and after is not None:
+    if before is not None and after is not None:  # a label is one write transaction
         labelled = len(latencies) + (len(watch.replied) if watch else 0)
-        out["db"] = {"rows_written_per_label": (after["rows"] - before["rows"]) / labelled,
-                     "commits_per_label": (after["commits"] - before["commits"]) / labelled,
-                     "wal_bytes_per_label": (after["wal_bytes"] - before["wal_bytes"]) / labelled}
+        out["wal_bytes_per_label"] = (after - before) / labelled
     if watch is not None:
         delays = watch.delays_ms()
         out["events"] = {"heard": len(delays), "sent": len(watch.replied),
@@ -537,12 +548,12 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['p95_ms']:>8.1f} {r['p99_ms']:>8.1f} {r['max_ms']:>8.1f} "
               f"{r['server_p99_ms']:>11.1f} {r['labels_per_s']:>9.1f}")
     for r in out["passes"]:
-        db = r.get("db")
-        print(f"{r['name']} x{r['replicas']}: replicas' CPU {r['api_cpu_ms_per_label']:.1f} ms a "
-              f"label ({1e3 / r['api_cpu_ms_per_label']:.0f} labels/s a core), workers' "
-              f"{r['worker_cpu_ms_per_label']:.1f} ms"
-              + ("" if db is None else f"; {db['rows_written_per_label']:.1f} rows, "
-                 f"{db['wal_bytes_per_label'] / 1e3:.1f} kB of WAL a label"))
+        wal = r.get("wal_bytes_per_label")
+        print(f"{r['name']} x{r['replicas']}: CPU a label: replicas {r['api_cpu_ms_per_label']:.1f}"
+              f" ms ({1e3 / r['api_cpu_ms_per_label']:.0f} labels/s a core), PostgreSQL "
+              f"{r['postgres_cpu_ms_per_label']:.1f}, workers {r['worker_cpu_ms_per_label']:.1f}, "
+              f"clients {r['client_cpu_ms_per_label']:.1f} ms"
+              + ("" if wal is None else f"; {wal / 1e3:.1f} kB of WAL a label"))
     if out["fanout"]:
         f = out["fanout"]
         print(f"fan-out: {f['streams']} streams x {f['events']} labels, "

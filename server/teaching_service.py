@@ -15,6 +15,7 @@ import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import replace
+from datetime import datetime
 from types import SimpleNamespace
 from typing import Any
 
@@ -362,9 +363,20 @@ class TeachingService(SafetyRecords):
         return rec
 
     @staticmethod
-    def _proposal_public(rec: Any, demo: Trajectory, positions: np.ndarray) -> ProposalPublic:
+    def _proposal_public(rec: Any, demo: Trajectory, positions: np.ndarray,
+                         arrays: bool = False) -> ProposalPublic:
         # Built without validation: the values come from the store or the solver, and
         # validating 10^4 floats per request would cost more than computing them.
+        # ``arrays``: times and positions stay numpy arrays, for a caller that renders
+        # them itself (samples_json); made lists, they cost more than the label.
+        if arrays:
+            return ProposalPublic.model_construct(
+                n=rec.n, delta=rec.delta, roughness=rec.roughness, distance=rec.distance,
+                label=rec.success, failure_intervals=rec.failure_intervals or [],
+                note=rec.note or "", reason=rec.reason or "",
+                labelled_at=aware(rec.labelled_at) if rec.labelled_at else None,
+                safety=rec.safety, safety_reason=rec.safety_reason or "",
+                joint_names=list(demo.names), times=demo.times, positions=positions)
         return ProposalPublic.model_construct(
             n=rec.n, delta=rec.delta, roughness=rec.roughness, distance=rec.distance,
             label=rec.success, failure_intervals=rec.failure_intervals or [],
@@ -375,20 +387,39 @@ class TeachingService(SafetyRecords):
             positions=positions.tolist())
 
     @classmethod
-    def _proposal_from(cls, p: Proposal, demo: Trajectory, safety: str) -> ProposalPublic:
+    def _proposal_from(cls, p: Proposal, demo: Trajectory, safety: str,
+                       arrays: bool = False) -> ProposalPublic:
         """A freshly computed (unlabelled) proposal, straight from the solver's arrays."""
         rec = SimpleNamespace(n=p.n, delta=p.delta, roughness=p.cost, distance=p.distance,
                               success=None, failure_intervals=[], note="", reason="",
                               labelled_at=None, safety=safety, safety_reason="")
-        return cls._proposal_public(rec, demo, p.trajectory.positions)
+        return cls._proposal_public(rec, demo, p.trajectory.positions, arrays)
 
-    def get_proposal(self, session_id: int, n: int) -> ProposalPublic:
+    def get_proposal(self, session_id: int, n: int, arrays: bool = False) -> ProposalPublic:
+        """Proposal ``n``; ``arrays``: its samples as numpy arrays (see
+        :meth:`_proposal_public`)."""
         with self.db.read() as s:
             rec = self._session_record(s, session_id)
             demo = self._demo_by_id(s, rec.demonstration_id)
             prop = self._proposal_record(s, session_id, n, with_samples=True)
             return self._proposal_public(prop, demo,
-                                         decode_array(prop.positions, (demo.n, demo.dof)))
+                                         decode_array(prop.positions, (demo.n, demo.dof)),
+                                         arrays)
+
+    def samples(self, session_id: int, n: int) -> tuple[ProposalPublic, datetime]:
+        """Proposal ``n`` with its samples as arrays, and its session's creation time (what
+        its samples' version is made of), in two small queries: the samples route, which
+        a replica that did not compute the proposal answers from the store."""
+        with self.db.read_connection() as s:
+            rec = s.execute(select(SessionRow.demonstration_id, SessionRow.created_at)
+                            .where(SessionRow.id == session_id)).one_or_none()
+            if rec is None:
+                raise NotFoundError(f"no teaching session {session_id}")
+            demo = self._demo_by_id(s, rec.demonstration_id)
+            prop = self._proposal_record(s, session_id, n, with_samples=True)
+            return (self._proposal_public(prop, demo,
+                                          decode_array(prop.positions, (demo.n, demo.dof)),
+                                          arrays=True), aware(rec.created_at))
 
     def _demo_by_id(self, s: Session | Connection, demo_id: int) -> Trajectory:
         with self._demos_guard:
@@ -465,9 +496,11 @@ class TeachingService(SafetyRecords):
                     "labelled": n, "success": body.success}, conn=s)
         if nxt is not None:
             self._announce(session_id, nxt.n, safety)
+        # The next proposal's samples stay arrays: the label route renders them.
         return LabelResult.model_construct(
             done=nxt is None, session=view, replayed=False,
-            next_proposal=None if nxt is None else self._proposal_from(nxt, demo, safety))
+            next_proposal=None if nxt is None else self._proposal_from(nxt, demo, safety,
+                                                                       arrays=True))
 
     def _replay(self, s: Session | Connection, rec: Any, demo: Trajectory, n: int, recorded: bool,
                 body: LabelCreate) -> LabelResult:
@@ -481,7 +514,8 @@ class TeachingService(SafetyRecords):
         if any(p.n == n + 1 for p in view.history):
             prop = self._proposal_record(s, rec.id, n + 1, with_samples=True)
             nxt = self._proposal_public(prop, demo,
-                                        decode_array(prop.positions, (demo.n, demo.dof)))
+                                        decode_array(prop.positions, (demo.n, demo.dof)),
+                                        arrays=True)
         return LabelResult.model_construct(done=nxt is None and view.state == "done",
                                            session=view, next_proposal=nxt, replayed=True)
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import hashlib
 from typing import Annotated, Literal
 
+import numpy as np
+import orjson
 from fastapi import APIRouter, Header, Query, Response
 
 from forkful.server.api.deps import (
@@ -55,8 +57,18 @@ def samples_version(session_id: int, created_at: str, n: int, delta: float) -> s
 
 
 def _samples_json(p: ProposalPublic) -> bytes:
-    return ProposalSamples.model_construct(joint_names=p.joint_names, times=p.times,
-                                           positions=p.positions).model_dump_json().encode()
+    """The :class:`ProposalSamples` JSON of a proposal whose samples are numpy arrays,
+    rendered straight from them (ten times faster than from lists)."""
+    return orjson.dumps({"joint_names": p.joint_names,
+                         "times": np.ascontiguousarray(p.times, dtype=np.float64),
+                         "positions": np.ascontiguousarray(p.positions, dtype=np.float64)},
+                        option=orjson.OPT_SERIALIZE_NUMPY)
+
+
+def _with_lists(p: ProposalPublic) -> ProposalPublic:
+    """``p`` with its samples as lists, for pydantic to render."""
+    return p.model_copy(update={"times": np.asarray(p.times).tolist(),
+                                "positions": np.asarray(p.positions).tolist()})
 
 
 def _samples_reply(body: bytes | None, version: str, if_none_match: str | None) -> Response:
@@ -82,9 +94,8 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     ``If-None-Match``). Just after a label they come from memory, rendered with it."""
     if v is not None and (body := cache.get((session_id, n, v))) is not None:
         return _samples_reply(body, v, if_none_match)
-    session = service.get_session(session_id)
-    prop = service.get_proposal(session_id, n)
-    version = samples_version(session_id, session.created_at.isoformat(), n, prop.delta)
+    prop, created_at = service.samples(session_id, n)
+    version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
     return _samples_reply(_samples_json(prop), version, if_none_match)
 
 
@@ -105,7 +116,10 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
     if samples == "inline":
-        return rendered(result)
+        if result.next_proposal is None:
+            return rendered(result)
+        return rendered(result.model_copy(
+            update={"next_proposal": _with_lists(result.next_proposal)}))
     small = {"session": result.session.model_copy(update={"history": []})}
     nxt = result.next_proposal
     if nxt is not None:
