@@ -62,6 +62,7 @@ from forkful.server.safety_service import SafetyService
 from forkful.server.skills.skill_service import SkillService
 from forkful.server.stop_everywhere import obey
 from forkful.server.storage.database import Database
+from forkful.server.studio_tickets import RemoteStudio
 from forkful.server.teaching_service import TeachingService
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "web" / "static"
@@ -163,7 +164,9 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.include_router(api)
     app.include_router(studio.page_router)
     add_docs(app)  # /docs and /redoc, their assets served here (no CDN)
-    app.state.studio_gate = None  # set by `forkful serve` when the studio runs
+    app.state.studio_gate = None  # set by `forkful serve` when the studio runs here
+    if settings.studio_upstream:  # a `forkful studio` process: /studio relays there
+        app.state.studio_gate = RemoteStudio(db, settings.studio_upstream)
     app.add_exception_handler(ForkfulError, _error_response)
     app.add_exception_handler(RequestValidationError, _validation_response)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes)
@@ -172,3 +175,10 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     if STATIC_DIR.is_dir():
         app.mount("/", StaticFiles(directory=STATIC_DIR, html=True), name="tablet")
     return app
+
+
+def app_from_environment() -> FastAPI:
+    """The app of one of ``forkful serve --workers N``'s processes, its settings from the
+    ``FORKFUL_*`` variables the command set (uvicorn's factory)."""
+    settings = Settings()
+    return create_app(settings, Database(settings.resolved_database_url()))

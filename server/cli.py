@@ -100,11 +100,14 @@ def _serve(args: argparse.Namespace) -> int:
     settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port,
                          studio_upstream=args.studio_upstream)
     db = open_database(settings)
+    if args.workers > 1:
+        _check_workers(args.workers, db.is_sqlite, studio_port, settings.studio_upstream)
     with db.exclusive():  # replicas starting together: one seeds, the others see it done
         first = bootstrap(db, settings)
-        app = create_app(settings, db)
+        app = create_app(settings, db) if args.workers == 1 else None
     base = settings.base_url()
-    print(f"Forkful {'(new store) ' if first.admin_token else ''}serving at {base}")
+    print(f"Forkful {'(new store) ' if first.admin_token else ''}serving at {base}"
+          + (f" ({args.workers} processes)" if args.workers > 1 else ""))
     print(f"  tablet page {base}/   API docs {base}/docs   store {db.safe_url}")
     if first.sample_session_id is not None:
         print(f"  sample teaching session {first.sample_session_id}: {base}/?session="
@@ -112,13 +115,20 @@ def _serve(args: argparse.Namespace) -> int:
     if first.admin_token and not first.admin_token_from_settings:
         print("  admin token (shown only this once; `forkful token create` makes more):")
         print(f"  {first.admin_token}")
-    studio = viser_server = None
     if settings.studio_upstream:  # a `forkful studio` process elsewhere, behind /studio
-        from forkful.server.studio_tickets import RemoteStudio
-
-        app.state.studio_gate = RemoteStudio(db, settings.studio_upstream)
         print(f"  3D studio {settings.studio_url()} (relayed to {settings.studio_upstream})")
-    elif studio_port:
+    # proxy_headers off: uvicorn would believe X-Forwarded-For from any loopback peer;
+    # Forkful believes it only from settings.trusted_proxies (api/client_address.py).
+    if app is None:  # N processes on one port, each its own app over the shared store
+        db.dispose()
+        _export(settings)
+        sys.stdout.flush()
+        uvicorn.run("forkful.server.app:app_from_environment", factory=True,
+                    workers=args.workers, host=settings.host, port=settings.port,
+                    log_level=args.log_level, proxy_headers=False)
+        return 0
+    studio = viser_server = None
+    if studio_port and not settings.studio_upstream:
         import viser
 
         from forkful.web.studio.studio import Studio
@@ -133,8 +143,6 @@ def _serve(args: argparse.Namespace) -> int:
         print(f"  3D studio {settings.studio_url()}")
     sys.stdout.flush()
     try:
-        # proxy_headers off: uvicorn would believe X-Forwarded-For from any loopback peer;
-        # Forkful believes it only from settings.trusted_proxies (api/client_address.py).
         uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level,
                     proxy_headers=False)
     finally:
@@ -143,6 +151,32 @@ def _serve(args: argparse.Namespace) -> int:
         if viser_server is not None:
             viser_server.stop()
     return 0
+
+
+def _check_workers(workers: int, sqlite: bool, studio_port: int | None,
+                   upstream: str | None) -> None:
+    """``--workers N``: processes that share events, locks and jobs through PostgreSQL."""
+    if workers > 64:
+        raise ForkfulError(f"--workers must be 1 to 64, got {workers}")
+    if sqlite:
+        raise ForkfulError("--workers > 1 needs a PostgreSQL store (--database-url "
+                           "postgresql://...): the processes share events, session order "
+                           "and jobs through it; with SQLite one process does everything")
+    if studio_port and not upstream:
+        raise ForkfulError("with --workers > 1 the studio runs as its own process: start "
+                           "`forkful studio` and pass --studio-upstream ws://HOST:PORT, or "
+                           "--viser-port 0 for none")
+
+
+def _export(settings) -> None:
+    """Hand ``settings`` to the server processes uvicorn starts, as FORKFUL_* variables."""
+    import os
+
+    for name, value in settings.model_dump(exclude_defaults=True).items():
+        if value is not None:
+            os.environ[f"FORKFUL_{name.upper()}"] = (
+                json.dumps(value) if isinstance(value, list) else str(value))
+    os.environ["FORKFUL_SEED"] = "false"  # seeded once, above
 
 
 def _worker(args: argparse.Namespace) -> int:
@@ -462,6 +496,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--studio-upstream", default=None, metavar="WS_URL",
                        help="relay /studio/ to a `forkful studio` process at this address "
                             "(e.g. ws://studio:8080) instead of running the studio here")
+    serve.add_argument("--workers", type=int, default=1,
+                       help="server processes on the one port (1; more need PostgreSQL "
+                            "and the studio as its own process)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

@@ -37,7 +37,8 @@ class LiveServer:
     """One ``forkful serve`` process over a data dir; restartable, killable."""
 
     def __init__(self, data_dir: Path, env: dict[str, str] | None = None,
-                 database_url: str | None = None, studio: bool = False) -> None:
+                 database_url: str | None = None, studio: bool = False,
+                 args: list[str] | None = None) -> None:
         self.data_dir = data_dir
         self.env = {**os.environ, **(env or {})}
         self.database_url = database_url
@@ -48,6 +49,7 @@ class LiveServer:
         self.proc: subprocess.Popen[bytes] | None = None
         self.admin_token: str | None = None
         self.log = data_dir / "server.log"
+        self.args = args or []
 
     def start(self, timeout: float = 60.0) -> LiveServer:
         cmd = [str(FORKFUL) if FORKFUL.is_file() else "forkful", "serve", "--data-dir",
@@ -55,6 +57,7 @@ class LiveServer:
                "--viser-port", str(self.studio_port)]
         if self.database_url:
             cmd += ["--database-url", self.database_url]
+        cmd += self.args
         self.data_dir.mkdir(parents=True, exist_ok=True)
         with self.log.open("ab") as log:
             self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env)

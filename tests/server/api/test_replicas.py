@@ -177,3 +177,44 @@ def test_stop_on_one_replica_stops_a_run_on_the_other(replicas) -> None:
         assert c.post("/api/stop", json={"emergency": False}).status_code == 200
     status = poll_json(a.client(), "/api/feeding", lambda s: not s["running"], 30)
     assert status["state"] == "estopped" and not status["running"], status["state"]
+
+
+def test_serve_workers_runs_processes_that_share_the_store(replicas, tmp_path) -> None:
+    """``forkful serve --workers 2``: two server processes on one port, over the same
+    PostgreSQL as the replicas: what either takes, the others hear."""
+    a, _ = replicas
+    url = a.database_url
+    many = LiveServer(tmp_path / "many", database_url=url, args=["--workers", "2"])
+    many.admin_token = a.admin_token
+    many.start()
+    try:
+        children = [p for p in Path("/proc").glob("[0-9]*/stat")
+                    if _parent(p) == many.proc.pid and b"python" in _cmdline(p.parent)]
+        assert len(children) >= 2, children  # uvicorn's two server processes
+        sid = _session(many.admin())
+        events, ready, thread = listen_events(
+            a, f"/api/sessions/{sid}/events", lambda kind, data: kind == "label")
+        assert ready.wait(20)
+        with many.admin() as c:
+            assert label(c, sid, 0, {"success": True}).status_code == 200
+        thread.join(30)
+        assert [d["labelled"] for k, d in events if k == "label"] == [0]
+    finally:
+        many.stop()
+    sqlite = LiveServer(tmp_path / "one", args=["--workers", "2"])
+    with pytest.raises(RuntimeError, match="needs a PostgreSQL store"):
+        sqlite.start(timeout=60)
+
+
+def _parent(stat: Path) -> int:
+    try:
+        return int(stat.read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return -1
+
+
+def _cmdline(proc: Path) -> bytes:
+    try:
+        return (proc / "cmdline").read_bytes()
+    except OSError:
+        return b""
