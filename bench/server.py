@@ -256,6 +256,26 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
     return latencies, server_ms, errors, reply_bytes, time.process_time() - cpu0
 
 
+def hear_labels(base: str, sid: int, last: int, ready: threading.Semaphore,
+                heard: dict[int, float]) -> None:
+    """Stream session ``sid``'s events from ``base``: release ``ready`` once the stream
+    is open, note when each ``label`` event arrives (``heard[n]``, perf_counter [s]),
+    return after label ``last``."""
+    with httpx.Client(base_url=base, timeout=None) as c, \
+            c.stream("GET", f"/api/sessions/{sid}/events") as r:
+        event = ""
+        for line in r.iter_lines():
+            if line.startswith("event:"):
+                event = line[6:].strip()
+                if event == "state":
+                    ready.release()
+            elif line.startswith("data:") and event == "label":
+                n = json.loads(line[5:])["labelled"]
+                heard[n] = time.perf_counter()
+                if n >= last:
+                    return
+
+
 class EventWatch:
     """Sessions labelled on one replica and watched over SSE on another: the delay from
     each label's reply to the other replica's event [ms], all on this process's clock."""
@@ -264,27 +284,14 @@ class EventWatch:
                  think: tuple[float, float]) -> None:
         self.bases, self.token, self.sessions = bases, token, sessions
         self.labels, self.think = labels, think
-        self.heard: dict[tuple[int, int], float] = {}
+        self.heard: dict[int, dict[int, float]] = {sid: {} for sid in sessions}
         self.replied: dict[tuple[int, int], float] = {}
         self.errors: list[str] = []
         self._lock = threading.Lock()
         self._ready = threading.Semaphore(0)
 
     def _listen(self, sid: int, base: str) -> None:
-        with httpx.Client(base_url=base, timeout=None) as c, \
-                c.stream("GET", f"/api/sessions/{sid}/events") as r:
-            event = ""
-            for line in r.iter_lines():
-                if line.startswith("event:"):
-                    event = line[6:].strip()
-                    if event == "state":
-                        self._ready.release()
-                elif line.startswith("data:") and event == "label":
-                    n = json.loads(line[5:])["labelled"]
-                    with self._lock:
-                        self.heard[(sid, n)] = time.perf_counter()
-                    if n >= self.labels - 1:
-                        return
+        hear_labels(base, sid, self.labels - 1, self._ready, self.heard[sid])
 
     def _label(self, sid: int, base: str) -> None:
         pause = random.Random(-sid)
@@ -320,8 +327,8 @@ class EventWatch:
         return labellers + listeners
 
     def delays_ms(self) -> list[float]:
-        return [max(0.0, self.heard[k] - self.replied[k]) * 1e3
-                for k in self.replied if k in self.heard]
+        return [max(0.0, self.heard[sid][n] - t) * 1e3
+                for (sid, n), t in self.replied.items() if n in self.heard[sid]]
 
 
 def _sessions(base: str, token: str, count: int, labels: int, safety_check: str) -> list[int]:
@@ -411,19 +418,7 @@ def fanout_pass(deployment: Deployment, streams: int, labels: int = 10) -> dict:
     ready = threading.Semaphore(0)
 
     def listen(k: int) -> None:
-        with httpx.Client(base_url=base_out, timeout=None) as c, \
-                c.stream("GET", f"/api/sessions/{sid}/events") as r:
-            event = ""
-            for line in r.iter_lines():
-                if line.startswith("event:"):
-                    event = line[6:].strip()
-                    if event == "state":
-                        ready.release()
-                elif line.startswith("data:") and event == "label":
-                    n = json.loads(line[5:])["labelled"]
-                    heard[k][n] = time.perf_counter()
-                    if n >= labels - 1:
-                        return
+        hear_labels(base_out, sid, labels - 1, ready, heard[k])
 
     threads = [threading.Thread(target=listen, args=(k,), daemon=True) for k in range(streams)]
     for t in threads:

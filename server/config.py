@@ -67,6 +67,9 @@ class Settings(BaseSettings):
         default=None, pattern=r"^wss?://[^\s/?#]+(/[^\s?#]*)?$", description=(
             "the WebSocket address of a `forkful studio` process (e.g. ws://studio:8080); "
             "the API's /studio/ then relays there instead of running a studio itself"))
+    queue_stalled_s: float = Field(
+        default=60.0, ge=5, le=3600, description="[s] without a heartbeat before a dead "
+        "worker's safety checks and jobs are queued again (`forkful worker`)")
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
     safety_velocity_scale: float = Field(

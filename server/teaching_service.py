@@ -369,22 +369,15 @@ class TeachingService(SafetyRecords):
         # validating 10^4 floats per request would cost more than computing them.
         # ``arrays``: times and positions stay numpy arrays, for a caller that renders
         # them itself (samples_json); made lists, they cost more than the label.
-        if arrays:
-            return ProposalPublic.model_construct(
-                n=rec.n, delta=rec.delta, roughness=rec.roughness, distance=rec.distance,
-                label=rec.success, failure_intervals=rec.failure_intervals or [],
-                note=rec.note or "", reason=rec.reason or "",
-                labelled_at=aware(rec.labelled_at) if rec.labelled_at else None,
-                safety=rec.safety, safety_reason=rec.safety_reason or "",
-                joint_names=list(demo.names), times=demo.times, positions=positions)
+        times, samples = ((demo.times, positions) if arrays
+                          else (demo.times.tolist(), positions.tolist()))
         return ProposalPublic.model_construct(
             n=rec.n, delta=rec.delta, roughness=rec.roughness, distance=rec.distance,
             label=rec.success, failure_intervals=rec.failure_intervals or [],
             note=rec.note or "", reason=rec.reason or "",
             labelled_at=aware(rec.labelled_at) if rec.labelled_at else None,
             safety=rec.safety, safety_reason=rec.safety_reason or "",
-            joint_names=list(demo.names), times=demo.times.tolist(),
-            positions=positions.tolist())
+            joint_names=list(demo.names), times=times, positions=samples)
 
     @classmethod
     def _proposal_from(cls, p: Proposal, demo: Trajectory, safety: str,

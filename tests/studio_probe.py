@@ -34,3 +34,18 @@ async def open_socket(url: str, origin: str | None) -> str:
         return f"closed {exc.rcvd.code if exc.rcvd else ''}"
     except TimeoutError:
         return "open"
+
+
+def studio_page(browser, server, token: str | None):
+    """A new browser signed in with ``token`` (None: none) on ``server``'s studio, once the
+    studio shows who it is and the first proposal (``server.studio_url``)."""
+    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    if token is not None:
+        r = context.request.post(f"{server.base_url}/api/studio/login",
+                                 headers={"Authorization": f"Bearer {token}"})
+        assert r.status == 204, r.text()
+    page = context.new_page()
+    page.goto(server.studio_url)
+    page.get_by_text("Studio access:").wait_for(timeout=60000)
+    page.get_by_text("proposal 1 of").wait_for(timeout=60000)
+    return page

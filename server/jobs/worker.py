@@ -12,7 +12,9 @@ server does), and each job in a fresh child process of its own, so that
 Every change goes to the store and out as an event, so the API replicas' event
 streams show the progress. At start, and every ``SWEEP_S``, proposals still
 ``checking`` are queued again (a replica may have stopped between storing a proposal
-and queueing its check); the queue keeps each at most once.
+and queueing its check; the queue keeps each at most once), and what a worker that
+died was doing (its heartbeat older than ``FORKFUL_QUEUE_STALLED_S``, 60 s) is queued
+again.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import os
 import signal
 import threading
 from pathlib import Path
+from typing import Any
 
 from forkful.server.config import Settings
 from forkful.server.events import EventBroker
@@ -33,11 +36,12 @@ from forkful.server.jobs import postgres_queue
 from forkful.server.jobs.job_runner import run_job
 from forkful.server.jobs.job_store import JobStore
 from forkful.server.storage.database import Database
+from forkful.server.worker_lifetime import die_with_parent
 
 log = logging.getLogger(__name__)
 
 GRACE_S = 5.0  # [s] past its timeout before a job's process is killed
-SWEEP_S = 30.0  # [s] between re-queueings of proposals left unchecked
+SWEEP_S = 30.0  # [s] at most, between re-queueings of proposals left unchecked
 
 
 class JobCrashed(RuntimeError):
@@ -50,8 +54,10 @@ def _services(db: Database, settings: Settings) -> tuple[EventBroker, JobStore]:
     return broker, JobStore(db, broker, "queue")
 
 
-def _job_process(settings: Settings, job_id: int) -> None:
-    """In a job's own process: run it once; exit 1 on anything unexpected."""
+def _job_process(settings: Settings, job_id: int, parent_pid: int) -> None:
+    """In a job's own process: run it once; exit 1 on anything unexpected. It ends with
+    its worker (whose death lets another worker take the job over)."""
+    die_with_parent(parent_pid)
     logging.basicConfig(level=logging.INFO)
     db = Database(settings.resolved_database_url())
     broker, store = _services(db, settings)
@@ -79,6 +85,8 @@ class Worker:
         from forkful.server.teaching_service import TeachingService
 
         self.settings, self.heartbeat = settings, heartbeat
+        # Heartbeats well inside the stalled limit; sweeps often enough to act on it.
+        self.sweep_s = min(SWEEP_S, settings.queue_stalled_s / 2)
         self.db = Database(settings.resolved_database_url())
         if self.db.is_sqlite:
             from forkful.server.errors import ForkfulError
@@ -106,7 +114,8 @@ class Worker:
     def job(self, job_id: int) -> None:
         """Run a job in a process of its own, bounded by its time limit."""
         timeout_s = self.store.get(job_id).timeout_s
-        proc = self._context.Process(target=_job_process, args=(self.settings, job_id),
+        proc = self._context.Process(target=_job_process,
+                                     args=(self.settings, job_id, os.getpid()),
                                      name=f"forkful-job-{job_id}")
         proc.start()
         proc.join(timeout_s + GRACE_S)
@@ -133,16 +142,33 @@ class Worker:
                    for sid, n in self.service.pending_checks())
 
     # -- running --------------------------------------------------------------------------
-    async def _sweep(self) -> None:
+    async def _sweep(self, app: Any) -> None:
         while not self._stop.is_set():
             if self.heartbeat is not None:  # the container's health check reads its age
                 self.heartbeat.touch()
             try:
                 await asyncio.to_thread(self.requeue_unchecked)
+                await self.retry_stalled(app)
             except Exception:  # the database may be restarting: try again next time
-                log.exception("re-queueing unchecked proposals failed")
+                log.exception("re-queueing unchecked proposals or stalled jobs failed")
             with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._stop.wait(), SWEEP_S)
+                await asyncio.wait_for(self._stop.wait(), self.sweep_s)
+
+    async def retry_stalled(self, app: Any) -> int:
+        """Queue again what a worker that died (no heartbeat for ``queue_stalled_s``) was
+        doing; its job rows go back to ``queued``. Returns how many."""
+        stalled = list(await app.job_manager.get_stalled_jobs(
+            seconds_since_heartbeat=self.settings.queue_stalled_s))
+        for job in stalled:
+            job_id = job.task_kwargs.get("job_id")
+            if job_id is not None:
+                await asyncio.to_thread(self.store.fail, int(job_id),
+                                        "its worker stopped answering; trying again",
+                                        True)
+            await app.job_manager.retry_job(job)
+            log.warning("retried %s %s, stalled on a worker that died", job.task_name,
+                        job.task_kwargs)
+        return len(stalled)
 
     async def run(self, ready: threading.Event | None = None) -> None:
         postgres_queue.HANDLERS.update(job=self.job, safety=self.check)
@@ -152,7 +178,8 @@ class Worker:
             loop.add_signal_handler(sig, self._stop.set)
         async with app.open_async():
             options = {"wait": True, "concurrency": 1, "install_signal_handlers": False,
-                       "listen_notify": True, "delete_jobs": "successful"}
+                       "listen_notify": True, "delete_jobs": "successful",
+                       "update_heartbeat_interval": self.settings.queue_stalled_s / 6}
             consumers = [
                 asyncio.create_task(app.run_worker_async(
                     queues=[postgres_queue.QUEUE_SAFETY], name=f"safety-{os.getpid()}",
@@ -160,7 +187,7 @@ class Worker:
                 asyncio.create_task(app.run_worker_async(
                     queues=[postgres_queue.QUEUE_JOBS], name=f"jobs-{os.getpid()}",
                     **options)),
-                asyncio.create_task(self._sweep()),
+                asyncio.create_task(self._sweep(app)),
             ]
             if ready is not None:
                 ready.set()

@@ -12,6 +12,7 @@ import pytest
 from server_process import LiveServer, poll_json
 from studio_probe import open_socket as _open
 from studio_probe import run as _run
+from studio_probe import studio_page
 
 
 @pytest.fixture(scope="module")
@@ -19,19 +20,6 @@ def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServ
     live = LiveServer(tmp_path_factory.mktemp("studio-security"), studio=True).start()
     yield live
     live.stop()
-
-
-def _page(browser, server: LiveServer, token: str | None):
-    context = browser.new_context(viewport={"width": 1200, "height": 900})
-    if token is not None:
-        r = context.request.post(f"{server.base_url}/api/studio/login",
-                                 headers={"Authorization": f"Bearer {token}"})
-        assert r.status == 204, r.text()
-    page = context.new_page()
-    page.goto(server.studio_url)
-    page.get_by_text("Studio access:").wait_for(timeout=60000)
-    page.get_by_text("proposal 1 of").wait_for(timeout=60000)
-    return page
 
 
 def _seeded(server: LiveServer) -> int:
@@ -48,7 +36,7 @@ def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, brow
     sid = _seeded(studio_server)
     poll_json(studio_server.client(), f"/api/sessions/{sid}",
               lambda s: s["current_proposal"]["safety"] != "checking")
-    page = _page(browser, studio_server, None)
+    page = studio_page(browser, studio_server, None)
     page.get_by_text("view only").wait_for()
     page.wait_for_timeout(2000)  # software WebGL: let the panel settle
     page.get_by_role("button", name="Success").click()
@@ -66,7 +54,7 @@ def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, brows
     other = admin.post("/api/sessions", json={"demonstration_id": admin.get(
         f"/api/sessions/{sid}").json()["demonstration_id"], "name": "another"}).json()["id"]
     foreign = admin.post(f"/api/sessions/{other}/share").json()["token"]
-    page = _page(browser, studio_server, foreign)
+    page = studio_page(browser, studio_server, foreign)
     page.get_by_text(f"labeler of session {other}").wait_for()
     page.wait_for_timeout(2000)
     page.get_by_role("button", name="Success").click()
@@ -77,7 +65,7 @@ def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, brows
 def test_an_admin_label_carries_its_token(studio_server: LiveServer, browser) -> None:
     admin = studio_server.admin()
     sid = _seeded(studio_server)
-    page = _page(browser, studio_server, studio_server.admin_token)
+    page = studio_page(browser, studio_server, studio_server.admin_token)
     page.get_by_text("signed in as admin").wait_for()
     page.wait_for_timeout(2000)
     page.get_by_role("button", name="Success").click()

@@ -18,6 +18,7 @@ from server_process import LiveCommand, LiveServer, free_port, live_worker, poll
 from sqlalchemy import create_engine, text
 from studio_probe import open_socket as _open
 from studio_probe import run as _run
+from studio_probe import studio_page
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
 from postgres_fixture import postgres_server
@@ -56,19 +57,6 @@ def _labels(url: str) -> list[tuple[int, int | None, str | None]]:
     return [tuple(r) for r in rows]
 
 
-def _page(browser, api: LiveServer, token: str | None):
-    context = browser.new_context(viewport={"width": 1200, "height": 900})
-    if token is not None:
-        r = context.request.post(f"{api.base_url}/api/studio/login",
-                                 headers={"Authorization": f"Bearer {token}"})
-        assert r.status == 204, r.text()
-    page = context.new_page()
-    page.goto(api.studio_url)
-    page.get_by_text("Studio access:").wait_for(timeout=60000)
-    page.get_by_text("proposal 1 of").wait_for(timeout=60000)
-    return page
-
-
 def test_the_api_relays_to_the_studio_process_and_runs_none_itself(deployment) -> None:
     api, studio_port, _ = deployment
     assert api.client().get("/api/studio").json()["url"] == api.studio_url
@@ -87,7 +75,7 @@ def test_without_a_token_the_studio_process_is_view_only(deployment, browser) ->
     sid = min(s["id"] for s in api.client().get("/api/sessions").json())
     poll_json(api.client(), f"/api/sessions/{sid}",
               lambda s: s["current_proposal"]["safety"] != "checking")
-    page = _page(browser, api, None)
+    page = studio_page(browser, api, None)
     page.get_by_text("view only").wait_for()
     page.wait_for_timeout(2000)  # software WebGL: let the panel settle
     page.get_by_role("button", name="Success").click()
@@ -99,7 +87,7 @@ def test_without_a_token_the_studio_process_is_view_only(deployment, browser) ->
 def test_an_admin_label_in_the_studio_process_carries_its_token(deployment, browser) -> None:
     api, _, url = deployment
     sid = min(s["id"] for s in api.client().get("/api/sessions").json())
-    page = _page(browser, api, api.admin_token)
+    page = studio_page(browser, api, api.admin_token)
     page.get_by_text("signed in as admin").wait_for()
     page.wait_for_timeout(2000)
     page.get_by_role("button", name="Success").click()

@@ -218,3 +218,31 @@ def _cmdline(proc: Path) -> bytes:
         return (proc / "cmdline").read_bytes()
     except OSError:
         return b""
+
+
+def test_a_dead_workers_job_is_taken_over_by_another(replicas, tmp_path) -> None:
+    """Last in this module: it kills the module's worker. A job running on it is queued
+    again by a second worker once the first's heartbeat is older than its limit."""
+    import os
+    import signal
+
+    a, _ = replicas
+    admin = a.admin()
+    made = admin.post("/api/jobs/workspace-maps", json={
+        "robot": "kinova_mico", "resolution": 0.05, "rotations": 4}).json()
+    running = poll_json(admin, f"/api/jobs/{made['id']}",
+                        lambda j: j["state"] == "running", limit_s=120, every_s=0.05)
+    assert running["state"] == "running", running
+    job_pid = int(running["worker"].rsplit(":", 1)[1])
+    worker_pid = _parent(Path(f"/proc/{job_pid}/stat"))
+    second = live_worker(a.database_url, tmp_path / "second.log")
+    second.env["FORKFUL_QUEUE_STALLED_S"] = "6"
+    second.start()
+    try:
+        os.kill(worker_pid, signal.SIGKILL)  # the worker itself; its job process follows
+        done = poll_json(admin, f"/api/jobs/{made['id']}",
+                         lambda j: j["state"] in ("done", "failed"), limit_s=300, every_s=0.2)
+        assert done["state"] == "done" and done["attempts"] == 2, done
+        assert int(done["worker"].rsplit(":", 1)[1]) != job_pid
+    finally:
+        second.stop()
