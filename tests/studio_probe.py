@@ -18,14 +18,14 @@ def run(coro) -> str:
         return pool.submit(asyncio.run, coro).result()
 
 
-async def open_socket(url: str, origin: str | None) -> str:
+async def open_socket(url: str, origin: str | None, hold_s: float = 15.0) -> str:
     """How a WebSocket to ``url`` fares: refused at the upgrade, open (it keeps sending),
-    or closed by the server within 15 s."""
+    or closed by the server within ``hold_s``."""
     headers = {"Origin": origin} if origin else {}
     try:
         async with connect(url, subprotocols=[PROTOCOL],  # type: ignore[list-item]
                            additional_headers=headers, open_timeout=10) as ws:
-            async with asyncio.timeout(15):
+            async with asyncio.timeout(hold_s):
                 while True:
                     await ws.recv()
     except InvalidStatus as exc:

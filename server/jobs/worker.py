@@ -29,6 +29,8 @@ import threading
 from pathlib import Path
 from typing import Any
 
+from sqlalchemy import select
+
 from forkful.server.config import Settings
 from forkful.server.events import EventBroker
 from forkful.server.events_postgres import PostgresRelay
@@ -36,6 +38,7 @@ from forkful.server.jobs import postgres_queue
 from forkful.server.jobs.job_runner import run_job
 from forkful.server.jobs.job_store import JobStore
 from forkful.server.storage.database import Database
+from forkful.server.storage.models import ProposalRow
 from forkful.server.worker_lifetime import die_with_parent
 
 log = logging.getLogger(__name__)
@@ -109,7 +112,13 @@ class Worker:
 
     # -- the tasks ----------------------------------------------------------------------
     def check(self, session_id: int, n: int) -> None:
-        self.safety.check_one(session_id, n)
+        """Check proposal ``n`` unless it is checked already (the sweep may have queued it
+        again while a worker was checking it)."""
+        with self.db.read_connection() as s:
+            state = s.scalar(select(ProposalRow.safety).where(
+                ProposalRow.session_id == session_id, ProposalRow.n == n))
+        if state == "checking":
+            self.safety.check_one(session_id, n)
 
     def job(self, job_id: int) -> None:
         """Run a job in a process of its own, bounded by its time limit."""

@@ -16,9 +16,8 @@ from pathlib import Path
 import pytest
 from server_process import LiveCommand, LiveServer, free_port, live_worker, poll_json
 from sqlalchemy import create_engine, text
-from studio_probe import open_socket as _open
+from studio_probe import open_socket, studio_page
 from studio_probe import run as _run
-from studio_probe import studio_page
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
 from postgres_fixture import postgres_server
@@ -46,6 +45,11 @@ def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveS
         worker.stop()
         api.stop()
         cm.__exit__(None, None, None)
+
+
+def _open(url: str, origin: str | None) -> object:
+    """The probe with a 5 s watch: the studio closes what it refuses at once."""
+    return open_socket(url, origin, hold_s=5.0)
 
 
 def _labels(url: str) -> list[tuple[int, int | None, str | None]]:
