@@ -141,18 +141,24 @@ def test_a_job_submitted_on_one_replica_runs_on_the_worker_and_streams_on_the_ot
     assert done["result"]["stats"]["with_rotation"]["feasible_area_m2"] > 0
 
 
+def _running_map(admin, resolution: float) -> tuple[dict, int]:
+    """A MICO workspace map submitted and seen running: the job, and its process id."""
+    made = admin.post("/api/jobs/workspace-maps", json={
+        "robot": "kinova_mico", "resolution": resolution, "rotations": 4}).json()
+    running = poll_json(admin, f"/api/jobs/{made['id']}",
+                        lambda j: j["state"] == "running", limit_s=120, every_s=0.05)
+    assert running["state"] == "running" and running["attempts"] == 1, running
+    return made, int(running["worker"].rsplit(":", 1)[1])  # "host:pid"
+
+
 def test_a_job_whose_process_dies_is_tried_again(replicas) -> None:
     import os
     import signal
 
     a, _ = replicas
     admin = a.admin()
-    made = admin.post("/api/jobs/workspace-maps", json={
-        "robot": "kinova_mico", "resolution": 0.1, "rotations": 4}).json()
-    running = poll_json(admin, f"/api/jobs/{made['id']}",
-                        lambda j: j["state"] == "running", limit_s=120, every_s=0.05)
-    assert running["state"] == "running" and running["attempts"] == 1, running
-    os.kill(int(running["worker"].rsplit(":", 1)[1]), signal.SIGKILL)  # "host:pid"
+    made, job_pid = _running_map(admin, 0.1)
+    os.kill(job_pid, signal.SIGKILL)
     done = _job_done(admin, made["id"], limit_s=600)
     assert done["state"] == "done" and done["attempts"] == 2, done
 
@@ -228,12 +234,7 @@ def test_a_dead_workers_job_is_taken_over_by_another(replicas, tmp_path) -> None
 
     a, _ = replicas
     admin = a.admin()
-    made = admin.post("/api/jobs/workspace-maps", json={
-        "robot": "kinova_mico", "resolution": 0.05, "rotations": 4}).json()
-    running = poll_json(admin, f"/api/jobs/{made['id']}",
-                        lambda j: j["state"] == "running", limit_s=120, every_s=0.05)
-    assert running["state"] == "running", running
-    job_pid = int(running["worker"].rsplit(":", 1)[1])
+    made, job_pid = _running_map(admin, 0.05)
     worker_pid = _parent(Path(f"/proc/{job_pid}/stat"))
     second = live_worker(a.database_url, tmp_path / "second.log")
     second.env["FORKFUL_QUEUE_STALLED_S"] = "6"
