@@ -100,8 +100,7 @@ def _serve(args: argparse.Namespace) -> int:
     settings = _settings(args, host=args.host, port=args.port, studio_port=studio_port,
                          studio_upstream=args.studio_upstream)
     db = open_database(settings)
-    if args.workers > 1:
-        _check_workers(args.workers, db.is_sqlite, studio_port, settings.studio_upstream)
+    _check_workers(args.workers, db.is_sqlite, studio_port, settings.studio_upstream)
     with db.exclusive():  # replicas starting together: one seeds, the others see it done
         first = bootstrap(db, settings)
         app = create_app(settings, db) if args.workers == 1 else None
@@ -156,8 +155,10 @@ def _serve(args: argparse.Namespace) -> int:
 def _check_workers(workers: int, sqlite: bool, studio_port: int | None,
                    upstream: str | None) -> None:
     """``--workers N``: processes that share events, locks and jobs through PostgreSQL."""
-    if workers > 64:
+    if not 1 <= workers <= 64:
         raise ForkfulError(f"--workers must be 1 to 64, got {workers}")
+    if workers == 1:
+        return
     if sqlite:
         raise ForkfulError("--workers > 1 needs a PostgreSQL store (--database-url "
                            "postgresql://...): the processes share events, session order "

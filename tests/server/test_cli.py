@@ -85,3 +85,9 @@ def test_transfer_of_the_scoop_onto_its_own_niryo(shared_data: Path, tmp_path: P
         summary = json.loads(out.stdout)
         assert summary["feasible"] is True, (where, summary["reasons"])
         assert "self_collision" not in summary["reasons"] and "velocity" not in summary["reasons"]
+
+
+def test_serve_refuses_a_worker_count_out_of_bounds(tmp_path) -> None:
+    for count in ("0", "-3", "65"):
+        out = _run("serve", "--data-dir", str(tmp_path), "--workers", count, cwd=tmp_path)
+        assert out.returncode != 0 and "--workers must be 1 to 64" in out.stderr, out.stderr
