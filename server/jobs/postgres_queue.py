@@ -31,6 +31,7 @@ from sqlalchemy import text
 from forkful.server.events_postgres import libpq_url
 from forkful.server.jobs.job_queue import JobQueue
 from forkful.server.jobs.job_store import JobStore
+from forkful.server.storage.database import Database
 
 log = logging.getLogger(__name__)
 
@@ -64,19 +65,15 @@ def make_app(database_url: str, sync: bool) -> procrastinate.App:
     return app
 
 
-def ensure_schema(database_url: str) -> bool:
+def ensure_schema(db: Database) -> bool:
     """Create procrastinate's tables if they are missing; True if it did. Safe to call
-    from many processes at once (an advisory lock takes turns)."""
-    with psycopg.connect(libpq_url(database_url), autocommit=True) as conn:
-        conn.execute("SELECT pg_advisory_lock(%s)", (SCHEMA_LOCK,))
-        try:
-            row = conn.execute("SELECT to_regclass('procrastinate_jobs')").fetchone()
-            if row is not None and row[0] is not None:
-                return False
-            conn.execute(SchemaManager.get_schema())
-            return True
-        finally:
-            conn.execute("SELECT pg_advisory_unlock(%s)", (SCHEMA_LOCK,))
+    from many processes at once (they take turns on an advisory lock)."""
+    with db.exclusive(SCHEMA_LOCK), psycopg.connect(libpq_url(db.url), autocommit=True) as conn:
+        row = conn.execute("SELECT to_regclass('procrastinate_jobs')").fetchone()
+        if row is not None and row[0] is not None:
+            return False
+        conn.execute(SchemaManager.get_schema())  # no parameters: its % signs stay literal
+        return True
 
 
 def defer_safety(app: procrastinate.App, session_id: int, n: int) -> bool:
@@ -97,7 +94,7 @@ class PostgresQueue(JobQueue):
 
     def __init__(self, store: JobStore) -> None:
         super().__init__(store)
-        ensure_schema(store.db.url)
+        ensure_schema(store.db)
         self.app = make_app(store.db.url, sync=True).open()
 
     def _start(self, job_id: int) -> None:

@@ -97,7 +97,7 @@ class Worker:
             raise ForkfulError("forkful worker runs the PostgreSQL queue; with SQLite, "
                                "`forkful serve` runs every job in its own process")
         self.db.create_all()
-        postgres_queue.ensure_schema(self.db.url)
+        postgres_queue.ensure_schema(self.db)
         self.broker, self.store = _services(self.db, settings)
         self.service = TeachingService(self.db, self.broker)
         self.safety = SafetyService(self.service, settings.safety_config())

@@ -48,7 +48,7 @@ class Database:
         # SQLite has one writer at a time; queueing writers here, rather than in SQLite's
         # sleeping busy handler, keeps the wait short and fair under many clients.
         self._write_lock = threading.Lock() if self.is_sqlite else None
-        self._held = threading.local()  # the advisory lock this thread holds, if any
+        self._held = threading.local()  # the advisory locks this thread holds
         self._read = sessionmaker(self.engine, expire_on_commit=False)
         self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
                                    expire_on_commit=False)
@@ -80,17 +80,18 @@ class Database:
     def exclusive(self, key: int = STARTUP_LOCK) -> Iterator[None]:
         """One process at a time in the block: a PostgreSQL advisory lock, held on a
         connection of its own (SQLite has one process, so nothing to take)."""
-        if self.is_sqlite or getattr(self._held, "key", None) == key:  # (re-entered)
+        held: set[int] = self._held.__dict__.setdefault("keys", set())
+        if self.is_sqlite or key in held:  # (re-entered by the thread holding it)
             yield
             return
         with self.engine.connect() as conn:
             conn.execute(text("SELECT pg_advisory_lock(:key)"), {"key": key})
             conn.commit()
-            self._held.key = key
+            held.add(key)
             try:
                 yield
             finally:
-                self._held.key = None
+                held.discard(key)
                 conn.execute(text("SELECT pg_advisory_unlock(:key)"), {"key": key})
                 conn.commit()
 
