@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import http.client
 import json
 import multiprocessing
 import os
@@ -192,13 +193,41 @@ def wal_bytes(url: str) -> float | None:
     return float(row[0])
 
 
+class LeanClient:
+    """One keep-alive HTTP/1.1 connection to one replica, on the standard library: a
+    tablet's cost is its own, so the harness spends as little of the machine's two cores
+    as it can (httpx cost it 8 ms a label, a quarter of the machine's work)."""
+
+    def __init__(self, base: str, token: str) -> None:
+        self.host, _, port = base.removeprefix("http://").partition(":")
+        self.port = int(port)
+        self.headers = {"Authorization": f"Bearer {token}", "Content-Type": "application/json"}
+        self.conn = http.client.HTTPConnection(self.host, self.port, timeout=60)
+
+    def request(self, method: str, path: str, body: bytes | None = None
+                ) -> tuple[int, http.client.HTTPMessage, bytes]:
+        for attempt in (0, 1):  # a connection the server closed is opened again once
+            try:
+                self.conn.request(method, path, body=body, headers=self.headers)
+                r = self.conn.getresponse()
+                return r.status, r.headers, r.read()
+            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError):
+                self.conn.close()
+                self.conn = http.client.HTTPConnection(self.host, self.port, timeout=60)
+                if attempt:
+                    raise
+        raise AssertionError("unreachable")
+
+    def close(self) -> None:
+        self.conn.close()
+
+
 def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                  think: tuple[float, float], start_at: float,
                  ) -> tuple[list[float], list[float], list[str], list[int], float]:
     """One client process: a thread per session, each labelling ``labels`` proposals,
     every request to the next replica in turn. Also its CPU time [s]."""
     cpu0 = time.process_time()
-    auth = {"Authorization": f"Bearer {token}"}
     latencies: list[float] = []
     server_ms: list[float] = []
     reply_bytes: list[int] = []
@@ -208,14 +237,15 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
     def client(sid: int) -> None:
         pause = random.Random(sid)
         turn = [sid]
-        clients = [httpx.Client(base_url=b, headers=auth, timeout=60) for b in bases]
+        clients = [LeanClient(b, token) for b in bases]
 
-        def next_client() -> httpx.Client:
+        def next_client() -> LeanClient:
             turn[0] += 1
             return clients[turn[0] % len(clients)]
 
         def current_proposal() -> dict:
-            return next_client().get(f"/api/sessions/{sid}").json()["current_proposal"]
+            return parse_json(next_client().request(
+                "GET", f"/api/sessions/{sid}")[2])["current_proposal"]
 
         try:
             current = current_proposal()
@@ -224,25 +254,27 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                 while current["safety"] == "checking":  # as the tablet: answer once checked
                     time.sleep(0.25)
                     current = current_proposal()
+                answer = b'{"success": true}' if current["delta"] <= 0.05 else \
+                    b'{"success": false}'
                 t0 = time.perf_counter()
-                r = next_client().post(f"/api/sessions/{sid}/proposals/{current['n']}/label",
-                                       json={"success": current["delta"] <= 0.05})
-                body = parse_json(r.content)
-                if r.status_code != 200 or body["next_proposal"] is None:
+                status, headers, content = next_client().request(
+                    "POST", f"/api/sessions/{sid}/proposals/{current['n']}/label", answer)
+                body = parse_json(content)
+                if status != 200 or body["next_proposal"] is None:
                     with lock:
-                        errors.append(f"{r.status_code}: {r.text[:200]}")
+                        errors.append(f"{status}: {content[:200]!r}")
                     return
                 # The small reply names the samples; the client fetches them (cacheable).
-                samples = parse_json(next_client().get(
-                    body["next_proposal"]["samples_url"]).content)
+                samples = parse_json(next_client().request(
+                    "GET", body["next_proposal"]["samples_url"])[2])
                 elapsed = time.perf_counter() - t0
                 assert len(samples["positions"]) == 2000
                 current = body["next_proposal"]
-                timing = r.headers.get("server-timing", "dur=nan").split("dur=")[1]
+                timing = (headers.get("server-timing") or "dur=nan").split("dur=")[1]
                 with lock:
                     latencies.append(elapsed * 1e3)
                     server_ms.append(float(timing))
-                    reply_bytes.append(len(r.content))
+                    reply_bytes.append(len(content))
                 time.sleep(pause.uniform(*think))
         finally:
             for c in clients:

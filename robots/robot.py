@@ -13,6 +13,7 @@ and to the distance each joint may travel in one control period at its velocity 
 
 from __future__ import annotations
 
+import importlib
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -156,6 +157,9 @@ class Robot(ABC):
 
 
 _KINDS: dict[str, type[Robot]] = {}
+#: Kinds whose module is imported when one is first configured or made: the simulation loads
+#: PyBullet, which a process that only teaches (an API replica) never needs.
+_ON_FIRST_USE: dict[str, str] = {"sim": "forkful.robots.simulation.sim_robot"}
 
 
 def register(cls: type[Robot]) -> type[Robot]:
@@ -169,18 +173,25 @@ def register(cls: type[Robot]) -> type[Robot]:
 
 def robot_types() -> list[str]:
     """The registered kinds (``sim`` and the drivers), sorted."""
-    import forkful.robots.drivers  # registers the real-arm drivers
-    import forkful.robots.simulation.sim_robot  # noqa: F401 - registers "sim"
+    import forkful.robots.drivers  # noqa: F401 - registers the real-arm drivers
 
-    return sorted(_KINDS)
+    return sorted(set(_KINDS) | set(_ON_FIRST_USE))
+
+
+def _robot_class(kind: str) -> type[Robot] | None:
+    """The class of ``kind``, importing its module on first use; None if unknown."""
+    if kind not in _KINDS and kind in _ON_FIRST_USE:
+        importlib.import_module(_ON_FIRST_USE[kind])  # registers it
+    return _KINDS.get(kind)
 
 
 def make_config(kind: str, model: str, /, **options: Any) -> RobotConfig:
     """The config of kind ``kind`` for ``model``; errors name the valid kinds and options."""
     kinds = robot_types()
-    if kind not in _KINDS:
+    robot_class = _robot_class(kind)
+    if robot_class is None:
         raise ForkfulError(f"unknown robot type {kind!r}; choose one of: {', '.join(kinds)}")
-    config_class = _KINDS[kind].config_class
+    config_class = robot_class.config_class
     check_options(config_class, options)
     try:
         return config_class(model=model, **options)
@@ -191,7 +202,8 @@ def make_config(kind: str, model: str, /, **options: Any) -> RobotConfig:
 def make_robot(config: RobotConfig) -> Robot:
     """The robot for ``config``, by its ``type``; the error names the valid kinds."""
     kinds = robot_types()
-    if config.type not in _KINDS:
+    robot_class = _robot_class(config.type)
+    if robot_class is None:
         raise ForkfulError(f"unknown robot type {config.type!r}; choose one of: "
                            f"{', '.join(kinds)}")
-    return _KINDS[config.type](config)
+    return robot_class(config)

@@ -60,9 +60,10 @@ from forkful.server.perception.segmentation import ImageTooLargeError
 from forkful.server.plating.service import PlatingService
 from forkful.server.safety_service import SafetyService
 from forkful.server.skills.skill_service import SkillService
-from forkful.server.stop_everywhere import obey
+from forkful.server.stop_everywhere import ORIGIN, obey
 from forkful.server.storage.database import Database
 from forkful.server.studio_tickets import RemoteStudio
+from forkful.server.tasks.run_board import RunBoard
 from forkful.server.teaching_service import TeachingService
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "web" / "static"
@@ -105,8 +106,9 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     drivers = DriverService(service)
     skill_service = SkillService(service, check=safety.check_now)
     skill_service.seed_samples()  # every arm can feed before anything is taught
-    feeding_service = FeedingService(broker, skill_service)
-    plating_service = PlatingService(broker, skill_service)
+    board = None if relay is None else RunBoard(db, broker, ORIGIN)  # runs any replica sees
+    feeding_service = FeedingService(broker, skill_service, board)
+    plating_service = PlatingService(broker, skill_service, board)
     jobs = make_queue(db, broker, settings, safety, lambda: skill_service)
     obey(broker, drivers, [feeding_service, plating_service])  # STOPs from other processes
 

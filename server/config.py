@@ -23,7 +23,7 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 if TYPE_CHECKING:
-    from forkful.robots.simulation.safety import SafetyConfig
+    from forkful.robots.simulation.safety_rules import SafetyConfig
 
 
 class Settings(BaseSettings):
@@ -79,7 +79,7 @@ class Settings(BaseSettings):
 
     def safety_config(self) -> SafetyConfig:
         """The simulation check's limits, scaled as configured."""
-        from forkful.robots.simulation.safety import SafetyConfig
+        from forkful.robots.simulation.safety_rules import SafetyConfig
 
         return SafetyConfig(velocity_scale=self.safety_velocity_scale,
                             acceleration_scale=self.safety_acceleration_scale)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from forkful.robots.errors import MotionAbortedError, MotionConflictError
 from forkful.robots.robot import Robot, RobotConnectionError, make_config, make_robot
 from forkful.robots.safety_layer import SafetyLayer, SafetyLimits
 from forkful.robots.simulation.replay import sample
-from forkful.robots.simulation.sim_robot import SimRobot
+from forkful.robots.simulation.sim_config import SimRobotConfig
 from forkful.server.api.schemas import DemonstrationSummary
 from forkful.server.errors import (
     ConflictError,
@@ -38,6 +38,9 @@ from forkful.server.errors import (
 )
 from forkful.server.teaching.trajectory import Source, Trajectory
 from forkful.server.teaching_service import TeachingService
+
+if TYPE_CHECKING:  # PyBullet loads when a simulated arm connects, not with the API
+    from forkful.robots.simulation.sim_robot import SimRobot
 
 
 @dataclass
@@ -75,7 +78,7 @@ class DriverService:
             robot = make_robot(make_config(kind, name, **options))
             robot.connect()
             entry = Connected(kind, robot, SafetyLayer(robot, self.limits))
-            if isinstance(robot, SimRobot):
+            if isinstance(robot.config, SimRobotConfig):  # it has no motors to keep time
                 entry.threads.append(self._spawn(entry, self._physics, robot))
             self.drivers[name] = entry
         return self.status(name)

@@ -21,7 +21,7 @@ def _plate(args: argparse.Namespace) -> int:
     from forkful.server.plating.evaluation import evaluate, plot, progress_bar
     from forkful.server.plating.layout import Pattern, PlatingLayout
     from forkful.server.plating.pickup import pickup_from_poses
-    from forkful.server.plating.plating_loop import PlatingConfig
+    from forkful.server.plating.plating_config import PlatingConfig
 
     if not 1 <= args.slices <= 8:
         raise ForkfulError("--slices must be 1 to 8 (what fits on the board)")

@@ -24,19 +24,17 @@ import queue
 import threading
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import asdict
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from forkful.robots.simulation.safety import (
-    Allowance,
-    SafetyChecker,
-    SafetyConfig,
-    model_note,
-)
+from forkful.robots.simulation.safety_rules import Allowance, SafetyConfig, model_note
 from forkful.server.auto_teacher import AutoTeacher
 from forkful.server.teaching_service import TeachingService
 from forkful.server.worker_lifetime import die_with_parent
+
+if TYPE_CHECKING:  # PyBullet loads in the process that checks (the worker), not the API
+    from forkful.robots.simulation.safety import SafetyChecker
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +52,8 @@ def check_trajectory(model: str, times: np.ndarray, positions: np.ndarray,
     (kinesthetic): its contacts and peak speeds are then the model's fault where they
     break it, named once (``model_note``) and not held against the proposal
     (:class:`Allowance`). A demonstration of unknown origin is allowed nothing."""
+    from forkful.robots.simulation.safety import SafetyChecker
+
     key = (model, config)
     if key not in _CHECKERS:
         _CHECKERS[key] = SafetyChecker(model, config)

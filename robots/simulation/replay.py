@@ -9,10 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from forkful.robots.simulation.sim_robot import SimRobot
+if TYPE_CHECKING:  # the interpolation below needs no PyBullet
+    from forkful.robots.simulation.sim_robot import SimRobot
 
 
 @dataclass(frozen=True)

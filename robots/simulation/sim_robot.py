@@ -7,24 +7,14 @@ in for a person's hands (the studio's gizmo and sliders drive it).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
-
 import numpy as np
 import pybullet as pb
 
-from forkful.robots.robot import Robot, RobotConfig, RobotState, register
+from forkful.robots.robot import Robot, RobotState, register
+from forkful.robots.simulation.layouts import layout_for
 from forkful.robots.simulation.pybullet_world import PyBulletWorld, SimulatedArm
-from forkful.robots.simulation.scene import add_scene, layout_for
-
-
-@dataclass
-class SimRobotConfig(RobotConfig):
-    type: ClassVar[str] = "sim"
-    time_step: float = 1 / 240  # [s] physics step
-    control_period: float = 1 / 240  # [s] one command per physics step
-    velocity_scale: float = 1.0
-    with_scene: bool = True  # the table, bowl and plate of the model's layout
+from forkful.robots.simulation.scene import add_scene
+from forkful.robots.simulation.sim_config import SimRobotConfig
 
 
 @register

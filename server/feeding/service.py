@@ -11,13 +11,14 @@ from __future__ import annotations
 from dataclasses import asdict
 from typing import Any
 
-from forkful.robots.simulation.sim_robot import SimRobotConfig
+from forkful.robots.simulation.sim_config import SimRobotConfig
 from forkful.server.errors import ConflictError, NotFoundError
 from forkful.server.events import EventBroker
 from forkful.server.feeding.feeding_loop import FeedingConfig, FeedingLoop
 from forkful.server.skills.samples import SCOOP
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.skills.skill_service import SkillService
+from forkful.server.tasks.run_board import RunBoard
 from forkful.server.tasks.task_service import TaskService
 
 CHANNEL = "feeding"
@@ -30,10 +31,10 @@ class FeedingService(TaskService):
     loop: FeedingLoop | None
 
     def __init__(self, broker: EventBroker | None = None,
-                 skills: SkillService | None = None) -> None:
+                 skills: SkillService | None = None, board: RunBoard | None = None) -> None:
         """``skills``: where the robot's "scoop" skill is looked up (None: the built-in
         sample stroke, for tests of the loop alone)."""
-        super().__init__(broker)
+        super().__init__(broker, board)
         self.skills = skills
 
     def scoop(self, robot: str, version: int | None = None
@@ -65,12 +66,22 @@ class FeedingService(TaskService):
             return self.status()
 
     def set_mouth(self, position: list[float]) -> dict[str, Any]:
+        """Where the mouth is now [m, base frame], for the run here or, with a board, in
+        the process that runs it."""
+        if not self.running and self.board is not None and \
+                self.board.elsewhere(self.channel) is not None:
+            return self.board.call(self.channel, "mouth", {"position": list(position)})
         if self.loop is None:
             raise ConflictError("no feeding run: start one first (POST /api/feeding/start)")
         self.loop.set_mouth(position)  # type: ignore[arg-type]
         return self.status()
 
-    def status(self) -> dict[str, Any]:
+    def _answer(self, call: str, args: dict[str, Any]) -> Any:
+        if call == "mouth" and self.running:
+            return self.set_mouth(args["position"])
+        return super()._answer(call, args)
+
+    def local_status(self) -> dict[str, Any]:
         """The run's state, bite, grams, target and mouth, and its transition log."""
         loop = self.loop
         if loop is None:

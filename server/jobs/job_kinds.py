@@ -91,7 +91,7 @@ def ablation(body: AblationCreate, context: JobContext) -> Answer:
 def plating_evaluation(body: PlatingEvaluationCreate, context: JobContext) -> Answer:
     from forkful.server.plating.evaluation import evaluate
     from forkful.server.plating.layout import Pattern, PlatingLayout
-    from forkful.server.plating.plating_loop import PlatingConfig
+    from forkful.server.plating.plating_config import PlatingConfig
 
     config = PlatingConfig(slices=body.slices, pattern=Pattern(kind=body.pattern),
                            seed=body.seed, rotation=body.rotation)

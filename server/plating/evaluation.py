@@ -22,7 +22,8 @@ import numpy as np
 
 from forkful.robots.robot import make_robot
 from forkful.robots.simulation.sim_robot import SimRobotConfig
-from forkful.server.plating.plating_loop import PlatingConfig, PlatingLoop
+from forkful.server.plating.plating_config import PlatingConfig
+from forkful.server.plating.plating_loop import PlatingLoop
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.worker_lifetime import die_with_parent
 

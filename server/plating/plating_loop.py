@@ -41,12 +41,12 @@ from forkful.server.plating.fork_rule import ForkRule, SliceWorld, prong_angles
 from forkful.server.plating.layout import (
     CLASSES,
     KINDS,
-    Pattern,
     PlatingLayout,
     alternating,
     spread,
 )
 from forkful.server.plating.pickup import PickupPlan, PickupPlanner, SliceSkipped, sample_pickup
+from forkful.server.plating.plating_config import PlatingConfig
 from forkful.server.plating.plating_world import PlatingWorld
 from forkful.server.plating.slice_finder import Detection, SliceFinder, teach_from_frame
 from forkful.server.plating.wrist_camera import WristCamera
@@ -55,21 +55,6 @@ from forkful.server.tasks.arm_loop import ArmLoop, LoopStatus
 
 STATES = ("idle", "move_to_look", "look", "locate", "plan", "skip", "approach", "turn",
           "lift", "carry", "release", "check", "done", "stopped", "estopped", "failed")
-
-
-@dataclass
-class PlatingConfig:
-    slices: int = 6  # on the board, alternating tomato and mozzarella; all are served
-    pattern: Pattern = field(default_factory=Pattern)
-    seed: int = 0  # the slices' layout
-    rotation: bool = True  # turn the pickup about the slice (False: as recorded)
-    rotations: int = 16
-    speed: float = 0.10  # [m/s] tool speed carrying
-    carry_height: float = 0.10  # [m] the tip over the board's top while carrying
-    release_height: float = 0.025  # [m] the tip over the plate when it lets go
-    release_angle: float = np.radians(75)  # [rad] below horizontal, tilted to let go
-    max_misses: int = 2  # pickups of one slice that come up empty before it is skipped
-    realtime: bool = False  # pace cycles to the wall clock (for watching)
 
 
 @dataclass
@@ -320,4 +305,4 @@ class PlatingLoop(ArmLoop):
         self._track(lambda: target, plan, self.status.state)
 
 
-__all__ = ["STATES", "PlatingConfig", "PlatingLoop", "PlatingStatus"]
+__all__ = ["STATES", "PlatingLoop", "PlatingStatus"]

@@ -9,19 +9,24 @@ channel, which ``GET /api/plating/events`` streams.
 
 from __future__ import annotations
 
+import base64
 from dataclasses import asdict
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 
-from forkful.robots.simulation.sim_robot import SimRobotConfig
+from forkful.robots.simulation.sim_config import SimRobotConfig
 from forkful.server.events import EventBroker
-from forkful.server.plating.plating_loop import PlatingConfig, PlatingLoop
+from forkful.server.plating.plating_config import PlatingConfig
 from forkful.server.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.skills.skill_service import SkillService
+from forkful.server.tasks.run_board import RunBoard
 from forkful.server.tasks.task_service import TaskService
+
+if TYPE_CHECKING:
+    from forkful.server.plating.plating_loop import PlatingLoop
 
 CHANNEL = "plating"
 CONTROL_RATE_HZ = 125.0  # [Hz] the UR5's servo rate
@@ -33,8 +38,8 @@ class PlatingService(TaskService):
     loop: PlatingLoop | None
 
     def __init__(self, broker: EventBroker | None = None,
-                 skills: SkillService | None = None) -> None:
-        super().__init__(broker)
+                 skills: SkillService | None = None, board: RunBoard | None = None) -> None:
+        super().__init__(broker, board)
         self.skills = skills
 
     def pickup(self) -> tuple[SkillMotion, str]:
@@ -47,6 +52,9 @@ class PlatingService(TaskService):
 
     def start(self, config: PlatingConfig) -> dict[str, Any]:
         """Start plating; ConflictError while a run (of this service) is going."""
+        # the run's world is PyBullet's: it loads with the first run, not with the API
+        from forkful.server.plating.plating_loop import PlatingLoop
+
         pickup, label = self.pickup()
         with self._guard:
             self._check_idle()
@@ -73,14 +81,25 @@ class PlatingService(TaskService):
         return out
 
     def frame_png(self) -> bytes | None:
-        """:meth:`annotated_frame` as PNG; None before the first frame."""
+        """:meth:`annotated_frame` as PNG; None before the first frame. With a board, the
+        frame of the run going on in another process, from there."""
+        if not self.running and self.board is not None and \
+                self.board.elsewhere(self.channel) is not None:
+            png = self.board.call(self.channel, "frame", {})["png"]
+            return base64.b64decode(png) if png else None
         image = self.annotated_frame()
         if image is None:
             return None
         ok, png = cv2.imencode(".png", image)
         return png.tobytes() if ok else None
 
-    def status(self) -> dict[str, Any]:
+    def _answer(self, call: str, args: dict[str, Any]) -> Any:
+        if call == "frame" and self.running:
+            png = self.frame_png()
+            return {"png": base64.b64encode(png).decode() if png else ""}
+        return super()._answer(call, args)
+
+    def local_status(self) -> dict[str, Any]:
         loop = self.loop
         if loop is None:
             return {"running": False, "state": "idle", "place": 0, "slices": 0, "placed": 0,

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from forkful.robots.simulation.food import scoop_stroke
-from forkful.robots.simulation.scene import LAYOUTS, layout_for
+from forkful.robots.simulation.layouts import LAYOUTS, layout_for
 from forkful.robots.transforms import pose_to_matrix, xyzw_to_wxyz
 from forkful.server.skills.skill_motion import SkillMotion
 from forkful.server.teaching.synthetic import fork_pickup

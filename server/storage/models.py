@@ -262,3 +262,16 @@ class StudioTicketRow(Base):
     ticket_hash: Mapped[str] = mapped_column(String(64), primary_key=True)
     token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)  # None: view only
     expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), index=True)
+
+
+class TaskRunRow(Base):
+    """Which server process runs a task loop (``feeding``, ``plating``) and its last
+    status, written by that process every half second and when the run ends
+    (:mod:`forkful.server.tasks.run_board`); one row per loop, rewritten per run."""
+
+    __tablename__ = "task_runs"
+    channel: Mapped[str] = mapped_column(String(32), primary_key=True)
+    owner: Mapped[str] = mapped_column(String(64), default="")  # the process's random id
+    running: Mapped[bool] = mapped_column(Boolean, default=False)
+    status: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)

@@ -108,3 +108,22 @@ def test_a_fresh_venv_gets_one_package_that_serves(wheel: Path, tmp_path: Path) 
     assert all(p.startswith(str(site)) for p in paths.split()[:3]), paths
     assert paths.split()[3] == forkful.__version__
     assert static == "True"
+
+
+def test_what_teaches_and_serves_loads_no_pybullet() -> None:
+    """The API, the command line and the queue import no simulation: PyBullet loads only
+    in the process that checks, replays or runs a simulated arm (the worker, the studio,
+    a live run). The robot kinds still list ``sim``, and making one loads it."""
+    code = """
+import sys
+import forkful.server.app, forkful.server.cli, forkful.server.jobs.postgres_queue
+from forkful.robots.robot import make_config, make_robot, robot_types
+assert "sim" in robot_types(), robot_types()
+assert "pybullet" not in sys.modules, "imported without a simulation"
+robot = make_robot(make_config("sim", "ur5"))
+assert "pybullet" in sys.modules and type(robot).__name__ == "SimRobot"
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=REPO)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-2000:]

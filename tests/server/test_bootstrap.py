@@ -6,8 +6,8 @@ import numpy as np
 from sqlalchemy import func, select
 
 from forkful.robots.models.registry import load_robot
+from forkful.robots.simulation.layouts import layout_for
 from forkful.robots.simulation.safety import SafetyChecker
-from forkful.robots.simulation.scene import layout_for
 from forkful.server.auth import Authenticator
 from forkful.server.bootstrap import bootstrap, open_database
 from forkful.server.config import Settings

@@ -16,7 +16,7 @@ import numpy as np
 import viser
 
 from forkful.server.errors import ForkfulError
-from forkful.server.plating.plating_loop import PlatingConfig
+from forkful.server.plating.plating_config import PlatingConfig
 from forkful.server.plating.service import PlatingService
 from forkful.web.studio.markdown import escape
 

@@ -18,7 +18,7 @@ import viser
 from viser.extras import ViserUrdf
 
 from forkful.robots.models.robot_model import RobotModel
-from forkful.robots.simulation.scene import SceneLayout
+from forkful.robots.simulation.layouts import SceneLayout
 
 #: Path colours by label (RGB 0-255).
 PATH_COLORS: dict[str, tuple[int, int, int]] = {

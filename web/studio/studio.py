@@ -20,8 +20,8 @@ from viser import uplot
 
 from forkful.robots.models.registry import load_robot, robot_names
 from forkful.robots.robot import make_robot
+from forkful.robots.simulation.layouts import layout_for
 from forkful.robots.simulation.replay import Replay, sample
-from forkful.robots.simulation.scene import layout_for
 from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from forkful.server.api.schemas import (
     SessionPublic,

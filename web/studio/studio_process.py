@@ -34,8 +34,9 @@ def run_studio(settings: Settings, viser_host: str, viser_port: int) -> int:
     from forkful.server.plating.service import PlatingService
     from forkful.server.safety_service import SafetyService
     from forkful.server.skills.skill_service import SkillService
-    from forkful.server.stop_everywhere import obey
+    from forkful.server.stop_everywhere import ORIGIN, obey
     from forkful.server.studio_tickets import StoreTickets
+    from forkful.server.tasks.run_board import RunBoard
     from forkful.server.teaching_service import TeachingService
     from forkful.web.studio.studio import Studio
 
@@ -52,7 +53,9 @@ def run_studio(settings: Settings, viser_host: str, viser_port: int) -> int:
     safety = SafetyService(service, settings.safety_config())
     skills = SkillService(service, check=safety.check_now)
     jobs = make_queue(db, broker, settings, safety, lambda: skills)
-    feeding, plating = FeedingService(broker, skills), PlatingService(broker, skills)
+    board = RunBoard(db, broker, ORIGIN)  # its runs are the deployment's, as a replica's
+    feeding = FeedingService(broker, skills, board)
+    plating = PlatingService(broker, skills, board)
     drivers = DriverService(service)
     obey(broker, drivers, [feeding, plating])
     server = viser.ViserServer(host=viser_host, port=viser_port, verbose=False)

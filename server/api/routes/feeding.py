@@ -40,8 +40,10 @@ async def stop_feeding(feeding: FeedingDep, _token: StopTokenDep,
                        body: FeedingStop | None = None) -> dict:
     """Stop the run and hold the arm; any valid token may stop (a labeler too). Like
     STOP it runs on the event loop and is never rate limited."""
-    feeding.stop(emergency=bool(body and body.emergency), wait=False)  # stops it now
-    return await asyncio.to_thread(feeding.wait_stopped)  # the final state, off the loop
+    emergency = bool(body and body.emergency)
+    feeding.stop(emergency=emergency, wait=False)  # this process's run, now
+    # off the loop: the final state, or the run of another process stopped there
+    return await asyncio.to_thread(feeding.wait_stopped, emergency=emergency)
 
 
 @router.post("/mouth", response_model=FeedingPublic)

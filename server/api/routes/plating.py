@@ -14,7 +14,7 @@ from forkful.server.api.plating_schemas import PlatingPublic, PlatingStart, Plat
 from forkful.server.api.sse import event_stream
 from forkful.server.errors import NotFoundError
 from forkful.server.plating.layout import Pattern
-from forkful.server.plating.plating_loop import PlatingConfig
+from forkful.server.plating.plating_config import PlatingConfig
 from forkful.server.plating.service import CHANNEL
 
 router = APIRouter(prefix="/plating", tags=["plating"])
@@ -40,8 +40,10 @@ async def stop_plating(plating: PlatingDep, _token: StopTokenDep,
                        body: PlatingStop | None = None) -> dict:
     """Stop the run and hold the arm; any valid token may stop. Like STOP it runs on the
     event loop and is never rate limited."""
-    plating.stop(emergency=bool(body and body.emergency), wait=False)
-    return await asyncio.to_thread(plating.wait_stopped)
+    emergency = bool(body and body.emergency)
+    plating.stop(emergency=emergency, wait=False)  # this process's run, now
+    # off the loop: the final state, or the run of another process stopped there
+    return await asyncio.to_thread(plating.wait_stopped, emergency=emergency)
 
 
 @router.get("/frame", response_class=Response,

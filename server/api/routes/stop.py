@@ -36,6 +36,7 @@ async def stop_everything(drivers: DriversDep, feeding: FeedingDep, plating: Pla
     await asyncio.to_thread(announce, feeding.broker, emergency)
     for task in tasks:
         await asyncio.to_thread(task.wait_stopped)
-    return StopResult(stopped=stopped, feeding=feeding.status()["state"],
-                      plating=plating.status()["state"])
+    # a run of another process is read from the store's run board: off the loop too
+    states = await asyncio.to_thread(lambda: [t.status()["state"] for t in (feeding, plating)])
+    return StopResult(stopped=stopped, feeding=states[0], plating=states[1])
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from forkful.robots import ForkfulError, load_robot
+from forkful.robots.simulation.layouts import LAYOUTS, layout_for
 from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
-from forkful.robots.simulation.scene import LAYOUTS, layout_for
 from forkful.server.bootstrap import sample_demonstration
 from forkful.server.teaching.psps import PSPS
 

@@ -174,6 +174,63 @@ def test_a_job_past_its_limit_is_ended_and_failed(replicas) -> None:
     assert done["attempts"] == 1  # an overrun is not tried again
 
 
+def _loaded(pid: int, name: str) -> list[str]:
+    """The files mapped into process ``pid`` whose name contains ``name``."""
+    maps = Path(f"/proc/{pid}/maps").read_text().splitlines()
+    return sorted({line.split()[-1] for line in maps if name in line.rsplit("/", 1)[-1]})
+
+
+def test_replicas_that_taught_and_ran_jobs_carry_no_pybullet(replicas) -> None:
+    """By here both replicas have taken labels, waited for the worker's simulation checks,
+    and submitted jobs the worker ran: none of it loaded PyBullet into an API process
+    (the next test starts a live feeding run, which does)."""
+    for replica in replicas:
+        assert replica.proc is not None
+        assert _loaded(replica.proc.pid, "pybullet") == []
+        assert _loaded(replica.proc.pid, "python") != []  # the check reads a real map
+
+
+def test_a_run_on_one_replica_is_answered_for_by_the_other(replicas) -> None:
+    """A feeding run lives in replica A; every request about it works on B as well:
+    its status, a second start (refused), the mouth moving (forwarded to A, and A's
+    own checks answer), and its stop."""
+    a, b = replicas
+    with a.admin() as ca, b.admin() as cb:
+        started = ca.post("/api/feeding/start", json={"bites": 20, "realtime": True})
+        assert started.status_code == 201, started.text
+        seen = poll_json(cb, "/api/feeding", lambda s: s["running"] and s["mouth"], 60)
+        assert seen["robot"] == "ur5" and seen["bites"] == 20
+        again = cb.post("/api/feeding/start", json={"bites": 1})
+        assert again.status_code == 409 and "another server process" in again.text
+
+        mouth = [round(x + 0.01, 4) for x in seen["mouth"]]
+        moved = cb.post("/api/feeding/mouth", json={"position": mouth})
+        assert moved.status_code == 200, moved.text
+        assert moved.json()["mouth"] == pytest.approx(mouth)  # A's status, from A
+        assert ca.get("/api/feeding").json()["mouth"] == pytest.approx(mouth)
+        far = cb.post("/api/feeding/mouth", json={"position": [2.5, 0.0, 0.3]})
+        assert far.status_code == 422 and "beyond ur5's reach" in far.text  # A's check
+
+        stopped = cb.post("/api/feeding/stop", json={"emergency": False})
+        assert stopped.status_code == 200, stopped.text
+        assert not stopped.json()["running"] and stopped.json()["state"] == "stopped"
+        assert not ca.get("/api/feeding").json()["running"]
+        assert not poll_json(cb, "/api/feeding", lambda s: not s["running"], 10)["running"]
+
+
+def test_the_camera_frame_of_a_plating_run_on_one_replica_is_served_by_the_other(
+        replicas) -> None:
+    a, b = replicas
+    with a.admin() as ca, b.admin() as cb:
+        assert ca.post("/api/plating/start", json={"realtime": True}).status_code == 201
+        poll_json(ca, "/api/plating", lambda s: s["detections"], 120)
+        frame = cb.get("/api/plating/frame")
+        assert frame.status_code == 200 and frame.content.startswith(b"\x89PNG"), frame.text
+        assert frame.headers["content-type"] == "image/png"
+        assert cb.post("/api/plating/stop", json={}).json()["running"] is False
+    assert not a.client().get("/api/plating").json()["running"]
+
+
 def test_stop_on_one_replica_stops_a_run_on_the_other(replicas) -> None:
     a, b = replicas
     with a.admin() as c:

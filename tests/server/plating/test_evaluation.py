@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from forkful.server.plating.evaluation import evaluate
-from forkful.server.plating.plating_loop import PlatingConfig
+from forkful.server.plating.plating_config import PlatingConfig
 
 FORKFUL = Path(sys.executable).with_name("forkful")
 

@@ -16,7 +16,8 @@ from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from forkful.server.errors import ForkfulError
 from forkful.server.plating.evaluation import CONTROL_HZ, PHYSICS_HZ
 from forkful.server.plating.pickup import pickup_from_poses
-from forkful.server.plating.plating_loop import PlatingConfig, PlatingLoop
+from forkful.server.plating.plating_config import PlatingConfig
+from forkful.server.plating.plating_loop import PlatingLoop
 from forkful.server.teaching.trajectory_io import load_trajectory
 
 PHASES = ["approach", "turn", "lift", "carry", "release"]

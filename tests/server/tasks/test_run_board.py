@@ -1,0 +1,89 @@
+"""The run board on a real SQLite store: two processes' boards (two origins) over one
+store and one broker, which delivers their calls as a relay would."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+from pathlib import Path
+
+import pytest
+
+from forkful.server.errors import ConflictError, ForkfulError, ServerBusyError
+from forkful.server.events import EventBroker
+from forkful.server.storage.database import Database
+from forkful.server.storage.models import TaskRunRow, utcnow
+from forkful.server.tasks import run_board
+from forkful.server.tasks.run_board import STALE_S, RunBoard
+
+
+@pytest.fixture
+def boards(tmp_path: Path) -> tuple[RunBoard, RunBoard]:
+    db = Database(f"sqlite:///{tmp_path / 'runs.db'}")
+    db.create_all()
+    broker = EventBroker()
+    return RunBoard(db, broker, "process-a"), RunBoard(db, broker, "process-b")
+
+
+def test_a_run_claimed_by_one_process_is_refused_to_another_and_read_by_both(boards) -> None:
+    a, b = boards
+    assert a.read("feeding") is None and b.elsewhere("feeding") is None
+    a.claim("feeding", {"state": "starting"})
+    with pytest.raises(ConflictError, match="another server process"):
+        b.claim("feeding", {"state": "starting"})
+    a.post("feeding", {"state": "scoop", "bite": 2}, running=True)
+    b.post("feeding", {"state": "forged"}, running=False)  # not b's run: ignored
+    record = b.elsewhere("feeding")
+    assert record is not None and record.owner == "process-a" and record.live
+    assert record.status == {"state": "scoop", "bite": 2}
+    assert a.elsewhere("feeding") is None  # its own run is not elsewhere
+    a.claim("feeding", {"state": "starting"})  # its own again: allowed
+    a.post("feeding", {"state": "done"}, running=False)
+    assert b.elsewhere("feeding") is None and not b.read("feeding").live
+    b.claim("feeding", {"state": "starting"})  # the run ended: anyone may start
+
+
+def test_an_owner_that_stopped_beating_holds_nothing(boards) -> None:
+    a, b = boards
+    a.claim("plating", {"state": "look"})
+    with a.db.write() as s:
+        s.get(TaskRunRow, "plating").updated_at = utcnow() - timedelta(seconds=STALE_S + 1)
+    record = b.read("plating")
+    assert record.running and not record.live  # it said running, and went silent
+    assert b.elsewhere("plating") is None
+    b.claim("plating", {"state": "starting"})
+    assert b.read("plating").owner == "process-b"
+
+
+def test_a_call_is_answered_by_the_owner_and_its_errors_come_back_as_theirs(boards) -> None:
+    a, b = boards
+    heard: list[tuple[str, dict]] = []
+
+    def handler(call: str, args: dict) -> dict:
+        heard.append((call, args))
+        if call == "busy":
+            raise ConflictError("the run here has ended")
+        if call == "bad":
+            raise ForkfulError("the mouth is beyond reach")
+        return {"mouth": args["position"]}
+
+    a.answer("feeding", handler)
+    with pytest.raises(ConflictError, match="no feeding run"):
+        b.call("feeding", "mouth", {"position": [0.1, 0.2, 0.3]})  # nobody runs one
+    a.claim("feeding", {"state": "scoop"})
+    assert b.call("feeding", "mouth", {"position": [0.1, 0.2, 0.3]}) == {
+        "mouth": [0.1, 0.2, 0.3]}
+    with pytest.raises(ConflictError, match="has ended"):
+        b.call("feeding", "busy", {})
+    with pytest.raises(ForkfulError, match="beyond reach") as bad:
+        b.call("feeding", "bad", {})
+    assert type(bad.value) is ForkfulError  # 422, not a conflict
+    assert [call for call, _ in heard] == ["mouth", "busy", "bad"]
+
+
+def test_an_owner_that_does_not_answer_is_a_503_not_a_hang(boards, monkeypatch) -> None:
+    a, b = boards
+    monkeypatch.setattr(run_board, "CALL_S", 0.2)
+    a.claim("feeding", {"state": "scoop"})  # a runs it, but answers no calls
+    with pytest.raises(ServerBusyError, match="did not answer"):
+        b.call("feeding", "mouth", {"position": [0.1, 0.2, 0.3]})
+    assert b._waiting == {}  # nothing left waiting
