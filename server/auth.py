@@ -17,8 +17,9 @@ from collections import defaultdict, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime, timedelta
+from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import Row, select
 
 from forkful.server.errors import (
     AuthenticationError,
@@ -150,8 +151,9 @@ class Authenticator:
         scheme, _, token = header.partition(" ")
         if scheme.lower() != "bearer" or not token.strip():
             raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
-        with self.db.read() as s:
-            row = s.scalar(select(TokenRow).where(TokenRow.token_hash == hash_token(token.strip())))
+        with self.db.read_connection() as conn:
+            row = conn.execute(select(TokenRow.__table__).where(
+                TokenRow.token_hash == hash_token(token.strip()))).first()
         return token_info(row)
 
 
@@ -161,7 +163,7 @@ def token_by_id(db: Database, token_id: int) -> TokenInfo:
         return token_info(s.get(TokenRow, token_id))
 
 
-def token_info(row: TokenRow | None) -> TokenInfo:
+def token_info(row: TokenRow | Row[Any] | None) -> TokenInfo:
     """A token row's info, if the token is known, not revoked and not expired."""
     if row is None or row.revoked_at is not None:
         raise AuthenticationError("unknown or revoked token")

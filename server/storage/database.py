@@ -49,7 +49,13 @@ class Database:
         # sleeping busy handler, keeps the wait short and fair under many clients.
         self._write_lock = threading.Lock() if self.is_sqlite else None
         self._held = threading.local()  # the advisory locks this thread holds
-        self._read = sessionmaker(self.engine, expire_on_commit=False)
+        # Reads on PostgreSQL run in autocommit. At READ COMMITTED each statement is its
+        # own snapshot, in a transaction or not, so this changes nothing a read sees. It
+        # drops a BEGIN and a ROLLBACK round trip from every read (a request's token,
+        # its session). Writes are transactions as before.
+        self._reader = self.engine if self.is_sqlite else \
+            self.engine.execution_options(isolation_level="AUTOCOMMIT")
+        self._read = sessionmaker(self._reader, expire_on_commit=False)
         self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
                                    expire_on_commit=False)
 
@@ -97,7 +103,7 @@ class Database:
 
     @contextmanager
     def read(self) -> Iterator[Session]:
-        """A session for reading (rolled back at the end)."""
+        """A session for reading (rolled back at the end; autocommit on PostgreSQL)."""
         with self._read() as session:
             yield session
 
@@ -114,7 +120,7 @@ class Database:
     @contextmanager
     def read_connection(self) -> Iterator[Connection]:
         """A Core connection for reading (no ORM), closed at the end."""
-        with self.engine.connect() as conn:
+        with self._reader.connect() as conn:
             yield conn
 
     @contextmanager
