@@ -68,8 +68,7 @@ class FeedingService(TaskService):
     def set_mouth(self, position: list[float]) -> dict[str, Any]:
         """Where the mouth is now [m, base frame], for the run here or, with a board, in
         the process that runs it."""
-        if not self.running and self.board is not None and \
-                self.board.elsewhere(self.channel) is not None:
+        if self.elsewhere():
             return self.board.call(self.channel, "mouth", {"position": list(position)})
         if self.loop is None:
             raise ConflictError("no feeding run: start one first (POST /api/feeding/start)")

@@ -83,8 +83,7 @@ class PlatingService(TaskService):
     def frame_png(self) -> bytes | None:
         """:meth:`annotated_frame` as PNG; None before the first frame. With a board, the
         frame of the run going on in another process, from there."""
-        if not self.running and self.board is not None and \
-                self.board.elsewhere(self.channel) is not None:
+        if self.elsewhere():
             png = self.board.call(self.channel, "frame", {})["png"]
             return base64.b64decode(png) if png else None
         image = self.annotated_frame()

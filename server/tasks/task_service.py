@@ -132,10 +132,14 @@ class TaskService:
         thread = self._thread
         if thread is not None:
             thread.join(timeout=timeout_s)
-        if not self.running and self.board is not None and \
-                self.board.elsewhere(self.channel) is not None:
+        if self.elsewhere():
             return self.board.call(self.channel, "stop", {"emergency": emergency})
         return self.status()
+
+    def elsewhere(self) -> bool:
+        """Whether the deployment's run goes on in another process (not this one's)."""
+        return not self.running and self.board is not None and \
+            self.board.elsewhere(self.channel) is not None
 
     def status(self) -> dict[str, Any]:
         """The run's status: this process's, or, with a board, the deployment's last run
