@@ -61,12 +61,5 @@ class AutoTeacher:
 
     def pending(self) -> list[tuple[int, int]]:
         """(session, n) of checked but unanswered proposals of taught-by-teacher sessions
-        (left by a stopped server)."""
-        out = []
-        for session in self.service.list_sessions():
-            if session.teacher is None or session.state == "done":
-                continue
-            current = session.current_proposal
-            if current is not None and current.safety in ("safe", "unsafe", "skipped"):
-                out.append((session.id, current.n))
-        return out
+        (left by a stopped server or worker)."""
+        return self.service.unanswered_by_teacher()

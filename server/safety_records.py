@@ -17,7 +17,13 @@ from sqlalchemy import select, update
 
 from forkful.server.api.schemas import LabelCreate, SessionPublic, SessionUpdate
 from forkful.server.errors import ConflictError
-from forkful.server.storage.models import ProposalRow, SessionRow, decode_array, utcnow
+from forkful.server.storage.models import (
+    LabelRow,
+    ProposalRow,
+    SessionRow,
+    decode_array,
+    utcnow,
+)
 from forkful.server.teaching.trajectory import Source
 
 #: Half-width [s] of the failure interval put around each simulated violation.
@@ -64,6 +70,21 @@ class SafetyRecords:
             return [(r.session_id, r.n) for r in s.execute(
                 select(ProposalRow.session_id, ProposalRow.n)
                 .where(ProposalRow.safety == "checking").order_by(ProposalRow.id))]
+
+    def unanswered_by_teacher(self) -> list[tuple[int, int]]:
+        """(session id, n) of checked, unlabelled proposals of sessions an automatic teacher
+        answers that are not done: the checker stopped between the check and the answer."""
+        with self.db.read_connection() as s:
+            rows = s.execute(
+                select(ProposalRow.session_id, ProposalRow.n, SessionRow.teacher)
+                .join(SessionRow, SessionRow.id == ProposalRow.session_id)
+                .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+                .where(SessionRow.state != "done", SessionRow.teacher.is_not(None),
+                       LabelRow.id.is_(None),
+                       ProposalRow.safety.in_(("safe", "unsafe", "skipped")))
+                .order_by(ProposalRow.id)).all()
+        # a session stored with JSON null passes IS NOT NULL, and reads back as None
+        return [(r.session_id, r.n) for r in rows if r.teacher is not None]
 
     def check_input(self, session_id: int, n: int
                     ) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None]:

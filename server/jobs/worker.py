@@ -12,9 +12,10 @@ server does), and each job in a fresh child process of its own, so that
 Every change goes to the store and out as an event, so the API replicas' event
 streams show the progress. At start, and every ``SWEEP_S``, proposals still
 ``checking`` are queued again (a replica may have stopped between storing a proposal
-and queueing its check; the queue keeps each at most once), and what a worker that
-died was doing (its heartbeat older than ``FORKFUL_QUEUE_STALLED_S``, 60 s) is queued
-again.
+and queueing its check; the queue keeps each at most once). So are checked proposals
+that an automatic teacher has not answered (a worker stopped between the two), and what
+a worker that died was doing (its heartbeat older than ``FORKFUL_QUEUE_STALLED_S``,
+60 s).
 """
 
 from __future__ import annotations
@@ -113,12 +114,15 @@ class Worker:
     # -- the tasks ----------------------------------------------------------------------
     def check(self, session_id: int, n: int) -> None:
         """Check proposal ``n`` unless it is checked already (the sweep may have queued it
-        again while a worker was checking it)."""
+        again while a worker was checking it). A checked one gets only its automatic
+        teacher's answer, which is nothing unless a teacher has yet to answer it."""
         with self.db.read_connection() as s:
             state = s.scalar(select(ProposalRow.safety).where(
                 ProposalRow.session_id == session_id, ProposalRow.n == n))
         if state == "checking":
             self.safety.check_one(session_id, n)
+        elif state is not None:
+            self.safety.check_one(session_id, n, answer_only=True)
 
     def job(self, job_id: int) -> None:
         """Run a job in a process of its own, bounded by its time limit."""
@@ -146,9 +150,11 @@ class Worker:
         raise JobCrashed(f"job {job_id}: {what}")
 
     def requeue_unchecked(self) -> int:
-        """Queue every proposal still ``checking``; returns how many were not queued."""
-        return sum(postgres_queue.defer_safety(self.deferrer, sid, n)
-                   for sid, n in self.service.pending_checks())
+        """Queue every proposal still ``checking``, and every checked one an automatic
+        teacher has not answered (a worker stopped between the two); returns how many
+        were not queued already."""
+        pending = self.service.pending_checks() + self.service.unanswered_by_teacher()
+        return sum(postgres_queue.defer_safety(self.deferrer, sid, n) for sid, n in pending)
 
     # -- running --------------------------------------------------------------------------
     async def _sweep(self, app: Any) -> None:

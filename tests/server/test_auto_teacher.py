@@ -78,6 +78,9 @@ def test_a_stopped_server_leaves_nothing_unanswered(tmp_path: Path) -> None:
                                                      teacher=TeacherCreate()))
     service.record_safety(second.id, 0, True)
     assert service.get_session(second.id).history[0].label is None
+    person, _ = service.create_session(SessionCreate(demonstration_id=demo, max_iterations=2))
+    service.record_safety(person.id, 0, True)  # checked, waiting for a person: not ours
+    assert service.unanswered_by_teacher() == [(second.id, 0)]
     again = SafetyService(service)
     try:
         assert again.resume() == 1

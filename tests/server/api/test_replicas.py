@@ -18,6 +18,10 @@ from pathlib import Path
 
 import pytest
 
+from forkful.server.api.schemas import SessionCreate, TeacherCreate
+from forkful.server.storage.database import Database
+from forkful.server.teaching_service import TeachingService
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres_fixture import postgres_server
 from server_process import LiveServer, label, listen_events, live_worker, poll_json
@@ -116,6 +120,29 @@ def test_a_safety_verdict_reaches_the_other_replica(replicas) -> None:
     kinds = [kind for kind, _ in events]
     assert kinds[0] == "state" and kinds[-1] == "label"
     assert set(kinds[1:-1]) <= {"safety"}
+
+
+def test_a_check_its_teacher_never_answered_is_answered_by_the_workers_sweep(
+        replicas) -> None:
+    """A worker that stopped between a proposal's check and its automatic teacher's
+    answer left the session waiting, with nothing in the queue: the sweep queues the
+    answer, and the teacher takes the session on to done."""
+    a, _ = replicas
+    db = Database(a.database_url)
+    try:
+        service = TeachingService(db)
+        service.on_proposal = None  # nothing queued, as if the worker stopped after the check
+        demo = a.admin().get("/api/demonstrations").json()[0]["id"]
+        session, _ = service.create_session(SessionCreate(
+            demonstration_id=demo, delta0=0.1, max_iterations=2, teacher=TeacherCreate()))
+        service.record_safety(session.id, 0, True)
+        assert (session.id, 0) in service.unanswered_by_teacher()
+    finally:
+        db.dispose()
+    done = poll_json(a.admin(), f"/api/sessions/{session.id}",
+                     lambda s: s["state"] == "done", limit_s=180, every_s=0.5)
+    assert done["state"] == "done", done["state"]
+    assert done["history"][0]["reason"] == "simulated teacher"  # the one it had missed
 
 
 def _job_done(client, job_id: int, limit_s: float = 300) -> dict:
