@@ -30,6 +30,7 @@ if TYPE_CHECKING:
 
 CHANNEL = "plating"
 CONTROL_RATE_HZ = 125.0  # [Hz] the UR5's servo rate
+FRAME_REUSE_S = 1.0  # [s] a frame fetched from another process's run serves this long
 
 
 class PlatingService(TaskService):
@@ -83,8 +84,8 @@ class PlatingService(TaskService):
     def frame_png(self) -> bytes | None:
         """:meth:`annotated_frame` as PNG; None before the first frame. With a board, the
         frame of the run going on in another process, from there."""
-        if self.elsewhere():
-            png = self.board.call(self.channel, "frame", {})["png"]
+        if self.elsewhere():  # an open read: one fetch from the owner serves them all a while
+            png = self.board.call_shared(self.channel, "frame", FRAME_REUSE_S)["png"]
             return base64.b64decode(png) if png else None
         image = self.annotated_frame()
         if image is None:

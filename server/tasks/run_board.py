@@ -19,6 +19,7 @@ holds the run. STOP does not come this way: it reaches every process on its own
 from __future__ import annotations
 
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -59,6 +60,8 @@ class RunBoard:
         self._answers: dict[str, Callable[[str, dict[str, Any]], Any]] = {}
         self._waiting: dict[str, tuple[threading.Event, list[dict[str, Any]]]] = {}
         self._lock = threading.Lock()
+        self._shared: dict[tuple[str, str], tuple[float, Any]] = {}  # monotonic [s], outcome
+        self._shared_guards: dict[tuple[str, str], threading.Lock] = {}
         broker.watch(CALLS, self._heard_call)
         broker.watch(REPLIES, self._heard_reply)
 
@@ -135,6 +138,28 @@ class RunBoard:
         if "error" in answer:
             raise _ERRORS.get(answer.get("code", 422), ForkfulError)(answer["error"])
         return answer["result"]
+
+    def call_shared(self, channel: str, call: str, reuse_s: float) -> Any:
+        """:meth:`call` without arguments, its answer (or error) shared by every request
+        within ``reuse_s`` [s]: one call at a time per kind, so a flood of requests on
+        this replica (an open read such as the camera frame) reaches the owner at most
+        once per ``reuse_s``."""
+        key = (channel, call)
+        with self._lock:
+            guard = self._shared_guards.setdefault(key, threading.Lock())
+        with guard:
+            kept = self._shared.get(key)
+            if kept is not None and time.monotonic() - kept[0] < reuse_s:
+                outcome = kept[1]
+            else:
+                try:
+                    outcome = self.call(channel, call, {})
+                except ForkfulError as exc:
+                    outcome = exc
+                self._shared[key] = (time.monotonic(), outcome)
+        if isinstance(outcome, ForkfulError):
+            raise outcome
+        return outcome
 
     def _heard_call(self, _event: str, data: dict[str, Any]) -> None:
         handler = self._answers.get(str(data.get("channel")))

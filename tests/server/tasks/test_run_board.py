@@ -3,6 +3,7 @@ store and one broker, which delivers their calls as a relay would."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
 from pathlib import Path
 
@@ -87,3 +88,17 @@ def test_an_owner_that_does_not_answer_is_a_503_not_a_hang(boards, monkeypatch) 
     with pytest.raises(ServerBusyError, match="did not answer"):
         b.call("feeding", "mouth", {"position": [0.1, 0.2, 0.3]})
     assert b._waiting == {}  # nothing left waiting
+
+
+def test_a_flood_of_shared_calls_reaches_the_owner_once(boards) -> None:
+    """An open read forwarded to the owner (the camera frame): however many requests
+    come at once, one call goes out per reuse period, and they all get its answer."""
+    a, b = boards
+    calls: list[str] = []
+    a.answer("plating", lambda call, args: calls.append(call) or {"png": "x"})
+    a.claim("plating", {"state": "look"})
+    with ThreadPoolExecutor(8) as pool:
+        answers = list(pool.map(lambda _: b.call_shared("plating", "frame", 60.0), range(16)))
+    assert answers == [{"png": "x"}] * 16 and calls == ["frame"]
+    assert b.call_shared("plating", "frame", 0.0) == {"png": "x"}  # kept no longer
+    assert calls == ["frame", "frame"]
