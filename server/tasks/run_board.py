@@ -18,6 +18,7 @@ holds the run. STOP does not come this way: it reaches every process on its own
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 import uuid
@@ -39,6 +40,8 @@ CALL_S = 5.0  # [s] how long a forwarded call waits for the owner's reply
 CALLS = "run-calls"  # relay channels: a call to a run's owner, and its reply
 REPLIES = "run-replies"
 _ERRORS: dict[int, type[ForkfulError]] = {404: NotFoundError, 409: ConflictError}
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -135,6 +138,8 @@ class RunBoard:
             with self._lock:
                 self._waiting.pop(call_id, None)
         answer = reply[0]
+        if answer.get("code") == 503:
+            raise ServerBusyError(answer["error"], retry_after_s=1)
         if "error" in answer:
             raise _ERRORS.get(answer.get("code", 422), ForkfulError)(answer["error"])
         return answer["result"]
@@ -179,6 +184,11 @@ class RunBoard:
             reply |= {"error": str(exc), "code": 409}
         except ForkfulError as exc:
             reply |= {"error": str(exc), "code": 422}
+        except Exception:  # a fault of this process, not of the request: the caller says so
+            log.exception("answering %s for the %s run failed", data.get("call"),
+                          data.get("channel"))
+            reply |= {"error": f"the server process running the {data.get('channel')} run "
+                               "could not answer; try again", "code": 503}
         self.broker.publish(REPLIES, "reply", reply)
 
     def _heard_reply(self, _event: str, data: dict[str, Any]) -> None:

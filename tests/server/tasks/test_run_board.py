@@ -65,6 +65,8 @@ def test_a_call_is_answered_by_the_owner_and_its_errors_come_back_as_theirs(boar
             raise ConflictError("the run here has ended")
         if call == "bad":
             raise ForkfulError("the mouth is beyond reach")
+        if call == "broken":
+            raise KeyError("position")  # a fault of the owner, not of the request
         return {"mouth": args["position"]}
 
     a.answer("feeding", handler)
@@ -78,7 +80,9 @@ def test_a_call_is_answered_by_the_owner_and_its_errors_come_back_as_theirs(boar
     with pytest.raises(ForkfulError, match="beyond reach") as bad:
         b.call("feeding", "bad", {})
     assert type(bad.value) is ForkfulError  # 422, not a conflict
-    assert [call for call, _ in heard] == ["mouth", "busy", "bad"]
+    with pytest.raises(ServerBusyError, match="could not answer"):
+        b.call("feeding", "broken", {})  # answered at once, not after the wait
+    assert [call for call, _ in heard] == ["mouth", "busy", "bad", "broken"]
 
 
 def test_an_owner_that_does_not_answer_is_a_503_not_a_hang(boards, monkeypatch) -> None:
