@@ -34,16 +34,16 @@ class SceneLayout:
     objects: tuple[SceneObject, ...] = field(default_factory=tuple)
 
 
+_NIRYO_ONE = SceneLayout(0.0, (0.9, 0.9), (
+    SceneObject("bowl", "bowl", (0.22, -0.13), 0.05, 0.045, (0.95, 0.95, 0.97)),
+    SceneObject("plate", "plate", (0.22, 0.14), 0.08, 0.012)))
+
 LAYOUTS: dict[str, SceneLayout] = {
     "ur5": SceneLayout(0.0, (1.8, 1.8), (
         SceneObject("bowl", "bowl", (0.45, -0.25), 0.08, 0.06, (0.95, 0.95, 0.97)),
         SceneObject("plate", "plate", (0.45, 0.25), 0.12, 0.015))),
-    "niryo_one": SceneLayout(0.0, (0.9, 0.9), (
-        SceneObject("bowl", "bowl", (0.22, -0.13), 0.05, 0.045, (0.95, 0.95, 0.97)),
-        SceneObject("plate", "plate", (0.22, 0.14), 0.08, 0.012))),
-    "niryo_one_v2": SceneLayout(0.0, (0.9, 0.9), (
-        SceneObject("bowl", "bowl", (0.22, -0.13), 0.05, 0.045, (0.95, 0.95, 0.97)),
-        SceneObject("plate", "plate", (0.22, 0.14), 0.08, 0.012))),
+    "niryo_one": _NIRYO_ONE,
+    "niryo_one_v2": _NIRYO_ONE,  # the same arm's second version, on the same table
     "kinova_mico": SceneLayout(0.0, (1.4, 1.4), (
         SceneObject("bowl", "bowl", (0.40, -0.25), 0.07, 0.055, (0.95, 0.95, 0.97)),
         SceneObject("plate", "plate", (0.40, 0.25), 0.11, 0.015))),
