@@ -68,8 +68,8 @@ class FeedingService(TaskService):
     def set_mouth(self, position: list[float]) -> dict[str, Any]:
         """Where the mouth is now [m, base frame], for the run here or, with a board, in
         the process that runs it."""
-        if self.elsewhere():
-            return self.board.call(self.channel, "mouth", {"position": list(position)})
+        if (owner := self.elsewhere()) is not None:
+            return self.board.call(self.channel, "mouth", {"position": list(position)}, owner)
         if self.loop is None:
             raise ConflictError("no feeding run: start one first (POST /api/feeding/start)")
         self.loop.set_mouth(position)  # type: ignore[arg-type]

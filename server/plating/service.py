@@ -84,8 +84,8 @@ class PlatingService(TaskService):
     def frame_png(self) -> bytes | None:
         """:meth:`annotated_frame` as PNG; None before the first frame. With a board, the
         frame of the run going on in another process, from there."""
-        if self.elsewhere():  # an open read: one fetch from the owner serves them all a while
-            png = self.board.call_shared(self.channel, "frame", FRAME_REUSE_S)["png"]
+        if (owner := self.elsewhere()) is not None:  # an open read: one fetch serves a while
+            png = self.board.call_shared(self.channel, "frame", FRAME_REUSE_S, owner)["png"]
             return base64.b64decode(png) if png else None
         image = self.annotated_frame()
         if image is None:

@@ -27,8 +27,6 @@ from dataclasses import dataclass
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import select
-
 from forkful.server.errors import ConflictError, ForkfulError, NotFoundError, ServerBusyError
 from forkful.server.events import EventBroker
 from forkful.server.storage.database import Database
@@ -73,8 +71,7 @@ class RunBoard:
         """Take ``channel``'s run for this process; ConflictError while another
         process's run goes on."""
         with self.db.write() as s:
-            row = s.scalars(select(TaskRunRow).where(TaskRunRow.channel == channel)
-                            .with_for_update()).first()
+            row = s.get(TaskRunRow, channel, with_for_update=True)
             if row is None:
                 row = TaskRunRow(channel=channel)
                 s.add(row)
@@ -116,18 +113,23 @@ class RunBoard:
         this process's."""
         self._answers[channel] = handler
 
-    def call(self, channel: str, call: str, args: dict[str, Any]) -> Any:
-        """``call`` on ``channel``'s run in the process that owns it; its answer, or its
-        error raised here (503 when it does not answer within CALL_S)."""
-        record = self.elsewhere(channel)
-        if record is None:
-            raise ConflictError(f"no {channel} run: start one first (POST /api/{channel}/start)")
+    def call(self, channel: str, call: str, args: dict[str, Any], owner: str | None = None
+             ) -> Any:
+        """``call`` on ``channel``'s run in the process that owns it (``owner``, when the
+        caller has just read it from :meth:`elsewhere`); its answer, or its error raised
+        here (503 when it does not answer within CALL_S)."""
+        if owner is None:
+            record = self.elsewhere(channel)
+            if record is None:
+                raise ConflictError(f"no {channel} run: start one first "
+                                    f"(POST /api/{channel}/start)")
+            owner = record.owner
         call_id = uuid.uuid4().hex
         done, reply = threading.Event(), []
         with self._lock:
             self._waiting[call_id] = (done, reply)
         try:
-            self.broker.publish(CALLS, "call", {"id": call_id, "to": record.owner,
+            self.broker.publish(CALLS, "call", {"id": call_id, "to": owner,
                                                 "channel": channel, "call": call,
                                                 "args": args})
             if not done.wait(CALL_S):
@@ -144,7 +146,8 @@ class RunBoard:
             raise _ERRORS.get(answer.get("code", 422), ForkfulError)(answer["error"])
         return answer["result"]
 
-    def call_shared(self, channel: str, call: str, reuse_s: float) -> Any:
+    def call_shared(self, channel: str, call: str, reuse_s: float, owner: str | None = None
+                    ) -> Any:
         """:meth:`call` without arguments, its answer (or error) shared by every request
         within ``reuse_s`` [s]: one call at a time per kind, so a flood of requests on
         this replica (an open read such as the camera frame) reaches the owner at most
@@ -158,7 +161,7 @@ class RunBoard:
                 outcome = kept[1]
             else:
                 try:
-                    outcome = self.call(channel, call, {})
+                    outcome = self.call(channel, call, {}, owner)
                 except ForkfulError as exc:
                     outcome = exc
                 self._shared[key] = (time.monotonic(), outcome)

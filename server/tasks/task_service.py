@@ -132,14 +132,16 @@ class TaskService:
         thread = self._thread
         if thread is not None:
             thread.join(timeout=timeout_s)
-        if self.elsewhere():
-            return self.board.call(self.channel, "stop", {"emergency": emergency})
+        if (owner := self.elsewhere()) is not None:
+            return self.board.call(self.channel, "stop", {"emergency": emergency}, owner)
         return self.status()
 
-    def elsewhere(self) -> bool:
-        """Whether the deployment's run goes on in another process (not this one's)."""
-        return not self.running and self.board is not None and \
-            self.board.elsewhere(self.channel) is not None
+    def elsewhere(self) -> str | None:
+        """The process running the deployment's run, when that is not this one."""
+        if self.running or self.board is None:
+            return None
+        record = self.board.elsewhere(self.channel)
+        return None if record is None else record.owner
 
     def status(self) -> dict[str, Any]:
         """The run's status: this process's, or, with a board, the deployment's last run

@@ -3,6 +3,7 @@ store and one broker, which delivers their calls as a relay would."""
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
 from pathlib import Path
@@ -102,7 +103,7 @@ def test_a_flood_of_shared_calls_reaches_the_owner_once(boards) -> None:
     a.answer("plating", lambda call, args: calls.append(call) or {"png": "x"})
     a.claim("plating", {"state": "look"})
     with ThreadPoolExecutor(8) as pool:
-        answers = list(pool.map(lambda _: b.call_shared("plating", "frame", 60.0), range(16)))
+        answers = list(pool.map(lambda _: b.call_shared("plating", "frame", math.inf), range(16)))
     assert answers == [{"png": "x"}] * 16 and calls == ["frame"]
     assert b.call_shared("plating", "frame", 0.0) == {"png": "x"}  # kept no longer
     assert calls == ["frame", "frame"]
