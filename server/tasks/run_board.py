@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from datetime import timedelta
 from typing import Any
 
+from sqlalchemy.exc import IntegrityError
+
 from forkful.server.errors import ConflictError, ForkfulError, NotFoundError, ServerBusyError
 from forkful.server.events import EventBroker
 from forkful.server.storage.database import Database
@@ -69,7 +71,14 @@ class RunBoard:
     # -- the rows ----------------------------------------------------------------------
     def claim(self, channel: str, status: dict[str, Any]) -> None:
         """Take ``channel``'s run for this process; ConflictError while another
-        process's run goes on."""
+        process's run goes on. Two first claims of a channel race to insert its row: the
+        loser claims again, and finds the winner's row to lock and judge."""
+        try:
+            self._claim(channel, status)
+        except IntegrityError:
+            self._claim(channel, status)
+
+    def _claim(self, channel: str, status: dict[str, Any]) -> None:
         with self.db.write() as s:
             row = s.get(TaskRunRow, channel, with_for_update=True)
             if row is None:

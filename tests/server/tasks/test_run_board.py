@@ -4,6 +4,8 @@ store and one broker, which delivers their calls as a relay would."""
 from __future__ import annotations
 
 import math
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from datetime import timedelta
 from pathlib import Path
@@ -107,3 +109,42 @@ def test_a_flood_of_shared_calls_reaches_the_owner_once(boards) -> None:
     assert answers == [{"png": "x"}] * 16 and calls == ["frame"]
     assert b.call_shared("plating", "frame", 0.0) == {"png": "x"}  # kept no longer
     assert calls == ["frame", "frame"]
+
+
+def test_first_claims_racing_on_postgresql_give_one_owner_and_no_error() -> None:
+    """Two replicas starting the first run of a channel at once both find no row and
+    insert one: the loser must get a conflict (409), never the insert's error (500)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from postgres_fixture import postgres_server
+
+    try:
+        cm = postgres_server()
+        url = cm.__enter__()
+    except RuntimeError as exc:
+        pytest.skip(f"PostgreSQL could not be started here: {exc}")
+    db = Database(url)
+    try:
+        db.create_all()
+        broker = EventBroker()
+        boards = [RunBoard(db, broker, f"process-{k}") for k in range(2)]
+        for round_ in range(5):  # a fresh channel each round: the race is on the insert
+            channel = f"race-{round_}"
+            start = threading.Barrier(8)
+
+            def claim(i: int, channel: str = channel, start: threading.Barrier = start) -> str:
+                board = boards[i % 2]
+                start.wait()
+                try:
+                    board.claim(channel, {"state": "starting"})
+                except ConflictError:
+                    return "conflict"
+                return board.origin
+
+            with ThreadPoolExecutor(8) as pool:
+                outcomes = list(pool.map(claim, range(8)))
+            winners = {o for o in outcomes if o != "conflict"}
+            assert len(winners) == 1, outcomes
+            assert boards[0].read(channel).owner in winners
+    finally:
+        db.dispose()
+        cm.__exit__(None, None, None)
