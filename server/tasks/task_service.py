@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from typing import TYPE_CHECKING, Any, cast
 
 from forkful.robots.robot import make_robot
 from forkful.server.errors import ConflictError
 from forkful.server.events import EventBroker
 from forkful.server.tasks.arm_loop import ArmLoop
-from forkful.server.tasks.run_board import BEAT_S, CALL_S, RunBoard
+from forkful.server.tasks.run_board import BEAT_S, CALL_S, RunBoard, RunRecord
 
 if TYPE_CHECKING:  # PyBullet loads with the first run's simulation, not with the API
     from forkful.robots.simulation.sim_config import SimRobotConfig
@@ -46,6 +47,9 @@ class TaskService:
             board.answer(self.channel, self._answer)
         self._guard = threading.Lock()
         self._posting = threading.Lock()  # a run's beats and its last word, one at a time
+        self._reading = threading.Lock()  # the board's record, kept for BEAT_S
+        self._record: RunRecord | None = None
+        self._read_at: float | None = None  # [s] time.monotonic of that read
         self.loop: ArmLoop | None = None
         self.robot: SimRobot | None = None
         self._thread: threading.Thread | None = None
@@ -147,10 +151,19 @@ class TaskService:
         """The run's status: this process's, or, with a board, the deployment's last run
         when another process has it (``running`` only while its owner still beats)."""
         if self.board is not None and not self.running:
-            record = self.board.read(self.channel)
+            record = self._board_record(self.board)
             if record is not None and record.owner != self.board.origin:
                 return {**record.status, "running": record.live}
         return self.local_status()
+
+    def _board_record(self, board: RunBoard) -> RunRecord | None:
+        """The board's record, read at most once per BEAT_S (as often as an owner writes
+        it): the studio asks for the status 40 times a second."""
+        now = time.monotonic()
+        with self._reading:
+            if self._read_at is None or now - self._read_at >= BEAT_S:
+                self._record, self._read_at = board.read(self.channel), now
+            return self._record
 
     def local_status(self) -> dict[str, Any]:
         """This process's run (or the last one, or idle)."""

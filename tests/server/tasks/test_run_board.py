@@ -14,9 +14,10 @@ import pytest
 
 from forkful.server.errors import ConflictError, ForkfulError, ServerBusyError
 from forkful.server.events import EventBroker
+from forkful.server.feeding.service import FeedingService
 from forkful.server.storage.database import Database
 from forkful.server.storage.models import TaskRunRow, utcnow
-from forkful.server.tasks import run_board
+from forkful.server.tasks import run_board, task_service
 from forkful.server.tasks.run_board import STALE_S, RunBoard
 
 
@@ -148,3 +149,20 @@ def test_first_claims_racing_on_postgresql_give_one_owner_and_no_error() -> None
     finally:
         db.dispose()
         cm.__exit__(None, None, None)
+
+
+def test_a_service_reads_the_board_for_its_status_once_per_beat(boards, monkeypatch) -> None:
+    """The studio asks a service for its status 40 times a second: the board is read as
+    often as an owner writes it, not once per question."""
+    a, b = boards
+    a.claim("feeding", {"state": "scoop", "bite": 1})
+    feeding = FeedingService(b.broker, board=b)  # b's process runs nothing itself
+    reads: list[str] = []
+    real_read = b.read
+    monkeypatch.setattr(b, "read", lambda channel: reads.append(channel) or real_read(channel))
+    monkeypatch.setattr(task_service, "BEAT_S", math.inf)
+    assert [feeding.status()["state"] for _ in range(40)] == ["scoop"] * 40
+    assert reads == ["feeding"]
+    monkeypatch.setattr(task_service, "BEAT_S", 0.0)  # kept no longer: read again
+    a.post("feeding", {"state": "lift", "bite": 1}, running=True)
+    assert feeding.status()["state"] == "lift" and reads == ["feeding", "feeding"]
