@@ -25,11 +25,11 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from forkful.feeding.ablation import AblationConfig, run_ablation
+from forkful.feeding.feeding_loop import READY_POSES
 from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
 from forkful.robots.models.registry import load_robot
 from forkful.robots.models.robot_model import RobotModel
-from forkful.server.feeding.ablation import AblationConfig, run_ablation
-from forkful.server.feeding.feeding_loop import READY_POSES
 
 GOAL_HZ = 1000.0
 ROBOTS = ("ur5", "niryo_one", "kinova_mico")

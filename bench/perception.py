@@ -38,21 +38,21 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from forkful.server.perception.camera import PinholeCamera, locate_on_table
-from forkful.server.perception.registration import (
+from forkful.perception.camera import PinholeCamera, locate_on_table
+from forkful.perception.registration import (
     coarse_start,
     make_head_model,
     register,
 )
-from forkful.server.perception.segmentation import (
+from forkful.perception.segmentation import (
     ColorSegmenter,
     label_brute_force,
     largest_per_class,
     polygon_mask,
     read_image,
 )
-from forkful.server.perception.spoon_check import SpoonChecker, calibrate
-from forkful.server.perception.spoon_images import spoon_image
+from forkful.perception.spoon_check import SpoonChecker, calibrate
+from forkful.perception.spoon_images import spoon_image
 
 GOAL_FPS = 100.0
 GOAL_TRACK_HZ = 15.0
@@ -182,8 +182,8 @@ def _open3d_icp(o3d, target, cloud: np.ndarray, T_init: np.ndarray, gates: list[
 
 def compare_icp(poses: int = 12) -> dict:
     """Ours against Open3D on rendered head clouds (see the module's docstring)."""
-    from forkful.server.perception.head_scene import HeadScene, perturbed
-    from forkful.server.perception.registration import locate
+    from forkful.perception.head_scene import HeadScene, perturbed
+    from forkful.perception.registration import locate
 
     model = make_head_model()
     with HeadScene() as scene:

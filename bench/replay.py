@@ -31,8 +31,8 @@ from forkful.robots.robot import make_robot
 from forkful.robots.simulation.replay import Replay
 from forkful.robots.simulation.safety import SafetyChecker
 from forkful.robots.simulation.sim_robot import SimRobotConfig
-from forkful.server.teaching.psps import PSPS
-from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.teaching.psps import PSPS
+from forkful.teaching.worlds.synthetic import kinesthetic_demo
 from forkful.web.studio.scene import RobotView
 from forkful.web.studio.studio import FRAME_RATE
 

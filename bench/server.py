@@ -59,7 +59,7 @@ sys.path[:0] = [str(REPO / "tests"), str(REPO / "tests" / "server")]
 from postgres_fixture import postgres_server  # noqa: E402  (the tests' throwaway server)
 from server_process import free_port  # noqa: E402
 
-from forkful.server.teaching.synthetic import kinesthetic_demo  # noqa: E402
+from forkful.teaching.worlds.synthetic import kinesthetic_demo  # noqa: E402
 
 GOAL_P99_MS = 50.0  # teaching pass
 GOAL_SCALING = 1.6  # saturation throughput, 2 replicas over 1

@@ -25,10 +25,10 @@ from scipy.optimize import brentq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from forkful.server.teaching.costs import default_weights, weighted_rms_distance
-from forkful.server.teaching.rice_world import demonstration as rice_demonstration
-from forkful.server.teaching.smoothing import smooth_to_distance
-from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.teaching.costs import default_weights, weighted_rms_distance
+from forkful.teaching.smoothing import smooth_to_distance
+from forkful.teaching.worlds.rice_world import demonstration as rice_demonstration
+from forkful.teaching.worlds.synthetic import kinesthetic_demo
 
 GOAL_RATIO = 30.0
 GOAL_CURVE = 1e-6

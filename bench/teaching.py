@@ -45,11 +45,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from forkful.server.teaching.costs import default_weights
-from forkful.server.teaching.multi_demo import combine
-from forkful.server.teaching.psps import PSPS, DeltaSearch, propose
-from forkful.server.teaching.rice_world import RiceTeacher, demonstration
-from forkful.server.teaching.robust_search import RobustDeltaSearch
+from forkful.teaching.costs import default_weights
+from forkful.teaching.multi_demo import combine
+from forkful.teaching.psps import PSPS, DeltaSearch, propose
+from forkful.teaching.robust_search import RobustDeltaSearch
+from forkful.teaching.worlds.rice_world import RiceTeacher, demonstration
 
 DELTA0 = 5.0  # [px]
 BUDGETS = (6, 10, 15)

@@ -3,7 +3,7 @@
     python bench/workspace.py [--robot ur5] [--json] [--resolution 0.02] [--runs 3]
                               [--baseline-cells 24] [--reference-cells 16]
 
-Ours: ``forkful.server.teaching.workspace.compute_maps`` over the arm's reachable
+Ours: ``forkful.transfer.workspace.compute_maps`` over the arm's reachable
 square (1.6 m for the UR5, as in the thesis) at 2 cm, 16 rotations, 2 worker
 processes; the UR5 with closed-form IK for every branch, the other arms with compiled
 damped least squares carried from cell to cell; collision checks (coal) in cost order.
@@ -12,7 +12,7 @@ Baseline, in the same run, on an even subsample of cells, scaled to the grid for
 ratio. UR5: PyBullet's numerical IK (``calculateInverseKinematics``, seeded from the
 last waypoint) and a PyBullet collision check at every waypoint of every rotation.
 Other arms: the per-cell method this replaced, Pinocchio's DLS from 8 random seeds at
-every rotation (:class:`~forkful.server.teaching.workspace_reference.ReferenceMap`).
+every rotation (:class:`~forkful.transfer.workspace_reference.ReferenceMap`).
 
 Reference check: on ``--reference-cells`` cells, Pinocchio's DLS from 64 random seeds;
 a cell it finds feasible must be feasible in our map.
@@ -36,12 +36,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from forkful.robots.models.registry import load_robot
 from forkful.robots.models.utensils import fork_on_flange
 from forkful.robots.transforms import matrix_to_pose, wxyz_to_xyzw
-from forkful.server.teaching.pose_trajectory import PoseTrajectory
-from forkful.server.teaching.retarget import Transfer, TransferConfig, place
-from forkful.server.teaching.synthetic import fork_pickup
-from forkful.server.teaching.trajectory_io import load_trajectory
-from forkful.server.teaching.workspace import compute_maps, reachable_extent
-from forkful.server.teaching.workspace_reference import ReferenceMap, sample_cells
+from forkful.teaching.formats.trajectory_io import load_trajectory
+from forkful.teaching.pose_trajectory import PoseTrajectory
+from forkful.teaching.worlds.synthetic import fork_pickup
+from forkful.transfer.retarget import Transfer, TransferConfig, place
+from forkful.transfer.workspace import compute_maps, reachable_extent
+from forkful.transfer.workspace_reference import ReferenceMap, sample_cells
 
 
 class NaivePyBullet:

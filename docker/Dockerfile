@@ -2,11 +2,8 @@
 #   docker compose -f docker/compose.yaml up --build
 FROM python:3.11-slim AS build
 WORKDIR /src
-COPY pyproject.toml setup.py README.md ./
+COPY pyproject.toml README.md ./
 COPY forkful ./forkful
-COPY robots ./robots
-COPY server ./server
-COPY web ./web
 RUN pip wheel --no-cache-dir --wheel-dir /wheels .
 
 FROM python:3.11-slim AS runtime

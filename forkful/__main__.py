@@ -1,5 +1,5 @@
 """``python -m forkful`` is the ``forkful`` command."""
 
-from forkful.server.cli import main
+from forkful.cli.main import main
 
 raise SystemExit(main())

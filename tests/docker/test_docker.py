@@ -58,7 +58,7 @@ def test_compose_runs_two_replicas_two_workers_and_the_studio(tmp_path: Path) ->
     """What each service runs parses with Forkful's own command line, and the parts
     point at each other: the replicas relay /studio/ to the studio's port and believe
     X-Forwarded-For from the proxy alone."""
-    from forkful.server.cli import build_parser
+    from forkful.cli.main import build_parser
 
     services = _config(tmp_path)["services"]
     api, worker, studio, proxy = (services[n] for n in ("api", "worker", "studio", "proxy"))

@@ -31,7 +31,7 @@ def test_the_public_face_loads_every_name_it_lists() -> None:
 def test_no_module_imports_the_old_top_level_names() -> None:
     """``server``, ``web`` and ``robots`` exist only as ``forkful.*``, in code and tests."""
     bad = []
-    for folder in ("forkful", "robots", "server", "web", "tests", "bench"):
+    for folder in ("forkful", "tests", "bench"):
         for path in (REPO / folder).rglob("*.py"):
             for n, line in enumerate(path.read_text().splitlines(), 1):
                 words = line.split()
@@ -39,6 +39,33 @@ def test_no_module_imports_the_old_top_level_names() -> None:
                         words[1].split(".")[0] in ("server", "web", "robots"):
                     bad.append(f"{path.relative_to(REPO)}:{n}: {line.strip()}")
     assert not bad, "\n".join(bad)
+
+
+def test_the_folder_is_the_package(tmp_path: Path) -> None:
+    """A bare copy of ``forkful/`` on ``sys.path`` imports, not installed, and every module
+    ``pkgutil`` walks is a file of that folder at the path its name says."""
+    import shutil
+
+    shutil.copytree(REPO / "forkful", tmp_path / "forkful",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    code = """
+import pkgutil, sys
+import forkful
+names = [m.name for m in pkgutil.walk_packages(forkful.__path__, "forkful.")]
+import forkful.server.app, forkful.teaching.psps, forkful.cli.main
+print(forkful.__file__, forkful.__version__)
+print(len(names))
+"""
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    where, count = out.stdout.split("\n")[:2]
+    assert where.startswith(str(tmp_path / "forkful" / "__init__.py")), where
+    files = list((REPO / "forkful").rglob("*.py"))
+    assert int(count) == len([f for f in files if f.name != "__init__.py"]) + len(
+        [f for f in files if f.name == "__init__.py" and f.parent != REPO / "forkful"])
+    assert (REPO / "forkful" / "py.typed").is_file()
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +143,7 @@ def test_what_teaches_and_serves_loads_no_pybullet() -> None:
     a live run). The robot kinds still list ``sim``, and making one loads it."""
     code = """
 import sys
-import forkful.server.app, forkful.server.cli, forkful.server.jobs.postgres_queue
+import forkful.server.app, forkful.cli.main, forkful.server.jobs.postgres_queue
 from forkful.robots.robot import make_config, make_robot, robot_types
 assert "sim" in robot_types(), robot_types()
 assert "pybullet" not in sys.modules, "imported without a simulation"

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from forkful.errors import MotionAbortedError, MotionConflictError
 from forkful.robots.drivers.niryo_emulator import NiryoFirmwareEmulator
 from forkful.robots.drivers.niryo_serial import NiryoSerialConfig, NiryoSerialRobot
-from forkful.robots.errors import MotionAbortedError, MotionConflictError
 from forkful.robots.robot import make_robot
 from forkful.robots.safety_layer import SafetyLayer, SafetyLimits
 from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig

@@ -9,18 +9,14 @@ any connection without one it can redeem, once.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
+from postgres_fixture import postgres_server
 from server_process import LiveCommand, LiveServer, free_port, live_worker, poll_json
 from sqlalchemy import create_engine, text
 from studio_probe import open_socket, studio_page
 from studio_probe import run as _run
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-from postgres_fixture import postgres_server
 
 
 @pytest.fixture(scope="module")
@@ -108,8 +104,8 @@ def test_an_admin_label_in_the_studio_process_carries_its_token(deployment, brow
 
 def test_a_ticket_works_once(deployment) -> None:
     _, studio_port, url = deployment
+    from forkful.server.auth.studio_tickets import StoreTickets
     from forkful.server.storage.database import Database
-    from forkful.server.studio_tickets import StoreTickets
 
     db = Database(url)
     ticket = StoreTickets(db).issue(None)

@@ -10,7 +10,7 @@ from pathlib import Path
 import httpx
 from server_process import LiveServer, poll_json
 
-from forkful.server.worker_lifetime import POLL_S
+from forkful.processes import POLL_S
 
 
 def _children(pid: int) -> list[int]:

@@ -8,11 +8,11 @@ from sqlalchemy import func, select
 from forkful.robots.models.registry import load_robot
 from forkful.robots.simulation.layouts import layout_for
 from forkful.robots.simulation.safety import SafetyChecker
-from forkful.server.auth import Authenticator
+from forkful.server.auth.tokens import Authenticator
 from forkful.server.bootstrap import bootstrap, open_database
 from forkful.server.config import Settings
+from forkful.server.services.teaching_service import TeachingService
 from forkful.server.storage.models import DemonstrationRow, SessionRow, TokenRow
-from forkful.server.teaching_service import TeachingService
 
 
 def test_first_start_seeds_once(tmp_path: Path) -> None:

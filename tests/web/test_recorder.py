@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from forkful.errors import ForkfulError
 from forkful.robots.robot import make_robot
 from forkful.robots.simulation.sim_robot import SimRobotConfig
 from forkful.server.bootstrap import open_database
 from forkful.server.config import Settings
-from forkful.server.errors import ForkfulError
-from forkful.server.teaching_service import TeachingService
+from forkful.server.services.teaching_service import TeachingService
 from forkful.web.studio.recorder import Recorder
 
 

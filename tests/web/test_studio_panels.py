@@ -13,12 +13,12 @@ import pytest
 import viser
 from server_process import free_port
 
-from forkful.server.api.schemas import SessionCreate
 from forkful.server.bootstrap import bootstrap, open_database
 from forkful.server.config import Settings
-from forkful.server.safety_service import SafetyService
-from forkful.server.teaching.trajectory import Source, Trajectory
-from forkful.server.teaching_service import TeachingService
+from forkful.server.schemas.core import SessionCreate
+from forkful.server.services.safety_service import SafetyService
+from forkful.server.services.teaching_service import TeachingService
+from forkful.teaching.trajectory import Source, Trajectory
 from forkful.web.studio.studio import Studio
 
 
@@ -151,7 +151,7 @@ def _wait_state(service: object, state: str, seconds: float) -> None:
 
 
 def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> None:
-    from forkful.server.feeding.service import FeedingService
+    from forkful.server.services.feeding_service import FeedingService
 
     feeding = FeedingService()
     with task_studio(tmp_path, feeding=feeding) as st:
@@ -174,7 +174,7 @@ def test_the_feeding_panel_shows_the_run_and_stop_stops_it(tmp_path: Path) -> No
 
 
 def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> None:
-    from forkful.server.plating.service import PlatingService
+    from forkful.server.services.plating_service import PlatingService
 
     plating = PlatingService()
     with task_studio(tmp_path, plating=plating) as st:

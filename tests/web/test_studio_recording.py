@@ -12,7 +12,7 @@ from server_process import free_port
 
 from forkful.server.bootstrap import bootstrap, open_database
 from forkful.server.config import Settings
-from forkful.server.teaching_service import TeachingService
+from forkful.server.services.teaching_service import TeachingService
 from forkful.web.studio.studio import Studio
 
 

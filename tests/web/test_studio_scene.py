@@ -15,7 +15,7 @@ from server_process import free_port
 from forkful.robots import load_robot
 from forkful.robots.simulation.layouts import layout_for
 from forkful.server.bootstrap import sample_demonstration
-from forkful.server.teaching.psps import PSPS
+from forkful.teaching.psps import PSPS
 from forkful.web.studio.scene import PATH_COLORS, PathView, RobotView, TableView, tool_path
 
 

@@ -9,12 +9,12 @@ import numpy as np
 import viser
 from server_process import free_port
 
-from forkful.server.api.schemas import LabelCreate, SessionCreate
-from forkful.server.api.skill_schemas import PromoteCreate, SkillCreate
 from forkful.server.bootstrap import bootstrap, open_database
 from forkful.server.config import Settings
-from forkful.server.skills.skill_service import SkillService
-from forkful.server.teaching_service import TeachingService
+from forkful.server.schemas.core import LabelCreate, SessionCreate
+from forkful.server.schemas.skills import PromoteCreate, SkillCreate
+from forkful.server.services.skill_service import SkillService
+from forkful.server.services.teaching_service import TeachingService
 from forkful.web.studio.studio import Studio
 
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from forkful.errors import ForkfulError
 from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
 from forkful.robots.control.trajectory_player import (
     PoseRecording,
     TrajectoryPlayer,
     load_human_fork,
 )
-from forkful.robots.errors import ForkfulError
 from forkful.robots.models.registry import load_robot
 
 

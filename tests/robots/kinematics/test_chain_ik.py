@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from forkful.errors import RobotModelError
 from forkful.robots import load_robot
-from forkful.robots.errors import RobotModelError
 from forkful.robots.kinematics.chain_ik import Chain, SeedAtlas
 from forkful.robots.models.utensils import default_utensil
 

@@ -10,7 +10,7 @@ from forkful.robots.collision import CollisionChecker
 from forkful.robots.models import collision_matrix
 from forkful.robots.models.registry import load_robot, robot_names
 from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
-from forkful.server.teaching.trajectory_io import load_trajectory
+from forkful.teaching.formats.trajectory_io import load_trajectory
 
 JOINT_RECORDINGS = ["scoop_yogurt.txt", "deposit_yogurt.txt", "wash_spoon.txt"]
 

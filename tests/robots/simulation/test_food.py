@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from forkful.errors import ForkfulError
 from forkful.robots.simulation.food import Plate, Spoon, food, scoop_stroke
-from forkful.server.errors import ForkfulError
 
 
 def test_a_scoop_fills_the_spoon_and_the_plate_loses_exactly_that() -> None:

@@ -6,7 +6,7 @@ import pytest
 from forkful.robots.robot import make_robot
 from forkful.robots.simulation.replay import Replay, sample
 from forkful.robots.simulation.sim_robot import SimRobotConfig
-from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.teaching.worlds.synthetic import kinesthetic_demo
 
 
 @pytest.mark.parametrize("model", ["ur5", "pepper_left_arm"])

@@ -7,7 +7,7 @@ from forkful.robots import ForkfulError, load_robot
 from forkful.robots.simulation.layouts import LAYOUTS, layout_for
 from forkful.robots.simulation.safety import SafetyChecker, SafetyConfig
 from forkful.server.bootstrap import sample_demonstration
-from forkful.server.teaching.psps import PSPS
+from forkful.teaching.psps import PSPS
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from server_process import label, poll_json
 
-from forkful.server.teaching.trajectory_io import parse_trajectory
+from forkful.teaching.formats.trajectory_io import parse_trajectory
 
 PEPPER = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw"]
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from bag_writer import write_bag
 
-from forkful.server.teaching.trajectory_io import load_trajectory
+from forkful.teaching.formats.trajectory_io import load_trajectory
 
 
 def _zip(folder: Path) -> bytes:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from forkful.server.teaching.synthetic import kinesthetic_demo
+from forkful.teaching.worlds.synthetic import kinesthetic_demo
 
 
 def _upload(admin, seed: int, warp: float = 1.0, n: int = 300) -> int:

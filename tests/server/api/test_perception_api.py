@@ -55,7 +55,7 @@ def test_locate_pixels_on_the_table(server) -> None:
 def test_mouth_endpoint(server) -> None:
     from scipy.spatial.transform import Rotation
 
-    from forkful.server.perception.registration import facing_points, make_head_model
+    from forkful.perception.registration import facing_points, make_head_model
 
     model = make_head_model(60)
     T = np.eye(4)
@@ -97,7 +97,7 @@ def test_proxy_classes_endpoint(server) -> None:
 
 
 def test_spoon_endpoint(server) -> None:
-    from forkful.server.perception.spoon_images import spoon_image
+    from forkful.perception.spoon_images import spoon_image
 
     rng = np.random.default_rng(0)
     empty = [("empty", (f"e{i}.png", _png(spoon_image(rng)[0]))) for i in range(3)]

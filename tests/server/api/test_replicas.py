@@ -11,20 +11,17 @@ its limit is ended.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-
-from forkful.server.api.schemas import SessionCreate, TeacherCreate
-from forkful.server.storage.database import Database
-from forkful.server.teaching_service import TeachingService
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres_fixture import postgres_server
 from server_process import LiveServer, label, listen_events, live_worker, poll_json
+
+from forkful.server.schemas.core import SessionCreate, TeacherCreate
+from forkful.server.services.teaching_service import TeachingService
+from forkful.server.storage.database import Database
 
 
 @pytest.fixture(scope="module")

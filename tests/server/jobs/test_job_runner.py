@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 from pydantic import BaseModel
 
-from forkful.server.errors import ForkfulError, RateLimitedError
-from forkful.server.events import EventBroker
+from forkful.errors import ForkfulError, RateLimitedError
+from forkful.server.events.broker import EventBroker
 from forkful.server.jobs import job_kinds, job_runner
 from forkful.server.jobs.job_runner import run_job
 from forkful.server.jobs.job_store import MAX_PENDING, JobStore

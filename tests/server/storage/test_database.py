@@ -3,18 +3,14 @@ on the same pooled connections."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
+from postgres_fixture import postgres_server
 from sqlalchemy import select, text
 
 from forkful.server.storage.database import Database
 from forkful.server.storage.models import EventPayloadRow
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from postgres_fixture import postgres_server
 
 
 @pytest.fixture(scope="module")

@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 from sqlalchemy import inspect, text
 
-from forkful.server.api.schemas import LabelCreate, SessionCreate
-from forkful.server.errors import ForkfulError
+from forkful.errors import ForkfulError
+from forkful.server.schemas.core import LabelCreate, SessionCreate
+from forkful.server.services.teaching_service import TeachingService
 from forkful.server.storage.database import Database
 from forkful.server.storage.migrations import LATEST, current_version, migrate
-from forkful.server.teaching.synthetic import kinesthetic_demo
-from forkful.server.teaching_service import TeachingService
+from forkful.teaching.worlds.synthetic import kinesthetic_demo
 
 
 def _downgrade_to_v1(db: Database) -> None:

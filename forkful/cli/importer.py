@@ -1,0 +1,101 @@
+"""``forkful import``: a demonstration from a ROS bag or MCAP file, into the store.
+
+    forkful import FILE [--list] --robot R [--topic /joint_states] [--start S] [--end E]
+                   [--decimate K] [--joint-map A=B,...] [--pose [--frame F [--parent P]]]
+                   [--kinesthetic] [--name NAME] [--out FILE] [--json]
+
+``--list`` prints the bag's topics and types. Without ``--out`` the demonstration goes
+into the store (``--data-dir``/``--database-url``) and its id is printed; with it, the
+trajectory is written to that file (``.json``, ``.csv`` or ``.txt``). Tool poses
+(``--pose``: ``PoseStamped`` on ``--topic``, or with ``--frame`` the ``/tf`` transform to
+that frame) are written as poses, or stored as ``--robot``'s joints where it recorded them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+
+def _import(args: argparse.Namespace) -> int:
+    from forkful.errors import ForkfulError
+    from forkful.teaching.formats import bag_import
+    from forkful.teaching.formats.trajectory_io import save_trajectory
+    from forkful.teaching.trajectory import Source
+
+    if args.list:
+        topics = [t.to_dict() for t in bag_import.bag_topics(args.file)]
+        if args.json:
+            print(json.dumps(topics))
+        else:
+            for t in topics:
+                print(f"{t['topic']:<32} {t['type']:<36} {t['messages']:>8}")
+        return 0
+    source = Source.KINESTHETIC if args.kinesthetic else Source.UPLOAD
+    if args.pose:
+        topic = args.topic or ("/tf" if args.frame else "/tool_pose")
+        traj: Any = bag_import.import_poses(args.file, topic, args.start, args.end,
+                                            args.decimate, frame=args.frame,
+                                            parent=args.parent, robot=args.robot,
+                                            name=args.name or "")
+    else:
+        if not args.robot:
+            raise ForkfulError("--robot names whose joints the bag holds")
+        traj = bag_import.import_joint_states(
+            args.file, args.robot, args.topic or "/joint_states", args.start, args.end,
+            args.decimate, bag_import.parse_joint_map(args.joint_map), source,
+            args.name or "")
+    if args.out:
+        path = save_trajectory(traj, args.out)
+        out = {"out": str(path), "samples": traj.n}
+    else:
+        from forkful.cli.common import settings_from
+        from forkful.server.bootstrap import open_database
+        from forkful.server.services.teaching_service import TeachingService
+
+        if args.pose:
+            from forkful.transfer.retarget import Transfer
+
+            if not args.robot:
+                raise ForkfulError("--robot names the arm whose tool these poses are, to store "
+                                   "them as its joints (or write them with --out)")
+            result = Transfer(args.robot).identity(traj)
+            if result.trajectory is None:
+                reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
+                raise ForkfulError(f"these tool poses cannot be replayed on {args.robot} "
+                                   f"where they were recorded: {reasons}")
+            traj = result.trajectory.replace(source=source, name=traj.name)
+        service = TeachingService(open_database(settings_from(args)))
+        summary = service.add_demonstration(traj)
+        out = {"demonstration": summary.id, "samples": summary.n, "robot": summary.robot,
+               "duration": summary.duration}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(", ".join(f"{k} {v}" for k, v in out.items()))
+    return 0
+
+
+def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = sub.add_parser("import", parents=[common],
+                       help="a demonstration from a ROS 1/2 bag or an MCAP file")
+    p.add_argument("file", help="a .bag, a ROS 2 bag folder, or an .mcap file")
+    p.add_argument("--list", action="store_true", help="list the topics and types, and stop")
+    p.add_argument("--robot", default=None, help="the robot whose joints (or tool) it holds")
+    p.add_argument("--topic", default=None,
+                   help="default /joint_states (with --pose /tool_pose, with --frame /tf)")
+    p.add_argument("--start", type=float, default=None, help="[s] from the first message")
+    p.add_argument("--end", type=float, default=None, help="[s] from the first message")
+    p.add_argument("--decimate", type=int, default=1, help="keep every k-th sample (1)")
+    p.add_argument("--joint-map", default=None, metavar="A=B,...",
+                   help="rename the bag's joints to the robot's")
+    p.add_argument("--pose", action="store_true", help="tool poses, not joint states")
+    p.add_argument("--frame", default=None, help="with --pose: the tf child frame")
+    p.add_argument("--parent", default=None, help="with --frame: its tf parent frame")
+    p.add_argument("--kinesthetic", action="store_true",
+                   help="the arm itself made it (moved by hand)")
+    p.add_argument("--name", default=None)
+    p.add_argument("--out", default=None, help="write a trajectory file instead of storing")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_import)

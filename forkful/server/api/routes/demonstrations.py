@@ -1,0 +1,278 @@
+"""Demonstrations: JSON bodies or uploaded files (CSV, JSON, plain text)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Request
+from pydantic import TypeAdapter, ValidationError
+from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import UploadFile
+
+from forkful.errors import ForkfulError
+from forkful.server.api.deps import AdminDep, DemoId, HeavyDep, ServiceDep
+from forkful.server.api.heavy_work import HeavyWork
+from forkful.server.schemas.core import (
+    DemonstrationCombine,
+    DemonstrationCreate,
+    DemonstrationPublic,
+    DemonstrationSummary,
+    Name,
+)
+from forkful.teaching.formats import bag_import
+from forkful.teaching.formats.trajectory_io import FORMATS, parse_trajectory
+from forkful.teaching.pose_trajectory import PoseTrajectory
+from forkful.teaching.trajectory import Source, Trajectory
+from forkful.transfer.retarget import Transfer
+
+router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
+_NAME = TypeAdapter(Name)
+
+def _inline(schema: dict[str, Any]) -> dict[str, Any]:
+    """A JSON schema with its ``$defs`` substituted in place (OpenAPI cannot see them)."""
+    defs = schema.pop("$defs", {})
+
+    def walk(node: Any) -> Any:
+        if isinstance(node, dict):
+            ref = node.get("$ref", "")
+            if ref.startswith("#/$defs/"):
+                return walk(defs[ref.rsplit("/", 1)[1]])
+            return {k: walk(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [walk(v) for v in node]
+        return node
+
+    return walk(schema)
+
+
+_UPLOAD_DOC: dict[str, Any] = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "application/json": {"schema": _inline(DemonstrationCreate.model_json_schema())},
+            "multipart/form-data": {"schema": {
+                "type": "object",
+                "required": ["file", "format"],
+                "properties": {
+                    "file": {"type": "string", "format": "binary"},
+                    "format": {"type": "string", "enum": list(FORMATS)},
+                    "robot": {"type": "string"},
+                    "name": {"type": "string"},
+                    "kind": {"type": "string", "enum": ["joint", "pose"]},
+                    "source": {"type": "string", "enum": ["upload", "kinesthetic"],
+                               "description": "kinesthetic: the arm itself made it"},
+                    "arm": {"type": "integer", "minimum": 0, "maximum": 15,
+                            "description": "which arm of a two-arm pose file"},
+                    "food_x": {"type": "number", "description": "place the poses here [m]"},
+                    "food_y": {"type": "number"},
+                },
+            }},
+        },
+    }
+}
+
+
+def _from_json(data: Any) -> Trajectory:
+    try:
+        body = DemonstrationCreate.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "body"
+        raise ForkfulError(f"{where}: {first['msg']}") from None
+    return Trajectory(times=body.times, positions=body.positions,
+                      names=tuple(body.joint_names or ()), robot=body.robot,
+                      source=body.source, space="joint", name=body.name)
+
+
+def _form_int(form: Any, key: str, low: int, high: int) -> int | None:
+    raw = form.get(key)
+    if raw in (None, ""):
+        return None
+    try:
+        value = int(str(raw))
+    except ValueError:
+        raise ForkfulError(f"the '{key}' field is a whole number in {low}..{high}") from None
+    if not low <= value <= high:
+        raise ForkfulError(f"the '{key}' field is a whole number in {low}..{high}")
+    return value
+
+
+def _form_number(form: Any, key: str, low: float, high: float, what: str) -> float | None:
+    """A number field within [low, high] (None when absent); the error says ``what``."""
+    raw = form.get(key)
+    if raw in (None, ""):
+        return None
+    try:
+        value = float(str(raw))
+    except ValueError:
+        value = float("nan")
+    if not low <= value <= high:
+        raise ForkfulError(f"the '{key}' field is {what}")
+    return value
+
+
+def _form_float(form: Any, key: str) -> float | None:
+    return _form_number(form, key, -10.0, 10.0, "a position in metres, within ±10")
+
+
+def _form_seconds(form: Any, key: str) -> float | None:
+    return _form_number(form, key, 0.0, 1e7, "a time in seconds from the topic's first "
+                                             "message, 0 or more")
+
+
+def _from_bag(data: bytes, filename: str, kind: str, robot: str | None, topic: str,
+              window: tuple[float | None, float | None], decimate: int, joint_map: str,
+              frame: str | None, source: Source, name: str) -> Trajectory | PoseTrajectory:
+    """A bag upload, read."""
+    with bag_import.uploaded(data, filename) as path:
+        if kind == "pose":
+            return bag_import.import_poses(path, topic, *window, decimate, frame=frame,
+                                           robot=robot, name=name)
+        if robot is None:
+            raise ForkfulError("say which robot's joints the bag holds: add a 'robot' field")
+        return bag_import.import_joint_states(path, robot, topic, *window, decimate,
+                                              bag_import.parse_joint_map(joint_map),
+                                              source, name)
+
+
+async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
+    """A joint demonstration from an uploaded file. Tool poses (``kind=pose``, one arm of
+    a two-arm file with ``arm``) become joints of ``robot`` through the transfer
+    pipeline: replayed where they were recorded, or placed at ``food_x``, ``food_y``.
+    ``format=bag`` reads a ROS bag or MCAP file (``topic``, ``start``, ``end``,
+    ``decimate``, ``joint_map``; for poses ``frame`` of ``/tf``)."""
+    form = await request.form()
+    upload, fmt = form.get("file"), form.get("format")
+    if not isinstance(upload, UploadFile):
+        raise ForkfulError("the upload needs a 'file' field with the trajectory file")
+    if fmt not in (*FORMATS, "bag"):
+        raise ForkfulError(f"the 'format' field must be one of: {', '.join(FORMATS)}, bag")
+    kind = str(form.get("kind") or "joint")
+    if kind not in ("joint", "pose"):
+        raise ForkfulError("the 'kind' field is joint (joint angles) or pose (tool poses)")
+    arm = _form_int(form, "arm", 0, 15)
+    food = (_form_float(form, "food_x"), _form_float(form, "food_y"))
+    if (food[0] is None) != (food[1] is None):
+        raise ForkfulError("give both food_x and food_y, or neither")
+    robot = form.get("robot") or None
+    source = str(form.get("source") or "upload")
+    if source not in ("upload", "kinesthetic"):
+        raise ForkfulError("the 'source' field is upload, or kinesthetic for a recording the "
+                           "arm itself made (moved by hand)")
+    name = str(form.get("name") or upload.filename or "upload")
+    try:
+        _NAME.validate_python(name)  # the same rule as every name in a JSON body
+    except ValidationError:
+        raise ForkfulError("name: at most 200 characters, one line, no control characters"
+                           ) from None
+    raw = await upload.read()
+    if fmt == "bag":
+        default_topic = "/joint_states" if kind == "joint" else "/tool_pose"
+        frame = str(form.get("frame") or "") or None
+        topic = str(form.get("topic") or ("/tf" if frame else default_topic))
+        traj = await heavy.run(
+            _from_bag, raw, str(upload.filename or "upload.bag"), kind,
+            str(robot) if robot else None, topic,
+            (_form_seconds(form, "start"), _form_seconds(form, "end")),
+            _form_int(form, "decimate", 1, 10_000) or 1, str(form.get("joint_map") or ""),
+            frame, Source(source), name)
+    else:
+        traj = parse_trajectory(raw, str(fmt), kind=kind, arm=arm,  # type: ignore[arg-type]
+                                robot=str(robot) if robot else None, name=name,
+                                source=source)
+    if isinstance(traj, PoseTrajectory):
+        if not robot:
+            raise ForkfulError("this file holds tool poses: add a 'robot' field to turn them "
+                               "into that robot's joints")
+        return await heavy.run(_poses_to_joints, traj, str(robot), food, Source(source))
+    if traj.robot is None:
+        raise ForkfulError("say which robot recorded it: add a 'robot' field")
+    if traj.space != "joint":
+        traj = traj.replace(space="joint")
+    return traj
+
+
+def _poses_to_joints(poses: PoseTrajectory, robot: str,
+                     food: tuple[float | None, float | None], source: Source) -> Trajectory:
+    transfer = Transfer(robot)
+    if food[0] is None:
+        result = transfer.identity(poses)
+        where = "where it was recorded"
+    else:
+        result = transfer.transfer(poses, np.array(food, dtype=float))
+        where = f"at food ({food[0]:g}, {food[1]:g}) m"
+    if result.trajectory is None:
+        reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
+        raise ForkfulError(f"these tool poses cannot be replayed on {robot} {where}: "
+                           f"{reasons or 'no candidate'}")
+    return result.trajectory.replace(source=source, name=poses.name or "poses",
+                                     meta={**result.trajectory.meta, "from": "tool poses"})
+
+
+@router.post("", response_model=DemonstrationSummary, status_code=201, openapi_extra=_UPLOAD_DOC)
+async def create_demonstration(request: Request, service: ServiceDep, heavy: HeavyDep,
+                               _admin: AdminDep) -> DemonstrationSummary:
+    """Store a demonstration from a JSON body, or a multipart upload with a ``format``
+    (and for tool poses ``kind=pose``, ``arm``, ``robot``, optionally ``food_x``/``food_y``)."""
+    content_type = request.headers.get("content-type", "")
+    if content_type.startswith("multipart/form-data"):
+        traj = await _from_form(request, heavy)
+    elif content_type.startswith("application/json") or not content_type:
+        try:
+            data = json.loads(await request.body())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ForkfulError(f"the body is not valid JSON: {exc}") from None
+        except RecursionError:
+            raise ForkfulError("the body is not valid JSON: nested too deeply") from None
+        traj = _from_json(data)
+    else:
+        raise ForkfulError(f"send application/json or multipart/form-data, not {content_type}")
+    return await run_in_threadpool(service.add_demonstration, traj)
+
+
+def _list_topics(data: bytes, filename: str) -> list[dict[str, Any]]:
+    with bag_import.uploaded(data, filename) as path:
+        return [t.to_dict() for t in bag_import.bag_topics(path)]
+
+
+@router.post("/topics", response_model=list[dict[str, Any]])
+async def bag_topics(request: Request, heavy: HeavyDep, _admin: AdminDep
+                     ) -> list[dict[str, Any]]:
+    """The topics of an uploaded ROS bag or MCAP file (multipart ``file``: a ``.bag``, an
+    ``.mcap`` or a ``.zip`` of a ROS 2 bag folder), with their types and message counts,
+    to pick one for the upload."""
+    form = await request.form()
+    upload = form.get("file")
+    if not isinstance(upload, UploadFile):
+        raise ForkfulError("the upload needs a 'file' field with the bag")
+    return await heavy.run(_list_topics, await upload.read(),
+                           str(upload.filename or "upload.bag"))
+
+
+@router.post("/combine", response_model=DemonstrationPublic, status_code=201)
+async def combine_demonstrations(body: DemonstrationCombine, service: ServiceDep, heavy: HeavyDep,
+                           _admin: AdminDep) -> DemonstrationPublic:
+    """Several demonstrations of one task made one reference (a new demonstration, source
+    ``combined``): aligned in time, averaged, with a per-sample spread that weights its
+    sessions' distance. A demonstration that does not fit is flagged, not averaged in."""
+    return await heavy.run(service.combine_demonstrations, body.demonstration_ids, body.name)
+
+
+@router.get("", response_model=list[DemonstrationSummary])
+def list_demonstrations(service: ServiceDep,
+                        include_deleted: bool = False) -> list[DemonstrationSummary]:
+    return service.list_demonstrations(include_deleted)
+
+
+@router.get("/{demo_id}", response_model=DemonstrationPublic)
+def get_demonstration(demo_id: DemoId, service: ServiceDep) -> DemonstrationPublic:
+    return service.get_demonstration(demo_id)
+
+
+@router.delete("/{demo_id}", response_model=DemonstrationSummary)
+def delete_demonstration(demo_id: DemoId, service: ServiceDep,
+                         _admin: AdminDep) -> DemonstrationSummary:
+    """Soft delete: the demonstration disappears from lists; nothing is erased."""
+    return service.delete_demonstration(demo_id)

@@ -1,0 +1,237 @@
+"""Perception over HTTP: find food by colour in an uploaded image; pixels to table points."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import cv2
+import numpy as np
+from fastapi import APIRouter, Request
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
+from starlette.datastructures import UploadFile
+
+from forkful.perception.camera import PinholeCamera, locate_on_table
+from forkful.perception.segmentation import (
+    ColorSegmenter,
+    PerceptionError,
+    decode_image,
+    largest_per_class,
+    polygon_mask,
+)
+from forkful.server.api.deps import HeavyDep, SettingsDep, TokenDep
+
+router = APIRouter(prefix="/perception", tags=["perception"])
+
+_DETECT_DOC: dict[str, Any] = {"requestBody": {"required": True, "content": {
+    "multipart/form-data": {"schema": {
+        "type": "object", "required": ["image", "background"],
+        "properties": {
+            "image": {"type": "string", "format": "binary"},
+            "background": {"type": "string", "format": "binary",
+                           "description": "a tiny image of the table (repeatable)"},
+            "sample_tomato": {"type": "string", "format": "binary",
+                              "description": "one field sample_<class> per food class"},
+            "roi": {"type": "string", "description": "x,y;x,y;... [px]"},
+        }}}}}}
+
+
+async def _files(form: Any) -> dict[str, list[tuple[str, bytes]]]:
+    """The uploaded files of ``form`` by field, each as (label, bytes); nothing decoded."""
+    out: dict[str, list[tuple[str, bytes]]] = {}
+    for key, value in form.multi_items():
+        if isinstance(value, UploadFile):
+            label = f"{key} ({value.filename or 'upload'})"
+            out.setdefault(key, []).append((label, await value.read()))
+    return out
+
+
+def _decode(files: list[tuple[str, bytes]], max_pixels: int) -> list[np.ndarray]:
+    """Decode uploads (in the heavy pool): each size-checked from its header first."""
+    return [decode_image(data, label, max_pixels) for label, data in files]
+
+
+@router.post("/detect", openapi_extra=_DETECT_DOC)
+async def detect(request: Request, _token: TokenDep, heavy: HeavyDep,
+                 settings: SettingsDep) -> dict[str, Any]:
+    """Food instances in ``image``, taught by ``sample_<class>`` and ``background`` images."""
+    form = await request.form()
+    files = await _files(form)
+    if "image" not in files:
+        raise PerceptionError("send the camera image as a file field named 'image'")
+    classes = sorted(k[len("sample_"):] for k in files
+                     if k.startswith("sample_") and len(k) > len("sample_"))
+    if not classes:
+        raise PerceptionError("teach at least one class: a file field sample_<class>")
+    roi_text = form.get("roi")
+    corners = None
+    if isinstance(roi_text, str) and roi_text.strip():
+        try:
+            corners = np.array([[float(v) for v in c.split(",")] for c in roi_text.split(";")])
+            assert corners.ndim == 2 and corners.shape[1] == 2 and len(corners) <= 1000
+            assert np.all(np.isfinite(corners))
+        except (ValueError, AssertionError):
+            raise PerceptionError("roi takes x,y;x,y;... pixel corners (at most 1000)"
+                                  ) from None
+    limit = settings.max_image_pixels
+
+    def work() -> dict[str, Any]:
+        samples = {c: _decode(files[f"sample_{c}"], limit) for c in classes}
+        backgrounds = _decode(files.get("background", []), limit)
+        (image,) = _decode(files["image"][:1], limit)
+        roi = None if corners is None else polygon_mask(image.shape[:2], corners)
+        found = ColorSegmenter(samples, backgrounds).instances(image, roi)
+        return {"size": [image.shape[1], image.shape[0]],
+                "instances": [i.to_dict() for i in found],
+                "targets": {k: v.to_dict() for k, v in largest_per_class(found).items()}}
+
+    return await heavy.run(work)
+
+
+Row3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
+Row4 = Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]
+Pixel = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
+
+
+class CameraModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+    K: list[Row3] = Field(min_length=3, max_length=3, description="3x3 [px]")
+    width: int = Field(gt=0, le=20000)
+    height: int = Field(gt=0, le=20000)
+    dist: list[FiniteFloat] = Field(default_factory=lambda: [0.0] * 5, min_length=4,
+                                    max_length=8, description="k1 k2 p1 p2 [k3 [k4 k5 k6]]")
+
+
+class LocateRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+    camera: CameraModel
+    T_world_camera: list[Row4] = Field(min_length=4, max_length=4,
+                                       description="4x4, OpenCV camera axes")
+    pixels: list[Pixel] = Field(min_length=1, max_length=10000)
+    table_z: FiniteFloat = 0.0
+    height: FiniteFloat = Field(default=0.0, description="object centre above the table [m]")
+
+
+@router.post("/locate")
+def locate(body: LocateRequest, _token: TokenDep) -> dict[str, Any]:
+    """World points [m] where the pixels' rays meet the table raised by ``height``."""
+    dist = np.array(body.camera.dist, dtype=float)
+    if dist.size not in (4, 5, 8):
+        raise PerceptionError("dist takes 4, 5 or 8 coefficients (OpenCV order)")
+    K = np.array(body.camera.K, dtype=float)
+    if abs(np.linalg.det(K)) < 1e-12:
+        raise PerceptionError("K must be an invertible camera matrix")
+    camera = PinholeCamera(K, body.camera.width, body.camera.height, dist)
+    try:
+        points = locate_on_table(camera, np.array(body.T_world_camera, dtype=float),
+                                 np.array(body.pixels, dtype=float), body.table_z, body.height)
+    except cv2.error as exc:
+        raise PerceptionError(f"OpenCV cannot use this camera model: {exc.err}") from None
+    if not np.all(np.isfinite(points)):
+        raise PerceptionError("these pixels do not meet the table with this camera model")
+    return {"points": points.tolist()}
+
+
+Point = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
+
+
+class MouthRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+    points: list[Point] = Field(min_length=50, max_length=200_000,
+                                description="the depth cloud in the robot frame [m]")
+    guess: list[Row4] = Field(min_length=4, max_length=4,
+                              description="rough T_world_head, 4x4 (head x towards the face)")
+    viewpoint: Point = Field(description="where the depth camera is [m]")
+
+
+@router.post("/mouth")
+async def mouth(body: MouthRequest, _token: TokenDep, heavy: HeavyDep) -> dict[str, Any]:
+    """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
+    from forkful.perception.registration import locate, make_head_model
+
+    def work() -> dict[str, Any]:
+        model = make_head_model()
+        cloud = np.array(body.points, dtype=float)
+        result = locate(model, cloud, np.array(body.guess, dtype=float),
+                        np.array(body.viewpoint, dtype=float))
+        return {"mouth": result.mouth.tolist(), "T_world_head": result.T_world_head.tolist(),
+                "rmse": result.rmse, "fitness": result.fitness,
+                "iterations": result.iterations}
+
+    return await heavy.run(work)
+
+
+class ProxyRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+    class_names: list[str] = Field(min_length=1, max_length=1000)
+    objects: dict[str, list[list[FiniteFloat]]] = Field(
+        description="per known object, its detector score vectors (many images)")
+    detections: list[list[FiniteFloat]] = Field(default_factory=list, max_length=1000)
+
+
+@router.post("/proxy-classes")
+async def proxy_classes(body: ProxyRequest, _token: TokenDep, heavy: HeavyDep
+                        ) -> dict[str, Any]:
+    """Learn each object's proxy classes; identify the given detections."""
+    return await heavy.run(_proxy_classes, body)
+
+
+def _proxy_classes(body: ProxyRequest) -> dict[str, Any]:
+    from forkful.perception.proxy_classes import ProxyClassLearner
+
+    width = len(body.class_names)
+    if len(body.objects) > 1000:
+        raise PerceptionError("at most 1000 objects")
+    for name, rows in body.objects.items():
+        if len(rows) > 10_000 or any(len(r) != width for r in rows):
+            raise PerceptionError(f"{name!r}: every score vector needs {width} scores "
+                                  "(one per class name), at most 10000 vectors")
+    learner = ProxyClassLearner(body.class_names)
+    observations = {k: np.array(v, dtype=float).reshape(-1, width)
+                    for k, v in body.objects.items()}
+    signatures = learner.fit(observations)
+    found = []
+    for d in body.detections:
+        if len(d) != len(body.class_names):
+            raise PerceptionError(f"a detection needs {len(body.class_names)} scores")
+        i = learner.identify(np.array(d))
+        found.append({"object": i.object, "score": i.score, "margin": i.margin})
+    return {"signatures": {k: {"classes": list(s.classes), "threshold": s.threshold,
+                               "margin": s.margin, "rival": s.rival}
+                           for k, s in signatures.items()},
+            "unresolved": learner.unresolved, "identified": found}
+
+
+@router.post("/spoon", openapi_extra={"requestBody": {"required": True, "content": {
+    "multipart/form-data": {"schema": {"type": "object", "required": ["empty", "image"],
+                                       "properties": {
+        "empty": {"type": "string", "format": "binary",
+                  "description": "the empty spoon before a light background (repeatable)"},
+        "image": {"type": "string", "format": "binary"},
+        "threshold": {"type": "number", "description": "a tuned 'enough food' score"}}}}}}})
+async def spoon(request: Request, _token: TokenDep, heavy: HeavyDep,
+                settings: SettingsDep) -> dict[str, Any]:
+    """Food score of a spoon image against empty-spoon calibration images."""
+    from forkful.perception.spoon_check import calibrate, food_score
+
+    form = await request.form()
+    files = await _files(form)
+    if not files.get("empty") or not files.get("image"):
+        raise PerceptionError("send one or more 'empty' spoon images and the 'image' to check")
+    raw = form.get("threshold")
+    try:
+        threshold = float(raw) if isinstance(raw, str) and raw.strip() else None
+    except ValueError:
+        raise PerceptionError("threshold must be a number") from None
+    if threshold is not None and not np.isfinite(threshold):
+        raise PerceptionError("threshold must be a finite number")
+    limit = settings.max_image_pixels
+
+    def work() -> dict[str, Any]:
+        empty = _decode(files["empty"], limit)
+        (image,) = _decode(files["image"][:1], limit)
+        calibration = calibrate(empty)
+        score = food_score(calibration, image)
+        return {"score": score, "spoon_pixels": calibration.area,
+                "enough": None if threshold is None else score >= threshold}
+
+    return await heavy.run(work)

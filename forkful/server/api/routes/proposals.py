@@ -1,0 +1,144 @@
+"""A session's proposals and the labels the teacher gives them."""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Annotated, Literal
+
+import numpy as np
+import orjson
+from fastapi import APIRouter, Header, Query, Response
+
+from forkful.server.api.deps import (
+    AdminDep,
+    DriversDep,
+    ProposalN,
+    SamplesCacheDep,
+    ServiceDep,
+    SessionId,
+    TokenDep,
+    rendered,
+)
+from forkful.server.schemas.core import (
+    DriverPublic,
+    ExecuteRequest,
+    LabelCreate,
+    LabelResult,
+    ProposalNext,
+    ProposalPublic,
+    ProposalSamples,
+    ProposalSummary,
+)
+
+router = APIRouter(prefix="/sessions/{session_id}/proposals", tags=["proposals"])
+
+
+@router.get("", response_model=list[ProposalSummary])
+def list_proposals(session_id: SessionId, service: ServiceDep) -> list[ProposalSummary]:
+    return service.list_proposals(session_id)
+
+
+@router.get("/{n}", response_model=ProposalPublic)
+def get_proposal(session_id: SessionId, n: ProposalN, service: ServiceDep) -> Response:
+    """One proposal with its trajectory, δ, roughness and distance."""
+    return rendered(service.get_proposal(session_id, n))
+
+
+#: Samples never change once a proposal exists: cache them for a year.
+IMMUTABLE = "public, max-age=31536000, immutable"
+SamplesMode = Literal["url", "inline"]
+
+
+def samples_version(session_id: int, created_at: str, n: int, delta: float) -> str:
+    """A tag naming one proposal's samples for good (its session's creation time makes
+    it differ from a later session given the same id)."""
+    key = f"{session_id}:{created_at}:{n}:{delta!r}".encode()
+    return hashlib.sha256(key).hexdigest()[:16]
+
+
+def _samples_json(p: ProposalPublic) -> bytes:
+    """The :class:`ProposalSamples` JSON of a proposal whose samples are numpy arrays,
+    rendered straight from them (ten times faster than from lists)."""
+    return orjson.dumps({"joint_names": p.joint_names,
+                         "times": np.ascontiguousarray(p.times, dtype=np.float64),
+                         "positions": np.ascontiguousarray(p.positions, dtype=np.float64)},
+                        option=orjson.OPT_SERIALIZE_NUMPY)
+
+
+def _with_lists(p: ProposalPublic) -> ProposalPublic:
+    """``p`` with its samples as lists, for pydantic to render."""
+    return p.model_copy(update={"times": np.asarray(p.times).tolist(),
+                                "positions": np.asarray(p.positions).tolist()})
+
+
+def _samples_reply(body: bytes | None, version: str, if_none_match: str | None) -> Response:
+    etag = f'"{version}"'
+    headers = {"ETag": etag, "Cache-Control": IMMUTABLE}
+    if if_none_match is not None and etag in [t.strip() for t in if_none_match.split(",")]:
+        return Response(status_code=304, headers=headers)
+    return Response(body, media_type="application/json", headers=headers)
+
+
+Version = Annotated[str | None, Query(pattern="^[0-9a-f]{16}$", description=(
+    "the version tag of samples_url (any value names the same samples)"))]
+
+
+@router.get("/{n}/samples", response_model=ProposalSamples,
+            responses={304: {"description": "the samples you have are current"}})
+def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
+                cache: SamplesCacheDep, v: Version = None,
+                if_none_match: Annotated[str | None, Header(max_length=200)] = None
+                ) -> Response:
+    """Proposal ``n``'s joint names, times [s] and positions [rad]. They never change:
+    the reply carries an ETag and may be cached for a year (304 for a matching
+    ``If-None-Match``). Just after a label they come from memory, rendered with it."""
+    if v is not None and (body := cache.get((session_id, n, v))) is not None:
+        return _samples_reply(body, v, if_none_match)
+    prop, created_at = service.samples(session_id, n)
+    version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
+    return _samples_reply(_samples_json(prop), version, if_none_match)
+
+
+@router.post("/{n}/label", response_model=LabelResult)
+def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
+                   token: TokenDep, cache: SamplesCacheDep,
+                   samples: Annotated[SamplesMode, Query(description=(
+                       "url (default): the next proposal's samples at its samples_url; "
+                       "inline: in the reply, with the session's history"))] = "url",
+                   ) -> Response:
+    """Success or failure for proposal ``n``; returns the next proposal, or ``done``.
+
+    The reply is small: the next proposal's metadata and the URL of its samples (which
+    never change and may be cached), unless ``samples=inline`` asks for them here.
+    The same answer twice is a replay (200, ``replayed: true``); a different answer
+    for a labelled proposal is 409.
+    """
+    token.require_session(session_id)
+    result = service.label(session_id, n, body, token_id=token.id)
+    if samples == "inline":
+        if result.next_proposal is None:
+            return rendered(result)
+        return rendered(result.model_copy(
+            update={"next_proposal": _with_lists(result.next_proposal)}))
+    small = {"session": result.session.model_copy(update={"history": []})}
+    nxt = result.next_proposal
+    if nxt is not None:
+        version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
+                                  nxt.delta)
+        cache.put((session_id, nxt.n, version), _samples_json(nxt))  # the client asks next
+        small["next_proposal"] = ProposalNext.model_construct(
+            **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
+            samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
+    return rendered(result.model_copy(update=small))
+
+
+@router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
+def execute_proposal(session_id: SessionId, n: ProposalN, body: ExecuteRequest,
+                     service: ServiceDep, drivers: DriversDep, admin: AdminDep) -> dict:
+    """Run proposal ``n`` on the connected robot (202: the motion has started).
+
+    Only a proposal that passed the simulation check (``safety: safe``) runs, and only
+    with ``"confirm": true``. One motion at a time (409 while one runs).
+    """
+    robot = body.robot or service.get_session(session_id).robot or ""
+    return drivers.execute(session_id, n, robot, body.confirm, body.hold_to_run, admin.id)

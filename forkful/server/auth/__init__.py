@@ -1,0 +1,2 @@
+"""Who may do what: API tokens and roles (``tokens``), the studio's one-time tickets
+(``studio_tickets``)."""

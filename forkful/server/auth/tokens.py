@@ -1,0 +1,173 @@
+"""Bearer tokens: admins run the robot, labelers label one session from a share link.
+
+Tokens are 32 random bytes (``fk_`` + URL-safe base64). Only their SHA-256 is stored:
+a token has 256 bits of entropy, so a fast hash is safe and lets every request be
+checked by one indexed lookup. Failed attempts are rate-limited per client address;
+a valid token is never refused for them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import secrets
+import threading
+import time
+from collections import defaultdict, deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Any
+
+from sqlalchemy import Row, select
+
+from forkful.errors import (
+    AuthenticationError,
+    ForkfulError,
+    PermissionDeniedError,
+    RateLimitedError,
+)
+from forkful.server.storage.database import Database
+from forkful.server.storage.models import TokenRow, aware, utcnow
+
+ROLES = ("admin", "labeler")
+_DURATION = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*([smhd])\s*$")
+_UNITS = {"s": 1, "m": 60, "h": 3600, "d": 86400}
+
+
+def new_token() -> str:
+    """A fresh random token."""
+    return "fk_" + secrets.token_urlsafe(32)
+
+
+def hash_token(token: str) -> str:
+    """The stored form of a token."""
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def parse_duration(text: str) -> timedelta:
+    """``"8h"``, ``"30m"``, ``"2d"``, ``"90s"`` as a timedelta."""
+    match = _DURATION.match(text or "")
+    if not match or float(match.group(1)) <= 0:
+        raise ForkfulError(f"cannot read duration {text!r}; write e.g. 90s, 30m, 8h or 2d")
+    return timedelta(seconds=float(match.group(1)) * _UNITS[match.group(2)])
+
+
+@dataclass(frozen=True)
+class TokenInfo:
+    """Who is asking: a token's id, role and scope."""
+
+    id: int
+    role: str
+    session_id: int | None
+    expires_at: datetime | None
+
+    def require_admin(self) -> None:
+        if self.role != "admin":
+            raise PermissionDeniedError("this needs an admin token; labeler tokens may only "
+                                        "label the session they were shared for")
+
+    def require_session(self, session_id: int) -> None:
+        """Admins may label any session; a labeler only its own."""
+        if self.role != "admin" and self.session_id != session_id:
+            raise PermissionDeniedError(
+                f"this labeler token is for session {self.session_id}, not {session_id}")
+
+
+def create_token(db: Database, role: str = "admin", session_id: int | None = None,
+                 expires_in: timedelta | None = None, note: str = "",
+                 token: str | None = None) -> tuple[str, TokenRow]:
+    """Store a new token (or the given one) and return it in clear, once."""
+    if role not in ROLES:
+        raise ForkfulError(f"unknown role {role!r}; choose one of: {', '.join(ROLES)}")
+    if role == "labeler" and session_id is None:
+        raise ForkfulError("a labeler token needs --session: the session it may label")
+    token = token or new_token()
+    expires = utcnow() + expires_in if expires_in is not None else None
+    with db.write() as s:
+        if session_id is not None:
+            from forkful.server.storage.models import SessionRow
+
+            if s.get(SessionRow, session_id) is None:
+                raise ForkfulError(f"no teaching session {session_id}")
+        row = TokenRow(token_hash=hash_token(token), role=role, session_id=session_id,
+                       expires_at=expires, note=note)
+        s.add(row)
+    return token, row
+
+
+class FailureLimiter:
+    """At most ``limit`` failed attempts per client in any 60 s window, then HTTP 429."""
+
+    def __init__(self, limit: int, window_s: float = 60.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.limit, self.window_s, self.clock = limit, window_s, clock
+        self._failures: dict[str, deque[float]] = defaultdict(deque)
+        self._lock = threading.Lock()
+
+    def _prune(self, key: str, now: float) -> deque[float]:
+        q = self._failures[key]
+        while q and now - q[0] > self.window_s:
+            q.popleft()
+        return q
+
+    def check(self, key: str) -> None:
+        with self._lock:
+            q = self._prune(key, self.clock())
+            if len(q) >= self.limit:
+                retry = int(self.window_s - (self.clock() - q[0])) + 1
+                raise RateLimitedError(
+                    f"too many failed authentication attempts; try again in {retry} s", retry)
+
+    def fail(self, key: str) -> None:
+        with self._lock:
+            self._prune(key, self.clock()).append(self.clock())
+
+
+class Authenticator:
+    """Checks ``Authorization: Bearer`` headers against the token table."""
+
+    def __init__(self, db: Database, failures_per_minute: int) -> None:
+        self.db = db
+        self.limiter = FailureLimiter(failures_per_minute)
+
+    def authenticate(self, header: str | None, client: str, limited: bool = True
+                     ) -> TokenInfo:
+        """The token's info; a valid token always passes, however many bad ones came from
+        the same address (a shared tablet, a NAT, a proxy). A bad one counts against its
+        address and, past the limit, is answered 429 instead of 401. ``limited=False``
+        (STOP, the feeding stop) never answers 429."""
+        try:
+            return self._lookup(header)
+        except AuthenticationError:
+            if limited:
+                self.limiter.check(client)
+                self.limiter.fail(client)
+            raise
+
+    def _lookup(self, header: str | None) -> TokenInfo:
+        if not header:
+            raise AuthenticationError("this needs a token: send 'Authorization: Bearer <token>'")
+        scheme, _, token = header.partition(" ")
+        if scheme.lower() != "bearer" or not token.strip():
+            raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
+        with self.db.read_connection() as conn:
+            row = conn.execute(select(TokenRow.__table__).where(
+                TokenRow.token_hash == hash_token(token.strip()))).first()
+        return token_info(row)
+
+
+def token_by_id(db: Database, token_id: int) -> TokenInfo:
+    """The info of token ``token_id`` if it is still good (AuthenticationError if not)."""
+    with db.read() as s:
+        return token_info(s.get(TokenRow, token_id))
+
+
+def token_info(row: TokenRow | Row[Any] | None) -> TokenInfo:
+    """A token row's info, if the token is known, not revoked and not expired."""
+    if row is None or row.revoked_at is not None:
+        raise AuthenticationError("unknown or revoked token")
+    expires = aware(row.expires_at) if row.expires_at is not None else None  # SQLite: naive
+    if expires is not None and expires <= utcnow():
+        raise AuthenticationError("this token has expired; ask for a new share link")
+    return TokenInfo(row.id, row.role, row.session_id, expires)

@@ -1,0 +1,100 @@
+"""Server-Sent Events: every open page of a session hears when anyone labels it.
+
+Publishing happens in worker threads (the sync endpoints); each subscriber is an
+asyncio queue on the server's event loop, fed thread-safely.
+
+One process (SQLite) delivers its own events. Replicas over PostgreSQL give the
+broker a relay (:class:`~forkful.server.events.postgres.PostgresRelay`): every event
+then goes out as a ``NOTIFY`` and comes back to every replica, this one included,
+in commit order, so all of them deliver the same events in the same order.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import threading
+from collections import defaultdict
+from collections.abc import Callable, Hashable
+from typing import Any, Protocol
+
+from sqlalchemy import Connection
+
+
+class Relay(Protocol):
+    """Carries formatted events between processes (see :mod:`forkful.server.events.postgres`)."""
+
+    def send(self, channel: Hashable, message: str, conn: Connection | None = None) -> None:
+        """Send ``message`` to every process; inside ``conn``'s transaction if given."""
+
+
+class EventBroker:
+    """Per-channel fan-out of JSON events to SSE subscribers (a session id, or a name
+    such as ``"feeding"``)."""
+
+    def __init__(self) -> None:
+        self._subscribers: dict[Hashable, set[asyncio.Queue[str]]] = defaultdict(set)
+        self._watchers: dict[Hashable, list[Callable[[str, dict[str, Any]], None]]] = (
+            defaultdict(list))
+        self._lock = threading.Lock()
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.relay: Relay | None = None  # set when replicas share a PostgreSQL store
+
+    def subscribe(self, session_id: Hashable) -> asyncio.Queue[str]:
+        """A queue that receives every event of ``session_id`` (call from the loop)."""
+        self.loop = asyncio.get_running_loop()
+        queue: asyncio.Queue[str] = asyncio.Queue(maxsize=100)
+        with self._lock:
+            self._subscribers[session_id].add(queue)
+        return queue
+
+    def unsubscribe(self, session_id: Hashable, queue: asyncio.Queue[str]) -> None:
+        with self._lock:
+            self._subscribers[session_id].discard(queue)
+
+    def subscriber_count(self, session_id: Hashable) -> int:
+        with self._lock:
+            return len(self._subscribers[session_id])
+
+    def publish(self, session_id: Hashable, event: str, data: dict[str, Any],
+                conn: Connection | None = None) -> None:
+        """Send ``event`` to every subscriber of the channel (safe from any thread).
+
+        Given ``conn`` (a write transaction), it is heard once that transaction commits:
+        with a relay, as part of the commit, so events of one session are heard on every
+        replica in the order their changes committed.
+        """
+        message = f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"
+        if self.relay is not None:
+            self.relay.send(session_id, message, conn)
+        elif conn is not None and "after_commit" in conn.info:
+            conn.info["after_commit"].append(lambda: self.deliver(session_id, message))
+        else:
+            self.deliver(session_id, message)
+
+    def watch(self, channel: Hashable, callback: Callable[[str, dict[str, Any]], None]) -> None:
+        """Call ``callback(event, data)`` for every event of ``channel`` this process
+        hears (in the thread that delivers it: keep it short and never blocking)."""
+        with self._lock:
+            self._watchers[channel].append(callback)
+
+    def deliver(self, session_id: Hashable, message: str) -> None:
+        """Hand a formatted event to this process's subscribers of the channel."""
+        with self._lock:
+            queues = list(self._subscribers[session_id])
+            watchers = list(self._watchers.get(session_id, ()))
+        if watchers:
+            head, _, body = message.partition("\ndata: ")
+            event, data = head.removeprefix("event: "), json.loads(body)
+            for callback in watchers:
+                callback(event, data)
+        if not queues or self.loop is None or self.loop.is_closed():
+            return
+        for queue in queues:
+            self.loop.call_soon_threadsafe(self._offer, queue, message)
+
+    @staticmethod
+    def _offer(queue: asyncio.Queue[str], message: str) -> None:
+        if queue.full():  # a stalled client loses its oldest event, never blocks others
+            queue.get_nowait()
+        queue.put_nowait(message)

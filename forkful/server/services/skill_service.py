@@ -1,0 +1,369 @@
+"""Skills in the store: create, read, promote, roll back, transfer; their motions.
+
+A skill is a named task motion of one robot. Its versions are kept for ever and
+never changed; ``current`` says which one tasks use. Version 1 is the
+demonstration it was made from (or the built-in sample). A promotion adds the
+successful proposal of a session as a new version and makes it current; a rollback
+makes an earlier version current again. Both are logged with the token and the time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from forkful.errors import ConflictError, NotFoundError
+from forkful.robots.models.registry import load_robot
+from forkful.robots.transforms import matrix_to_pose
+from forkful.server.schemas.skills import (
+    PromoteCreate,
+    RollbackCreate,
+    SkillCreate,
+    SkillPublic,
+    SkillTransferCreate,
+    SkillVersionPublic,
+    SkillVersionSummary,
+)
+from forkful.server.services.teaching_service import TeachingService
+from forkful.server.storage.models import (
+    SessionRow,
+    SkillRow,
+    SkillVersionRow,
+    aware,
+    decode_array,
+    encode_array,
+    utcnow,
+)
+from forkful.skills.samples import (
+    PICKUP,
+    PICKUP_ROBOT,
+    SCOOP,
+    plate_frame,
+    sample_pickup,
+    sample_robots,
+    sample_scoop,
+)
+from forkful.skills.skill_motion import SkillMotion
+from forkful.teaching.pose_trajectory import PoseTrajectory
+from forkful.teaching.task_frame import TaskFrame
+from forkful.transfer.retarget import Transfer, pick_index
+
+#: (robot, times [s], joints [rad], the arm made it) -> (safe, reason): a simulation check.
+Checker = Callable[[str, np.ndarray, np.ndarray, bool], tuple[bool, str]]
+
+
+
+class SkillService:
+    """The store's skills, over the teaching service's database."""
+
+    def __init__(self, teaching: TeachingService, check: Checker | None = None) -> None:
+        self.teaching, self.db = teaching, teaching.db
+        self.check = check
+
+    # -- reading ------------------------------------------------------------------------
+    def _row(self, s: Session, skill_id: int) -> SkillRow:
+        row = s.get(SkillRow, skill_id)
+        if row is None:
+            raise NotFoundError(f"no skill {skill_id}")
+        return row
+
+    @staticmethod
+    def _version_rows(s: Session, skill_id: int) -> list[SkillVersionRow]:
+        return list(s.scalars(select(SkillVersionRow).where(SkillVersionRow.skill_id == skill_id)
+                              .order_by(SkillVersionRow.number)))
+
+    @staticmethod
+    def _summary(v: SkillVersionRow, current: int) -> SkillVersionSummary:
+        base = v.baseline_roughness
+        saved = 0.0 if base <= 0 else max(0.0, 1.0 - v.roughness / base)
+        return SkillVersionSummary(
+            number=v.number, origin=v.origin, kind=v.kind,  # type: ignore[arg-type]
+            frame=list(v.frame), demonstration_id=v.demonstration_id,
+            session_id=v.session_id, proposal=v.proposal_n, delta=v.delta,
+            roughness=v.roughness, baseline_roughness=base, saved=saved, safety=v.safety,
+            safety_reason=v.safety_reason or "", promoted_by=v.token_id, note=v.note or "",
+            created_at=aware(v.created_at), current=v.number == current)
+
+    def _public(self, s: Session, row: SkillRow) -> SkillPublic:
+        versions = [self._summary(v, row.current) for v in self._version_rows(s, row.id)]
+        sessions = list(s.scalars(select(SessionRow.id).where(SessionRow.skill_id == row.id)
+                                  .order_by(SessionRow.id)))
+        demos = {v.demonstration_id for v in versions if v.demonstration_id is not None}
+        demos |= set(s.scalars(select(SessionRow.demonstration_id)
+                               .where(SessionRow.skill_id == row.id)))
+        return SkillPublic(
+            id=row.id, name=row.name, robot=row.robot, kind=row.kind,  # type: ignore[arg-type]
+            frame=list(row.frame), current_version=row.current,
+            current=next(v for v in versions if v.current), versions=versions,
+            source_skill_id=row.source_skill_id, sessions=sessions,
+            demonstrations=sorted(demos), log=list(row.log or []),
+            created_at=aware(row.created_at), updated_at=aware(row.updated_at))
+
+    def list_skills(self, robot: str | None = None) -> list[SkillPublic]:
+        with self.db.read() as s:
+            query = select(SkillRow).order_by(SkillRow.robot, SkillRow.name)
+            if robot is not None:
+                query = query.where(SkillRow.robot == robot)
+            return [self._public(s, r) for r in s.scalars(query)]
+
+    def get(self, skill_id: int) -> SkillPublic:
+        with self.db.read() as s:
+            return self._public(s, self._row(s, skill_id))
+
+    def find(self, robot: str, name: str) -> SkillPublic | None:
+        with self.db.read() as s:
+            row = s.scalar(select(SkillRow).where(SkillRow.robot == robot,
+                                                  SkillRow.name == name))
+            return None if row is None else self._public(s, row)
+
+    def _version_row(self, s: Session, row: SkillRow, number: int | None) -> SkillVersionRow:
+        number = row.current if number is None else number
+        v = s.scalar(select(SkillVersionRow).where(SkillVersionRow.skill_id == row.id,
+                                                   SkillVersionRow.number == number))
+        if v is None:
+            last = s.scalar(select(func.max(SkillVersionRow.number))
+                            .where(SkillVersionRow.skill_id == row.id))
+            raise NotFoundError(f"skill {row.id} has no version {number}; its versions are "
+                                f"1..{last}")
+        return v
+
+    def motion(self, skill_id: int, number: int | None = None) -> tuple[SkillMotion, int]:
+        """A version's motion (default: the current one) and its number."""
+        with self.db.read() as s:
+            row = self._row(s, skill_id)
+            v = self._version_row(s, row, number)
+            times = decode_array(v.times, (v.n,))
+            samples = decode_array(v.positions, (v.n, v.width))
+            frame = TaskFrame.from_list(v.frame)
+            name = f"{row.name} v{v.number}"
+            if v.kind == "pose":
+                return SkillMotion.from_poses(row.robot, frame, times, samples, name), v.number
+            return SkillMotion.from_joints(row.robot, frame, times, samples, name), v.number
+
+    def version(self, skill_id: int, number: int) -> SkillVersionPublic:
+        motion, _ = self.motion(skill_id, number)
+        with self.db.read() as s:
+            row = self._row(s, skill_id)
+            v = self._version_row(s, row, number)
+            summary = self._summary(v, row.current)
+        return SkillVersionPublic(**summary.model_dump(), joint_names=list(v.joint_names),
+                                  times=motion.times.tolist(),
+                                  positions=motion.samples().tolist(),
+                                  tool_path=motion.tip_in_frame().tolist())
+
+    def versions(self, skill_id: int) -> list[SkillVersionSummary]:
+        return self.get(skill_id).versions
+
+    # -- writing ------------------------------------------------------------------------
+    def _safety(self, motion: SkillMotion, performed: bool) -> tuple[str, str]:
+        if motion.joints is None or self.check is None:
+            return "unchecked", ""
+        safe, reason = self.check(motion.robot, motion.times, motion.joints, performed)
+        return ("safe" if safe else "unsafe"), reason
+
+    @staticmethod
+    def _add_version(s: Session, row: SkillRow, motion: SkillMotion, origin: str,
+                     baseline: float, token_id: int | None, safety: tuple[str, str],
+                     **source: Any) -> SkillVersionRow:
+        number = (s.scalar(select(func.max(SkillVersionRow.number))
+                           .where(SkillVersionRow.skill_id == row.id)) or 0) + 1
+        samples = motion.samples()
+        v = SkillVersionRow(
+            skill_id=row.id, number=number, origin=origin, kind=motion.kind,
+            frame=motion.frame.to_list(),
+            roughness=motion.roughness,
+            baseline_roughness=baseline, safety=safety[0], safety_reason=safety[1],
+            joint_names=(list(load_robot(row.robot).joint_names) if motion.joints is not None
+                         else ["x", "y", "z", "qw", "qx", "qy", "qz"]),
+            n=len(motion.times), width=samples.shape[1], times=encode_array(motion.times),
+            positions=encode_array(samples), token_id=token_id, created_at=utcnow(), **source)
+        s.add(v)
+        s.flush()
+        return v
+
+    def _log(self, s: Session, row: SkillRow, action: str, to: int, token_id: int | None,
+             **extra: Any) -> None:
+        """Make version ``to`` current, and log who did it."""
+        entry = {"at": utcnow().isoformat(), "action": action, "from": row.current, "to": to,
+                 "by": token_id, **extra}
+        version = self._version_row(s, row, to)
+        row.log = [*(row.log or []), entry]
+        row.current, row.updated_at = to, utcnow()
+        row.kind, row.frame = version.kind, list(version.frame)
+
+    def _new_skill(self, s: Session, name: str, motion: SkillMotion, origin: str,
+                   token_id: int | None, safety: tuple[str, str],
+                   source_skill_id: int | None = None, **source: Any) -> SkillRow:
+        taken = s.scalar(select(SkillRow.id).where(SkillRow.robot == motion.robot,
+                                                   SkillRow.name == name))
+        if taken is not None:
+            raise ConflictError(f"{motion.robot} already has a skill named {name!r} "
+                                f"(skill {taken}); promote into it or choose another name")
+        row = SkillRow(name=name, robot=motion.robot, kind=motion.kind,
+                       frame=motion.frame.to_list(), current=1, source_skill_id=source_skill_id,
+                       log=[], created_at=utcnow(), updated_at=utcnow())
+        s.add(row)
+        s.flush()
+        self._add_version(s, row, motion, origin, motion.roughness, token_id, safety,
+                          **source)
+        row.log = [{"at": utcnow().isoformat(), "action": "create", "from": None, "to": 1,
+                    "by": token_id}]
+        return row
+
+    def _demo_motion(self, demonstration_id: int, frame: list[float] | None
+                     ) -> tuple[SkillMotion, bool]:
+        """The demonstration as a motion at ``frame`` (default: under its deepest point),
+        and whether the arm itself made it (kinesthetic)."""
+        demo = self.teaching.get_demonstration(demonstration_id)
+        if demo.robot is None:
+            raise ConflictError(f"demonstration {demonstration_id} is of no robot; a skill "
+                                "is a robot's motion")
+        q, times = np.array(demo.positions), np.array(demo.times)
+        task = (TaskFrame.from_list(frame) if frame is not None else
+                TaskFrame.of_joints(demo.robot, q))
+        motion = SkillMotion.from_joints(demo.robot, task, times, q, demo.name)
+        return motion, demo.source == "kinesthetic"
+
+    def create(self, body: SkillCreate, token_id: int | None = None) -> SkillPublic:
+        """A skill whose version 1 is demonstration ``body.demonstration_id``."""
+        motion, performed = self._demo_motion(body.demonstration_id, body.frame)
+        safety = self._safety(motion, performed)
+        with self.db.write() as s:
+            row = self._new_skill(s, body.name, motion, "demonstration", token_id, safety,
+                                  demonstration_id=body.demonstration_id)
+            return self._public(s, row)
+
+    def seed_samples(self) -> int:
+        """Give every robot with a teaching scene the sample scoop, if it has no scoop,
+        and the Niryo One the sample pickup (plating), if it has none."""
+        added = 0
+        samples = [(robot, SCOOP, sample_scoop) for robot in sample_robots()]
+        samples.append((PICKUP_ROBOT, PICKUP, lambda _robot: sample_pickup()))
+        with self.db.write() as s:
+            for robot, name, make in samples:
+                if s.scalar(select(SkillRow.id).where(SkillRow.robot == robot,
+                                                      SkillRow.name == name)) is None:
+                    self._new_skill(s, name, make(robot), "sample", None, ("unchecked", ""))
+                    added += 1
+        return added
+
+    def promote(self, session_id: int, body: PromoteCreate,
+                token_id: int | None = None) -> SkillPublic:
+        """Make a session's success (default: its best) the current version of its skill."""
+        session = self.teaching.get_session(session_id)
+        n = body.proposal if body.proposal is not None else session.best_proposal_id
+        if n is None:
+            raise ConflictError(f"session {session_id} has no successful proposal yet; "
+                                "only a success can be promoted")
+        proposal = self.teaching.get_proposal(session_id, n)
+        if proposal.label is not True:
+            said = "not labelled" if proposal.label is None else "a failure"
+            raise ConflictError(f"proposal {n} of session {session_id} is {said}; only a "
+                                "success can be promoted")
+        skill_id = body.skill_id or session.skill_id
+        if skill_id is None and not body.skill_name:
+            raise ConflictError(f"session {session_id} improves no skill yet: give skill_id "
+                                "(an existing skill) or skill_name (a new one)")
+        # Where it was taught: the automatic teacher's food, else the demonstration's
+        # deepest point (the default a skill made from it would have).
+        taught, performed = self._demo_motion(
+            session.demonstration_id, session.teacher["frame"] if session.teacher else None)
+        first = None
+        if skill_id is None:  # a new skill: its version 1, the demonstration, is checked
+            first = self._safety(taught, performed)
+        with self.db.write() as s:
+            if skill_id is None:
+                assert body.skill_name and first is not None
+                row = self._new_skill(s, body.skill_name, taught, "demonstration", token_id,
+                                      first, demonstration_id=session.demonstration_id)
+            else:
+                row = self._row(s, skill_id)
+            if row.robot != session.robot:
+                raise ConflictError(f"skill {row.id} ({row.name!r}) is for {row.robot}; "
+                                    f"session {session_id} is for {session.robot}")
+            same = s.scalar(select(SkillVersionRow).where(
+                SkillVersionRow.skill_id == row.id, SkillVersionRow.session_id == session_id,
+                SkillVersionRow.proposal_n == n))
+            if same is not None:  # promoted before: use it again, no second copy
+                if same.number != row.current:
+                    self._log(s, row, "promote", same.number, token_id)
+                return self._public(s, row)
+            motion = SkillMotion.from_joints(row.robot, taught.frame, np.array(proposal.times),
+                                             np.array(proposal.positions))
+            v = self._add_version(s, row, motion, "proposal", session.demo_roughness,
+                                  token_id, (proposal.safety if proposal.safety != "skipped"
+                                             else "unchecked", proposal.safety_reason),
+                                  demonstration_id=session.demonstration_id,
+                                  session_id=session_id, proposal_n=n, delta=proposal.delta,
+                                  note=body.note)
+            self._log(s, row, "promote", v.number, token_id, session=session_id, proposal=n)
+            s.execute(update(SessionRow).where(SessionRow.id == session_id,
+                                               SessionRow.skill_id.is_(None))
+                      .values(skill_id=row.id))
+            return self._public(s, row)
+
+    def rollback(self, skill_id: int, body: RollbackCreate,
+                 token_id: int | None = None) -> SkillPublic:
+        """Use an earlier version again (default: the one before the current)."""
+        with self.db.write() as s:
+            row = self._row(s, skill_id)
+            target = body.version if body.version is not None else row.current - 1
+            if target < 1:
+                raise ConflictError(f"skill {skill_id} is at version 1, its first; there is "
+                                    "nothing to roll back to")
+            self._version_row(s, row, target)  # it exists
+            if target != row.current:
+                self._log(s, row, "rollback", target, token_id)
+            return self._public(s, row)
+
+    def transfer(self, skill_id: int, body: SkillTransferCreate,
+                 token_id: int | None = None) -> SkillPublic:
+        """A derived skill for ``body.robot``: the current version's tool path carried to
+        that arm by the transfer pipeline (place, rotate, follow, check, choose).
+
+        The derived task frame moves with the path, so the motion relative to it is the
+        source's: ``F_B = Trans(food) · Rz(angle) · Trans(-pick) · F_A``."""
+        load_robot(body.robot)  # names the valid robots if unknown
+        motion, number = self.motion(skill_id)
+        source = self.get(skill_id)
+        if motion.joints is None:
+            raise ConflictError(f"skill {skill_id}'s current version holds tool poses whose "
+                                "turns are relative to how the arm holds its spoon; only a "
+                                "joint version (a taught motion) transfers")
+        robot = body.robot
+        if robot == source.robot:
+            raise ConflictError(f"skill {skill_id} is already {robot}'s; transfer moves a "
+                                "skill to another robot")
+        T_base = motion.frame.matrix() @ motion.tool
+        position, quaternion = matrix_to_pose(T_base)
+        poses = PoseTrajectory(times=motion.times, positions=position, quaternions=quaternion,
+                               robot=source.robot, name=motion.name)
+        food = (np.array(body.frame[:2]) if body.frame is not None
+                else plate_frame(robot).position[:2])
+        # The skill's tool is each arm's own tool frame (its spoon), not the fork the
+        # pickup transfer puts on a UR5's flange.
+        result = Transfer(robot, T_flange_tip=np.eye(4)).transfer(poses, food)
+        if result.trajectory is None or result.best is None:
+            reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
+            raise ConflictError(f"skill {skill_id} cannot be moved to {robot} at food "
+                                f"({food[0]:g}, {food[1]:g}) m: {reasons or 'no candidate'}")
+        pick = T_base[pick_index(T_base), :3, 3]
+        angle = result.best.angle
+        c, s = np.cos(angle), np.sin(angle)
+        move = np.eye(4)
+        move[:2, :2] = [[c, -s], [s, c]]
+        move[:3, 3] = result.food - move[:3, :3] @ pick
+        frame = TaskFrame.from_matrix(move @ motion.frame.matrix())
+        derived = SkillMotion.from_joints(robot, frame, motion.times,
+                                          result.trajectory.positions, motion.name)
+        safety = self._safety(derived, False)
+        with self.db.write() as s:
+            row = self._new_skill(s, body.name or source.name, derived, "transfer", token_id,
+                                  safety, source_skill_id=skill_id,
+                                  note=f"from skill {skill_id} v{number} on {source.robot}, "
+                                       f"turned {np.degrees(angle):.0f}°")
+            return self._public(s, row)

@@ -1,0 +1,146 @@
+"""Engines and transactions for SQLite (embedded default) and PostgreSQL, one code path.
+
+SQLite runs in WAL mode with ``synchronous=FULL``, so a label is on disk when the
+request that gave it returns, even if the process is killed right after. Write
+transactions on SQLite start with ``BEGIN IMMEDIATE`` so two writers never deadlock
+on a lock upgrade; on PostgreSQL the session row is locked ``FOR UPDATE``.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, nullcontext
+from pathlib import Path
+
+from sqlalchemy import Connection, Engine, create_engine, event, text
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session, sessionmaker
+
+from forkful.errors import ForkfulError
+from forkful.server.storage.migrations import migrate
+
+STARTUP_LOCK = 7_311_001  # advisory lock key: creating tables and first-start seeding
+
+
+class Database:
+    """An engine plus read and write session factories."""
+
+    def __init__(self, url: str) -> None:
+        try:
+            parsed = make_url(url)
+        except Exception as exc:
+            raise ForkfulError(f"cannot parse database URL {url!r}: {exc}") from None
+        self.url = url
+        #: The URL with any password masked, for logs and banners.
+        self.safe_url = parsed.render_as_string(hide_password=True)
+        self.is_sqlite = parsed.get_backend_name() == "sqlite"
+        if self.is_sqlite:
+            if parsed.database and parsed.database != ":memory:":
+                Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
+            self.engine = create_engine(url, connect_args={"check_same_thread": False,
+                                                           "timeout": 30})
+            self._sqlite_pragmas(self.engine)
+        else:
+            if parsed.drivername == "postgresql":  # use psycopg 3, which Forkful depends on
+                url = parsed.set(drivername="postgresql+psycopg").render_as_string(False)
+            self.engine = create_engine(url, pool_size=10, max_overflow=20, pool_pre_ping=True)
+        # SQLite has one writer at a time; queueing writers here, rather than in SQLite's
+        # sleeping busy handler, keeps the wait short and fair under many clients.
+        self._write_lock = threading.Lock() if self.is_sqlite else None
+        self._held = threading.local()  # the advisory locks this thread holds
+        # Reads on PostgreSQL run in autocommit. At READ COMMITTED each statement is its
+        # own snapshot, in a transaction or not, so this changes nothing a read sees. It
+        # drops a BEGIN and a ROLLBACK round trip from every read (a request's token,
+        # its session). Writes are transactions as before.
+        self._reader = self.engine if self.is_sqlite else \
+            self.engine.execution_options(isolation_level="AUTOCOMMIT")
+        self._read = sessionmaker(self._reader, expire_on_commit=False)
+        self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
+                                   expire_on_commit=False)
+
+    @staticmethod
+    def _sqlite_pragmas(engine: Engine) -> None:
+        @event.listens_for(engine, "connect")
+        def _connect(dbapi_conn, _record) -> None:  # type: ignore[no-untyped-def]
+            dbapi_conn.isolation_level = None  # we issue BEGIN ourselves
+            cur = dbapi_conn.cursor()
+            cur.execute("PRAGMA journal_mode=WAL")
+            cur.execute("PRAGMA synchronous=FULL")
+            cur.execute("PRAGMA foreign_keys=ON")
+            cur.execute("PRAGMA busy_timeout=30000")
+            cur.close()
+
+        @event.listens_for(engine, "begin")
+        def _begin(conn) -> None:  # type: ignore[no-untyped-def]
+            write = conn.get_execution_options().get("forkful_write", False)
+            conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+
+    def create_all(self) -> list[int]:
+        """Create any missing tables and migrate old ones; returns migrations applied.
+        Replicas starting together take turns (:meth:`exclusive`)."""
+        with self.exclusive():
+            return migrate(self.engine)
+
+    @contextmanager
+    def exclusive(self, key: int = STARTUP_LOCK) -> Iterator[None]:
+        """One process at a time in the block: a PostgreSQL advisory lock, held on a
+        connection of its own (SQLite has one process, so nothing to take)."""
+        held: set[int] = self._held.__dict__.setdefault("keys", set())
+        if self.is_sqlite or key in held:  # (re-entered by the thread holding it)
+            yield
+            return
+        with self.engine.connect() as conn:
+            conn.execute(text("SELECT pg_advisory_lock(:key)"), {"key": key})
+            conn.commit()
+            held.add(key)
+            try:
+                yield
+            finally:
+                held.discard(key)
+                conn.execute(text("SELECT pg_advisory_unlock(:key)"), {"key": key})
+                conn.commit()
+
+    @contextmanager
+    def read(self) -> Iterator[Session]:
+        """A session for reading (rolled back at the end; autocommit on PostgreSQL)."""
+        with self._read() as session:
+            yield session
+
+    @contextmanager
+    def write(self) -> Iterator[Session]:
+        """A write transaction, committed on success and rolled back on any error."""
+        if self._write_lock is None:
+            with self._write() as session, session.begin():
+                yield session
+            return
+        with self._write_lock, self._write() as session, session.begin():
+            yield session
+
+    @contextmanager
+    def read_connection(self) -> Iterator[Connection]:
+        """A Core connection for reading (no ORM), closed at the end."""
+        with self._reader.connect() as conn:
+            yield conn
+
+    @contextmanager
+    def write_connection(self) -> Iterator[Connection]:
+        """A Core write transaction: committed on success, rolled back on any error.
+
+        Callables appended to ``conn.info["after_commit"]`` run once it has committed
+        (the event broker delivers there what the transaction changed).
+        """
+        engine = self._write.kw["bind"]
+        after: list[Callable[[], None]] = []
+        with self._write_lock or nullcontext(), engine.begin() as conn:
+            conn.info["after_commit"] = after
+            try:
+                yield conn
+            finally:
+                conn.info.pop("after_commit", None)
+        for callback in after:
+            callback()
+
+    def dispose(self) -> None:
+        """Close every pooled connection."""
+        self.engine.dispose()

@@ -1,0 +1,90 @@
+"""Versioned schema migrations, so an existing store keeps its data across upgrades.
+
+``create_all`` makes missing tables but never changes an existing one, so every
+change to a table is a numbered migration here. A store records its version in the
+``schema_version`` table; a store from before that table existed is version 1.
+A new store is created at the latest version directly.
+
+Each migration only adds columns (with server defaults), which SQLite and PostgreSQL
+both do in place, and each step is skipped if its column is already there, so a
+migration interrupted half-way is simply run again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sqlalchemy import Engine, delete, insert, inspect, select, text
+
+from forkful.errors import ForkfulError
+from forkful.server.storage.models import Base, SchemaVersionRow
+
+
+@dataclass(frozen=True)
+class AddColumn:
+    table: str
+    column: str
+    ddl: str  # the column's type and default, in SQL both databases accept
+
+
+#: version -> the steps that bring version - 1 to it.
+MIGRATIONS: dict[int, list[AddColumn]] = {
+    2: [  # simulation safety check of every proposal (issue 4)
+        AddColumn("teaching_sessions", "safety_check", "VARCHAR(8) NOT NULL DEFAULT 'auto'"),
+        AddColumn("proposals", "safety", "VARCHAR(16) NOT NULL DEFAULT 'skipped'"),
+        AddColumn("proposals", "safety_reason", "TEXT NOT NULL DEFAULT ''"),
+    ],
+    3: [  # real recordings (issue 13): the demonstration's own contacts, its time origin
+        AddColumn("teaching_sessions", "model_note", "TEXT NOT NULL DEFAULT ''"),
+        AddColumn("demonstrations", "time_origin", "FLOAT NOT NULL DEFAULT 0"),
+    ],
+    4: [  # skills (issue 14): a session improves a skill; an automatic teacher judges it
+        AddColumn("teaching_sessions", "skill_id", "INTEGER"),
+        AddColumn("teaching_sessions", "teacher", "JSON"),
+    ],
+    5: [  # several demonstrations of one task (issue 19): the combined reference's members
+        AddColumn("demonstrations", "combination", "JSON"),
+    ],
+}
+LATEST = max(MIGRATIONS)
+
+
+def current_version(engine: Engine) -> int | None:
+    """The store's schema version; None for an empty database."""
+    tables = set(inspect(engine).get_table_names())
+    if "teaching_sessions" not in tables:
+        return None
+    if "schema_version" not in tables:
+        return 1
+    with engine.connect() as conn:
+        version = conn.scalar(select(SchemaVersionRow.version))
+    return 1 if version is None else int(version)
+
+
+def _stamp(engine: Engine, version: int) -> None:
+    with engine.begin() as conn:
+        conn.execute(delete(SchemaVersionRow))
+        conn.execute(insert(SchemaVersionRow).values(version=version))
+
+
+def migrate(engine: Engine) -> list[int]:
+    """Bring the store to :data:`LATEST`; returns the migrations applied (oldest first)."""
+    version = current_version(engine)
+    Base.metadata.create_all(engine)  # any missing tables, schema_version included
+    if version is None:
+        _stamp(engine, LATEST)
+        return []
+    if version > LATEST:
+        raise ForkfulError(f"the store is at schema version {version}, newer than this "
+                           f"Forkful ({LATEST}); upgrade Forkful to open it")
+    applied = []
+    for target in range(version + 1, LATEST + 1):
+        for step in MIGRATIONS[target]:
+            have = {c["name"] for c in inspect(engine).get_columns(step.table)}
+            if step.column not in have:
+                with engine.begin() as conn:
+                    conn.execute(text(f"ALTER TABLE {step.table} ADD COLUMN "
+                                      f"{step.column} {step.ddl}"))
+        _stamp(engine, target)
+        applied.append(target)
+    return applied

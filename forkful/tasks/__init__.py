@@ -1,0 +1,1 @@
+"""Tasks: what every task loop (feeding, plating) shares, in ``arm_loop.py``."""

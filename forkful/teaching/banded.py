@@ -1,0 +1,128 @@
+"""Compiled kernels for the smoothing step's symmetric pentadiagonal systems (numba).
+
+LAPACK's general banded routines (``dpbtrf`` / ``dpbtrs``) spend most of their time
+on per-call and per-column overhead at bandwidth 2: about 100-150 µs each for
+n = 2000. These loops do the same arithmetic in a few microseconds. A matrix is its
+three diagonals: ``a0`` (m), ``a1`` (m-1, A[i+1, i]) and ``a2`` (m-2, A[i+2, i]).
+Right-hand sides are rows of a (k, m) array. ``tests/server/teaching/test_banded.py``
+checks every kernel against LAPACK.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from forkful.errors import SmoothingError
+
+
+@njit(cache=True)
+def _cholesky(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray,
+              l0: np.ndarray, l1: np.ndarray, l2: np.ndarray) -> bool:
+    """A = L Lᵀ with L lower triangular, bandwidth 2; False if A is not positive definite."""
+    m = a0.size
+    for i in range(m):
+        d = a0[i]
+        if i >= 2:
+            l2[i - 2] = a2[i - 2] / l0[i - 2]
+            d -= l2[i - 2] * l2[i - 2]
+        if i >= 1:
+            s = a1[i - 1]
+            if i >= 2:
+                s -= l2[i - 2] * l1[i - 2]
+            l1[i - 1] = s / l0[i - 1]
+            d -= l1[i - 1] * l1[i - 1]
+        if not d > 0.0:
+            return False
+        l0[i] = np.sqrt(d)
+    return True
+
+
+# The solves walk i outermost and the k right-hand sides innermost: each column's
+# recurrence is latency-bound, and interleaving k independent ones keeps the pipeline
+# full. Reciprocals of the diagonal turn every division into a multiplication.
+
+@njit(cache=True)
+def _forward(inv0: np.ndarray, l1: np.ndarray, l2: np.ndarray, b: np.ndarray,
+             out: np.ndarray) -> None:
+    """out = L⁻¹ b for the rows of b (k, m)."""
+    k, m = b.shape
+    for i in range(m):
+        for r in range(k):
+            s = b[r, i]
+            if i >= 1:
+                s -= l1[i - 1] * out[r, i - 1]
+            if i >= 2:
+                s -= l2[i - 2] * out[r, i - 2]
+            out[r, i] = s * inv0[i]
+
+
+@njit(cache=True)
+def _backward(inv0: np.ndarray, l1: np.ndarray, l2: np.ndarray, y: np.ndarray,
+              out: np.ndarray) -> None:
+    """out = L⁻ᵀ y for the rows of y (k, m)."""
+    k, m = y.shape
+    for i in range(m - 1, -1, -1):
+        for r in range(k):
+            s = y[r, i]
+            if i + 1 < m:
+                s -= l1[i] * out[r, i + 1]
+            if i + 2 < m:
+                s -= l2[i] * out[r, i + 2]
+            out[r, i] = s * inv0[i]
+
+
+@njit(cache=True)
+def second_differences(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray,
+                       y: np.ndarray) -> np.ndarray:
+    """Qᵀ y for the rows of y (k, n): (k, n-2), Q's columns being (q0, q1, q2) at rows
+    j, j+1, j+2."""
+    k, n = y.shape
+    out = np.empty((k, n - 2))
+    for r in range(k):
+        for j in range(n - 2):
+            out[r, j] = q0[j] * y[r, j] + q1[j] * y[r, j + 1] + q2[j] * y[r, j + 2]
+    return out
+
+
+@njit(cache=True)
+def spread(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Q γ for the rows of γ (k, n-2): (k, n)."""
+    k, m = g.shape
+    out = np.zeros((k, m + 2))
+    for r in range(k):
+        for j in range(m):
+            v = g[r, j]
+            out[r, j] += q0[j] * v
+            out[r, j + 1] += q1[j] * v
+            out[r, j + 2] += q2[j] * v
+    return out
+
+
+class PentaCholesky:
+    """The Cholesky factor of a symmetric positive definite pentadiagonal matrix."""
+
+    def __init__(self, a0: np.ndarray, a1: np.ndarray, a2: np.ndarray) -> None:
+        m = a0.size
+        self.l0, self.l1, self.l2 = np.empty(m), np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))
+        if not _cholesky(np.ascontiguousarray(a0, dtype=float),
+                         np.ascontiguousarray(a1, dtype=float),
+                         np.ascontiguousarray(a2, dtype=float), self.l0, self.l1, self.l2):
+            raise SmoothingError("the spline system is not positive definite (bad weights?)")
+        self.inv0 = 1.0 / self.l0
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """A⁻¹ b for right-hand sides in the rows of b (k, m)."""
+        b = np.ascontiguousarray(b, dtype=float)
+        y = np.empty_like(b)
+        _forward(self.inv0, self.l1, self.l2, b, y)
+        x = np.empty_like(b)
+        _backward(self.inv0, self.l1, self.l2, y, x)
+        return x
+
+    def half_solve(self, b: np.ndarray) -> np.ndarray:
+        """L⁻¹ b, so that ‖L⁻¹ b‖² = bᵀ A⁻¹ b."""
+        b = np.ascontiguousarray(b, dtype=float)
+        y = np.empty_like(b)
+        _forward(self.inv0, self.l1, self.l2, b, y)
+        return y

@@ -1,0 +1,225 @@
+"""The exact PSPS optimisation step: the smoothest trajectory within δ of the demonstration.
+
+Given samples y (n, k) at times t, weights w and a distance δ, find
+
+    minimise  ∫ ‖g''(t)‖² dt   subject to   Σᵢ wᵢ ‖yᵢ − g(tᵢ)‖² ≤ n δ².
+
+The answer is the natural cubic smoothing spline through the sample times whose
+smoothing parameter λ makes the constraint active (Reinsch 1967): g minimises
+Σ wᵢ ‖yᵢ − gᵢ‖² + λ ∫ ‖g''‖². In Reinsch's form, with γ the second derivatives at
+the interior knots, Q the (n, n-2) second-difference matrix and R the (n-2, n-2)
+tridiagonal spline matrix (Green & Silverman 1994, section 2.3),
+
+    (R + λ Qᵀ W⁻¹ Q) γ = Qᵀ y,        g = y − λ W⁻¹ Q γ,        ∫ g''² = γᵀ R γ,
+
+a pentadiagonal SPD solve: O(n) per λ, one factorisation shared by all k columns
+(compiled kernels in :mod:`forkful.teaching.banded`).
+The weighted residual F(λ) = λ² γᵀ Qᵀ W⁻¹ Q γ rises monotonically from 0 (λ = 0: the
+demonstration) to the least-squares straight line's (λ → ∞). λ is found by Newton's
+method on F(λ)^(-1/2) = (nδ²)^(-1/2), started from a point that is provably left of
+the root and safeguarded by a bracket, so it converges in a handful of solves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from forkful.errors import SmoothingError
+from forkful.teaching.banded import PentaCholesky, second_differences, spread
+
+Status = Literal["demonstration", "exact", "line"]
+
+
+@dataclass(frozen=True)
+class SmoothingResult:
+    """One δ-step's answer: ``values`` (n, k), the λ used (0 = the demonstration,
+    inf = the least-squares line), the distance reached, Newton iterations, and how
+    the answer was found."""
+
+    values: np.ndarray
+    lam: float
+    distance: float
+    iterations: int
+    status: Status
+
+
+class SplineSystem:
+    """The banded matrices of a natural cubic smoothing spline on fixed times and weights."""
+
+    def __init__(self, times: np.ndarray, weights: np.ndarray | None = None) -> None:
+        t = np.asarray(times, dtype=float)
+        if t.ndim != 1 or t.size < 4:
+            raise SmoothingError(f"the smoothing step needs at least 4 samples, got {t.size}")
+        h = np.diff(t)
+        if not np.all(np.isfinite(h)) or np.any(h <= 0):
+            i = int(np.flatnonzero(~(h > 0))[0])
+            raise SmoothingError(
+                f"times must be strictly increasing (repeated or decreasing at index {i + 1})"
+            )
+        w = np.ones(t.size) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != t.shape or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise SmoothingError("weights must be one positive finite number per sample")
+        self.times, self.weights, self.n = t, w, t.size
+        self.d = 1.0 / w  # W⁻¹
+        # Q's three non-zero diagonals: column j has entries at rows j, j+1, j+2.
+        self.q0 = 1.0 / h[:-1]
+        self.q2 = 1.0 / h[1:]
+        self.q1 = -self.q0 - self.q2
+        # R: tridiagonal, (h_j + h_{j+1}) / 3 on the diagonal, h_{j+1} / 6 beside it.
+        self.r0 = (h[:-1] + h[1:]) / 3.0
+        self.r1 = h[1:-1] / 6.0
+        # M = Qᵀ W⁻¹ Q: pentadiagonal.
+        d, q0, q1, q2 = self.d, self.q0, self.q1, self.q2
+        self.m0 = d[:-2] * q0**2 + d[1:-1] * q1**2 + d[2:] * q2**2
+        self.m1 = d[1:-2] * q1[:-1] * q0[1:] + d[2:-1] * q2[:-1] * q1[1:]
+        self.m2 = d[2:-2] * q2[:-2] * q0[2:]
+
+    # Internally columns are rows: arrays are (k, n) C-contiguous, so every column's
+    # recurrences in the banded solves run over contiguous memory.
+
+    def qt(self, y: np.ndarray) -> np.ndarray:
+        """Qᵀ y for yᵀ (k, n): the scaled second differences, (k, n-2)."""
+        return second_differences(self.q0, self.q1, self.q2, np.ascontiguousarray(y))
+
+    def q(self, gamma: np.ndarray) -> np.ndarray:
+        """Q γ for γᵀ (k, n-2), (k, n)."""
+        return spread(self.q0, self.q1, self.q2, np.ascontiguousarray(gamma))
+
+    def factor(self, lam: float) -> PentaCholesky:
+        """The Cholesky factor of R + λ M (pentadiagonal, SPD for every λ >= 0)."""
+        return PentaCholesky(self.r0 + lam * self.m0, self.r1 + lam * self.m1, lam * self.m2)
+
+    def solve(self, lam: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Smoothing spline at λ for yᵀ (k, n): knot values gᵀ (k, n) and γᵀ (k, n-2)."""
+        gamma = self.factor(lam).solve(self.qt(y))
+        return self.values(lam, y, gamma), gamma
+
+    def residual(self, lam: float, b: np.ndarray) -> tuple[float, float, np.ndarray]:
+        """F(λ) = Σ wᵢ‖rᵢ‖², dF/dλ and γ, for b = Qᵀ y.
+
+        With A = R + λM = L Lᵀ, F = λ² γᵀMγ and dF/dλ = 2λ γᵀMγ − 2λ² ‖L⁻¹ Mγ‖²: one
+        factorisation, one solve and one triangular half-solve.
+        """
+        chol = self.factor(lam)
+        gamma = chol.solve(b)
+        qg = self.q(gamma)
+        gmg = float(np.sum(self.d * qg**2))  # γᵀ M γ as a sum of squares
+        if lam == 0.0:
+            return 0.0, 0.0, gamma
+        z = chol.half_solve(self.qt(self.d * qg))
+        return lam**2 * gmg, 2 * lam * gmg - 2 * lam**2 * float(np.sum(z * z)), gamma
+
+    def values(self, lam: float, y: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """Knot values g = y − λ W⁻¹ Q γ from a solved γ (all (k, ·))."""
+        return y - lam * self.d * self.q(gamma)
+
+
+def _columns(values: np.ndarray) -> np.ndarray:
+    """(n,) or (n, k) values as a (k, n) C-contiguous array."""
+    y = np.asarray(values, dtype=float)
+    return np.ascontiguousarray((y[:, None] if y.ndim == 1 else y).T)
+
+
+def smoothing_spline(times: np.ndarray, values: np.ndarray, weights: np.ndarray | None,
+                     lam: float) -> np.ndarray:
+    """Knot values of the natural cubic spline minimising Σ wᵢ‖yᵢ − gᵢ‖² + λ ∫‖g''‖²."""
+    if not np.isfinite(lam) or lam < 0:
+        raise SmoothingError(f"lam must be finite and >= 0, got {lam}")
+    system = SplineSystem(times, weights)
+    return system.solve(lam, _columns(values))[0].T.reshape(np.shape(values))
+
+
+def least_squares_line(times: np.ndarray, values: np.ndarray,
+                       weights: np.ndarray | None = None) -> np.ndarray:
+    """The weighted least-squares straight line through (t, y), column by column."""
+    t = np.asarray(times, dtype=float)
+    y = _columns(values)
+    w = np.ones(t.size) if weights is None else np.asarray(weights, dtype=float)
+    tm = np.sum(w * t) / np.sum(w)
+    ym = np.sum(w * y, axis=1, keepdims=True) / np.sum(w)
+    dt = t - tm
+    slope = np.sum(w * dt * (y - ym), axis=1, keepdims=True) / np.sum(w * dt**2)
+    return (ym + dt * slope).T.reshape(np.shape(values))
+
+
+def spline_energy(times: np.ndarray, values: np.ndarray) -> float:
+    """∫‖g''‖² dt of the natural cubic spline interpolating ``values`` at ``times``.
+
+    Among all twice-differentiable curves through those values this one has the least
+    energy, so it is the fair roughness of any set of knot values.
+    """
+    system = SplineSystem(times)
+    b = system.qt(_columns(values))
+    gamma = system.factor(0.0).solve(b)
+    return float(np.sum(gamma * b))  # γᵀ R γ with R γ = Qᵀ y
+
+
+def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarray | None,
+                       delta: float, rtol: float = 1e-8, max_iterations: int = 100,
+                       lam0: float | None = None) -> SmoothingResult:
+    """The exact PSPS step: least ∫‖g''‖² subject to sqrt(Σ wᵢ‖yᵢ − gᵢ‖² / n) ≤ δ.
+
+    ``delta`` ≤ 0 returns the demonstration; a ``delta`` at or beyond the
+    least-squares line's distance returns that line. Otherwise the distance equals
+    ``delta`` to ``rtol`` (relative, on the squared distance). ``lam0`` is an optional
+    first guess of λ (the previous proposal's): the answer is the same, only sooner.
+    """
+    shape = np.shape(values)
+    y = _columns(values)
+    system = SplineSystem(times, weights)
+    if y.shape[1] != system.n or not np.all(np.isfinite(y)):
+        raise SmoothingError(f"values must be finite with {system.n} rows, got shape {shape}")
+    n = system.n
+    if not np.isfinite(delta):
+        raise SmoothingError(f"delta must be a finite number, got {delta}")
+
+    def result(g: np.ndarray, lam: float, it: int, status: Status) -> SmoothingResult:
+        dist = float(np.sqrt(np.sum(system.weights * (y - g) ** 2) / n))
+        return SmoothingResult(g.T.reshape(shape), lam, dist, it, status)
+
+    if delta <= 0:
+        return result(y.copy(), 0.0, 0, "demonstration")
+    target = n * delta**2
+    line = _columns(least_squares_line(system.times, y.T, system.weights))
+    f_line = float(np.sum(system.weights * (y - line) ** 2))
+    if f_line <= target:
+        status: Status = "line" if f_line > 0 else "demonstration"
+        return result(line if f_line > 0 else y.copy(), float("inf"), 0, status)
+
+    b = system.qt(y)
+    if lam0 is not None and np.isfinite(lam0) and lam0 > 0:
+        lam = float(lam0)
+    else:
+        # F(λ) <= λ² γ(0)ᵀ M γ(0) (γᵀMγ falls as λ grows): this guess is left of the root.
+        gamma0 = system.factor(0.0).solve(b)
+        lam = float(np.sqrt(target / float(np.sum(system.d * system.q(gamma0) ** 2))))
+    lo, hi = 0.0, float("inf")
+    best: tuple[float, float, np.ndarray | None] = (float("inf"), lam, None)
+    for iteration in range(1, max_iterations + 1):
+        f, df, gamma = system.residual(lam, b)
+        if abs(f - target) < best[0]:
+            best = (abs(f - target), lam, gamma)
+        if f < target:
+            lo = lam
+        else:
+            hi = lam
+        # Done when δ is met, or when the bracket is as tight as F's rounding allows.
+        if abs(f - target) <= rtol * target or (np.isfinite(hi) and hi - lo <= 1e-11 * hi):
+            _, lam, best_gamma = best
+            assert best_gamma is not None
+            return result(system.values(lam, y, best_gamma), lam, iteration, "exact")
+        # Newton on log F against log λ, kept inside the bracket (else bisect in log λ).
+        slope = lam * df / f if f > 0 else 0.0
+        step = lam * float(np.exp(-np.log(f / target) / slope)) if slope > 0 else np.nan
+        if np.isfinite(step) and lo < step < hi:
+            lam = step
+        elif np.isfinite(hi):
+            lam = float(np.sqrt(lo * hi)) if lo > 0 else hi / 100.0
+        else:
+            lam = lam * 100.0
+    raise SmoothingError(
+        f"the λ search did not reach δ = {delta} within {max_iterations} iterations"
+    )

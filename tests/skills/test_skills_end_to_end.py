@@ -1,0 +1,142 @@
+"""Skills, end to end over the API: what is taught and improved is what the robot feeds with.
+
+The real Niryo One recording ``scoop_yogurt.txt`` is uploaded, made the "scoop" skill,
+improved by PSPS with the automatic teacher (simulated food judges each proposal),
+promoted, and three bites are fed with the promoted version in simulation. The same
+runs on the seeded Pepper sample. Skips cleanly without ``../shared``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from server_process import LiveServer, poll_json
+
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "demonstrations"
+RESULTS = Path(__file__).resolve().parents[2] / "artifacts" / "skills-end-to-end.jsonl"
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    server = LiveServer(tmp_path_factory.mktemp("skills")).start()
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text("")
+    yield server
+    server.stop()
+
+
+def _improve_promote(live: LiveServer, demo_id: int, robot: str) -> dict:
+    """An unattended session improving the robot's "scoop" skill, promoted into it."""
+    admin = live.admin()
+    scoop = next(s for s in admin.get("/api/skills", params={"robot": robot}).json()
+                 if s["name"] == "scoop")
+    assert scoop["current"]["origin"] == "sample"  # the seeded built-in stroke
+    session = admin.post("/api/sessions", json={
+        "demonstration_id": demo_id, "delta0": 0.05, "max_iterations": 8,
+        "skill_id": scoop["id"], "teacher": {"food": "rice"}})
+    assert session.status_code == 201, session.text
+    sid = session.json()["id"]
+    assert session.json()["teacher"]["demonstration_grams"] > 1.0
+    done = poll_json(admin, f"/api/sessions/{sid}", lambda s: s["state"] == "done",
+                     limit_s=600)
+    assert done["state"] == "done", done
+    history = done["history"]
+    assert all(p["reason"] in ("simulated teacher", "simulation") for p in history)
+    assert any(p["label"] for p in history), [p["note"] for p in history]
+    assert any(p["label"] is False for p in history)  # the search found where it breaks
+    assert done["best_roughness"] < done["demo_roughness"]
+    promoted = admin.post(f"/api/sessions/{sid}/promote", json={})
+    assert promoted.status_code == 200, promoted.text
+    skill = promoted.json()
+    assert skill["id"] == scoop["id"] and skill["current_version"] == 2
+    current = skill["current"]
+    assert current["origin"] == "proposal" and current["session_id"] == sid
+    assert current["kind"] == "joint" and current["frame"] == done["teacher"]["frame"]
+    assert current["proposal"] == done["best_proposal_id"]
+    assert current["roughness"] == pytest.approx(done["best_roughness"])
+    assert current["saved"] > 0.5
+    assert skill["log"][-1]["action"] == "promote" and skill["log"][-1]["by"] is not None
+    assert sid in skill["sessions"] and demo_id in skill["demonstrations"]
+    return {"skill": skill, "session": done}
+
+
+def _upload_real_scoop(live: LiveServer) -> int:
+    """The real Niryo One scoop, uploaded as the arm recorded it; its demonstration id."""
+    if not SHARED.is_dir():
+        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
+    file = SHARED / "niryo_one" / "scoop_yogurt.txt"
+    up = live.admin().post("/api/demonstrations",
+                           files={"file": (file.name, file.read_bytes())},
+                           data={"format": "text", "robot": "niryo_one",
+                                 "source": "kinesthetic"})
+    assert up.status_code == 201, up.text
+    return int(up.json()["id"])
+
+
+def _feed(live: LiveServer, robot: str) -> dict:
+    """Three bites with the robot's "scoop" skill at its current version."""
+    admin = live.admin()
+    start = admin.post("/api/feeding/start", json={"robot": robot, "bites": 3,
+                                                    "realtime": False})
+    assert start.status_code == 201, start.text
+    status = poll_json(admin, "/api/feeding", lambda s: not s["running"], limit_s=600)
+    assert status["state"] == "done", status["log"][-3:]
+    return status
+
+
+def _feed_with_the_promoted(live: LiveServer, robot: str, out: dict, source: str) -> None:
+    """Three bites, every one with the promoted version; the figures go to artifacts/."""
+    skill = out["skill"]
+    status = _feed(live, robot)
+    label = f"{skill['name']} v{skill['current_version']} (skill {skill['id']})"
+    assert status["skill"] == label
+    assert {s["skill"] for s in status["scoop_log"]} == {label}  # every bite, promoted
+    assert sorted({s["bite"] for s in status["scoop_log"]}) == [1, 2, 3]
+    assert status["grams_fed"] > 3 * out["session"]["teacher"]["required_grams"]
+    with RESULTS.open("a") as fh:
+        fh.write(json.dumps({"robot": robot, "demonstration": source,
+                             "demo_roughness": out["session"]["demo_roughness"],
+                             "promoted_roughness": skill["current"]["roughness"],
+                             "grams_fed": status["grams_fed"],
+                             "scoops": status["scoop_log"]}) + "\n")
+
+
+def test_the_real_niryo_scoop_is_taught_improved_promoted_and_fed_with(
+        live: LiveServer) -> None:
+    out = _improve_promote(live, _upload_real_scoop(live), "niryo_one")
+    _feed_with_the_promoted(live, "niryo_one", out, "scoop_yogurt.txt")
+
+
+def test_the_seeded_pepper_sample_is_improved_promoted_and_fed_with(live: LiveServer) -> None:
+    sample = next(d for d in live.admin().get("/api/demonstrations").json()
+                  if d["robot"] == "pepper_left_arm")
+    out = _improve_promote(live, sample["id"], "pepper_left_arm")
+    _feed_with_the_promoted(live, "pepper_left_arm", out, sample["name"])
+
+
+def test_a_real_scoop_transfers_to_another_arm_as_a_linked_skill(live: LiveServer) -> None:
+    admin = live.admin()
+    source = admin.post("/api/skills", json={"name": "scoop yogurt",
+                                             "demonstration_id": _upload_real_scoop(live)}).json()
+    assert source["current"]["safety"] == "safe"  # the arm did it
+    moved = admin.post(f"/api/skills/{source['id']}/transfer", json={"robot": "niryo_one_v2"})
+    assert moved.status_code == 201, moved.text
+    derived = moved.json()
+    assert derived["robot"] == "niryo_one_v2" and derived["source_skill_id"] == source["id"]
+    assert derived["current"]["origin"] == "transfer" and derived["kind"] == "joint"
+    assert f"skill {source['id']} v1" in derived["current"]["note"]
+    a = admin.get(f"/api/skills/{source['id']}/versions/1").json()
+    b = admin.get(f"/api/skills/{derived['id']}/versions/1").json()
+    # The same motion relative to the food, wherever the food now is.
+    assert np.allclose(a["tool_path"], b["tool_path"], atol=1e-3)
+    unreachable = admin.post(f"/api/skills/{source['id']}/transfer",
+                             json={"robot": "niryo_one_v2", "frame": [3, 3, 0, 1, 0, 0, 0]})
+    assert unreachable.status_code == 409 and "unreachable" in unreachable.json()["detail"]
+    sample = next(s for s in admin.get("/api/skills", params={"robot": "ur5"}).json()
+                  if s["name"] == "scoop" and s["current"]["origin"] == "sample")
+    pose = admin.post(f"/api/skills/{sample['id']}/transfer", json={"robot": "kinova_mico"})
+    assert pose.status_code == 409 and "joint version" in pose.json()["detail"]

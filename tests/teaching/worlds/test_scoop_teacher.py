@@ -1,0 +1,55 @@
+"""The simulated food judging scoops: more food for deeper scoops, the same plate each time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from forkful.errors import TrajectoryError
+from forkful.robots.models.registry import load_robot
+from forkful.server.bootstrap import sample_demonstration
+from forkful.teaching.task_frame import TaskFrame
+from forkful.teaching.worlds.scoop_teacher import SPACING, ScoopTeacher, tip_path
+
+
+def test_the_tip_path_is_dense_enough_for_the_food() -> None:
+    demo = sample_demonstration()
+    model = load_robot("pepper_left_arm")
+    t, tips = tip_path(model, demo.times, demo.positions)
+    assert np.all(np.diff(t) >= 0) and t[0] == demo.times[0] and t[-1] == demo.times[-1]
+    assert np.linalg.norm(np.diff(tips, axis=0), axis=1).max() <= SPACING * 1.05
+    assert len(t) > demo.n  # points were put in
+
+
+def test_grams_grow_with_depth_and_the_judgement_is_repeatable() -> None:
+    demo = sample_demonstration()
+    model = load_robot("pepper_left_arm")
+    tips = np.array([model.fk(q)[:3, 3] for q in demo.positions])
+    frame = TaskFrame.under_deepest_point(tips)
+    teacher = ScoopTeacher.calibrated("pepper_left_arm", frame, demo.times, demo.positions)
+    assert teacher.required_grams == pytest.approx(teacher.demonstration_grams / 2)
+    grams = [ScoopTeacher("pepper_left_arm", frame.shifted([0, 0, -dz])).scoop(
+        demo.times, demo.positions)[0] for dz in (0.0, 0.02, 0.022, 0.035)]
+    assert grams[0] > grams[1] > grams[2] > grams[3] == 0.0  # food lower: less on the spoon
+    first = teacher.judge(demo.times, demo.positions)
+    assert first.success and teacher.judge(demo.times, demo.positions).grams == first.grams
+    lifted = demo.positions.copy()
+    unsafe = teacher.judge(demo.times, lifted, safe=False, unsafe_reason="hits the bowl")
+    assert not unsafe.success and "hits the bowl" in unsafe.note
+    assert unsafe.failure_intervals == [(max(0.0, teacher.window[0] - 0.5),
+                                         min(demo.times[-1], teacher.window[1] + 0.5))]
+    assert ScoopTeacher.from_dict(teacher.to_dict()).to_dict() == teacher.to_dict()
+
+
+def test_the_frame_defaults_to_just_under_the_deepest_point() -> None:
+    demo = sample_demonstration()
+    model = load_robot("pepper_left_arm")
+    tips = np.array([model.fk(q)[:3, 3] for q in demo.positions])
+    frame = TaskFrame.under_deepest_point(tips)
+    low = tips[np.argmin(tips[:, 2])]
+    assert np.allclose(frame.position, low - [0, 0, 0.004])
+    assert np.allclose(frame.points_in(low[None])[0], [0, 0, 0.004])
+    moved = frame.shifted([0.01, -0.02, 0.0])
+    assert np.allclose(moved.position, frame.position + np.array([0.01, -0.02, 0.0]))
+    with pytest.raises(TrajectoryError, match="7 numbers"):
+        TaskFrame.from_list([0, 0, 0])
