@@ -39,9 +39,12 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
-    from forkful.server.services.dataset_files import FORMATS
+#: The formats ``dataset_files`` writes, named here so that building the parser loads no
+#: storage (``tests/cli/test_export.py`` checks the two agree).
+FORMATS = ("lerobot", "mcap", "json", "csv")
 
+
+def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("export", parents=[common],
                        help="a session or skill as a LeRobot dataset, MCAP, JSON or CSV")
     p.add_argument("session", type=int, nargs="?", default=None, help="session id")

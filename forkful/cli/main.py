@@ -26,6 +26,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from forkful import __version__
 from forkful.cli import (
     ablation,
     demo,
@@ -51,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="forkful",
         description="Forkful: teach feeding robots by demonstration and improve them (PSPS).",
     )
+    parser.add_argument("--version", action="version", version=f"forkful {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for group in GROUPS:
         group.add_commands(sub, common)

@@ -12,13 +12,12 @@ import argparse
 import json
 from typing import Any
 
-import numpy as np
-
 from forkful.errors import ForkfulError
 
 
 def _detect(args: argparse.Namespace) -> int:
     import cv2
+    import numpy as np
 
     from forkful.perception.segmentation import (
         ColorSegmenter,
@@ -90,6 +89,8 @@ def _spoon(args: argparse.Namespace) -> int:
 def _proxy(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    import numpy as np
+
     from forkful.perception.proxy_classes import ProxyClassLearner
 
     try:
@@ -121,6 +122,7 @@ def _proxy(args: argparse.Namespace) -> int:
 
 
 def _mouth(args: argparse.Namespace) -> int:
+    import numpy as np
     from scipy.spatial.transform import Rotation
 
     from forkful.perception.registration import locate, make_head_model

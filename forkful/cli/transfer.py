@@ -10,8 +10,6 @@ import argparse
 import json
 from typing import Any
 
-import numpy as np
-
 from forkful.errors import ForkfulError
 
 
@@ -82,6 +80,8 @@ def _workspace(args: argparse.Namespace) -> int:
 
 
 def _transfer(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from forkful.teaching.formats.trajectory_io import save_trajectory
     from forkful.transfer.retarget import Transfer
 

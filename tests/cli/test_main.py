@@ -24,6 +24,29 @@ def test_console_script_is_installed() -> None:
     assert FORKFUL, "pip install -e . puts `forkful` on PATH"
 
 
+def test_help_and_version_load_no_command(tmp_path: Path) -> None:
+    """``--help`` and ``--version`` build the parser from every command group, and import
+    none of what the commands themselves use (their imports wait until they run)."""
+    out = _run("--version", cwd=tmp_path)
+    assert out.returncode == 0 and out.stdout.strip().startswith("forkful "), out
+    code = """
+import sys
+from forkful.cli.main import build_parser, main
+for argv in (["--help"], ["serve", "--help"], ["skill", "--help"], ["--version"]):
+    try:
+        main(argv)
+    except SystemExit as exc:
+        assert exc.code == 0, (argv, exc.code)
+heavy = {"numpy", "scipy", "fastapi", "sqlalchemy", "pydantic", "viser", "pybullet",
+         "pinocchio", "cv2", "matplotlib", "uvicorn", "procrastinate", "numba"}
+print(sorted(heavy & {name.split(".")[0] for name in sys.modules}))
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().splitlines()[-1] == "[]", run.stdout[-2000:]
+
+
 def test_psps_demo_prints_a_table_and_writes_the_plot(tmp_path: Path) -> None:
     out = _run("psps-demo", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
