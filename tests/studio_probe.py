@@ -49,3 +49,66 @@ def studio_page(browser, server, token: str | None):
     page.get_by_text("Studio access:").wait_for(timeout=60000)
     page.get_by_text("proposal 1 of").wait_for(timeout=60000)
     return page
+
+
+class RawStudio:
+    """A studio WebSocket spoken to directly, as a script (not a browser) would: it reads
+    viser's frames and sends any message it likes."""
+
+    def __init__(self, ws) -> None:
+        self.ws = ws
+        self.seen: list[dict] = []
+
+    @classmethod
+    async def open(cls, server, cookie: str | None = None):
+        import msgspec  # viser's own wire format: msgpack, zstd-compressed from the server
+
+        url = server.base_url.replace("http://", "ws://") + "/studio"
+        headers = {"Origin": server.base_url}
+        if cookie:
+            headers["Cookie"] = cookie
+        ws = await connect(url, subprotocols=[PROTOCOL],  # type: ignore[list-item]
+                           additional_headers=headers, open_timeout=10, max_size=None)
+        raw = cls(ws)
+        raw._encode = msgspec.msgpack.encode
+        await raw.send({"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
+                        "position": (1.0, 1.0, 1.0), "image_height": 600,
+                        "image_width": 800, "fov": 1.0, "near": 0.01, "far": 100.0,
+                        "look_at": (0.0, 0.0, 0.0), "up_direction": (0.0, 0.0, 1.0)})
+        return raw
+
+    async def send(self, message: dict) -> None:
+        await self.ws.send(self._encode(message))
+
+    async def _read(self) -> list[dict]:
+        import msgspec
+        import zstandard
+
+        frame = await self.ws.recv()
+        size = int.from_bytes(frame[:8], "little")
+        packed = int.from_bytes(frame[8:16], "little")
+        inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + packed],
+                                                        max_output_size=size)
+        messages = msgspec.msgpack.decode(inner)["messages"]
+        self.seen.extend(messages)
+        return messages
+
+    async def wait_for(self, test, timeout_s: float = 60.0) -> dict:
+        """The first message (seen or still to come) that passes ``test``."""
+        for m in self.seen:
+            if test(m):
+                return m
+        async with asyncio.timeout(timeout_s):
+            while True:
+                for m in await self._read():
+                    if test(m):
+                        return m
+
+    async def button(self, label: str) -> str:
+        """The uuid of the button labelled ``label``."""
+        m = await self.wait_for(lambda m: m.get("type") == "GuiButtonMessage"
+                                and m.get("props", {}).get("label") == label)
+        return m["uuid"]
+
+    async def close(self) -> None:
+        await self.ws.close()

@@ -16,6 +16,12 @@ The roles are the API's:
 
 Every GUI callback that changes something goes through :meth:`StudioAccess.gated`, which
 passes the client's token on, so a label made in the studio carries it.
+
+Before viser acts on a message from a browser, :meth:`StudioAccess.admits` looks at it: a
+client without a redeemed ticket is not heard at all, and a GUI update may carry only a
+control's ``value`` (all that viser's own page ever sends). viser would otherwise set any
+attribute a client names on a control's state, its callbacks (``update_cb``), its props or
+``removed`` among them, before a Forkful callback could check anything.
 """
 
 from __future__ import annotations
@@ -27,12 +33,17 @@ from typing import Any, Literal
 from urllib.parse import parse_qs, urlsplit
 
 import viser
+from viser._messages import GuiUpdateMessage
 
 from forkful.errors import PermissionDeniedError
 from forkful.server.auth.studio_tickets import MemoryTickets, Tickets
 from forkful.server.auth.tokens import TokenInfo
 
 Need = Literal["token", "session", "admin"]
+
+#: What a client may change on a control: its value. Callbacks, props and structure are
+#: the server's alone.
+CLIENT_PROPERTIES = frozenset({"value"})
 
 
 def _connection(server: viser.ViserServer, client_id: int) -> Any:
@@ -55,6 +66,7 @@ class StudioAccess:
         # viser's own connection hook runs as the WebSocket opens, before any message
         # from it is handled (its ClientHandle comes only with the first camera message).
         infra = server._websock_server
+        self._guard(infra)
         infra.on_client_connect(self._opened)
         infra.on_client_disconnect(self._disconnected)
         server.on_client_connect(self._connected)
@@ -72,8 +84,29 @@ class StudioAccess:
         """Where the route relays a connection holding ``ticket``."""
         return f"ws://127.0.0.1:{self.port}/?ticket={ticket}"
 
+    def admits(self, client_id: int, message: object) -> bool:
+        """Whether viser may act on ``message`` from ``client_id`` at all."""
+        with self._lock:
+            if client_id not in self._clients:  # no ticket redeemed: it is being closed
+                return False
+        if isinstance(message, GuiUpdateMessage):
+            return bool(message.updates) and set(message.updates) <= CLIENT_PROPERTIES
+        return True
+
+    def _guard(self, handler: Any) -> None:
+        """Put :meth:`admits` in front of ``handler``'s dispatch of incoming messages (the
+        server's, and each connection's: viser hands every message to both)."""
+        dispatch = handler._handle_incoming_message
+
+        async def guarded(client_id: int, message: Any) -> None:
+            if self.admits(client_id, message):
+                await dispatch(client_id, message)
+
+        handler._handle_incoming_message = guarded
+
     def _opened(self, connection: Any) -> None:
         """A WebSocket opened: keep it if it brought a valid ticket, else close it."""
+        self._guard(connection)
         conn = _connection(self.server, connection.client_id)
         path = getattr(getattr(conn, "request", None), "path", "") or ""
         ticket = parse_qs(urlsplit(path).query).get("ticket", [""])[0]
