@@ -25,6 +25,11 @@ def _serve(args: argparse.Namespace) -> int:
     studio_port = None if args.viser_port == 0 else args.viser_port
     settings = settings_from(args, host=args.host, port=args.port, studio_port=studio_port,
                              studio_upstream=args.studio_upstream)
+    # Before anything is created or printed: a URL and a token for a port another server
+    # holds would lead people to that server.
+    _check_port(settings.host, settings.port, "--port")
+    if studio_port and not settings.studio_upstream:
+        _check_port("127.0.0.1", studio_port, "--viser-port", "0 turns the studio off")
     db = open_database(settings)
     _check_workers(args.workers, db.is_sqlite, studio_port, settings.studio_upstream)
     with db.exclusive():  # replicas starting together: one seeds, the others see it done
@@ -76,6 +81,22 @@ def _serve(args: argparse.Namespace) -> int:
         if viser_server is not None:
             viser_server.stop()
     return 0
+
+
+def _check_port(host: str, port: int, option: str, hint: str = "") -> None:
+    """Refuse, with one line, a port this machine already listens on."""
+    import socket
+
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn binds
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise ForkfulError(
+                f"{host}:{port} is taken ({exc.strerror or exc}): another server is there; "
+                f"stop it or choose another {option}" + (f" ({hint})" if hint else "")
+            ) from None
 
 
 def _check_workers(workers: int, sqlite: bool, studio_port: int | None,

@@ -114,3 +114,29 @@ def test_serve_refuses_a_worker_count_out_of_bounds(tmp_path) -> None:
     for count in ("0", "-3", "65"):
         out = _run("serve", "--data-dir", str(tmp_path), "--workers", count, cwd=tmp_path)
         assert out.returncode != 0 and "--workers must be 1 to 64" in out.stderr, out.stderr
+
+
+@pytest.mark.parametrize("option", ["--port", "--viser-port"])
+def test_serve_with_its_port_taken_creates_and_prints_nothing(tmp_path: Path,
+                                                              option: str) -> None:
+    """Issue 32, point 3: a taken port is refused before a store, a URL or a token."""
+    import socket
+
+    with socket.socket() as holder:
+        holder.bind(("127.0.0.1", 0))
+        holder.listen()
+        taken = holder.getsockname()[1]
+        with socket.socket() as spare:  # a free port for the other option
+            spare.bind(("127.0.0.1", 0))
+            free = spare.getsockname()[1]
+        ports = {"--port": free, "--viser-port": free}
+        ports[option] = taken
+        data = tmp_path / "data"
+        out = _run("serve", "--data-dir", str(data), "--port", str(ports["--port"]),
+                   "--viser-port", str(ports["--viser-port"]), cwd=tmp_path)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert out.stdout == "", out.stdout  # no "serving at", no admin token
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"127.0.0.1:{taken} is taken" in lines[0], out.stderr
+    assert option in lines[0]
+    assert not data.exists()  # no store was created
