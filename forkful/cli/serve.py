@@ -20,6 +20,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from forkful.server.app import create_app
+    from forkful.server.auth.tokens import share_link
     from forkful.server.bootstrap import bootstrap, open_database
 
     studio_port = None if args.viser_port == 0 else args.viser_port
@@ -34,14 +35,19 @@ def _serve(args: argparse.Namespace) -> int:
     _check_workers(args.workers, db.is_sqlite, studio_port, settings.studio_upstream)
     with db.exclusive():  # replicas starting together: one seeds, the others see it done
         first = bootstrap(db, settings)
+        share = None
+        if first.sample_session_id is not None:
+            share, _, _ = share_link(db, settings.base_url(), first.sample_session_id,
+                                     settings.share_expires_hours)
         app = create_app(settings, db) if args.workers == 1 else None
     base = settings.base_url()
     print(f"Forkful {'(new store) ' if first.admin_token else ''}serving at {base}"
           + (f" ({args.workers} processes)" if args.workers > 1 else ""))
     print(f"  tablet page {base}/   API docs {base}/docs   store {db.safe_url}")
-    if first.sample_session_id is not None:
-        print(f"  sample teaching session {first.sample_session_id}: {base}/?session="
-              f"{first.sample_session_id}")
+    if share is not None:  # the first start: a link that labels the sample session
+        print(f"  sample teaching session {first.sample_session_id}, to label on a tablet "
+              f"(a share link, {settings.share_expires_hours:g} h):")
+        print(f"  {share}")
     if first.admin_token and not first.admin_token_from_settings:
         print("  admin token (shown only this once; `forkful token create` makes more):")
         print(f"  {first.admin_token}")

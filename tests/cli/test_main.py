@@ -3,21 +3,13 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-
-# The script installed beside the interpreter running the tests (a venv's bin/), else PATH.
-_BESIDE = Path(sys.executable).with_name("forkful")
-FORKFUL = str(_BESIDE) if _BESIDE.is_file() else shutil.which("forkful")
-
-
-def _run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    cmd = [FORKFUL] if FORKFUL else [sys.executable, "-m", "forkful.cli.main"]
-    return subprocess.run([*cmd, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+from console_script import FORKFUL
+from console_script import run_forkful as _run
 
 
 def test_console_script_is_installed() -> None:
@@ -115,28 +107,3 @@ def test_serve_refuses_a_worker_count_out_of_bounds(tmp_path) -> None:
         out = _run("serve", "--data-dir", str(tmp_path), "--workers", count, cwd=tmp_path)
         assert out.returncode != 0 and "--workers must be 1 to 64" in out.stderr, out.stderr
 
-
-@pytest.mark.parametrize("option", ["--port", "--viser-port"])
-def test_serve_with_its_port_taken_creates_and_prints_nothing(tmp_path: Path,
-                                                              option: str) -> None:
-    """Issue 32, point 3: a taken port is refused before a store, a URL or a token."""
-    import socket
-
-    with socket.socket() as holder:
-        holder.bind(("127.0.0.1", 0))
-        holder.listen()
-        taken = holder.getsockname()[1]
-        with socket.socket() as spare:  # a free port for the other option
-            spare.bind(("127.0.0.1", 0))
-            free = spare.getsockname()[1]
-        ports = {"--port": free, "--viser-port": free}
-        ports[option] = taken
-        data = tmp_path / "data"
-        out = _run("serve", "--data-dir", str(data), "--port", str(ports["--port"]),
-                   "--viser-port", str(ports["--viser-port"]), cwd=tmp_path)
-    assert out.returncode == 2, (out.stdout, out.stderr)
-    assert out.stdout == "", out.stdout  # no "serving at", no admin token
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and f"127.0.0.1:{taken} is taken" in lines[0], out.stderr
-    assert option in lines[0]
-    assert not data.exists()  # no store was created

@@ -96,6 +96,16 @@ def create_token(db: Database, role: str = "admin", session_id: int | None = Non
     return token, row
 
 
+def share_link(db: Database, base_url: str, session_id: int,
+               hours: float) -> tuple[str, str, TokenRow]:
+    """A link for a remote labeler: a new labeler token for ``session_id`` alone, expiring
+    after ``hours`` [h], in the URL's fragment (``#token=``, which browsers never send to a
+    server). Returns the URL, the token and its row."""
+    token, row = create_token(db, "labeler", session_id, timedelta(hours=hours),
+                              note="share link")
+    return f"{base_url}/?session={session_id}#token={token}", token, row
+
+
 class FailureLimiter:
     """At most ``limit`` failed attempts per client in any 60 s window, then HTTP 429."""
 

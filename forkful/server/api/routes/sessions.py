@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from datetime import timedelta
 from typing import Literal
 
 from fastapi import APIRouter, Request, Response
@@ -12,7 +11,7 @@ from starlette.concurrency import run_in_threadpool
 
 from forkful.server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep, rendered
 from forkful.server.api.sse import event_stream
-from forkful.server.auth.tokens import create_token
+from forkful.server.auth.tokens import share_link
 from forkful.server.schemas.core import (
     ProposalPublic,
     SessionCreate,
@@ -91,9 +90,7 @@ def share_session(session_id: SessionId, service: ServiceDep, settings: Settings
     service.get_session(session_id)  # 404 for an unknown session
     hours = (body.expires_hours if body and body.expires_hours else None) or (
         settings.share_expires_hours)
-    token, row = create_token(service.db, "labeler", session_id, timedelta(hours=hours),
-                              note="share link")
-    url = f"{settings.base_url()}/?session={session_id}#token={token}"
+    url, token, row = share_link(service.db, settings.base_url(), session_id, hours)
     assert row.expires_at is not None
     return SharePublic(url=url, token=token, session_id=session_id, expires_at=row.expires_at)
 
