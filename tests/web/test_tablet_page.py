@@ -209,3 +209,18 @@ def test_stop_and_the_answers_stay_on_screen(server, browser, artifacts: Path) -
         assert _inside(page.locator("#btn-success").bounding_box(), width, height), width
         page.screenshot(path=str(artifacts / f"tablet-{width}x{height}.png"))
         page.close()
+
+
+def test_the_live_indicator_on_every_page(server, browser) -> None:
+    """Issue 32, point 4: the list page's indicator follows its jobs stream (it said
+    "offline" forever), and a skill page, which streams nothing, shows none."""
+    page = browser.new_page(viewport={"width": 1024, "height": 768})
+    page.goto(f"{server.base_url}/")
+    page.wait_for_selector("#live.on", timeout=15000)
+    assert page.locator("#live-text").inner_text() == "live"
+    skill = server.client().get("/api/skills").json()[0]["id"]
+    page.goto(f"{server.base_url}/?skill={skill}")
+    wait_js(page, "document.querySelector('#k-current').textContent.startsWith('version')")
+    assert page.locator("#live").is_hidden()
+    assert "offline" not in page.locator("header").inner_text()
+    page.close()

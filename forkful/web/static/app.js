@@ -443,7 +443,11 @@
     }, 200);
   }
 
+  // The live indicator follows the page's own event stream: the session's on a session
+  // page, the jobs' on the list page. A skill page has none (it shows what it loaded), so
+  // it shows no indicator rather than one that stays "offline".
   function live(on) {
+    $("live").hidden = false;
     $("live").classList.toggle("on", on);
     $("live-text").textContent = on ? "live" : "offline";
     $("live").title = on ? "this page updates live" : "not updating: reconnecting";
@@ -571,6 +575,7 @@
     $("studio-link").href = s.url; $("studio-link").hidden = false;
   }).catch(() => {});
   // Shared with skills.js (skills, "Use this motion"): the same helpers, no globals else.
-  window.Forkful = { $, api, node, fmt, token, params, onSession: null };
+  window.Forkful = { $, api, node, fmt, token, params, live, onSession: null };
+  if (!sessionId && params.get("skill")) $("live").hidden = true;
   if (sessionId) showSession(); else if (!params.get("skill")) showList();
 })();

@@ -3,7 +3,7 @@
 // a finished or failed job is also said once to screen readers.
 (() => {
   "use strict";
-  const { $, node, fmt, params } = window.Forkful;
+  const { $, node, fmt, params, live } = window.Forkful;
   const box = $("jobs");
   if (!box || params.get("session") || params.get("skill")) return;
   const jobs = new Map();
@@ -44,6 +44,8 @@
   }
 
   const source = new EventSource("/api/jobs/events");
+  source.onopen = () => live(true);
+  source.onerror = () => live(false);
   source.addEventListener("jobs", (e) => {
     const first = JSON.parse(e.data);
     runner = first.runner; workers = first.workers;
