@@ -41,8 +41,8 @@ def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, brow
     page.wait_for_timeout(2000)  # software WebGL: let the panel settle
     page.get_by_role("button", name="Success").click()
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=15000)
-    page.get_by_role("button", name="STOP").click()
-    page.get_by_text("the studio is view-only without a token").first.wait_for()
+    page.get_by_role("button", name="STOP").click()  # anyone may stop: it is always safe
+    page.get_by_text("STOPPED").first.wait_for(timeout=15000)
     session = studio_server.client().get(f"/api/sessions/{sid}").json()
     assert session["iteration"] == 0 and session["safety_check"] == "auto"
     assert _labels(studio_server) == []

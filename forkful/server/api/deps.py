@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Annotated
 
 from fastapi import Depends, Path, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from pydantic import BaseModel
 
-from forkful.server.api.client_address import client_address
+from forkful.errors import AuthenticationError
+from forkful.server.api.client_address import client_address, origin_allowed
 from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.samples_cache import SamplesCache
 from forkful.server.auth.tokens import Authenticator, TokenInfo
@@ -18,6 +20,7 @@ from forkful.server.services.feeding_service import FeedingService
 from forkful.server.services.plating_service import PlatingService
 from forkful.server.services.teaching_service import TeachingService
 
+log = logging.getLogger(__name__)
 _bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
 
 # The look-ups below are async: they run on the event loop, so a route such as STOP
@@ -66,12 +69,33 @@ def get_token(request: Request,
     return _authenticate(request, credentials, limited=True)
 
 
+#: The header a Forkful page sends with a STOP, with or without a token.
+STOP_HEADER = "x-forkful-stop"
+
+
 async def get_stop_token(request: Request,
                          credentials: Annotated[HTTPAuthorizationCredentials | None,
-                                                Depends(_bearer)]) -> TokenInfo:
-    """Any valid token, never rate limited: STOP must always get through. It is async:
-    the one indexed look-up runs on the event loop, not behind busy worker threads."""
-    return _authenticate(request, credentials, limited=False)
+                                                Depends(_bearer)]) -> TokenInfo | None:
+    """Who may stop: anyone on a Forkful page, since stopping is always safe.
+
+    A valid token, never rate limited. Without one (or with an expired one), a request
+    that carries ``X-Forkful-Stop: 1`` from this server's own origin, or from no page at
+    all: a cross-site page can neither set that header without a CORS preflight this
+    server never grants, nor pass the origin check, so no other site can stop the arm. A
+    stop without a token is logged with the client's address, and returns None. It is
+    async: the one indexed look-up runs on the event loop, not behind busy worker
+    threads."""
+    try:
+        return _authenticate(request, credentials, limited=False)
+    except AuthenticationError:
+        settings = request.app.state.settings
+        if request.headers.get(STOP_HEADER) != "1" or not origin_allowed(request, settings):
+            raise AuthenticationError(
+                "a stop needs a token, or the X-Forkful-Stop: 1 header from one of this "
+                "server's pages") from None
+        log.warning("stop without a token from %s (%s)", client_address(request, settings),
+                    request.url.path)
+        return None
 
 
 def get_admin(token: Annotated[TokenInfo, Depends(get_token)]) -> TokenInfo:
@@ -87,7 +111,7 @@ SettingsDep = Annotated[Settings, Depends(get_settings)]
 HeavyDep = Annotated[HeavyWork, Depends(get_heavy)]
 SamplesCacheDep = Annotated[SamplesCache, Depends(get_samples_cache)]
 TokenDep = Annotated[TokenInfo, Depends(get_token)]
-StopTokenDep = Annotated[TokenInfo, Depends(get_stop_token)]
+StopTokenDep = Annotated[TokenInfo | None, Depends(get_stop_token)]
 AdminDep = Annotated[TokenInfo, Depends(get_admin)]
 
 #: Database ids and proposal numbers, bounded so no request can overflow an integer column.

@@ -551,15 +551,15 @@
   }
 
   // ---------- the big STOP (every page) ----------
+  // Any Forkful page may stop, with or without a token: the header marks a stop from one
+  // of this server's own pages (docs/security.md, "STOP without a token").
   async function stopEverything() {
     const box = $("stop-message");
     box.hidden = false;
-    if (!token()) {
-      box.textContent = "STOP needs a token: open a share link, or paste a token below. Use the robot's own e-stop now.";
-      return;
-    }
+    box.textContent = "Stopping…";
     try {
-      const res = await api("/stop", { method: "POST", body: JSON.stringify({ emergency: false }) });
+      const res = await api("/stop", { method: "POST", body: JSON.stringify({ emergency: false }),
+                                       headers: { "X-Forkful-Stop": "1" } });
       box.textContent = `STOPPED: ${res.stopped.length ? res.stopped.join(", ") : "no robot was connected"}; feeding ${res.feeding}; plating ${res.plating}.`;
     } catch (err) {
       box.textContent = `STOP failed (${err.message}). Use the robot's own e-stop.`;

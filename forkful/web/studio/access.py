@@ -10,8 +10,9 @@ dialling the studio's port directly) is closed.
 
 The roles are the API's:
 
-- no token: view only (pick, replay, scrub; reading is open);
-- a labeler: also answer its own session (Success, Failure, the failure mark) and STOP;
+- no token: view only (pick, replay, scrub; reading is open), and STOP: stopping is
+  always safe, so anyone who may see the studio may stop;
+- a labeler: also answer its own session (Success, Failure, the failure mark);
 - an admin: everything (safety mode, recording, feeding, robots).
 
 Every GUI callback that changes something goes through :meth:`StudioAccess.gated`, which

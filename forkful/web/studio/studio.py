@@ -11,8 +11,10 @@ The viser server is passed in explicitly.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import viser
@@ -46,6 +48,8 @@ from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
 from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
 from forkful.web.studio.skills_panel import SkillsPanel
 from forkful.web.studio.workspace_panel import WorkspacePanel
+
+log = logging.getLogger(__name__)
 
 FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 IDLE_WAIT_S = 1.0  # [s] a loop with nobody watching sleeps this long, or until a browser comes
@@ -95,7 +99,8 @@ class Studio:
         gui = server.gui
         self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
                                           hint="stop every robot, feeding and plating now")
-        self.stop_button.on_click(self.access.gated("token", lambda _: self.stop_everything()))
+        # Anyone in the studio may stop, view-only viewers too: stopping is always safe.
+        self.stop_button.on_click(lambda event: self.stop_pressed(event))
         sessions = service.list_sessions()
         first_robot = sessions[0].robot if sessions and sessions[0].robot else robot_names()[0]
         self.robot_picker = gui.add_dropdown("Robot", options=robot_names(),
@@ -312,6 +317,15 @@ class Studio:
                                               scales={"x": uplot.Scale(time=False)},
                                               legend=uplot.Legend(show=False),
                                               aspect=1.6, order=self.info.order + 0.5)
+
+    def stop_pressed(self, event: Any) -> None:
+        """STOP from a browser: logged with who pressed it, then :meth:`stop_everything`."""
+        client = getattr(event, "client", None)
+        token = self.access.token(client)
+        log.warning("studio STOP from client %s (%s)",
+                    getattr(client, "client_id", "?"),
+                    "view only" if token is None else f"{token.role} token {token.id}")
+        self.stop_everything()
 
     def stop_everything(self) -> str:
         """The STOP button: feeding, plating, every connected driver, and the replay."""
