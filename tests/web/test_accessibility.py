@@ -113,6 +113,10 @@ def test_a_keyboard_alone_labels_a_failure_with_its_interval(live, browser) -> N
     page.keyboard.type("1.5")
     page.keyboard.press("Tab")
     wait_js(page, "document.querySelector('#drag-text').textContent.includes('Marked 0.5')")
+    # "clear mark" comes after the fields it clears in the tab order
+    assert page.evaluate("""() => Boolean(document.querySelector('#fail-to')
+        .compareDocumentPosition(document.querySelector('#clear-interval'))
+        & Node.DOCUMENT_POSITION_FOLLOWING)""")
     # Tab on to Failure, and answer with Enter.
     for _ in range(10):
         if page.evaluate("document.activeElement.id") == "btn-failure":
@@ -123,11 +127,16 @@ def test_a_keyboard_alone_labels_a_failure_with_its_interval(live, browser) -> N
     state = poll_json(admin, f"/api/sessions/{sid}", lambda s: s["iteration"] == 1)
     assert state["history"][0]["label"] is False
     assert state["history"][0]["failure_intervals"] == [[0.5, 1.5]]
-    # Focus comes back to the next answer, not to <body>.
+    # Focus stays on the message line, not on <body> and not on an answer: a second Enter
+    # once the next proposal is checked answers nothing (issue 32, point 5).
     wait_js(page, "!document.querySelector('#btn-success').disabled", timeout=60000)
-    wait_js(page, "['btn-success', 'btn-failure'].includes(document.activeElement.id)")
-    outline = page.evaluate("getComputedStyle(document.activeElement).outlineStyle")
-    assert outline != "none"  # and it shows where it is
+    assert page.evaluate("document.activeElement.id") == "message"
+    page.keyboard.press("Enter")
+    # label() would disable the answers at once, before any reply: they stay enabled
+    assert page.evaluate("!document.querySelector('#btn-success').disabled")
+    assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 1
+    page.keyboard.press("Shift+Tab")  # and the answers are one key away
+    assert page.evaluate("document.activeElement.id") == "btn-failure"
     # One polite, atomic announcement of what is asked now, not six rewritten nodes.
     said = page.locator("#announce").inner_text()
     assert said.startswith("Proposal 2 of 10, δ 0.05, ") and said.endswith(

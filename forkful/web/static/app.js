@@ -17,7 +17,7 @@
   const params = new URLSearchParams(location.search);
   const sessionId = params.get("session");
   const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false,
-                  refocus: null, announced: "", alerted: "" };
+                  announced: "", alerted: "" };
 
   // A share link carries its token in the fragment (#token=...), which never reaches servers.
   const fragment = new URLSearchParams(location.hash.slice(1));
@@ -324,7 +324,6 @@
     drawJoints(); drawDeltas(); drawRough();
     updateRunBox();
     announce(s, cur);
-    if (state.refocus && canLabel) { $(state.refocus).focus(); state.refocus = null; }
     if (window.Forkful.onSession) window.Forkful.onSession(s);
   }
 
@@ -387,8 +386,11 @@
   async function label(success) {
     const cur = state.session && state.session.current_proposal;
     if (!cur || state.busy) return;
-    state.busy = true; state.refocus = success ? "btn-success" : "btn-failure";
-    $("message").focus();  // the buttons are disabled until the next proposal is checked
+    // Focus goes to the message line and stays there: were it put back on Success or
+    // Failure once the next proposal is checked, a second Enter would answer a proposal
+    // the person has not watched. Tab or Shift+Tab reaches the answers again.
+    state.busy = true;
+    $("message").focus();
     render();
     const body = { success };
     if (!success && state.interval) body.failure_intervals = [state.interval];
