@@ -224,3 +224,23 @@ def test_the_live_indicator_on_every_page(server, browser) -> None:
     assert page.locator("#live").is_hidden()
     assert "offline" not in page.locator("header").inner_text()
     page.close()
+
+
+def test_plain_words_for_the_search(server, browser) -> None:
+    """Issue 32, point 6: the facts a caretaker reads are plain words; δ, its bounds and
+    "Algorithm 1" stay in one details line."""
+    sid = min(s["id"] for s in server.client().get("/api/sessions").json())
+    page = browser.new_page(viewport={"width": 1024, "height": 768})
+    page.goto(f"{server.base_url}/?session={sid}")
+    wait_js(page, "document.querySelector('#s-known').textContent !== '–'")
+    facts = page.locator(".status .facts").first.inner_text()
+    assert "δ" not in facts and "Algorithm" not in facts and "?" not in facts, facts
+    assert page.locator("#s-known").inner_text() in ("nothing answered yet",) or \
+        page.locator("#s-known").inner_text().startswith(("works up to", "fails from"))
+    details = page.locator(".status .details").first.inner_text()
+    assert "δ [" in details and ("Algorithm 1" in details or "noise-tolerant" in details)
+    page.goto(f"{server.base_url}/")
+    page.locator("#sessions .card").first.wait_for()
+    cards = page.locator("#sessions").inner_text()
+    assert "δ" not in cards and "answered" in cards, cards
+    page.close()

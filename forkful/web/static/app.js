@@ -279,6 +279,16 @@
   }
 
   // ---------- session view ----------
+  // What the answers so far say, in plain words: how far from the demonstration a
+  // proposal has worked, and from where it failed (δ's bounds, in the details line).
+  function known(s) {
+    if (s.delta_max === null) {
+      return s.delta_min > 0 ? `works up to ${fmt(s.delta_min)}, no failure yet` : "nothing answered yet";
+    }
+    return s.delta_min > 0 ? `works up to ${fmt(s.delta_min)}, fails from ${fmt(s.delta_max)}`
+      : `fails from ${fmt(s.delta_max)}`;
+  }
+
   function render() {
     const s = state.session;
     $("s-name").textContent = s.name || `Session ${s.id}`;
@@ -286,8 +296,11 @@
     $("s-iter").textContent = s.current_proposal ? `${s.current_proposal.n + 1} of ${s.max_iterations}` : `${s.iteration} of ${s.max_iterations}`;
     $("s-delta").textContent = s.current_proposal ? fmt(s.current_proposal.delta) : "–";
     $("s-bounds").textContent = `[${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]`;
+    $("s-known").textContent = known(s);
     $("s-state").textContent = s.state;
     $("s-search").textContent = s.search === "robust" ? "noise-tolerant" : "Algorithm 1";
+    $("s-search-plain").textContent = s.search === "robust"
+      ? "closer in, allowing for a mistaken answer" : "twice as far until one fails, then in between";
     $("confidence").hidden = !s.confidence;
     $("confidence").textContent = s.confidence
       ? `${s.confidence}. Answers are weighed as evidence: a wrong tap is outvoted by the next ones.` : "";
@@ -494,7 +507,7 @@
         node("div", { class: "meta" },
           node("span", { class: `badge ${s.state === "done" ? "finished" : "active"}` }, s.state),
           ` ${s.robot || ""}`, node("br"),
-          `${s.iteration} of ${s.max_iterations} labelled · δ in [${fmt(s.delta_min)}, ${s.delta_max === null ? "?" : fmt(s.delta_max)}]`,
+          `${s.iteration} of ${s.max_iterations} answered · ${known(s)}`,
           node("br"), `roughness ${fmt(s.best_roughness)} (demo ${fmt(s.demo_roughness)})`)))
         : [node("p", {}, "No sessions yet. Create one through the API (see /docs).")]));
     };
