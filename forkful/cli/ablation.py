@@ -55,9 +55,10 @@ def _ablation(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
-    ab = sub.add_parser("ablation", parents=[common],
+    ab = sub.add_parser("ablation",
                         help="the re-scoop feedback x scoop location study, simulated (Fig. 3.4)")
-    ab.add_argument("--food", default="both", choices=["rice", "nuts", "both"])
+    ab.add_argument("--food", default="both", choices=["rice", "nuts", "both"],
+                    help="which food to scoop (both)")
     ab.add_argument("--bites", type=int, default=20, help="bites per trial (20)")
     ab.add_argument("--trials", type=int, default=3, help="trials per condition (3)")
     ab.add_argument("--seed", type=int, default=0, help="random seed (0)")

@@ -61,7 +61,7 @@ def _psps_demo(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
-    demo = sub.add_parser("psps-demo", parents=[common],
+    demo = sub.add_parser("psps-demo",
                           help="run PSPS on the 2D rice-serving world (Fig. 4.3)")
     demo.add_argument("--iterations", type=int, default=6, help="teacher questions (default 6)")
     demo.add_argument("--delta0", type=float, default=5.0, help="first δ in px (default 5)")

@@ -49,7 +49,7 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
                        help="a session or skill as a LeRobot dataset, MCAP, JSON or CSV")
     p.add_argument("session", type=int, nargs="?", default=None, help="session id")
     p.add_argument("--skill", type=int, default=None, help="a skill id instead (all its sessions)")
-    p.add_argument("--format", choices=FORMATS, default="lerobot")
+    p.add_argument("--format", choices=FORMATS, default="lerobot", help="the file's kind (lerobot)")
     p.add_argument("--out", required=True, help="the file (a new folder for lerobot)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_export)

@@ -95,7 +95,7 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--parent", default=None, help="with --frame: its tf parent frame")
     p.add_argument("--kinesthetic", action="store_true",
                    help="the arm itself made it (moved by hand)")
-    p.add_argument("--name", default=None)
+    p.add_argument("--name", default=None, help="a name for the demonstration")
     p.add_argument("--out", default=None, help="write a trajectory file instead of storing")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_import)

@@ -54,13 +54,33 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"forkful {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for group in GROUPS:
+    for group in GROUPS:  # ``common``: the store's options, for the commands that use it
         group.add_commands(sub, common)
+    for action in sub._choices_actions:  # a command's --help opens with its one-line help
+        command = sub.choices[action.dest]
+        command.description = command.description or action.help
     return parser
+
+
+def _nearest_command(parser: argparse.ArgumentParser, argv: Sequence[str]) -> str | None:
+    """For an unknown command, a one-line error naming the nearest one; else None."""
+    import difflib
+
+    commands = next(a for a in parser._actions
+                    if isinstance(a, argparse._SubParsersAction)).choices
+    if not argv or argv[0].startswith("-") or argv[0] in commands:
+        return None
+    near = difflib.get_close_matches(argv[0], list(commands), n=1, cutoff=0.5)
+    return (f"unknown command {argv[0]!r}" + (f"; did you mean {near[0]!r}?" if near else "")
+            + f" (the commands: {', '.join(commands)})")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    unknown = _nearest_command(parser, sys.argv[1:] if argv is None else argv)
+    if unknown:
+        print(f"forkful: error: {unknown}", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

@@ -151,7 +151,7 @@ def _mouth(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
-    det = sub.add_parser("detect", parents=[common],
+    det = sub.add_parser("detect",
                          help="find food in an image by colour, from taught sample images")
     det.add_argument("image", help="the camera image")
     det.add_argument("--sample", action="append", metavar="CLASS=PATH",
@@ -165,7 +165,7 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     det.add_argument("--overlay", default=None, help="write a PNG showing what was found")
     det.set_defaults(func=_detect)
 
-    sp = sub.add_parser("spoon", parents=[common],
+    sp = sub.add_parser("spoon",
                         help="food score of spoon-camera images against the empty spoon")
     sp.add_argument("images", nargs="+", help="spoon-camera images to check")
     sp.add_argument("--empty", nargs="+", required=True,
@@ -173,12 +173,12 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     sp.add_argument("--threshold", type=float, default=None, help="'enough food' score")
     sp.add_argument("--json", action="store_true", help="print JSON")
     sp.set_defaults(func=_spoon)
-    px = sub.add_parser("proxy-classes", parents=[common],
+    px = sub.add_parser("proxy-classes",
                         help="learn which detector classes stand for novel objects")
     px.add_argument("file", help="JSON: class_names, objects {name: [scores...]}, detections")
     px.add_argument("--json", action="store_true", help="print JSON")
     px.set_defaults(func=_proxy)
-    mo = sub.add_parser("mouth", parents=[common],
+    mo = sub.add_parser("mouth",
                         help="the mouth point from a depth point cloud (ICP to the head model)")
     mo.add_argument("cloud", help="points x y z [m] in the robot frame: .npy or text")
     mo.add_argument("--guess", nargs=4, type=float, required=True, metavar=("X", "Y", "Z", "YAW"),

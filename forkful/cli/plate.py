@@ -67,7 +67,7 @@ def _plate(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
-    p = sub.add_parser("plate", parents=[common],
+    p = sub.add_parser("plate",
                        help="plate a caprese salad in simulation (chapter 5), over layouts")
     p.add_argument("--slices", type=int, default=6, help="slices per layout (6)")
     p.add_argument("--pattern", choices=["ring", "row"], default="ring",

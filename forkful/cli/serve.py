@@ -163,7 +163,8 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
                        help="server processes on the one port (1; more need PostgreSQL "
                             "and the studio as its own process)")
     serve.add_argument("--log-level", default="info",
-                       choices=["critical", "error", "warning", "info", "debug"])
+                       choices=["critical", "error", "warning", "info", "debug"],
+                       help="how much the server logs (info)")
     serve.set_defaults(func=_serve)
     worker = sub.add_parser("worker", parents=[common],
                             help="run safety checks and jobs from the PostgreSQL queue "

@@ -180,8 +180,10 @@ def _feed(args: argparse.Namespace) -> int:
             print(json.dumps({"state": status.state, "skill": status.skill,
                               "grams_fed": status.grams_fed, "scoops": status.scoop_log}))
         else:
+            scoops: dict[int, int] = {}  # a bite may take more than one scoop
             for s in status.scoop_log:
-                print(f"bite {s['bite']}: {s['grams']:.2f} g with {s['skill']} at "
+                k = scoops[s["bite"]] = scoops.get(s["bite"], 0) + 1
+                print(f"bite {s['bite']}, scoop {k}: {s['grams']:.2f} g with {s['skill']} at "
                       f"{s['place']} m")
             print(f"{status.state}: {status.grams_fed:.1f} g fed"
                   + ("" if status.state == "done" else f" ({status.log[-1].note})"))

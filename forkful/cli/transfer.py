@@ -124,7 +124,7 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     pickup.add_argument("--slowdown", type=float, default=1.0,
                         help="replay duration / recorded duration, for the speed check (1)")
     pickup.add_argument("--json", action="store_true", help="print JSON")
-    ws = sub.add_parser("workspace", parents=[common, pickup],
+    ws = sub.add_parser("workspace", parents=[pickup],
                         help="map where on the table a pickup can be replayed (Figs. 5.5-5.6)")
     ws.add_argument("--resolution", type=float, default=0.02, help="cell size in m (0.02)")
     ws.add_argument("--extent", type=float, default=None,
@@ -133,7 +133,7 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     ws.add_argument("--plot", default=None, help="write the side-by-side heatmap PNG here")
     ws.add_argument("--quiet", action="store_true", help="no progress bar")
     ws.set_defaults(func=_workspace)
-    tr = sub.add_parser("transfer", parents=[common, pickup],
+    tr = sub.add_parser("transfer", parents=[pickup],
                         help="replay a pickup on another robot at one food location")
     where = tr.add_mutually_exclusive_group(required=True)
     where.add_argument("--food", nargs=2, type=float, metavar=("X", "Y"),

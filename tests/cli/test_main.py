@@ -8,12 +8,12 @@ import sys
 from pathlib import Path
 
 import pytest
-from console_script import FORKFUL
-from console_script import run_forkful as _run
+from server_process import FORKFUL
+from server_process import run_cli as _run
 
 
 def test_console_script_is_installed() -> None:
-    assert FORKFUL, "pip install -e . puts `forkful` on PATH"
+    assert FORKFUL.is_file(), "pip install -e . puts `forkful` beside the interpreter"
 
 
 def test_help_and_version_load_no_command(tmp_path: Path) -> None:
@@ -37,6 +37,27 @@ print(sorted(heavy & {name.split(".")[0] for name in sys.modules}))
                          timeout=120, cwd=tmp_path)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip().splitlines()[-1] == "[]", run.stdout[-2000:]
+
+
+def test_the_parser_is_clear(tmp_path: Path) -> None:
+    """Issue 32's command-line points: descriptions, help on every option, the store's
+    options only where a command uses the store, and the nearest command suggested."""
+    from forkful.cli.main import build_parser
+
+    parser = build_parser()
+    commands = next(a for a in parser._actions if a.dest == "command").choices
+    uses_store = {"serve", "worker", "studio", "token", "skill", "import", "export"}
+    for name, command in commands.items():
+        assert command.description, name
+        dests = {a.dest for a in command._actions}
+        if name in ("skill", "token"):  # groups of actions: the store options are theirs
+            continue
+        assert ("data_dir" in dests) == (name in uses_store), name
+        for action in command._actions:
+            assert action.help, (name, action.dest)
+    out = _run("serv", cwd=tmp_path)
+    assert out.returncode == 2 and "did you mean 'serve'?" in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
 
 
 def test_psps_demo_prints_a_table_and_writes_the_plot(tmp_path: Path) -> None:

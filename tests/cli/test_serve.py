@@ -7,8 +7,8 @@ import socket
 from pathlib import Path
 
 import pytest
-from console_script import run_forkful as _run
 from server_process import LiveServer, label
+from server_process import run_cli as _run
 
 
 @pytest.mark.parametrize("option", ["--port", "--viser-port"])
