@@ -518,13 +518,16 @@ class TeachingService(SafetyRecords):
         with self.db.read() as s:
             rec = self._session_record(s, session_id)
             demo = self._demo_by_id(s, rec.demonstration_id)
-            out = [Episode("demonstration", demo.times, demo.positions, session_id)]
+            origin = self.get_demonstration(rec.demonstration_id).time_origin
+            out = [Episode("demonstration", demo.times, demo.positions, session_id,
+                           time_origin=origin)]
             for p in self._summaries(s, rec.id):
                 prop = self._proposal_record(s, session_id, p.n, with_samples=True)
                 out.append(Episode("proposal", demo.times,
                                    decode_array(prop.positions, (demo.n, demo.dof)),
                                    session_id, p.n, p.label, p.delta,
-                                   [list(i) for i in p.failure_intervals], p.reason))
+                                   [list(i) for i in p.failure_intervals], p.reason,
+                                   time_origin=origin))
         return demo, out
 
     def export(self, session_id: int) -> dict[str, Any]:

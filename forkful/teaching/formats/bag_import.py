@@ -23,6 +23,7 @@ k-th sample. A repeated stamp keeps its first message. Every failure is a
 from __future__ import annotations
 
 import io
+import re
 import zipfile
 import zlib
 from collections.abc import Iterator
@@ -233,8 +234,11 @@ def unpack_upload(data: bytes, filename: str, folder: Path) -> Path:
     """An uploaded bag written under ``folder``: a ``.bag`` or ``.mcap`` file as is, a
     ``.zip`` of a ROS 2 bag folder unpacked (flat, sizes checked); the path to read."""
     suffix = Path(filename).suffix.lower()
+    # Kept under the name it was sent with (its folders and odd characters dropped), so
+    # that an error names the file the person sent, not a temporary one.
+    own = re.sub(r"[^A-Za-z0-9._-]", "_", Path(filename).stem)[:100].lstrip(".") or "upload"
     if suffix in (".bag", ".mcap"):
-        target = folder / f"upload{suffix}"
+        target = folder / f"{own}{suffix}"
         target.write_bytes(data)
         return target
     if suffix != ".zip":
@@ -248,7 +252,7 @@ def unpack_upload(data: bytes, filename: str, folder: Path) -> Path:
     if sum(m.file_size for m in members) > MAX_UNZIPPED:
         raise TrajectoryFormatError(f"{filename!r} unpacks to more than "
                                     f"{MAX_UNZIPPED // 2**20} MB")
-    bag = folder / "bag"
+    bag = folder / own
     bag.mkdir()
     for member in members:  # flat: a name's folders are dropped, so nothing escapes
         name = Path(member.filename).name

@@ -14,16 +14,23 @@ its failure intervals and who labelled it (teacher, simulation).
                                                 success, delta, failure_intervals, reason
     data/chunk-000/file-000.parquet             observation.state, action, timestamp,
                                                 frame_index, episode_index, index,
-                                                task_index, next.success
+                                                task_index, next.done, next.success
 
 ``observation.state`` is the joints at a sample [rad] and ``action`` the joints
 commanded next (the following sample; the last repeats). ``timestamp`` [s] is the
-trajectory's own sample time; ``fps`` is the median sample rate.
+trajectory's own sample time from its start; ``fps`` is the median sample rate rounded to
+a whole number [Hz], as LeRobot keeps it. ``meta/tasks.parquet`` is what pandas writes
+for LeRobot: the task strings are its index. ``next.done`` and ``next.success`` mean what
+they mean to LeRobot, what holds after a frame: ``next.done`` is True on an episode's last
+frame, ``next.success`` on the last frame of an episode that did its task (the
+demonstration, and every proposal labelled a success). The label itself, and whether
+there is one, is the episode's ``forkful/success`` (docs/conventions.md, "Datasets").
 
 **MCAP for Foxglove** (``mcap`` writer, JSON encoding): ``/joint_states`` per sample,
 ``/tool_pose`` (``foxglove.PoseInFrame``, the tool frame by forward kinematics) and
-``/labels`` (``foxglove.Log``) at each episode's start. Episodes follow one another
-in time with a one-second gap.
+``/labels`` (``foxglove.Log``) at each episode's start. The first episode starts at the
+recording's own time (``time_origin``: a ROS bag's Unix time), so the file lines up with
+the robot's other logs; the others follow in time with a one-second gap.
 """
 
 from __future__ import annotations
@@ -56,6 +63,12 @@ class Episode:
     delta: float | None = None
     failure_intervals: list[list[float]] = field(default_factory=list)
     reason: str = ""
+    time_origin: float = 0.0  # [s] the recording's own time at times[0] (a ROS bag's Unix time)
+
+    @property
+    def succeeded(self) -> bool:
+        """Whether the episode did its task: a demonstration did; a proposal if so labelled."""
+        return self.kind == "demonstration" or self.success is True
 
     def label_text(self) -> str:
         if self.kind == "demonstration":
@@ -93,8 +106,9 @@ def write_lerobot(episodes: list[Episode], out: str | Path, robot: str | None,
     if root.exists():
         raise ForkfulError(f"{root} exists; export into a new folder")
     dt = np.concatenate([np.diff(e.times) for e in episodes])
-    fps = float(1.0 / np.median(dt))
-    states, actions, ts, frame, episode, task_index, success = [], [], [], [], [], [], []
+    fps = max(1, round(float(1.0 / np.median(dt))))  # LeRobot's fps is a whole number [Hz]
+    states, actions, ts, frame, episode, task_index = [], [], [], [], [], []
+    success, done = [], []
     rows: list[dict[str, Any]] = []
     start = 0
     for k, e in enumerate(episodes):
@@ -105,7 +119,9 @@ def write_lerobot(episodes: list[Episode], out: str | Path, robot: str | None,
         frame.append(np.arange(n))
         episode.append(np.full(n, k))
         task_index.append(np.zeros(n, dtype=np.int64))
-        success.append(np.full(n, e.success if e.success is not None else False))
+        last = np.arange(n) == n - 1  # LeRobot's next.*: what holds after the frame
+        done.append(last)
+        success.append(last & e.succeeded)
         rows.append({"episode_index": k, "tasks": [task], "length": n,
                      "data/chunk_index": 0, "data/file_index": 0,
                      "dataset_from_index": start, "dataset_to_index": start + n,
@@ -128,20 +144,21 @@ def write_lerobot(episodes: list[Episode], out: str | Path, robot: str | None,
                      "episode_index": pa.array(np.concatenate(episode), pa.int64()),
                      "index": pa.array(np.arange(start), pa.int64()),
                      "task_index": pa.array(np.concatenate(task_index), pa.int64()),
+                     "next.done": pa.array(np.concatenate(done), pa.bool_()),
                      "next.success": pa.array(np.concatenate(success), pa.bool_())})
     (root / "meta" / "episodes" / "chunk-000").mkdir(parents=True)
     (root / "data" / "chunk-000").mkdir(parents=True)
     pq.write_table(data, root / DATA_PATH.format(chunk_index=0, file_index=0))
     pq.write_table(pa.Table.from_pylist(rows), root / EPISODES_PATH.format(chunk_index=0,
                                                                            file_index=0))
-    pq.write_table(pa.table({"task_index": pa.array([0], pa.int64()),
-                             "task": pa.array([task])}), root / "meta" / "tasks.parquet")
+    pq.write_table(_tasks_table([task]), root / "meta" / "tasks.parquet")
     scalar = {"dtype": "int64", "shape": [1], "names": None}
     features = {
         "observation.state": {"dtype": "float32", "shape": [dof], "names": list(joint_names)},
         "action": {"dtype": "float32", "shape": [dof], "names": list(joint_names)},
         "timestamp": {"dtype": "float32", "shape": [1], "names": None},
         "frame_index": scalar, "episode_index": scalar, "index": scalar, "task_index": scalar,
+        "next.done": {"dtype": "bool", "shape": [1], "names": None},
         "next.success": {"dtype": "bool", "shape": [1], "names": None}}
     info = {"codebase_version": CODEBASE_VERSION, "robot_type": robot,
             "total_episodes": len(episodes), "total_frames": start, "total_tasks": 1,
@@ -156,6 +173,24 @@ def write_lerobot(episodes: list[Episode], out: str | Path, robot: str | None,
              "index": _stats(np.arange(start)), "task_index": _stats(np.zeros(start))}
     (root / "meta" / "stats.json").write_text(json.dumps(stats, indent=2))
     return root
+
+
+def _tasks_table(tasks: list[str]) -> Any:
+    """``meta/tasks.parquet`` as LeRobot writes it (``DataFrame.to_parquet``): the task
+    strings are the pandas index, ``task_index`` the one column; LeRobot reads a frame's
+    task as ``tasks.iloc[task_index].name``."""
+    import pyarrow as pa
+
+    table = pa.table({"task_index": pa.array(range(len(tasks)), pa.int64()),
+                      "task": pa.array(tasks, pa.string())})
+    pandas = {"index_columns": ["task"], "column_indexes": [], "columns": [
+        {"name": "task_index", "field_name": "task_index", "pandas_type": "int64",
+         "numpy_type": "int64", "metadata": None},
+        {"name": "task", "field_name": "task", "pandas_type": "unicode",
+         "numpy_type": "object", "metadata": None}],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.0"}
+    return table.replace_schema_metadata({"pandas": json.dumps(pandas)})
 
 
 def read_lerobot(path: str | Path) -> tuple[dict[str, Any], list[Episode]]:
@@ -218,7 +253,7 @@ def write_mcap(episodes: list[Episode], out: str | Path, joint_names: list[str],
             writer.add_message(channel[kind], log_time=ns, publish_time=ns,
                                data=json.dumps(payload).encode())
 
-        clock = 0.0
+        clock = episodes[0].time_origin  # the recording's own time, to line up with its logs
         for k, e in enumerate(episodes):
             t0 = clock
             stamp = _time(t0)
@@ -227,7 +262,8 @@ def write_mcap(episodes: list[Episode], out: str | Path, joint_names: list[str],
                              "name": "forkful", "file": e.kind, "line": k,
                              "episode": k, "success": e.success, "delta": e.delta,
                              "failure_intervals": e.failure_intervals, "reason": e.reason,
-                             "proposal": e.proposal, "session": e.session})
+                             "proposal": e.proposal, "session": e.session,
+                             "time_origin": e.time_origin})
             for i, (t, q) in enumerate(zip(e.times - e.times[0], e.q, strict=True)):
                 emit("joints", t0 + t, {"name": list(joint_names),
                                         "position": [float(v) for v in q], "episode": k})
@@ -264,5 +300,6 @@ def read_mcap(path: str | Path) -> list[Episode]:
         t = np.array([s[0] for s in joints[k]])
         out.append(Episode(lab["file"], t - t[0], np.array([s[1] for s in joints[k]]),
                            lab["session"], lab["proposal"], lab["success"], lab["delta"],
-                           lab["failure_intervals"], lab["reason"]))
+                           lab["failure_intervals"], lab["reason"],
+                           lab.get("time_origin", 0.0)))
     return out

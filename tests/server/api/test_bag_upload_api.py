@@ -53,7 +53,9 @@ def test_bad_bag_uploads_store_nothing(server, shared_data: Path, tmp_path: Path
     cases = [({"format": "bag", "robot": "niryo_one"}, ("junk.bag", b"nope"),
               "not a ROS bag or MCAP"),
              ({"format": "bag", "robot": "niryo_one", "topic": "/nope"}, ("d.bag", bag),
-              "no topic '/nope'"),
+              "no topic '/nope' in d.bag"),  # the file that was sent, by its name
+             ({"format": "bag", "robot": "niryo_one", "topic": "/nope"},
+              ("../up/kitchen run 2.bag", bag), "in kitchen_run_2.bag;"),
              ({"format": "bag", "robot": "ur5"}, ("d.bag", bag), "shoulder_pan_joint"),
              ({"format": "bag", "robot": "niryo_one", "joint_map": "x"}, ("d.bag", bag),
               "BAG_NAME=ROBOT_NAME"),

@@ -111,3 +111,51 @@ def test_lerobotdataset_loads_it_where_lerobot_is_installed(store, tmp_path: Pat
     root = dataset_files.write(service, [sid], "lerobot", tmp_path / "ds", "scoop")
     ds = lerobot.LeRobotDataset("local/forkful", root=root)
     assert ds.num_episodes == 5
+
+
+def test_lerobot_reads_what_it_expects(store, tmp_path: Path) -> None:
+    """Issue 32, files that real clients read: read as LeRobot reads a dataset (pandas for
+    the tasks, a frame's task by its index), with a whole-number fps, features that match
+    the data file, and ``next.*`` in LeRobot's meaning."""
+    pd = pytest.importorskip("pandas")
+    service, sid, _ = store
+    _, episodes = dataset_files.gather(service, [sid])
+    root = dataset_files.write(service, [sid], "lerobot", tmp_path / "ds", "scoop rice")
+    info = json.loads((root / "meta/info.json").read_text())
+    assert isinstance(info["fps"], int) and info["fps"] == 20
+    tasks = pd.read_parquet(root / "meta/tasks.parquet")  # LeRobot's load_tasks
+    data = pd.read_parquet(root / "data/chunk-000/file-000.parquet")
+    assert {tasks.iloc[i].name for i in data["task_index"]} == {"scoop rice"}
+    assert set(data.columns) == set(info["features"])
+    for name, feature in info["features"].items():
+        first = data[name].iloc[0]
+        assert np.asarray(first).dtype == np.dtype(feature["dtype"]), name
+        assert np.asarray(first).reshape(-1).shape == tuple(feature["shape"]), name
+    done = data.groupby("episode_index")["next.done"].apply(list)
+    success = data.groupby("episode_index")["next.success"].apply(list)
+    for k, e in enumerate(episodes):
+        assert done[k] == [False] * (len(e.times) - 1) + [True]
+        ended_well = e.kind == "demonstration" or e.success is True
+        assert success[k] == [False] * (len(e.times) - 1) + [ended_well], (k, e.kind)
+
+
+def test_mcap_times_are_the_recordings_own(tmp_path: Path) -> None:
+    """The first episode starts at the recording's time (here a ROS-style Unix time), so
+    the file lines up with the robot's other logs in Foxglove."""
+    from mcap.reader import make_reader
+
+    service = TeachingService(open_database(Settings(data_dir=tmp_path / "data")))
+    made = kinesthetic_demo(n=60, dof=5, robot="pepper_left_arm", seed=3)
+    recorded = made.replace(times=made.times + 1_700_000_000.25)
+    demo = service.add_demonstration(recorded)
+    session, _ = service.create_session(SessionCreate(demonstration_id=demo.id, delta0=0.01,
+                                                      safety_check="off"))
+    path = dataset_files.write(service, [session.id], "mcap", tmp_path / "s.mcap", "scoop")
+    with path.open("rb") as f:
+        times = [m.log_time for _, c, m in make_reader(f).iter_messages()
+                 if c.topic == "/joint_states"]
+    assert times[0] == round(1_700_000_000.25 * 1e9)
+    assert times[len(made.times) - 1] == pytest.approx(
+        round((1_700_000_000.25 + made.times[-1] - made.times[0]) * 1e9), abs=1000)
+    back = read_mcap(path)
+    assert back[0].time_origin == pytest.approx(1_700_000_000.25)
