@@ -52,6 +52,9 @@ def test_paths_update_and_refuse_bad_input(server: viser.ViserServer) -> None:
     assert path.handle is None
 
 
+HANG_MS = 600_000  # [ms] a browser that has not drawn a frame in 10 min has hung
+
+
 def test_scene_renders_in_a_browser(server: viser.ViserServer, browser,
                                     artifacts: Path) -> None:
     model = load_robot("pepper_left_arm")
@@ -70,20 +73,33 @@ def test_scene_renders_in_a_browser(server: viser.ViserServer, browser,
     server.initial_camera.look_at = (0.2, 0.1, 0.05)
     page = browser.new_page(viewport={"width": 1100, "height": 750})
     page.goto(f"http://127.0.0.1:{server.get_port()}/")
-    page.wait_for_selector("canvas", timeout=30000)
-    page.wait_for_timeout(4000)  # software WebGL: a few frames per second
+    page.wait_for_selector("canvas", timeout=HANG_MS)
+    # Software WebGL draws a few frames a second, far fewer on a loaded machine: no clock
+    # decides here. Each screenshot waits for a frame as long as it takes (HANG_MS only
+    # catches a browser that hangs), and the scene is looked at again until it is all
+    # drawn, a bounded number of times.
     shot = artifacts / "studio-scene.png"
-    page.screenshot(path=str(shot))
+    missing = ["nothing yet"]
+    for _ in range(40):
+        page.screenshot(path=str(shot), timeout=HANG_MS)
+        missing = _missing(cv2.imread(str(shot)))
+        if not missing:
+            break
     page.close()
-    image = cv2.imread(str(shot))
-    assert image is not None and image.std() > 10  # not a blank page
+    assert not missing, missing
+
+
+def _missing(image: np.ndarray | None) -> list[str]:
+    """What the screenshot does not show yet: the table, the rice, both labelled paths."""
+    if image is None or image.std() <= 10:
+        return ["a blank page"]
     near = lambda rgb: np.all(np.abs(image.astype(int) - rgb[::-1]) < 40, axis=2)  # noqa: E731
     # Lit from above, the table top shows lighter than its base colour: warm beige.
     rgb = image[..., ::-1].astype(int)
     table = (rgb[..., 0] - rgb[..., 2] > 15) & (rgb[..., 0] - rgb[..., 2] < 60) & (
         rgb[..., 0] > 180)
-    assert table.mean() > 0.03, "the table is not drawn"
+    missing = [] if table.mean() > 0.03 else ["the table"]
     rice = (rgb[..., 2] - rgb[..., 0] > 60) & (rgb[..., 2] > 150)
-    assert rice.sum() > 300, "the blue rice container is not drawn"
-    for label in ("success", "failure"):
-        assert near(np.array(PATH_COLORS[label])).sum() > 20, f"no {label} path on screen"
+    missing += [] if rice.sum() > 300 else ["the blue rice container"]
+    return missing + [f"the {label} path" for label in ("success", "failure")
+                      if near(np.array(PATH_COLORS[label])).sum() <= 20]
