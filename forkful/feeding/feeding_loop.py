@@ -28,6 +28,7 @@ from forkful.feeding.ablation import RECTANGLE
 from forkful.feeding.spoon_camera import SpoonCamera, tuned_checker
 from forkful.robots.control.pose_tracker import TrackerConfig
 from forkful.robots.control.trajectory_player import TrajectoryPlayer
+from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.robot import Robot
 from forkful.robots.safety_layer import SafetyLimits
 from forkful.robots.simulation.food import Plate, Spoon, food
@@ -86,6 +87,21 @@ class FeedingStatus(LoopStatus):
     scoop_log: list[dict[str, Any]] = field(default_factory=list)
 
 
+def check_mouth(model: RobotModel, position: Any) -> np.ndarray:
+    """``position`` [m, base frame] as a mouth ``model`` may feed: 3 finite numbers within
+    the arm's reach plus ``MOUTH_REACH_MARGIN`` (the spoon stops short of the face);
+    ForkfulError otherwise. At the start of a run and at every update alike."""
+    p = np.asarray(position, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ForkfulError(f"a mouth position is 3 finite numbers [m], got {position!r}")
+    reach = model.reach + MOUTH_REACH_MARGIN
+    distance = float(np.linalg.norm(p))
+    if distance > reach:
+        raise ForkfulError(f"the mouth at {distance:.2f} m from the base is beyond "
+                           f"{model.name}'s reach ({reach:.2f} m)")
+    return p
+
+
 class FeedingLoop(ArmLoop):
     """One feeding run of ``config.bites`` bites on a connected ``robot``."""
 
@@ -116,8 +132,8 @@ class FeedingLoop(ArmLoop):
         self._locations = np.random.default_rng(c.seed + 2)
         self.recording = self.scoop.recording()
         self._joint_scoops: dict[tuple[float, float], np.ndarray] = {}
-        self.mouth = np.array(c.mouth if c.mouth is not None else MOUTHS.get(
-            self.model.name, (0.30, -0.45, 0.40)), dtype=float)
+        self.mouth = check_mouth(self.model, c.mouth if c.mouth is not None else MOUTHS.get(
+            self.model.name, (0.30, -0.45, 0.40)))
         self.status = FeedingStatus(mouth=self.mouth.tolist(),
                                     skill=scoop_label or self.scoop.name)
         self.layer.mouth = self.mouth
@@ -133,14 +149,7 @@ class FeedingLoop(ArmLoop):
         mouth must lie within the arm's reach (plus ``MOUTH_REACH_MARGIN``), and it may
         move at most ``MOUTH_SPEED`` × the control time since the last update, plus
         ``MOUTH_JITTER`` (a located head, not a teleport)."""
-        p = np.asarray(position, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ForkfulError(f"a mouth position is 3 finite numbers [m], got {position!r}")
-        reach = self.model.reach + MOUTH_REACH_MARGIN
-        distance = float(np.linalg.norm(p))
-        if distance > reach:
-            raise ForkfulError(f"the mouth at {distance:.2f} m from the base is beyond "
-                               f"{self.model.name}'s reach ({reach:.2f} m)")
+        p = check_mouth(self.model, position)
         with self._lock:
             moved = float(np.linalg.norm(p - self.mouth))
             allowed = MOUTH_SPEED * (self.clock - self._mouth_clock) + MOUTH_JITTER

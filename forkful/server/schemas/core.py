@@ -270,8 +270,7 @@ class ErrorBody(BaseModel):
     detail: str
 
 
-Position = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3,
-                                              description="[x, y, z] in the base frame [m]")]
+Coordinate = Annotated[float, Field(ge=-3.0, le=3.0, allow_inf_nan=False)]
 
 
 class FeedingStart(BaseModel):
@@ -289,7 +288,10 @@ class FeedingStart(BaseModel):
     seed: int = Field(default=0, ge=0, le=2**31)
     speed: float = Field(default=0.08, gt=0, le=0.15, allow_inf_nan=False,
                          description="tool speed between plate and mouth [m/s]")
-    mouth: Position | None = Field(default=None, description="default: the robot's usual")
+    mouth: list[Coordinate] | None = Field(
+        default=None, min_length=3, max_length=3, description=(
+            "[x, y, z] in the base frame [m], each within ±3 m and within the arm's reach "
+            "(as for /feeding/mouth); default: the robot's usual"))
     realtime: bool = Field(default=True, description="run at wall-clock speed (to watch it)")
     scoop_version: int | None = Field(default=None, ge=1, le=10_000, description=(
         "the version of the robot's \"scoop\" skill to scoop with; default: its current"))
@@ -298,9 +300,6 @@ class FeedingStart(BaseModel):
 class FeedingStop(BaseModel):
     model_config = STRICT
     emergency: bool = Field(default=False, description="hold the arm at once (e-stop)")
-
-
-Coordinate = Annotated[float, Field(ge=-3.0, le=3.0, allow_inf_nan=False)]
 
 
 class MouthUpdate(BaseModel):

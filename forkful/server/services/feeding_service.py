@@ -12,7 +12,8 @@ from dataclasses import asdict
 from typing import Any
 
 from forkful.errors import ConflictError, NotFoundError
-from forkful.feeding.feeding_loop import FeedingConfig, FeedingLoop
+from forkful.feeding.feeding_loop import FeedingConfig, FeedingLoop, check_mouth
+from forkful.robots.models.registry import load_robot
 from forkful.robots.simulation.sim_config import SimRobotConfig
 from forkful.server.events.broker import EventBroker
 from forkful.server.services.run_board import RunBoard
@@ -57,6 +58,8 @@ class FeedingService(TaskService):
         """Start feeding on a simulated ``robot`` with its scoop skill (at
         ``scoop_version``, default the current one); ConflictError if a run is going."""
         scoop, label = self.scoop(robot, scoop_version)
+        if config.mouth is not None:  # refused before anything is made
+            check_mouth(load_robot(robot), config.mouth)
         with self._guard:
             self._check_idle()
             sim = self._simulation(SimRobotConfig(

@@ -55,3 +55,19 @@ def test_estop_and_bad_requests(server) -> None:
     assert admin.post("/api/feeding/start", json={"bites": 0}).status_code == 422
     assert admin.post("/api/feeding/mouth", json={"position": [1, 2]}).status_code == 422
     assert admin.post("/api/feeding/start", json={"speed": 0.5}).status_code == 422
+
+
+def test_a_start_holds_its_mouth_to_the_mouth_update_bounds(server) -> None:
+    """Security round two, finding 6: the mouth given at start gets the bounds of
+    ``/feeding/mouth`` (±3 m a coordinate) and the arm's reach; nothing runs when refused."""
+    admin = server.admin()
+    for mouth, said in (([1e308, 0, 0], "less than or equal to 3"),
+                        ([2.9, 2.9, 2.9], "beyond ur5's reach"),
+                        ([0.3, -0.4], "at least 3")):
+        r = admin.post("/api/feeding/start", json={"mouth": mouth, "realtime": False})
+        assert r.status_code == 422 and said in r.text, (mouth, r.text)
+    assert admin.get("/api/feeding").json()["running"] is False
+    ok = admin.post("/api/feeding/start", json={"mouth": [0.3, -0.45, 0.4], "bites": 1,
+                                                 "realtime": False})
+    assert ok.status_code == 201 and ok.json()["mouth"] == [0.3, -0.45, 0.4], ok.text
+    poll_json(admin, "/api/feeding", lambda s: not s["running"])
