@@ -79,3 +79,56 @@ def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer, attack: dict)
 
     _run(admin_stop())
     _estopped(studio_server)
+
+
+def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
+                                                   tmp_path) -> None:
+    """Round two, finding 7: every studio action re-checks its token. A socket opened
+    with an admin token changes the safety mode; once the token is revoked, the same
+    socket's next change is refused and nothing changes."""
+    import sqlite3
+
+    from server_process import run_cli
+
+    made = run_cli("token", "create", "--note", "studio, revoked soon", "--data-dir",
+                   str(studio_server.data_dir), cwd=tmp_path)
+    assert made.returncode == 0, made.stderr
+    token = made.stdout.strip().splitlines()[-1]
+    sid = min(s["id"] for s in studio_server.client().get("/api/sessions").json())
+    login = httpx.post(f"{studio_server.base_url}/api/studio/login",
+                       headers={"Authorization": f"Bearer {token}"}, timeout=30)
+    cookie = "; ".join(f"{k}={v}" for k, v in login.cookies.items())
+
+    def mode() -> str:
+        return studio_server.client().get(f"/api/sessions/{sid}").json()["safety_check"]
+
+    async def change(to: str) -> RawStudio:
+        owner = await RawStudio.open(studio_server, cookie=cookie)
+        picker = (await owner.wait_for(lambda m: m.get("type") == "GuiDropdownMessage" and
+                                       m.get("props", {}).get("label") == "Safety check"))
+        await owner.send({"type": "GuiUpdateMessage", "uuid": picker["uuid"],
+                          "updates": {"value": to}})
+        return owner
+
+    async def allowed_then_revoked() -> str:
+        owner = await change("warn")
+        poll_json(studio_server.client(), f"/api/sessions/{sid}",
+                  lambda s: s["safety_check"] == "warn")
+        with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
+            db.execute("UPDATE tokens SET revoked_at = CURRENT_TIMESTAMP WHERE note = ?",
+                       ("studio, revoked soon",))
+        picker = next(m for m in owner.seen if m.get("type") == "GuiDropdownMessage"
+                      and m.get("props", {}).get("label") == "Safety check")
+        await owner.send({"type": "GuiUpdateMessage", "uuid": picker["uuid"],
+                          "updates": {"value": "off"}})
+        refusal = await owner.wait_for(
+            lambda m: m.get("type") == "NotificationShowMessage"
+            and "revoked" in m.get("props", {}).get("body", ""))
+        await owner.close()
+        return refusal["props"]["body"]
+
+    said = _run(allowed_then_revoked())
+    assert "sign in again" in said
+    assert mode() == "warn"  # the revoked token changed nothing
+    admin = studio_server.admin()
+    assert admin.patch(f"/api/sessions/{sid}", json={"safety_check": "auto"}).status_code == 200

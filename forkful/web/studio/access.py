@@ -36,9 +36,11 @@ from urllib.parse import parse_qs, urlsplit
 import viser
 from viser._messages import GuiUpdateMessage
 
-from forkful.errors import PermissionDeniedError
+from forkful.errors import AuthenticationError, PermissionDeniedError
 from forkful.server.auth.studio_tickets import MemoryTickets, Tickets
-from forkful.server.auth.tokens import TokenInfo
+from forkful.server.auth.tokens import TokenInfo, token_by_id
+from forkful.server.storage.database import Database
+from forkful.server.storage.models import utcnow
 
 Need = Literal["token", "session", "admin"]
 
@@ -56,8 +58,12 @@ def _connection(server: viser.ViserServer, client_id: int) -> Any:
 class StudioAccess:
     """Tickets from the authenticating route, and the token of every connected client."""
 
-    def __init__(self, server: viser.ViserServer, tickets: Tickets | None = None) -> None:
+    def __init__(self, server: viser.ViserServer, tickets: Tickets | None = None,
+                 db: Database | None = None) -> None:
+        """``db``: the store the tokens are in, so that every action re-checks its token
+        (an expired or revoked one then does nothing; without a store, the expiry alone)."""
         self.server = server
+        self.db = db
         self._lock = threading.Lock()
         self.tickets = tickets or MemoryTickets()
         self._clients: dict[int, TokenInfo | None] = {}
@@ -154,6 +160,8 @@ class StudioAccess:
               session_id: int | None = None) -> TokenInfo:
         """The client's token if it may do what ``need`` says; else PermissionDeniedError."""
         token = self.token(client)
+        if token is not None:
+            token = self._still_good(client, token)
         if token is None:
             raise PermissionDeniedError("the studio is view-only without a token: sign in "
                                         "on the tablet page, then open the 3D studio")
@@ -164,6 +172,24 @@ class StudioAccess:
                 raise PermissionDeniedError("no session is shown")
             token.require_session(session_id)
         return token
+
+    def _still_good(self, client: viser.ClientHandle | None,
+                    token: TokenInfo) -> TokenInfo:
+        """``token`` as the store has it now; PermissionDeniedError, and the browser view
+        only from then on, if it expired or was revoked since the socket opened."""
+        try:
+            if self.db is not None:
+                return token_by_id(self.db, token.id)
+            if token.expires_at is not None and token.expires_at <= utcnow():
+                raise AuthenticationError("this token has expired")
+            return token
+        except AuthenticationError as exc:
+            if client is not None:
+                with self._lock:
+                    if client.client_id in self._clients:
+                        self._clients[client.client_id] = None
+            raise PermissionDeniedError(f"{exc}: sign in again on the tablet page, then "
+                                        "open the 3D studio") from None
 
     def gated(self, need: Need, action: Callable[[TokenInfo | None], object],
               session: Callable[[], int | None] = lambda: None,

@@ -95,7 +95,7 @@ class Studio:
         self.drivers, self.feeding_service = drivers, feeding
         self.plating_service = plating
         self._syncing = False  # set while the studio itself changes a picker
-        self.access = StudioAccess(server, tickets)
+        self.access = StudioAccess(server, tickets, db=service.db)
         gui = server.gui
         self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
                                           hint="stop every robot, feeding and plating now")
