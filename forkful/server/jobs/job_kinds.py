@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 from pydantic import BaseModel
 
 from forkful.server.schemas.jobs import (
@@ -51,10 +52,14 @@ def workspace_map(body: WorkspaceMapCreate, context: JobContext) -> Answer:
     context.progress(0.0, f"finding {body.robot}'s reach")
     extent = body.extent or (1.6 if body.robot == "ur5"
                              else reachable_extent(Transfer(body.robot, config)))
-    maps = compute_maps(body.robot, fork_pickup(), extent=extent, resolution=body.resolution,
+    if body.skill_id is None:  # the generated fork pickup, with each arm's fork
+        poses, tool = fork_pickup(), None
+    else:  # a skill's path is its arm's tool frame's: the same tool on the mapped arm
+        poses, tool = context.skills().tool_path(body.skill_id), np.eye(4)
+    maps = compute_maps(body.robot, poses, extent=extent, resolution=body.resolution,
                         config=config, workers=min(2, os.cpu_count() or 1), progress=False,
                         on_row=lambda done, total: context.progress(
-                            done / total, f"row {done} of {total}"))
+                            done / total, f"row {done} of {total}"), T_flange_tip=tool)
     stats = maps.stats()
     return maps.to_dict(), (f"{stats['with_rotation']['feasible_area_m2']:.2f} m² feasible "
                             f"with rotation, {stats['without_rotation']['feasible_area_m2']:.2f}"

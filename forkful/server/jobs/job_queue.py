@@ -72,10 +72,15 @@ class InProcessQueue(JobQueue):
     runner = "in-process"
 
     def __init__(self, store: JobStore, safety: SafetyService | None,
-                 skills: Callable[[], SkillService]) -> None:
+                 skills: Callable[[], SkillService], resume: bool = False) -> None:
+        """``resume``: this process alone runs the store's jobs (SQLite), so what a killed
+        server left queued or running goes on, in the order submitted."""
         super().__init__(store)
         self.safety, self.skills = safety, skills
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="forkful-job")
+        if resume:
+            for job_id in store.requeue_interrupted():
+                self._start(job_id)
 
     def _start(self, job_id: int) -> None:
         self._pool.submit(self._run, job_id)
@@ -108,7 +113,8 @@ def make_queue(db: Database, broker: EventBroker, settings: Settings, safety: Sa
         raise ForkfulError("FORKFUL_JOBS=queue needs a PostgreSQL store (the queue lives "
                            "there); with SQLite use auto or in-process")
     if db.is_sqlite or settings.jobs == "in-process":
-        return InProcessQueue(JobStore(db, broker, "in-process"), safety, skills)
+        return InProcessQueue(JobStore(db, broker, "in-process"), safety, skills,
+                              resume=db.is_sqlite)
     from forkful.server.jobs.postgres_queue import PostgresQueue
 
     queue = PostgresQueue(JobStore(db, broker, "queue"))

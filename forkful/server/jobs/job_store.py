@@ -96,6 +96,25 @@ class JobStore:
                 worker=f"{socket.gethostname()}:{os.getpid()}"))
             return self._changed(s, job_id, "running")
 
+    def requeue_interrupted(self) -> list[int]:
+        """Jobs left ``running`` by a process of this machine that is gone (the server was
+        killed while they ran) are queued again, saying so; every queued job's id, oldest
+        first, for an in-process runner to start."""
+        host = socket.gethostname()
+        with self.db.write_connection() as s:
+            running = s.execute(select(JobRow.id, JobRow.worker)
+                                .where(JobRow.state == "running")).all()
+            for job_id, worker in running:
+                whose, _, pid = (worker or "").rpartition(":")
+                if whose == host and pid.isdigit() and not _alive(int(pid)):
+                    s.execute(update(JobRow).where(JobRow.id == job_id,
+                                                   JobRow.state == "running").values(
+                        state="queued", message="queued again: the process running it "
+                                                f"stopped (pid {pid})"))
+                    self._changed(s, job_id, "retrying")
+            return list(s.execute(select(JobRow.id).where(JobRow.state == "queued")
+                                  .order_by(JobRow.id)).scalars())
+
     def advance(self, job_id: int, fraction: float, message: str) -> None:
         with self.db.write_connection() as s:
             s.execute(update(JobRow).where(JobRow.id == job_id, JobRow.state == "running")
@@ -117,3 +136,14 @@ class JobStore:
                 message="retrying" if retrying else "failed",
                 finished_at=None if retrying else utcnow()))
             return self._changed(s, job_id, "retrying" if retrying else "failed")
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` of this machine still runs."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's: it runs
+        return True
+    return True

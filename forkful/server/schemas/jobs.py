@@ -20,6 +20,11 @@ JobKind = Literal["workspace-map", "transfer", "ablation", "plating-evaluation"]
 JobState = Literal["queued", "running", "done", "failed"]
 
 
+TIMEOUT_HELP = ("one attempt's limit [s]: checked at each progress step (a map's row, a "
+                "trial, a layout), so an attempt ends within one step past it; a queue "
+                "worker also kills the attempt's process past it")
+
+
 class WorkspaceMapCreate(BaseModel):
     """Where on the table an arm can perform a pickup, as recorded and with rotation."""
 
@@ -33,14 +38,14 @@ class WorkspaceMapCreate(BaseModel):
         "side of the mapped square [m], centred on the base; default: the arm's reach "
         "(1.6 m for the UR5)"))
     rotations: int = Field(default=16, ge=1, le=64, description="turns tried about the food")
-    timeout_s: float = Field(default=900, ge=10, le=3600, description="one attempt's limit [s]")
+    timeout_s: float = Field(default=900, ge=10, le=3600, description=TIMEOUT_HELP)
 
 
 class TransferJobCreate(SkillTransferCreate):
     """A derived skill for another robot, made by a job (the transfer route's body)."""
 
     skill_id: int = Field(ge=1, le=MAX_ID, description="the skill to move")
-    timeout_s: float = Field(default=300, ge=10, le=3600, description="one attempt's limit [s]")
+    timeout_s: float = Field(default=300, ge=10, le=3600, description=TIMEOUT_HELP)
 
 
 class AblationCreate(BaseModel):
@@ -51,7 +56,7 @@ class AblationCreate(BaseModel):
     bites: int = Field(default=20, ge=2, le=100, description="bites per trial")
     trials: int = Field(default=3, ge=1, le=20)
     seed: int = Field(default=0, ge=0, le=2**31)
-    timeout_s: float = Field(default=1800, ge=10, le=3600, description="one attempt's limit [s]")
+    timeout_s: float = Field(default=1800, ge=10, le=3600, description=TIMEOUT_HELP)
 
 
 class PlatingEvaluationCreate(BaseModel):
@@ -63,7 +68,7 @@ class PlatingEvaluationCreate(BaseModel):
     layouts: int = Field(default=5, ge=1, le=200, description="layouts, seeds seed..seed+K-1")
     seed: int = Field(default=0, ge=0, le=2**31)
     rotation: bool = Field(default=True, description="turn the pickup about each slice")
-    timeout_s: float = Field(default=1800, ge=10, le=3600, description="one attempt's limit [s]")
+    timeout_s: float = Field(default=1800, ge=10, le=3600, description=TIMEOUT_HELP)
 
 
 class JobPublic(BaseModel):

@@ -320,6 +320,16 @@ class SkillService:
                 self._log(s, row, "rollback", target, token_id)
             return self._public(s, row)
 
+    def tool_path(self, skill_id: int, motion: SkillMotion | None = None,
+                  robot: str | None = None) -> PoseTrajectory:
+        """The current version's tool path in its robot's base frame (the tool frame of
+        that arm, its spoon or fork), as transfer and workspace maps take it."""
+        if motion is None:
+            motion, _ = self.motion(skill_id)
+        position, quaternion = matrix_to_pose(motion.frame.matrix() @ motion.tool)
+        return PoseTrajectory(times=motion.times, positions=position, quaternions=quaternion,
+                              robot=robot or self.get(skill_id).robot, name=motion.name)
+
     def transfer(self, skill_id: int, body: SkillTransferCreate,
                  token_id: int | None = None) -> SkillPublic:
         """A derived skill for ``body.robot``: the current version's tool path carried to
@@ -339,9 +349,7 @@ class SkillService:
             raise ConflictError(f"skill {skill_id} is already {robot}'s; transfer moves a "
                                 "skill to another robot")
         T_base = motion.frame.matrix() @ motion.tool
-        position, quaternion = matrix_to_pose(T_base)
-        poses = PoseTrajectory(times=motion.times, positions=position, quaternions=quaternion,
-                               robot=source.robot, name=motion.name)
+        poses = self.tool_path(skill_id, motion, source.robot)
         food = (np.array(body.frame[:2]) if body.frame is not None
                 else plate_frame(robot).position[:2])
         # The skill's tool is each arm's own tool frame (its spoon), not the fork the

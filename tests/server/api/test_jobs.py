@@ -65,6 +65,10 @@ def test_jobs_refuse_bad_input_and_strangers(server: LiveServer) -> None:
         assert admin.post("/api/jobs/workspace-maps", json=body).status_code == 422, body
     assert admin.post("/api/jobs/transfers", json={"robot": "ur5", "skill_id": 999999}
                       ).status_code == 404
+    before = len(admin.get("/api/jobs").json())
+    unknown = admin.post("/api/jobs/workspace-maps", json={"robot": "ur5", "skill_id": 999})
+    assert unknown.status_code == 404 and "999" in unknown.text, unknown.text  # not queued
+    assert len(admin.get("/api/jobs").json()) == before
     sample = admin.get("/api/skills", params={"robot": "ur5"}).json()[0]
     same = admin.post("/api/jobs/transfers", json={"robot": "ur5", "skill_id": sample["id"]})
     assert same.status_code == 409 and "another robot" in same.json()["detail"]

@@ -91,3 +91,34 @@ def test_the_deployment_takes_a_bounded_number_of_jobs(store: JobStore) -> None:
     with pytest.raises(RateLimitedError, match="queued or running"):
         store.create(KIND, Body().model_dump(), 60)
     assert len(store.list("queued")) == MAX_PENDING
+
+
+def test_jobs_a_killed_server_left_running_are_queued_again(store: JobStore,
+                                                            kind: list[str]) -> None:
+    """Security round two, finding 8: a job whose process is gone (the server was killed
+    during it) is queued again at the next start, and an in-process queue runs it; a job
+    whose process still runs is left alone."""
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    from sqlalchemy import update
+
+    from forkful.server.jobs.job_queue import InProcessQueue
+    from forkful.server.storage.models import JobRow
+
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    host = socket.gethostname()
+    killed, alive = (store.create(KIND, Body().model_dump(), 60) for _ in range(2))
+    with store.db.write_connection() as s:
+        for job, pid in ((killed, gone), (alive, os.getpid())):
+            s.execute(update(JobRow).where(JobRow.id == job.id).values(
+                state="running", attempts=1, worker=f"{host}:{pid}"))
+    queue = InProcessQueue(store, None, lambda: None, resume=True)  # type: ignore[arg-type]
+    queue.wait_idle()
+    again = store.get(killed.id)
+    assert again.state == "done" and again.attempts == 2, again
+    assert store.get(alive.id).state == "running"  # its process is this one: it runs
+    queue.close()

@@ -49,9 +49,12 @@ JobId = Annotated[int, Path(ge=1, le=MAX_ID, description="job id")]
 
 
 @router.post("/workspace-maps", response_model=JobPublic, status_code=202)
-def map_workspace(body: WorkspaceMapCreate, jobs: JobsDep, admin: AdminDep) -> JobPublic:
+def map_workspace(body: WorkspaceMapCreate, jobs: JobsDep, skills: SkillsDep,
+                  admin: AdminDep) -> JobPublic:
     """Map where on the table an arm can pick (as recorded and with rotation)."""
     robot_spec(body.robot)  # 422 naming the valid robots
+    if body.skill_id is not None:
+        skills.get(body.skill_id)  # 404 for no such skill, before anything is queued
     return jobs.submit("workspace-map", body, admin.id)
 
 
