@@ -48,6 +48,14 @@ def test_the_reply_is_small_and_its_samples_are_cached(server) -> None:
     assert again.status_code == 304 and again.content == b"" and again.headers["etag"] == etag
     other = admin.get(nxt["samples_url"], headers={"If-None-Match": '"stale"'})
     assert other.status_code == 200
+    # RFC 9110: a weak tag matches by weak comparison, and * matches any (round two, 9)
+    for given in (f"W/{etag}", "*", f'"stale", W/{etag}'):
+        assert admin.get(nxt["samples_url"], headers={"If-None-Match": given}
+                         ).status_code == 304, given
+    # only the URL naming the samples' version is cached for good; the bare one revalidates
+    assert stored.headers["cache-control"] == "no-cache"
+    wrong = admin.get(nxt["samples_url"].split("?")[0] + "?v=" + "0" * 16)
+    assert wrong.status_code == 200 and wrong.headers["cache-control"] == "no-cache"
     earlier = admin.get(f"/api/sessions/{sid}/proposals/0/samples")
     assert earlier.headers["etag"] != etag  # one tag per proposal
     # A replay answers the same small reply.

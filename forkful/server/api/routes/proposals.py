@@ -71,16 +71,22 @@ def _with_lists(p: ProposalPublic) -> ProposalPublic:
                                 "positions": np.asarray(p.positions).tolist()})
 
 
-def _samples_reply(body: bytes | None, version: str, if_none_match: str | None) -> Response:
+def _samples_reply(body: bytes | None, version: str, if_none_match: str | None,
+                   versioned: bool) -> Response:
+    """The samples, or 304 when ``If-None-Match`` names them (RFC 9110's weak comparison:
+    ``W/"tag"`` matches ``"tag"``, and ``*`` matches any). Cached for a year only under
+    the URL that names their version (``?v=``); without it, revalidated each time."""
     etag = f'"{version}"'
-    headers = {"ETag": etag, "Cache-Control": IMMUTABLE}
-    if if_none_match is not None and etag in [t.strip() for t in if_none_match.split(",")]:
-        return Response(status_code=304, headers=headers)
+    headers = {"ETag": etag, "Cache-Control": IMMUTABLE if versioned else "no-cache"}
+    if if_none_match is not None:
+        tags = [t.strip().removeprefix("W/") for t in if_none_match.split(",")]
+        if "*" in tags or etag in tags:
+            return Response(status_code=304, headers=headers)
     return Response(body, media_type="application/json", headers=headers)
 
 
 Version = Annotated[str | None, Query(pattern="^[0-9a-f]{16}$", description=(
-    "the version tag of samples_url (any value names the same samples)"))]
+    "the version tag of samples_url: with it the reply may be cached for a year"))]
 
 
 @router.get("/{n}/samples", response_model=ProposalSamples,
@@ -93,10 +99,10 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     the reply carries an ETag and may be cached for a year (304 for a matching
     ``If-None-Match``). Just after a label they come from memory, rendered with it."""
     if v is not None and (body := cache.get((session_id, n, v))) is not None:
-        return _samples_reply(body, v, if_none_match)
+        return _samples_reply(body, v, if_none_match, versioned=True)
     prop, created_at = service.samples(session_id, n)
     version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
-    return _samples_reply(_samples_json(prop), version, if_none_match)
+    return _samples_reply(_samples_json(prop), version, if_none_match, versioned=v == version)
 
 
 @router.post("/{n}/label", response_model=LabelResult)
