@@ -217,3 +217,25 @@ def test_the_workspace_map_is_drawn_on_the_table(studio) -> None:
     assert len(np.asarray(panel.grid.points)) == len(as_recorded)
     st.robot_picker.value = "kinova_mico"  # another arm: not this map
     assert panel.grid is None and panel.maps is None
+
+
+def test_a_label_is_written_only_to_the_session_its_token_may_answer(studio) -> None:
+    """Security round two, finding 2 (its write side): the session a studio label goes
+    to is checked against the presser's token under the lock it is written under, so a
+    picker switch between the button's check and the write cannot send a labeler's
+    answer to another session."""
+    from forkful.server.auth.tokens import create_token, token_by_id
+
+    st, safety = studio
+    first = st.session
+    assert first is not None
+    demo = first.demonstration_id
+    other, _ = st.service.create_session(SessionCreate(demonstration_id=demo, delta0=0.05,
+                                                       safety_check="off"))
+    _, row = create_token(st.service.db, "labeler", first.id)
+    labeler = token_by_id(st.service.db, row.id)
+    st.select_session(other)  # the picker moved on: another session is shown now
+    assert st.session is not None and st.session.id == other.id
+    st.labels.label(True, labeler)
+    assert st.service.get_session(other.id).iteration == 0  # nothing written there
+    assert "Not recorded" in st.message.content and str(first.id) in st.message.content

@@ -127,6 +127,12 @@ class LabelPanel:
             s = st.session
             if s is None or s.current_proposal is None:
                 return
+            if token is not None:  # the session written is the one checked, under the lock
+                try:  # (the shown one may have changed since the button's first check)
+                    token.require_session(s.id)
+                except ForkfulError as exc:
+                    st.message.content = f"Not recorded: {escape(exc)}"
+                    return
             t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
             start = float(st.service.get_demonstration(s.demonstration_id).times[0])
             intervals = [[start + t0, start + t1]] if not success and t1 > t0 else None
