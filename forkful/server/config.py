@@ -42,6 +42,10 @@ class Settings(BaseSettings):
     max_upload_bytes: int = Field(default=10 * 1024 * 1024, gt=0)
     max_image_pixels: int = Field(default=25_000_000, gt=0, le=200_000_000,
                                   description="largest image decoded [pixels] (header check)")
+    max_request_pixels: int = Field(
+        default=30_000_000, gt=0, le=400_000_000, description=(
+            "all the images of one perception request together [pixels], checked from "
+            "their headers before any is decoded"))
     admin_token: str | None = Field(default=None, description="initial admin token (compose)")
     admin_token_file: Path | None = None
     share_expires_hours: float = Field(default=8.0, gt=0)

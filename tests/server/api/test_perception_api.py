@@ -110,3 +110,25 @@ def test_spoon_endpoint(server) -> None:
     r = server.admin().post("/api/perception/spoon", files=[*empty, bare])
     assert r.json()["score"] < 0.01 and r.json()["enough"] is None
     assert server.admin().post("/api/perception/spoon", files=[bare]).status_code == 422
+
+
+def test_a_request_is_bounded_in_pixels_before_anything_is_decoded(server) -> None:
+    """Security round two, finding 4: the images of one request together stay within
+    max_request_pixels (30 Mpx), read from their headers, so a request of many images
+    that are each within the per-image limit is a 413 before any is decoded; and
+    perception is admin-only, as docs/security.md says (finding 4, its last sentence)."""
+    big = _png(np.full((4000, 4000, 3), 128, np.uint8))  # 16 Mpx each, under 25 Mpx
+    tiny = _png(np.full((4, 4, 3), 90, np.uint8))
+    files = [("image", ("a.png", big)), ("sample_grey", ("b.png", big)),
+             ("background", ("c.png", tiny))]
+    admin = server.admin()
+    refused = admin.post("/api/perception/detect", files=files)
+    assert refused.status_code == 413, refused.text
+    assert "more than 30000000 pixels" in refused.json()["detail"]
+    sid = min(s["id"] for s in server.client().get("/api/sessions").json())
+    labeler = server.client(admin.post(f"/api/sessions/{sid}/share").json()["token"])
+    assert labeler.post("/api/perception/detect", files=files).status_code == 403
+    too_many = [("image", ("a.png", tiny))] + [("background", (f"{k}.png", tiny))
+                                                for k in range(70)]
+    many = admin.post("/api/perception/detect", files=too_many)
+    assert many.status_code == 422 and "at most 64" in many.json()["detail"]

@@ -13,12 +13,15 @@ from starlette.datastructures import UploadFile
 from forkful.perception.camera import PinholeCamera, locate_on_table
 from forkful.perception.segmentation import (
     ColorSegmenter,
+    ImageTooLargeError,
     PerceptionError,
     decode_image,
+    image_size,
     largest_per_class,
     polygon_mask,
 )
-from forkful.server.api.deps import HeavyDep, SettingsDep, TokenDep
+from forkful.server.api.deps import AdminDep, HeavyDep, SettingsDep
+from forkful.server.config import Settings
 
 router = APIRouter(prefix="/perception", tags=["perception"])
 
@@ -35,13 +38,32 @@ _DETECT_DOC: dict[str, Any] = {"requestBody": {"required": True, "content": {
         }}}}}}
 
 
-async def _files(form: Any) -> dict[str, list[tuple[str, bytes]]]:
-    """The uploaded files of ``form`` by field, each as (label, bytes); nothing decoded."""
+MAX_FILES = 64  # image files in one perception request
+
+
+async def _files(form: Any, settings: Settings) -> dict[str, list[tuple[str, bytes]]]:
+    """The uploaded files of ``form`` by field, each as (label, bytes). Nothing is decoded
+    here, but every image's size is read from its header, and together they must stay
+    within ``settings.max_request_pixels`` (one image within ``max_image_pixels``): what
+    a request may cost in decoded memory is known before anything is decoded."""
     out: dict[str, list[tuple[str, bytes]]] = {}
+    total, count = 0, 0
     for key, value in form.multi_items():
         if isinstance(value, UploadFile):
+            count += 1
+            if count > MAX_FILES:
+                raise PerceptionError(f"at most {MAX_FILES} image files in one request")
             label = f"{key} ({value.filename or 'upload'})"
-            out.setdefault(key, []).append((label, await value.read()))
+            data = await value.read()
+            if data:
+                width, height = image_size(data, label)
+                total += width * height
+                if total > settings.max_request_pixels:
+                    raise ImageTooLargeError(
+                        f"the images of this request add up to more than "
+                        f"{settings.max_request_pixels} pixels (at {label}); send fewer or "
+                        "smaller images")
+            out.setdefault(key, []).append((label, data))
     return out
 
 
@@ -51,11 +73,11 @@ def _decode(files: list[tuple[str, bytes]], max_pixels: int) -> list[np.ndarray]
 
 
 @router.post("/detect", openapi_extra=_DETECT_DOC)
-async def detect(request: Request, _token: TokenDep, heavy: HeavyDep,
+async def detect(request: Request, _admin: AdminDep, heavy: HeavyDep,
                  settings: SettingsDep) -> dict[str, Any]:
     """Food instances in ``image``, taught by ``sample_<class>`` and ``background`` images."""
     form = await request.form()
-    files = await _files(form)
+    files = await _files(form, settings)
     if "image" not in files:
         raise PerceptionError("send the camera image as a file field named 'image'")
     classes = sorted(k[len("sample_"):] for k in files
@@ -112,7 +134,7 @@ class LocateRequest(BaseModel):
 
 
 @router.post("/locate")
-def locate(body: LocateRequest, _token: TokenDep) -> dict[str, Any]:
+def locate(body: LocateRequest, _admin: AdminDep) -> dict[str, Any]:
     """World points [m] where the pixels' rays meet the table raised by ``height``."""
     dist = np.array(body.camera.dist, dtype=float)
     if dist.size not in (4, 5, 8):
@@ -144,7 +166,7 @@ class MouthRequest(BaseModel):
 
 
 @router.post("/mouth")
-async def mouth(body: MouthRequest, _token: TokenDep, heavy: HeavyDep) -> dict[str, Any]:
+async def mouth(body: MouthRequest, _admin: AdminDep, heavy: HeavyDep) -> dict[str, Any]:
     """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
     from forkful.perception.registration import locate, make_head_model
 
@@ -169,7 +191,7 @@ class ProxyRequest(BaseModel):
 
 
 @router.post("/proxy-classes")
-async def proxy_classes(body: ProxyRequest, _token: TokenDep, heavy: HeavyDep
+async def proxy_classes(body: ProxyRequest, _admin: AdminDep, heavy: HeavyDep
                         ) -> dict[str, Any]:
     """Learn each object's proxy classes; identify the given detections."""
     return await heavy.run(_proxy_classes, body)
@@ -208,13 +230,13 @@ def _proxy_classes(body: ProxyRequest) -> dict[str, Any]:
                   "description": "the empty spoon before a light background (repeatable)"},
         "image": {"type": "string", "format": "binary"},
         "threshold": {"type": "number", "description": "a tuned 'enough food' score"}}}}}}})
-async def spoon(request: Request, _token: TokenDep, heavy: HeavyDep,
+async def spoon(request: Request, _admin: AdminDep, heavy: HeavyDep,
                 settings: SettingsDep) -> dict[str, Any]:
     """Food score of a spoon image against empty-spoon calibration images."""
     from forkful.perception.spoon_check import calibrate, food_score
 
     form = await request.form()
-    files = await _files(form)
+    files = await _files(form, settings)
     if not files.get("empty") or not files.get("image"):
         raise PerceptionError("send one or more 'empty' spoon images and the 'image' to check")
     raw = form.get("threshold")
