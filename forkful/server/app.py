@@ -137,6 +137,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         plating_service.close()
         drivers.close()
         safety.close()
+        _app.state.heavy.close()  # the heavy-work processes
         db.dispose()
 
     app = FastAPI(title="Forkful", version=__version__, lifespan=lifespan, docs_url=None,

@@ -12,14 +12,11 @@ from starlette.datastructures import UploadFile
 
 from forkful.perception.camera import PinholeCamera, locate_on_table
 from forkful.perception.segmentation import (
-    ColorSegmenter,
     ImageTooLargeError,
     PerceptionError,
-    decode_image,
     image_size,
-    largest_per_class,
-    polygon_mask,
 )
+from forkful.server.api import perception_work
 from forkful.server.api.deps import AdminDep, HeavyDep, SettingsDep
 from forkful.server.config import Settings
 
@@ -67,11 +64,6 @@ async def _files(form: Any, settings: Settings) -> dict[str, list[tuple[str, byt
     return out
 
 
-def _decode(files: list[tuple[str, bytes]], max_pixels: int) -> list[np.ndarray]:
-    """Decode uploads (in the heavy pool): each size-checked from its header first."""
-    return [decode_image(data, label, max_pixels) for label, data in files]
-
-
 @router.post("/detect", openapi_extra=_DETECT_DOC)
 async def detect(request: Request, _admin: AdminDep, heavy: HeavyDep,
                  settings: SettingsDep) -> dict[str, Any]:
@@ -96,17 +88,7 @@ async def detect(request: Request, _admin: AdminDep, heavy: HeavyDep,
                                   ) from None
     limit = settings.max_image_pixels
 
-    def work() -> dict[str, Any]:
-        samples = {c: _decode(files[f"sample_{c}"], limit) for c in classes}
-        backgrounds = _decode(files.get("background", []), limit)
-        (image,) = _decode(files["image"][:1], limit)
-        roi = None if corners is None else polygon_mask(image.shape[:2], corners)
-        found = ColorSegmenter(samples, backgrounds).instances(image, roi)
-        return {"size": [image.shape[1], image.shape[0]],
-                "instances": [i.to_dict() for i in found],
-                "targets": {k: v.to_dict() for k, v in largest_per_class(found).items()}}
-
-    return await heavy.run(work)
+    return await heavy.run_apart(perception_work.detect, files, classes, corners, limit)
 
 
 Row3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
@@ -168,18 +150,8 @@ class MouthRequest(BaseModel):
 @router.post("/mouth")
 async def mouth(body: MouthRequest, _admin: AdminDep, heavy: HeavyDep) -> dict[str, Any]:
     """The mouth point [m] and head pose from a depth cloud (ICP to the head model)."""
-    from forkful.perception.registration import locate, make_head_model
-
-    def work() -> dict[str, Any]:
-        model = make_head_model()
-        cloud = np.array(body.points, dtype=float)
-        result = locate(model, cloud, np.array(body.guess, dtype=float),
-                        np.array(body.viewpoint, dtype=float))
-        return {"mouth": result.mouth.tolist(), "T_world_head": result.T_world_head.tolist(),
-                "rmse": result.rmse, "fitness": result.fitness,
-                "iterations": result.iterations}
-
-    return await heavy.run(work)
+    return await heavy.run_apart(perception_work.mouth, body.points, body.guess,
+                                 body.viewpoint)
 
 
 class ProxyRequest(BaseModel):
@@ -194,33 +166,8 @@ class ProxyRequest(BaseModel):
 async def proxy_classes(body: ProxyRequest, _admin: AdminDep, heavy: HeavyDep
                         ) -> dict[str, Any]:
     """Learn each object's proxy classes; identify the given detections."""
-    return await heavy.run(_proxy_classes, body)
-
-
-def _proxy_classes(body: ProxyRequest) -> dict[str, Any]:
-    from forkful.perception.proxy_classes import ProxyClassLearner
-
-    width = len(body.class_names)
-    if len(body.objects) > 1000:
-        raise PerceptionError("at most 1000 objects")
-    for name, rows in body.objects.items():
-        if len(rows) > 10_000 or any(len(r) != width for r in rows):
-            raise PerceptionError(f"{name!r}: every score vector needs {width} scores "
-                                  "(one per class name), at most 10000 vectors")
-    learner = ProxyClassLearner(body.class_names)
-    observations = {k: np.array(v, dtype=float).reshape(-1, width)
-                    for k, v in body.objects.items()}
-    signatures = learner.fit(observations)
-    found = []
-    for d in body.detections:
-        if len(d) != len(body.class_names):
-            raise PerceptionError(f"a detection needs {len(body.class_names)} scores")
-        i = learner.identify(np.array(d))
-        found.append({"object": i.object, "score": i.score, "margin": i.margin})
-    return {"signatures": {k: {"classes": list(s.classes), "threshold": s.threshold,
-                               "margin": s.margin, "rival": s.rival}
-                           for k, s in signatures.items()},
-            "unresolved": learner.unresolved, "identified": found}
+    return await heavy.run_apart(perception_work.proxy_classes, body.class_names,
+                                 body.objects, body.detections)
 
 
 @router.post("/spoon", openapi_extra={"requestBody": {"required": True, "content": {
@@ -233,8 +180,6 @@ def _proxy_classes(body: ProxyRequest) -> dict[str, Any]:
 async def spoon(request: Request, _admin: AdminDep, heavy: HeavyDep,
                 settings: SettingsDep) -> dict[str, Any]:
     """Food score of a spoon image against empty-spoon calibration images."""
-    from forkful.perception.spoon_check import calibrate, food_score
-
     form = await request.form()
     files = await _files(form, settings)
     if not files.get("empty") or not files.get("image"):
@@ -248,12 +193,4 @@ async def spoon(request: Request, _admin: AdminDep, heavy: HeavyDep,
         raise PerceptionError("threshold must be a finite number")
     limit = settings.max_image_pixels
 
-    def work() -> dict[str, Any]:
-        empty = _decode(files["empty"], limit)
-        (image,) = _decode(files["image"][:1], limit)
-        calibration = calibrate(empty)
-        score = food_score(calibration, image)
-        return {"score": score, "spoon_pixels": calibration.area,
-                "enough": None if threshold is None else score >= threshold}
-
-    return await heavy.run(work)
+    return await heavy.run_apart(perception_work.spoon, files, threshold, limit)
