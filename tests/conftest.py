@@ -36,6 +36,14 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     live.stop()
 
 
+@pytest.fixture(scope="module")
+def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    """A real ``forkful serve`` with its 3D studio on (one per module)."""
+    live = LiveServer(tmp_path_factory.mktemp("studio-data"), studio=True).start()
+    yield live
+    live.stop()
+
+
 @pytest.fixture
 def fresh_server(tmp_path: Path) -> Iterator[LiveServer]:
     """A server of the test's own (not started), for tests that restart or kill it."""

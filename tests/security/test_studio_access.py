@@ -5,21 +5,12 @@ WebSockets against a real ``forkful serve``)."""
 from __future__ import annotations
 
 import sqlite3
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
 from server_process import LiveServer, poll_json
 from studio_probe import open_socket as _open
 from studio_probe import run as _run
 from studio_probe import studio_page
-
-
-@pytest.fixture(scope="module")
-def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
-    live = LiveServer(tmp_path_factory.mktemp("studio-security"), studio=True).start()
-    yield live
-    live.stop()
 
 
 def _seeded(server: LiveServer) -> int:

@@ -4,20 +4,13 @@ callbacks or structure. A raw viser WebSocket client, view only, sends STOP's bu
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import asyncio
 
 import httpx
 import pytest
 from server_process import LiveServer, poll_json
 from studio_probe import RawStudio
 from studio_probe import run as _run
-
-
-@pytest.fixture(scope="module")
-def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
-    live = LiveServer(tmp_path_factory.mktemp("studio-messages"), studio=True).start()
-    yield live
-    live.stop()
 
 
 def _admin_cookie(server: LiveServer) -> str:
@@ -85,7 +78,7 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
                                                    tmp_path) -> None:
     """Round two, finding 7: every studio action re-checks its token. A socket opened
     with an admin token changes the safety mode; once the token is revoked, the same
-    socket's next change is refused and nothing changes."""
+    socket's Success is refused and nothing is labelled."""
     import sqlite3
 
     from server_process import run_cli
@@ -98,29 +91,25 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
     login = httpx.post(f"{studio_server.base_url}/api/studio/login",
                        headers={"Authorization": f"Bearer {token}"}, timeout=30)
     cookie = "; ".join(f"{k}={v}" for k, v in login.cookies.items())
+    before = studio_server.client().get(f"/api/sessions/{sid}").json()["iteration"]
 
-    def mode() -> str:
-        return studio_server.client().get(f"/api/sessions/{sid}").json()["safety_check"]
-
-    async def change(to: str) -> RawStudio:
-        owner = await RawStudio.open(studio_server, cookie=cookie)
-        picker = (await owner.wait_for(lambda m: m.get("type") == "GuiDropdownMessage" and
-                                       m.get("props", {}).get("label") == "Safety check"))
-        await owner.send({"type": "GuiUpdateMessage", "uuid": picker["uuid"],
-                          "updates": {"value": to}})
-        return owner
+    def control(owner: RawStudio, kind: str, label: str) -> str:
+        return next(m for m in owner.seen if m.get("type") == kind
+                    and m.get("props", {}).get("label") == label)["uuid"]
 
     async def allowed_then_revoked() -> str:
-        owner = await change("warn")
-        poll_json(studio_server.client(), f"/api/sessions/{sid}",
-                  lambda s: s["safety_check"] == "warn")
+        owner = await RawStudio.open(studio_server, cookie=cookie)
+        await owner.button("Success")  # the panel has arrived
+        await owner.send({"type": "GuiUpdateMessage", "updates": {"value": "warn"},
+                          "uuid": control(owner, "GuiDropdownMessage", "Safety check")})
+        await asyncio.to_thread(  # not on this loop: the socket keeps answering pings
+            poll_json, studio_server.client(), f"/api/sessions/{sid}",
+            lambda s: s["safety_check"] == "warn")
         with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
             db.execute("UPDATE tokens SET revoked_at = CURRENT_TIMESTAMP WHERE note = ?",
                        ("studio, revoked soon",))
-        picker = next(m for m in owner.seen if m.get("type") == "GuiDropdownMessage"
-                      and m.get("props", {}).get("label") == "Safety check")
-        await owner.send({"type": "GuiUpdateMessage", "uuid": picker["uuid"],
-                          "updates": {"value": "off"}})
+        await owner.send({"type": "GuiUpdateMessage", "updates": {"value": True},
+                          "uuid": control(owner, "GuiButtonMessage", "Success")})
         refusal = await owner.wait_for(
             lambda m: m.get("type") == "NotificationShowMessage"
             and "revoked" in m.get("props", {}).get("body", ""))
@@ -129,6 +118,7 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
 
     said = _run(allowed_then_revoked())
     assert "sign in again" in said
-    assert mode() == "warn"  # the revoked token changed nothing
+    after = studio_server.client().get(f"/api/sessions/{sid}").json()
+    assert after["iteration"] == before  # the revoked token labelled nothing
     admin = studio_server.admin()
     assert admin.patch(f"/api/sessions/{sid}", json={"safety_check": "auto"}).status_code == 200

@@ -2,22 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
-import pytest
 from page_helpers import wait_js
 from server_process import LiveServer, label
-
-
-@pytest.fixture(scope="module")
-def studio_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
-    live = LiveServer(tmp_path_factory.mktemp("studio-data"), studio=True).start()
-    yield live
-    live.stop()
-
-
 
 
 def signed_in(browser, server: LiveServer, token: str | None, **page_args):

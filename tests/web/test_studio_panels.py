@@ -226,7 +226,7 @@ def test_a_label_is_written_only_to_the_session_its_token_may_answer(studio) -> 
     answer to another session."""
     from forkful.server.auth.tokens import create_token, token_by_id
 
-    st, safety = studio
+    st, _ = studio
     first = st.session
     assert first is not None
     demo = first.demonstration_id
