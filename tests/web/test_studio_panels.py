@@ -239,3 +239,26 @@ def test_a_label_is_written_only_to_the_session_its_token_may_answer(studio) -> 
     st.labels.label(True, labeler)
     assert st.service.get_session(other.id).iteration == 0  # nothing written there
     assert "Not recorded" in st.message.content and str(first.id) in st.message.content
+
+
+def test_a_refused_safety_change_leaves_the_mode_as_it_was(studio) -> None:
+    """A browser that may not change the safety mode picks another: viser has set the
+    shared dropdown before the callback refuses, so the studio puts it back, and the
+    session's mode stays what it was."""
+    from types import SimpleNamespace
+
+    from forkful.server.schemas.core import SessionUpdate
+
+    st, _ = studio
+    assert st.session is not None
+    sid = st.session.id
+    st.service.update_session(sid, SessionUpdate(safety_check="warn"))
+    st.refresh(force=True)
+    assert st.safety_mode.value == "warn"
+    viewer = SimpleNamespace(client_id=987654, add_notification=lambda *a, **k: None)
+    st.safety_mode._impl.value = "off"  # what viser does with the browser's message first
+    for callback in list(st.safety_mode._impl.update_cb):
+        callback(SimpleNamespace(client=viewer, client_id=viewer.client_id,
+                                 target=st.safety_mode))
+    assert st.service.get_session(sid).safety_check == "warn"
+    assert st.safety_mode.value == "warn"
