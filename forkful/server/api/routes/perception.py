@@ -11,11 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 from starlette.datastructures import UploadFile
 
 from forkful.perception.camera import PinholeCamera, locate_on_table
-from forkful.perception.segmentation import (
-    ImageTooLargeError,
-    PerceptionError,
-    image_size,
-)
+from forkful.perception.segmentation import ImageTooLargeError, PerceptionError, image_size
 from forkful.server.api import perception_work
 from forkful.server.api.deps import AdminDep, HeavyDep, SettingsDep
 from forkful.server.config import Settings
@@ -86,9 +82,8 @@ async def detect(request: Request, _admin: AdminDep, heavy: HeavyDep,
         except (ValueError, AssertionError):
             raise PerceptionError("roi takes x,y;x,y;... pixel corners (at most 1000)"
                                   ) from None
-    limit = settings.max_image_pixels
-
-    return await heavy.run_apart(perception_work.detect, files, classes, corners, limit)
+    return await heavy.run_apart(perception_work.detect, files, classes, corners,
+                                 settings.max_image_pixels)
 
 
 Row3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
@@ -192,5 +187,4 @@ async def spoon(request: Request, _admin: AdminDep, heavy: HeavyDep,
     if threshold is not None and not np.isfinite(threshold):
         raise PerceptionError("threshold must be a finite number")
     limit = settings.max_image_pixels
-
     return await heavy.run_apart(perception_work.spoon, files, threshold, limit)
