@@ -8,6 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from forkful.errors import ForkfulError
 from forkful.feeding.feeding_loop import FeedingConfig, FeedingLoop
 from forkful.robots.robot import make_robot
 from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
@@ -90,7 +91,11 @@ def test_stop_and_estop_end_the_run_and_hold_the_arm(robot: SimRobot) -> None:
 
 
 def test_an_unreachable_mouth_fails_with_the_reason(robot: SimRobot) -> None:
-    loop = FeedingLoop(robot, FeedingConfig(bites=1, mouth=(2.0, 0.0, 0.4)))
+    # Beyond the reach and its margin: refused before the run, as every mouth update is.
+    with pytest.raises(ForkfulError, match="beyond ur5's reach"):
+        FeedingLoop(robot, FeedingConfig(bites=1, mouth=(2.0, 0.0, 0.4)))
+    # Within the margin but not where the spoon can go: the run says so when it gets there.
+    loop = FeedingLoop(robot, FeedingConfig(bites=1, mouth=(1.34, 0.0, 0.4)))
     status = loop.run()
     assert status.state == "failed"
     assert "cannot get there" in status.log[-1].note
