@@ -7,7 +7,6 @@ from __future__ import annotations
 import asyncio
 
 import httpx
-import pytest
 from server_process import LiveServer, poll_json
 from studio_probe import RawStudio
 from studio_probe import run as _run
@@ -38,15 +37,18 @@ def _estopped(server: LiveServer) -> None:
     assert state["state"] == "estopped", state
 
 
-@pytest.mark.parametrize("attack", [{"update_cb": []}, {"removed": True},
-                                    {"value": True, "update_cb": []}])
-def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer, attack: dict) -> None:
+ATTACKS = ({"update_cb": []}, {"removed": True}, {"value": True, "update_cb": []},
+           {"props": {"label": "gone"}})
+
+
+def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
     _feeding_running(studio_server)
 
     async def attack_then_stop(cookie: str | None) -> str:
         viewer = await RawStudio.open(studio_server)
         stop = await viewer.button("STOP")
-        await viewer.send({"type": "GuiUpdateMessage", "uuid": stop, "updates": attack})
+        for attack in ATTACKS:
+            await viewer.send({"type": "GuiUpdateMessage", "uuid": stop, "updates": attack})
         # The viewer's own STOP press, after the attack on the same connection (viser
         # handles one connection's messages in order): anyone may stop, so this stops the
         # run, unless the attack took STOP's callback away.
