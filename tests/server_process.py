@@ -198,3 +198,11 @@ def label(client: httpx.Client, sid: int, n: int, body: dict[str, Any]) -> httpx
     poll_json(client, f"/api/sessions/{sid}/proposals/{n}",
               lambda p: p.get("safety") != "checking")
     return client.post(f"/api/sessions/{sid}/proposals/{n}/label", json=body)
+
+
+def feeding_scooping(server: LiveServer) -> None:
+    """Start a 3-bite feeding run as the admin and wait until it scoops (a live run)."""
+    admin = server.admin()
+    assert admin.post("/api/feeding/start", json={"bites": 3}).status_code == 201
+    poll_json(admin, "/api/feeding", lambda s: s["running"] and s["state"] == "scoop", 60)
+

@@ -7,14 +7,15 @@ from __future__ import annotations
 import asyncio
 
 import httpx
-from server_process import LiveServer, poll_json
+from server_process import LiveServer, feeding_scooping, poll_json
 from studio_probe import RawStudio
 from studio_probe import run as _run
 
 
-def _admin_cookie(server: LiveServer) -> str:
+def _studio_cookie(server: LiveServer, token: str | None) -> str:
+    """The studio cookie ``POST /api/studio/login`` sets for ``token``."""
     r = httpx.post(f"{server.base_url}/api/studio/login",
-                   headers={"Authorization": f"Bearer {server.admin_token}"}, timeout=30)
+                   headers={"Authorization": f"Bearer {token}"}, timeout=30)
     assert r.status_code == 204, r.text
     return "; ".join(f"{k}={v}" for k, v in r.cookies.items())
 
@@ -23,12 +24,6 @@ def _stopped(m: dict) -> bool:
     """The studio's message line saying what its STOP stopped."""
     return m.get("type") == "GuiUpdateMessage" and \
         "**STOPPED** feeding" in str(m.get("updates", {}).get("_markdown"))
-
-
-def _feeding_running(server: LiveServer) -> None:
-    admin = server.admin()
-    assert admin.post("/api/feeding/start", json={"bites": 3}).status_code == 201
-    poll_json(admin, "/api/feeding", lambda s: s["running"] and s["state"] == "scoop", 60)
 
 
 def _estopped(server: LiveServer) -> None:
@@ -42,7 +37,7 @@ ATTACKS = ({"update_cb": []}, {"removed": True}, {"value": True, "update_cb": []
 
 
 def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
-    _feeding_running(studio_server)
+    feeding_scooping(studio_server)
 
     async def attack_then_stop(cookie: str | None) -> str:
         viewer = await RawStudio.open(studio_server)
@@ -62,10 +57,11 @@ def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
     _estopped(studio_server)
 
     # ... and an admin's STOP from a fresh connection stops the next run too.
-    _feeding_running(studio_server)
+    feeding_scooping(studio_server)
 
     async def admin_stop() -> None:
-        owner = await RawStudio.open(studio_server, cookie=_admin_cookie(studio_server))
+        cookie = _studio_cookie(studio_server, studio_server.admin_token)
+        owner = await RawStudio.open(studio_server, cookie=cookie)
         stop = await owner.button("STOP")
         await owner.send({"type": "GuiUpdateMessage", "uuid": stop,
                           "updates": {"value": True}})
@@ -90,9 +86,7 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
     assert made.returncode == 0, made.stderr
     token = made.stdout.strip().splitlines()[-1]
     sid = min(s["id"] for s in studio_server.client().get("/api/sessions").json())
-    login = httpx.post(f"{studio_server.base_url}/api/studio/login",
-                       headers={"Authorization": f"Bearer {token}"}, timeout=30)
-    cookie = "; ".join(f"{k}={v}" for k, v in login.cookies.items())
+    cookie = _studio_cookie(studio_server, token)
     before = studio_server.client().get(f"/api/sessions/{sid}").json()["iteration"]
 
     def control(owner: RawStudio, kind: str, label: str) -> str:
