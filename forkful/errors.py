@@ -10,8 +10,10 @@ from __future__ import annotations
 
 __all__ = [
     "AuthenticationError",
+    "BagTooLargeError",
     "ConflictError",
     "ForkfulError",
+    "InputTooLargeError",
     "MotionAbortedError",
     "MotionConflictError",
     "MotionError",
@@ -65,6 +67,16 @@ class TrajectoryError(ForkfulError, ValueError):
 
 class TrajectoryFormatError(TrajectoryError):
     """A trajectory file or payload could not be parsed. The message names the format."""
+
+
+class InputTooLargeError(ForkfulError):
+    """An input that would take more than its bound to read: pixels, messages, inflated
+    bytes, memory (HTTP 413). The message names the bound."""
+
+
+class BagTooLargeError(TrajectoryFormatError, InputTooLargeError):
+    """A bag or MCAP file past a bound: a chunk inflating beyond what it declares or
+    beyond the chunk limit, more messages on a topic than the limit (HTTP 413)."""
 
 
 class SmoothingError(ForkfulError, ValueError):

@@ -69,3 +69,77 @@ def write_bag(kind: str, folder: Path, joints=None, poses=None, names=None,
     if kind == "mcap_file":
         return next(path.glob("*.mcap"))
     return path
+
+
+def _record(op: int, content: bytes) -> bytes:
+    import struct
+
+    return bytes([op]) + struct.pack("<Q", len(content)) + content
+
+
+def _string(text: str) -> bytes:
+    import struct
+
+    return struct.pack("<I", len(text)) + text.encode()
+
+
+def write_mcap_bomb(path: Path, declared: int = 1024, inflated: int = 1 << 30,
+                    compression: str = "zstd") -> Path:
+    """A bare MCAP file (ROS 2 JointState channel, no summary) of one chunk that declares
+    ``declared`` bytes and inflates to ``inflated``: a decompression bomb, tiny on disk."""
+    import struct
+
+    from backports import zstd
+
+    if compression == "zstd":
+        packer = zstd.ZstdCompressor(level=1)
+        block = bytes(1 << 20)
+        parts = [packer.compress(block) for _ in range(inflated >> 20)]
+        data = b"".join(parts) + packer.flush()
+    else:
+        import lz4.frame
+
+        data = lz4.frame.compress(bytes(inflated))
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    msgdef = ts.generate_msgdef("sensor_msgs/msg/JointState")[0]
+    chunk = (struct.pack("<QQQI", 0, 1, declared, 0) + _string(compression)
+             + struct.pack("<Q", len(data)) + data)
+    body = b"".join([
+        _record(0x01, _string("ros2") + _string("forkful-test")),
+        _record(0x03, struct.pack("<H", 1) + _string("sensor_msgs/msg/JointState")
+                + _string("ros2msg") + struct.pack("<I", len(msgdef)) + msgdef.encode()),
+        _record(0x04, struct.pack("<HH", 1, 1) + _string("/joint_states") + _string("cdr")
+                + struct.pack("<I", 0)),
+        _record(0x06, chunk),
+        _record(0x0F, struct.pack("<I", 0)),
+        _record(0x02, struct.pack("<QQI", 0, 0, 0)),
+    ])
+    magic = b"\x89MCAP0\r\n"
+    path.write_bytes(magic + body + magic)
+    return path
+
+
+def lie_about_counts(bag: Path, said: int) -> None:
+    """Make ``bag``'s own index claim ``said`` messages on every topic: a ROS 2 folder's
+    metadata.yaml, or a bare MCAP file's statistics record (its summary CRC cleared)."""
+    import re
+    import struct
+
+    if bag.is_dir():
+        meta = bag / "metadata.yaml"
+        meta.write_text(re.sub(r"message_count: \d+", f"message_count: {said}",
+                               meta.read_text()))
+        return
+    raw = bytearray(bag.read_bytes())
+    footer = len(raw) - 8 - 20
+    summary_start, _ = struct.unpack_from("<QQ", raw, footer)
+    struct.pack_into("<I", raw, footer + 16, 0)  # no summary CRC to check
+    at = summary_start
+    while raw[at] != 0x0B:  # the statistics record
+        at += 9 + struct.unpack_from("<Q", raw, at + 1)[0]
+    content = at + 9
+    struct.pack_into("<Q", raw, content, said)
+    pairs = struct.unpack_from("<I", raw, content + 42)[0] // 10
+    for k in range(pairs):
+        struct.pack_into("<Q", raw, content + 46 + 10 * k + 2, said)
+    bag.write_bytes(bytes(raw))

@@ -206,3 +206,18 @@ def feeding_scooping(server: LiveServer) -> None:
     assert admin.post("/api/feeding/start", json={"bites": 3}).status_code == 201
     poll_json(admin, "/api/feeding", lambda s: s["running"] and s["state"] == "scoop", 60)
 
+
+def family_peak_rss_mb(pid: int) -> float:
+    """The largest peak resident memory [MB] of ``pid`` and its child processes."""
+    peaks = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(stat.parent.name) != pid and int(fields[1]) != pid:
+                continue
+            status = (stat.parent / "status").read_text()
+        except (OSError, IndexError, ValueError):
+            continue  # a process that ended meanwhile
+        peaks += [int(line.split()[1]) / 1024 for line in status.splitlines()
+                  if line.startswith("VmHWM:")]
+    return max(peaks)

@@ -37,18 +37,19 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from forkful.errors import ForkfulError
+from forkful.errors import ForkfulError, InputTooLargeError
 
 BACKGROUND = "background"
 _BITS = 6
 _CELL = 256 >> _BITS  # width of one LUT cell per channel
+_BLOCK = 1 << 18  # colours labelled exactly at once; a quarter of the pixels at once
 
 
 class PerceptionError(ForkfulError, ValueError):
     """Bad perception input: unreadable images, empty samples, unknown classes."""
 
 
-class ImageTooLargeError(PerceptionError):
+class ImageTooLargeError(PerceptionError, InputTooLargeError):
     """An image with more pixels than the configured limit (HTTP 413)."""
 
 
@@ -115,6 +116,21 @@ def _pixels(images: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate([np.asarray(im, dtype=np.uint8).reshape(-1, 3) for im in images])
 
 
+def _packed(px: np.ndarray) -> np.ndarray:
+    """(N, 3) uint8 colours as ``0xRRGGBB`` int32 (sorting them sorts the rows)."""
+    packed = px[:, 0].astype(np.int32) << 16
+    packed |= px[:, 1].astype(np.int32) << 8
+    packed |= px[:, 2]
+    return packed
+
+
+def _distinct_colours(px: np.ndarray) -> np.ndarray:
+    """The distinct rows of (N, 3) uint8 colours, sorted: ``np.unique(px, axis=0)``, but
+    as one integer sort (a tenth of the time and memory of a row-wise unique)."""
+    u = np.unique(_packed(px))
+    return np.stack([u >> 16, (u >> 8) & 255, u & 255], 1).astype(np.uint8)
+
+
 def label_brute_force(image: np.ndarray, samples: Sequence[np.ndarray],
                       max_distance: float | None = None) -> np.ndarray:
     """The reference: each pixel's nearest sample over all classes, by full distances;
@@ -147,8 +163,8 @@ class ColorSegmenter:
         if BACKGROUND in samples:
             raise PerceptionError(f"{BACKGROUND!r} is reserved for the background samples")
         self.classes = [*samples, BACKGROUND]
-        self.samples = [np.unique(_pixels(samples[c]), axis=0) for c in samples]
-        self.samples.append(np.unique(_pixels(background), axis=0))
+        self.samples = [_distinct_colours(_pixels(samples[c])) for c in samples]
+        self.samples.append(_distinct_colours(_pixels(background)))
         for name, s in zip(self.classes, self.samples, strict=True):
             if s.size == 0:
                 raise PerceptionError(f"the samples of {name!r} have no pixels")
@@ -188,26 +204,38 @@ class ColorSegmenter:
         image = np.ascontiguousarray(image, dtype=np.uint8)
         if image.ndim != 3 or image.shape[2] != 3:
             raise PerceptionError(f"expected a colour image (H, W, 3), got {image.shape}")
-        q = (image >> (8 - _BITS)).astype(np.int32)
-        index = (q[..., 0] << (2 * _BITS)) | (q[..., 1] << _BITS) | q[..., 2]
+        labels = np.empty(image.shape[:2], np.int8)
+        rows = max(1, _BLOCK * 4 // max(1, image.shape[1]))
+        for top in range(0, image.shape[0], rows):  # in row blocks, to bound memory
+            labels[top:top + rows] = self._label_block(image[top:top + rows])
+        return labels
+
+    def _label_block(self, image: np.ndarray) -> np.ndarray:
+        shift = 8 - _BITS
+        index = (image[..., 0] >> shift).astype(np.int32) << (2 * _BITS)
+        index |= (image[..., 1] >> shift).astype(np.int32) << _BITS
+        index |= image[..., 2] >> shift
         labels = self._lut[index]
         todo = labels < 0
         if todo.any():
-            px = image[todo].astype(np.int32)
-            packed = (px[:, 0] << 16) | (px[:, 1] << 8) | px[:, 2]
+            packed = _packed(image[todo])
             if self._exact is None:  # exact labels of colours seen near a boundary
                 self._exact = np.full(1 << 24, -1, np.int8)
-            known = self._exact[packed]
-            new = np.unique(packed[known < 0])
-            if new.size:
-                colors = np.stack([new >> 16, (new >> 8) & 255, new & 255], 1).astype(float)
-                dist = np.stack([t.query(colors)[0] for t in self._trees], axis=1)
-                owner = np.argmin(dist, axis=1)  # the first class on ties
-                if self.max_distance is not None:
-                    owner[dist.min(axis=1) > self.max_distance] = len(self.classes) - 1
-                self._exact[new] = owner
+            new = np.unique(packed[self._exact[packed] < 0])
+            for start in range(0, new.size, _BLOCK):
+                self._label_exactly(new[start:start + _BLOCK])
             labels[todo] = self._exact[packed]
         return labels
+
+    def _label_exactly(self, packed: np.ndarray) -> None:
+        """The nearest class of each colour (``0xRRGGBB``) by its exact distances."""
+        assert self._exact is not None
+        colors = np.stack([packed >> 16, (packed >> 8) & 255, packed & 255], 1).astype(float)
+        dist = np.stack([t.query(colors)[0] for t in self._trees], axis=1)
+        owner = np.argmin(dist, axis=1)  # the first class on ties
+        if self.max_distance is not None:
+            owner[dist.min(axis=1) > self.max_distance] = len(self.classes) - 1
+        self._exact[packed] = owner
 
     def instances(self, image: np.ndarray, roi: np.ndarray | None = None) -> list[Instance]:
         """Every food instance (largest first within each class), inside ``roi`` if given."""

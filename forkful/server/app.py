@@ -20,13 +20,13 @@ from forkful.errors import (
     AuthenticationError,
     ConflictError,
     ForkfulError,
+    InputTooLargeError,
     MotionError,
     NotFoundError,
     PermissionDeniedError,
     RateLimitedError,
     ServerBusyError,
 )
-from forkful.perception.segmentation import ImageTooLargeError
 from forkful.robots.robot import RobotConnectionError
 from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.limits import BodySizeLimit, ServerTiming
@@ -70,7 +70,7 @@ STATIC_DIR = TABLET_DIR
 
 _STATUS: list[tuple[type[ForkfulError], int]] = [
     (NotFoundError, 404), (ConflictError, 409), (MotionError, 409), (AuthenticationError, 401),
-    (RobotConnectionError, 503), (ServerBusyError, 503), (ImageTooLargeError, 413),
+    (RobotConnectionError, 503), (ServerBusyError, 503), (InputTooLargeError, 413),
     (PermissionDeniedError, 403), (RateLimitedError, 429), (ForkfulError, 422),
 ]
 
@@ -153,7 +153,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.skills = skill_service
     app.state.jobs = jobs
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
-    app.state.heavy = HeavyWork()
+    app.state.heavy = HeavyWork(memory_mb=settings.worker_memory_mb)
     app.state.samples = SamplesCache()  # the samples a label's reply names, rendered
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")

@@ -46,6 +46,10 @@ class Settings(BaseSettings):
         default=30_000_000, gt=0, le=400_000_000, description=(
             "all the images of one perception request together [pixels], checked from "
             "their headers before any is decoded"))
+    worker_memory_mb: int = Field(
+        default=3072, ge=512, le=1_048_576, description=(
+            "[MiB] address space of one heavy-work process (images, clouds, bags); two run "
+            "at once, so a deployment's heavy work stays within twice this"))
     admin_token: str | None = Field(default=None, description="initial admin token (compose)")
     admin_token_file: Path | None = None
     share_expires_hours: float = Field(default=8.0, gt=0)

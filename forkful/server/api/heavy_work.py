@@ -12,7 +12,11 @@ processes, for pure work on plain data (images, clouds, scores). numpy's and Ope
 loops hold the GIL for seconds at a time (``np.unique(axis=0)`` among them), which in a
 thread stalls every other request, STOP's too; in a process of its own it cannot. Such
 work is also bounded in time (``timeout_s``): past it, its process is killed and the
-request is a 503.
+request is a 503. A worker process is bounded in memory (``memory_mb`` of address space:
+an allocation past it is a 413, whatever library made it) and in the size of any one
+file it writes (``FILE_LIMIT``; a decompressed bag, say), so one upload cannot take the
+machine's memory or disk; at most ``parallel`` workers exist, which bounds the whole
+deployment to ``parallel × memory_mb``.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from __future__ import annotations
 import asyncio
 import multiprocessing
 import os
+import resource
+import signal
 import threading
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -30,28 +36,37 @@ from typing import Any, TypeVar
 import anyio
 import anyio.to_thread
 
-from forkful.errors import ServerBusyError
+from forkful.errors import InputTooLargeError, ServerBusyError
 from forkful.processes import die_with_parent
 
 T = TypeVar("T")
 PARALLEL = 2  # heavy requests computing at once (the machines have 2 cores)
 QUEUED = 8  # heavy requests waiting for a place, beyond those
 TIMEOUT_S = 60.0  # [s] the longest one request's work may compute in a worker process
+MEMORY_MB = 3072  # [MiB] address space of one worker (the worst image request peaks ~1.5 GiB)
+FILE_LIMIT = 1 << 30  # [bytes] the largest file a worker may write
 
 
-def _worker_start(parent_pid: int) -> None:
-    """First thing in a worker process: end with the server, and yield the CPU to it."""
+def _worker_start(parent_pid: int, memory_bytes: int, file_bytes: int) -> None:
+    """First thing in a worker process: end with the server, yield the CPU to it, and
+    hold to the memory and file-size bounds (a file past it is an error, not a kill)."""
     die_with_parent(parent_pid)
     os.nice(10)
+    resource.setrlimit(resource.RLIMIT_AS, (memory_bytes, memory_bytes))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (file_bytes, file_bytes))
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 
 
 class HeavyWork:
     """Runs blocking functions off the event loop, bounded as the module says."""
 
     def __init__(self, parallel: int = PARALLEL, queued: int = QUEUED,
-                 timeout_s: float = TIMEOUT_S) -> None:
+                 timeout_s: float = TIMEOUT_S, memory_mb: int = MEMORY_MB,
+                 file_bytes: int = FILE_LIMIT) -> None:
         self.capacity = parallel + queued
         self.timeout_s = timeout_s
+        self.memory_mb = memory_mb
+        self.file_bytes = file_bytes
         self._limiter: anyio.CapacityLimiter | None = None
         self._parallel = parallel
         self._admitted = 0
@@ -95,6 +110,11 @@ class HeavyWork:
                     raise ServerBusyError(f"this request's work took longer than "
                                           f"{self.timeout_s:g} s and was stopped; send "
                                           "smaller images or clouds", retry_after_s=2) from None
+                except MemoryError:
+                    raise InputTooLargeError(
+                        f"this request needs more than the {self.memory_mb} MiB of memory one "
+                        "request may use (FORKFUL_WORKER_MEMORY_MB); send smaller images, "
+                        "clouds or files") from None
                 except BrokenProcessPool:  # its worker was killed (another's overrun)
                     self._kill(pool)
                     raise ServerBusyError("the heavy-work process stopped; try again",
@@ -105,7 +125,8 @@ class HeavyWork:
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(
                     self._parallel, mp_context=multiprocessing.get_context("spawn"),
-                    initializer=_worker_start, initargs=(os.getpid(),))
+                    initializer=_worker_start,
+                    initargs=(os.getpid(), self.memory_mb * 1024 * 1024, self.file_bytes))
             return self._pool
 
     def _kill(self, pool: ProcessPoolExecutor) -> None:

@@ -22,10 +22,7 @@ k-th sample. A repeated stamp keeps its first message. Every failure is a
 
 from __future__ import annotations
 
-import io
-import re
-import zipfile
-import zlib
+import errno
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -34,8 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from forkful.errors import TrajectoryFormatError
+from forkful.errors import BagTooLargeError, TrajectoryFormatError
 from forkful.robots.models.registry import joint_names
+from forkful.teaching.formats import bag_limits
 from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.trajectory import Source, Trajectory
 
@@ -43,8 +41,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF = "tf2_msgs/msg/TFMessage"
 READABLE = (JOINT_STATE, POSE_STAMPED, TF)
-MAX_MESSAGES = 500_000  # on one topic
-MAX_UNZIPPED = 512 * 1024 * 1024  # [bytes] a zipped ROS 2 bag folder, unpacked
+MAX_MESSAGES = 500_000  # on one topic, counted as read (a bag's own count may lie)
 
 
 @dataclass(frozen=True)
@@ -57,17 +54,34 @@ class Topic:
         return {"topic": self.name, "type": self.msgtype, "messages": self.count}
 
 
+def _too_large(exc: BaseException) -> BagTooLargeError | None:
+    """What a bound hit while reading (memory, a file's size) says, or None."""
+    if isinstance(exc, MemoryError):
+        return BagTooLargeError("reading this bag needs more memory than an upload may use; "
+                                "cut it into smaller files first")
+    if isinstance(exc, OSError) and exc.errno == errno.EFBIG:
+        return BagTooLargeError("this bag inflates past the largest file an upload may "
+                                "write; cut it into smaller files first")
+    return None
+
+
 @contextmanager
 def _reader(path: Path) -> Iterator[Any]:
-    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
+    bag_limits.install()
     if not path.exists():
         raise TrajectoryFormatError(f"no such bag: {path}")
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
-    except (AnyReaderError, Exception) as exc:  # whatever a garbled file makes it raise
+    except TrajectoryFormatError:
+        raise
+    except Exception as exc:  # whatever a garbled file makes it raise
+        bound = _too_large(exc) or _too_large(exc.__cause__ or exc.__context__ or exc)
+        if bound is not None:
+            raise bound from None
         raise TrajectoryFormatError(
             f"{path.name} is not a ROS bag or MCAP file rosbags can read (a ROS 1 .bag, a "
             f"ROS 2 bag folder with metadata.yaml, or an .mcap file): {exc}") from None
@@ -96,18 +110,30 @@ def _messages(path: Path, topic: str, wanted: tuple[str, ...]) -> Iterator[tuple
             raise TrajectoryFormatError(
                 f"topic {topic!r} carries {', '.join(sorted(kinds))}; this import reads "
                 f"{' or '.join(wanted)}")
-        count = sum(int(c.msgcount) for c in connections)
-        if count > MAX_MESSAGES:
-            raise TrajectoryFormatError(f"topic {topic!r} has {count} messages, more than "
-                                        f"{MAX_MESSAGES}; cut a time window first")
+        said = sum(int(c.msgcount) for c in connections)
+        if said > MAX_MESSAGES:
+            raise BagTooLargeError(_too_many(topic, f"its index says {said}"))
+        read = 0
         try:
             for connection, stamp_ns, raw in reader.messages(connections=connections):
+                read += 1  # what is read, not what the index says
+                if read > MAX_MESSAGES:
+                    raise BagTooLargeError(_too_many(topic, f"its index says {said}, but "
+                                                            f"there are more"))
                 yield stamp_ns * 1e-9, reader.deserialize(raw, connection.msgtype)
         except TrajectoryFormatError:
             raise
         except Exception as exc:  # a truncated or garbled message
+            bound = _too_large(exc)
+            if bound is not None:
+                raise bound from None
             raise TrajectoryFormatError(f"a message on {topic!r} could not be decoded: "
                                         f"{exc}") from None
+
+
+def _too_many(topic: str, count: str) -> str:
+    return (f"topic {topic!r} has more than {MAX_MESSAGES} messages ({count}); cut the bag "
+            "to the demonstration first (e.g. `mcap filter` or `ros2 bag convert`)")
 
 
 def _stamp(message: Any, received: float) -> float:
@@ -228,52 +254,3 @@ def parse_joint_map(text: str | None) -> dict[str, str]:
             raise TrajectoryFormatError(f"a joint map entry is BAG_NAME=ROBOT_NAME, got {part!r}")
         out[bag_name.strip()] = robot_name.strip()
     return out
-
-
-def unpack_upload(data: bytes, filename: str, folder: Path) -> Path:
-    """An uploaded bag written under ``folder``: a ``.bag`` or ``.mcap`` file as is, a
-    ``.zip`` of a ROS 2 bag folder unpacked (flat, sizes checked); the path to read."""
-    suffix = Path(filename).suffix.lower()
-    # Kept under the name it was sent with (its folders and odd characters dropped), so
-    # that an error names the file the person sent, not a temporary one.
-    own = re.sub(r"[^A-Za-z0-9._-]", "_", Path(filename).stem)[:100].lstrip(".") or "upload"
-    if suffix in (".bag", ".mcap"):
-        target = folder / f"{own}{suffix}"
-        target.write_bytes(data)
-        return target
-    if suffix != ".zip":
-        raise TrajectoryFormatError(f"a bag upload is a .bag, an .mcap or a .zip of a ROS 2 "
-                                    f"bag folder, not {filename!r}")
-    try:
-        archive = zipfile.ZipFile(io.BytesIO(data))
-    except zipfile.BadZipFile:
-        raise TrajectoryFormatError(f"{filename!r} is not a zip file") from None
-    members = [m for m in archive.infolist() if not m.is_dir()]
-    if sum(m.file_size for m in members) > MAX_UNZIPPED:
-        raise TrajectoryFormatError(f"{filename!r} unpacks to more than "
-                                    f"{MAX_UNZIPPED // 2**20} MB")
-    bag = folder / own
-    bag.mkdir()
-    for member in members:  # flat: a name's folders are dropped, so nothing escapes
-        name = Path(member.filename).name
-        if name.endswith((".yaml", ".db3", ".mcap")):
-            try:
-                (bag / name).write_bytes(archive.read(member))
-            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError,
-                    RuntimeError) as exc:  # corrupt, truncated, encrypted
-                raise TrajectoryFormatError(f"{member.filename} in {filename!r} cannot be "
-                                            f"unpacked: {exc}") from None
-    if not (bag / "metadata.yaml").is_file():
-        raise TrajectoryFormatError(f"{filename!r} holds no metadata.yaml: zip the ROS 2 bag "
-                                    "folder itself")
-    return bag
-
-
-@contextmanager
-def uploaded(data: bytes, filename: str) -> Iterator[Path]:
-    """An uploaded bag unpacked (:func:`unpack_upload`) in a temporary folder of its own,
-    removed after."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="forkful-bag-") as folder:
-        yield unpack_upload(data, filename, Path(folder))

@@ -7,7 +7,8 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-from bag_writer import write_bag
+from bag_writer import write_bag, write_mcap_bomb
+from server_process import family_peak_rss_mb
 
 from forkful.teaching.formats.trajectory_io import load_trajectory
 
@@ -73,3 +74,22 @@ def test_bad_bag_uploads_store_nothing(server, shared_data: Path, tmp_path: Path
     assert len(admin.get("/api/demonstrations").json()) == before
     assert server.client().post("/api/demonstrations/topics",
                                 files={"file": ("d.bag", bag)}).status_code == 401
+
+
+def test_a_decompression_bomb_is_a_413_and_costs_no_memory(server, tmp_path: Path) -> None:
+    """The issue's bomb: a 33 KB MCAP whose chunk declares 1 KiB and inflates to 1 GiB
+    took the server from 740 to 1847 MB. Both routes refuse it; nothing grows."""
+    admin = server.admin()
+    bomb = write_mcap_bomb(tmp_path / "bomb.mcap").read_bytes()
+    assert len(bomb) < 50_000
+    before = len(admin.get("/api/demonstrations").json())
+    listed = admin.post("/api/demonstrations/topics", files={"file": ("meal.mcap", bomb)})
+    made = admin.post("/api/demonstrations", files={"file": ("meal.mcap", bomb)},
+                      data={"format": "bag", "robot": "niryo_one"})
+    for reply in (listed, made):
+        assert reply.status_code == 413, reply.text
+        assert "inflates past 1024 bytes" in reply.json()["detail"]
+    assert len(admin.get("/api/demonstrations").json()) == before
+    peak = family_peak_rss_mb(server.proc.pid)
+    print(f"peak resident memory of the server and its workers: {peak:.0f} MB")
+    assert peak < 900  # inflated, a worker would pass 1100

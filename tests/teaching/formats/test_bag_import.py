@@ -18,7 +18,6 @@ from forkful.teaching.formats.bag_import import (
     import_joint_states,
     import_poses,
     parse_joint_map,
-    unpack_upload,
 )
 from forkful.teaching.formats.trajectory_io import load_trajectory
 
@@ -86,8 +85,6 @@ def test_bad_bags_say_what_is_wrong(scoop, tmp_path: Path) -> None:
         import_joint_states(bag, "niryo_one", topic="/arm/joint_states", start=1e4)
     with pytest.raises(TrajectoryFormatError, match="BAG_NAME=ROBOT_NAME"):
         parse_joint_map("joint_1")
-    with pytest.raises(TrajectoryFormatError, match=r"a \.bag, an \.mcap or a \.zip"):
-        unpack_upload(b"x", "demo.txt", tmp_path)
 
 
 def test_the_cli_lists_imports_and_stores(scoop, tmp_path: Path) -> None:
@@ -113,28 +110,3 @@ def test_the_cli_lists_imports_and_stores(scoop, tmp_path: Path) -> None:
     bad = subprocess.run([str(FORKFUL), "import", str(bag), "--robot", "niryo_one",
                           "--topic", "/nope"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "no topic '/nope'" in bad.stderr
-
-
-def test_a_corrupt_zip_is_refused_not_crashed(tmp_path: Path) -> None:
-    """Every 8-byte corruption of a zipped ROS 2 bag folder is either unpacked or refused
-    with a TrajectoryFormatError; nothing else escapes (no 500 at the upload)."""
-    import io
-    import zipfile
-
-    buf = io.BytesIO()
-    rng = np.random.default_rng(0)
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("run/metadata.yaml", rng.integers(0, 255, 600).tobytes().hex())
-        z.writestr("run/run.db3", rng.integers(0, 255, 3000).tobytes().hex())
-    raw = buf.getvalue()
-    refused = 0
-    for k, offset in enumerate(range(30, len(raw) - 30, 61)):
-        data = bytearray(raw)
-        data[offset:offset + 8] = b"\xff" * 8
-        folder = tmp_path / str(k)
-        folder.mkdir()
-        try:
-            unpack_upload(bytes(data), "run.zip", folder)
-        except TrajectoryFormatError:
-            refused += 1
-    assert refused > 0

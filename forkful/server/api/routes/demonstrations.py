@@ -21,7 +21,7 @@ from forkful.server.schemas.core import (
     DemonstrationSummary,
     Name,
 )
-from forkful.teaching.formats import bag_import
+from forkful.teaching.formats import bag_upload
 from forkful.teaching.formats.trajectory_io import FORMATS, parse_trajectory
 from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.trajectory import Source, Trajectory
@@ -122,21 +122,6 @@ def _form_seconds(form: Any, key: str) -> float | None:
                                              "message, 0 or more")
 
 
-def _from_bag(data: bytes, filename: str, kind: str, robot: str | None, topic: str,
-              window: tuple[float | None, float | None], decimate: int, joint_map: str,
-              frame: str | None, source: Source, name: str) -> Trajectory | PoseTrajectory:
-    """A bag upload, read."""
-    with bag_import.uploaded(data, filename) as path:
-        if kind == "pose":
-            return bag_import.import_poses(path, topic, *window, decimate, frame=frame,
-                                           robot=robot, name=name)
-        if robot is None:
-            raise ForkfulError("say which robot's joints the bag holds: add a 'robot' field")
-        return bag_import.import_joint_states(path, robot, topic, *window, decimate,
-                                              bag_import.parse_joint_map(joint_map),
-                                              source, name)
-
-
 async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
     """A joint demonstration from an uploaded file. Tool poses (``kind=pose``, one arm of
     a two-arm file with ``arm``) become joints of ``robot`` through the transfer
@@ -172,8 +157,8 @@ async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
         default_topic = "/joint_states" if kind == "joint" else "/tool_pose"
         frame = str(form.get("frame") or "") or None
         topic = str(form.get("topic") or ("/tf" if frame else default_topic))
-        traj = await heavy.run(
-            _from_bag, raw, str(upload.filename or "upload.bag"), kind,
+        traj = await heavy.run_apart(
+            bag_upload.read_upload, raw, str(upload.filename or "upload.bag"), kind,
             str(robot) if robot else None, topic,
             (_form_seconds(form, "start"), _form_seconds(form, "end")),
             _form_int(form, "decimate", 1, 10_000) or 1, str(form.get("joint_map") or ""),
@@ -232,11 +217,6 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
     return await run_in_threadpool(service.add_demonstration, traj)
 
 
-def _list_topics(data: bytes, filename: str) -> list[dict[str, Any]]:
-    with bag_import.uploaded(data, filename) as path:
-        return [t.to_dict() for t in bag_import.bag_topics(path)]
-
-
 @router.post("/topics", response_model=list[dict[str, Any]])
 async def bag_topics(request: Request, heavy: HeavyDep, _admin: AdminDep
                      ) -> list[dict[str, Any]]:
@@ -247,7 +227,7 @@ async def bag_topics(request: Request, heavy: HeavyDep, _admin: AdminDep
     upload = form.get("file")
     if not isinstance(upload, UploadFile):
         raise ForkfulError("the upload needs a 'file' field with the bag")
-    return await heavy.run(_list_topics, await upload.read(),
+    return await heavy.run_apart(bag_upload.upload_topics, await upload.read(),
                            str(upload.filename or "upload.bag"))
 
 
