@@ -6,8 +6,15 @@
     forkful skill teach --demonstration ID [--skill ID] [--food rice] [--promote]
     forkful skill promote --session ID [--proposal N] [--skill ID | --name NAME]
     forkful skill rollback ID [--version V]
-    forkful skill transfer ID --robot R [--food X Y]
+    forkful skill transfer ID --robot R [--food X Y] [--name NAME] [--role ROLE|none]
+    forkful skill rename ID NAME
+    forkful skill delete ID
+    forkful skill roles ROBOT
+    forkful skill assign ID ROLE
     forkful skill feed --robot R [--bites 3] [--version V] [--food rice]
+
+A task uses the skill in its robot's role: ``scoop`` (feeding), ``pickup`` (plating).
+``assign`` puts a skill in a role; the one there before stays in the role's history.
 
 ``teach`` runs a session unattended: the automatic teacher in simulation answers
 every proposal (simulated food), and ``--promote`` makes its best success current.
@@ -47,8 +54,9 @@ def _print_skill(skill: Any, as_json: bool) -> None:
     if as_json:
         print(skill.model_dump_json())
         return
+    roles = f"; role {', '.join(skill.roles)}" if skill.roles else ""
     print(f"skill {skill.id} {skill.name!r} on {skill.robot}: version {skill.current_version} "
-          f"of {len(skill.versions)} in use; frame {[round(v, 3) for v in skill.frame]}")
+          f"of {len(skill.versions)} in use{roles}; frame {[round(v, 3) for v in skill.frame]}")
     print(f"{'ver':>3}  {'origin':<13} {'kind':<5} {'from':<16} {'roughness':>11} "
           f"{'saved':>6}  {'safety':<9} note")
     for v in skill.versions:
@@ -157,8 +165,50 @@ def _transfer(args: argparse.Namespace) -> int:
 
     with _services(args) as (_, _, skills):
         frame = None if args.food is None else [*args.food, 0.0, 1.0, 0.0, 0.0, 0.0]
-        _print_skill(skills.transfer(args.id, SkillTransferCreate(robot=args.robot,
-                                                                  frame=frame)), args.json)
+        _print_skill(skills.transfer(args.id, SkillTransferCreate(
+            robot=args.robot, frame=frame, name=args.name, role=args.role)), args.json)
+        return 0
+
+
+def _rename(args: argparse.Namespace) -> int:
+    from forkful.server.schemas.skills import SkillUpdate
+
+    with _services(args) as (_, _, skills):
+        _print_skill(skills.rename(args.id, SkillUpdate(name=args.name)), args.json)
+        return 0
+
+
+def _delete(args: argparse.Namespace) -> int:
+    with _services(args) as (_, _, skills):
+        name = skills.get(args.id).name
+        skills.delete(args.id)
+        print(json.dumps({"deleted": args.id}) if args.json
+              else f"skill {args.id} ({name!r}) deleted, with its versions")
+        return 0
+
+
+def _print_roles(roles: list[Any], as_json: bool) -> None:
+    if as_json:
+        print(json.dumps([r.model_dump(mode="json") for r in roles]))
+        return
+    for r in roles:
+        now = (f"skill {r.skill_id} {r.skill_name!r} v{r.version}" if r.skill_id is not None
+               else "none (the task's built-in sample)")
+        before = ", ".join(f"{h.skill_id} ({h.action})" for h in r.history[1:])
+        print(f"{r.robot} {r.role:<7} {now}" + (f"; before: {before}" if before else "")
+              + f"  [{r.task}]")
+
+
+def _roles(args: argparse.Namespace) -> int:
+    with _services(args) as (_, _, skills):
+        _print_roles(skills.roles.of_robot(args.robot), args.json)
+        return 0
+
+
+def _assign(args: argparse.Namespace) -> int:
+    with _services(args) as (_, _, skills):
+        robot = skills.get(args.id).robot
+        _print_roles([skills.roles.assign(robot, args.role, args.id)], args.json)
         return 0
 
 
@@ -239,9 +289,31 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
     transfer.add_argument("id", type=int)
     transfer.add_argument("--robot", required=True)
     transfer.add_argument("--food", type=float, nargs=2, default=None, metavar=("X", "Y"))
+    transfer.add_argument("--name", default=None,
+                          help="default: the same, or 'NAME from ROBOT' when it is taken")
+    transfer.add_argument("--role", default=None, help="the role it takes there (scoop, "
+                          "pickup) or none; default: the roles it has on its own robot")
     transfer.set_defaults(func=_transfer)
+    rename = actions.add_parser("rename", parents=[common, out], help="rename a skill")
+    rename.add_argument("id", type=int)
+    rename.add_argument("name")
+    rename.set_defaults(func=_rename)
+    remove = actions.add_parser("delete", parents=[common, out],
+                                help="delete a skill no role holds, with its versions")
+    remove.add_argument("id", type=int)
+    remove.set_defaults(func=_delete)
+    roles = actions.add_parser("roles", parents=[common, out],
+                               help="which skill each task uses on a robot, and before")
+    roles.add_argument("robot")
+    roles.set_defaults(func=_roles)
+    assign = actions.add_parser("assign", parents=[common, out],
+                                help="put a skill in a role of its robot (scoop, pickup)")
+    assign.add_argument("id", type=int)
+    assign.add_argument("role")
+    assign.set_defaults(func=_assign)
     feed = actions.add_parser("feed", parents=[common, out],
-                              help="feed in simulation with the robot's scoop skill")
+                              help="feed in simulation with the skill in the robot's "
+                                   "scoop role")
     feed.add_argument("--robot", required=True)
     feed.add_argument("--version", type=int, default=None, help="default: the current")
     feed.add_argument("--bites", type=int, default=3)

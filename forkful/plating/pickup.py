@@ -25,7 +25,8 @@ from forkful.plating.wrist_camera import FORK_LENGTH
 from forkful.robots.collision import Board
 from forkful.robots.models.utensils import fork_on_flange
 from forkful.robots.transforms import matrix_to_pose
-from forkful.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
+from forkful.skills.roles import PICKUP, PICKUP_ROBOT
+from forkful.skills.samples import sample_pickup
 from forkful.skills.skill_motion import SkillMotion
 from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.task_frame import TaskFrame

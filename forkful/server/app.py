@@ -39,6 +39,7 @@ from forkful.server.api.routes import (
     plating,
     proposals,
     robots,
+    roles,
     sessions,
     skills,
     stop,
@@ -162,6 +163,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         api.include_router(module.router)
     api.include_router(skills.router)
     api.include_router(skills.promote_router)
+    api.include_router(roles.router)
     api.include_router(datasets.router)
     api.include_router(studio.api_router)
     app.include_router(api)

@@ -19,13 +19,11 @@ from scipy.spatial.transform import Rotation
 from forkful.robots.simulation.food import scoop_stroke
 from forkful.robots.simulation.layouts import LAYOUTS, layout_for
 from forkful.robots.transforms import pose_to_matrix, xyzw_to_wxyz
+from forkful.skills.roles import PICKUP_ROBOT
 from forkful.skills.skill_motion import SkillMotion
 from forkful.teaching.task_frame import TaskFrame
 from forkful.teaching.worlds.synthetic import fork_pickup
 
-SCOOP = "scoop"
-PICKUP = "pickup"
-PICKUP_ROBOT = "niryo_one"  # where the pickup is taught (thesis §5.1)
 SAMPLE_THICKNESS = 0.05  # [m] the stroke starts this far above the food, plus 1 cm
 
 

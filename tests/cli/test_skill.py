@@ -38,9 +38,31 @@ def test_teach_promote_show_feed_and_roll_back_from_the_command_line(tmp_path: P
     fed = _json(_run("skill", "feed", "--robot", "pepper_left_arm", "--bites", "2", "--json",
                      "--data-dir", data, cwd=tmp_path))
     assert fed["state"] == "done" and fed["grams_fed"] > 3.0
-    assert {s["skill"] for s in fed["scoops"]} == {f"scoop v2 (skill {scoop['id']})"}
+    assert {s["skill"] for s in fed["scoops"]} == {f"scoop v2 (skill {scoop['id']}, role scoop)"}
     back = _json(_run("skill", "rollback", str(scoop["id"]), "--json", "--data-dir", data,
                       cwd=tmp_path))
     assert back["current_version"] == 1
     bad = _run("skill", "promote", "--session", "99", "--data-dir", data, cwd=tmp_path)
     assert bad.returncode == 2 and "no teaching session 99" in bad.stderr
+
+
+def test_roles_rename_and_delete_from_the_command_line(tmp_path: Path) -> None:
+    data = _store(tmp_path)
+
+    def run(*args: str):
+        return _run("skill", *args, "--data-dir", data, cwd=tmp_path)
+
+    (sample,) = _json(run("list", "--robot", "pepper_left_arm", "--json"))
+    made = _json(run("create", "--name", "wave", "--demonstration", "1", "--json"))
+    (role,) = _json(run("assign", str(made["id"]), "scoop", "--json"))
+    assert role["skill_id"] == made["id"] and role["history"][1]["skill_id"] == sample["id"]
+    shown = run("roles", "pepper_left_arm")
+    assert f"scoop   skill {made['id']} 'wave' v1; before: {sample['id']} (adopt)" in shown.stdout
+    assert _json(run("rename", str(made["id"]), "gentle wave", "--json"))["roles"] == ["scoop"]
+    held = run("delete", str(made["id"]))
+    assert held.returncode == 2 and "pepper_left_arm's scoop skill" in held.stderr
+    assert run("assign", str(sample["id"]), "scoop").returncode == 0
+    gone = run("delete", str(made["id"]))
+    assert gone.returncode == 0 and "'gentle wave') deleted" in gone.stdout
+    bad = run("assign", str(sample["id"]), "serve")
+    assert bad.returncode == 2 and "no role 'serve'" in bad.stderr

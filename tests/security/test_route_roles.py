@@ -70,11 +70,14 @@ def server(tmp_path: Path):
     live.stop()
 
 
-def test_the_route_table_in_the_security_document_is_what_the_server_does(server) -> None:
+def test_the_route_table_in_the_security_document_is_what_the_server_does(
+        server, artifacts: Path) -> None:
     text = DOC.read_text()
     assert BEGIN in text and END in text, f"{DOC} has no route table between its marks"
     documented = text.split(BEGIN, 1)[1].split(END, 1)[0].strip()
     measured = measured_table(server)
+    if documented != measured:
+        (artifacts / "route-table.md").write_text(measured + "\n")
     assert documented == measured, (
-        "docs/security.md's route table is not what the server does; the measured one:\n"
-        + measured)
+        "docs/security.md's route table is not what the server does; the measured one is "
+        "in artifacts/route-table.md, to put between the marks")

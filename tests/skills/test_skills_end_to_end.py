@@ -92,7 +92,7 @@ def _feed_with_the_promoted(live: LiveServer, robot: str, out: dict, source: str
     """Three bites, every one with the promoted version; the figures go to artifacts/."""
     skill = out["skill"]
     status = _feed(live, robot)
-    label = f"{skill['name']} v{skill['current_version']} (skill {skill['id']})"
+    label = f"{skill['name']} v{skill['current_version']} (skill {skill['id']}, role scoop)"
     assert status["skill"] == label
     assert {s["skill"] for s in status["scoop_log"]} == {label}  # every bite, promoted
     assert sorted({s["bite"] for s in status["scoop_log"]}) == [1, 2, 3]

@@ -52,3 +52,38 @@ def test_use_this_motion_then_pick_a_version_on_the_skill_page(server, browser,
                   "c => c.textContent.includes('wave for the tablet'))")
     width = home.evaluate("document.documentElement.scrollWidth")
     assert width <= 390  # no sideways scrolling on a phone
+
+
+def test_the_skill_page_puts_a_skill_in_a_role_renames_and_deletes_it(server, browser,
+                                                                      artifacts: Path) -> None:
+    """Issue 30, finding 2: roles, rename and delete on the tablet."""
+    admin = server.admin()
+    sid = ur5_wave_session(admin, 4.0, wait_for_check=True)
+    demo = admin.get(f"/api/sessions/{sid}").json()["demonstration_id"]
+    skill = admin.post("/api/skills", json={"name": "tablet sweep",
+                                            "demonstration_id": demo}).json()
+    sample = next(r for r in admin.get("/api/robots/ur5/roles").json()
+                  if r["role"] == "scoop")["skill_id"]
+    page = browser.new_page(viewport={"width": 390, "height": 844}, has_touch=True)
+    page.on("dialog", lambda dialog: dialog.accept())
+    page.goto(f"{server.base_url}/?skill={skill['id']}#token={server.admin_token}")
+    wait_js(page, "document.querySelector('#k-roles').textContent === 'no task'")
+    assert page.get_by_role("button", name="Use for plating (pickup)").count() == 0  # not ur5's
+    page.get_by_role("button", name="Use for feeding (scoop)").click()
+    wait_js(page, "document.querySelector('#k-roles').textContent === 'feeding (scoop)'")
+    scoop = next(r for r in admin.get("/api/robots/ur5/roles").json() if r["role"] == "scoop")
+    assert scoop["skill_id"] == skill["id"] and scoop["history"][1]["skill_id"] == sample
+    assert page.locator("#k-delete").is_disabled()  # a task uses it
+    page.locator("#k-new-name").fill("gentle sweep")
+    page.get_by_role("button", name="Rename").click()
+    wait_js(page, "document.querySelector('#k-name').textContent === 'gentle sweep'")
+    assert "renamed from “tablet sweep” to “gentle sweep”" in page.locator("#k-log").inner_text()
+    width = page.evaluate("document.documentElement.scrollWidth")
+    assert width <= 390
+    page.screenshot(path=str(artifacts / "tablet-skill-roles.png"), full_page=True)
+    admin.put("/api/robots/ur5/roles/scoop", json={"skill_id": sample})  # put the sample back
+    page.reload()
+    wait_js(page, "document.querySelector('#k-roles').textContent === 'no task'")
+    page.get_by_role("button", name="Delete skill").click()
+    wait_js(page, "document.body.textContent.includes('Skill deleted.')")
+    assert admin.get(f"/api/skills/{skill['id']}").status_code == 404

@@ -39,6 +39,9 @@ class PromoteCreate(BaseModel):
         "default: the session's own skill"))
     skill_name: Name | None = Field(default=None, min_length=1, description=(
         "a new skill of this name for the session's robot, when it has none"))
+    role: str | None = Field(default=None, max_length=32, description=(
+        "also put the skill in this role of its robot (scoop, pickup); default: leave the "
+        "roles as they are"))
     note: Note = ""
 
 
@@ -55,7 +58,46 @@ class SkillTransferCreate(BaseModel):
     robot: str = Field(max_length=64, description="the robot to move the skill to")
     frame: Frame | None = Field(default=None, description=(
         "where the food is for that robot; default: the same place in its base frame"))
-    name: Name | None = Field(default=None, min_length=1, description="default: the same name")
+    name: Name | None = Field(default=None, min_length=1, description=(
+        "default: the same name, or, when that robot has a skill of that name, "
+        "'NAME from ROBOT'"))
+    role: str | None = Field(default=None, max_length=32, description=(
+        "the role the new skill takes on that robot (scoop, pickup), or none; default: "
+        "the roles the skill holds on its own robot, so that the task there uses it"))
+
+
+class SkillUpdate(BaseModel):
+    """A skill renamed (its versions, roles and history stay)."""
+
+    model_config = STRICT
+    name: Name = Field(min_length=1, description="unique among the robot's skills")
+
+
+class RoleAssign(BaseModel):
+    """Put one of the robot's skills in a role; the one there before stays in the
+    role's history."""
+
+    model_config = STRICT
+    skill_id: int = Field(ge=1, le=MAX_ID)
+
+
+class RoleEntry(BaseModel):
+    skill_id: int
+    skill_name: str | None = Field(description="None once the skill is deleted")
+    action: str = Field(description="assign | promote | transfer | sample | adopt")
+    by: int | None = Field(description="id of the token that did it (None: the server)")
+    at: datetime
+
+
+class RolePublic(BaseModel):
+    robot: str
+    role: str
+    task: str = Field(description="the task that uses the role's skill")
+    skill_id: int | None = Field(description="the skill in the role now; None: none yet "
+                                             "(the task uses its built-in sample)")
+    skill_name: str | None
+    version: int | None = Field(description="the version the task uses: the skill's current")
+    history: list[RoleEntry] = Field(description="every assignment, newest first")
 
 
 class SkillExecute(ExecuteRequest):
@@ -106,5 +148,7 @@ class SkillPublic(BaseModel):
     sessions: list[int] = Field(description="the teaching sessions improving it")
     demonstrations: list[int]
     log: list[dict[str, Any]] = Field(description="promotions and rollbacks, oldest first")
+    roles: list[str] = Field(default_factory=list, description=(
+        "the roles of its robot it holds now: the tasks that use it"))
     created_at: datetime
     updated_at: datetime

@@ -19,7 +19,7 @@ from forkful.server.events.broker import EventBroker
 from forkful.server.services.run_board import RunBoard
 from forkful.server.services.skill_service import SkillService
 from forkful.server.services.task_service import TaskService
-from forkful.skills.samples import SCOOP
+from forkful.skills.roles import SCOOP
 from forkful.skills.skill_motion import SkillMotion
 
 CHANNEL = "feeding"
@@ -40,18 +40,19 @@ class FeedingService(TaskService):
 
     def scoop(self, robot: str, version: int | None = None
               ) -> tuple[SkillMotion | None, str]:
-        """``robot``'s "scoop" skill at ``version`` (default: its current one) and a label
-        naming it for the log; (None, "") without a skill store."""
+        """The skill in ``robot``'s "scoop" role at ``version`` (default: its current
+        one) and a label naming it for the log; (None, "") without a skill store."""
         if self.skills is None:
             if version is not None:
                 raise ConflictError("this feeding service has no skills to choose from")
             return None, ""
-        skill = self.skills.find(robot, SCOOP)
+        skill = self.skills.for_role(robot, SCOOP)
         if skill is None:
-            raise NotFoundError(f"{robot} has no {SCOOP!r} skill; create one from a "
-                                "demonstration (POST /api/skills)")
+            raise NotFoundError(f"{robot} has no skill in its {SCOOP!r} role; make one from a "
+                                "demonstration (POST /api/skills) and put it in the role "
+                                f"(PUT /api/robots/{robot}/roles/{SCOOP})")
         motion, number = self.skills.motion(skill.id, version)
-        return motion, f"{SCOOP} v{number} (skill {skill.id})"
+        return motion, f"{skill.name} v{number} (skill {skill.id}, role {SCOOP})"
 
     def start(self, robot: str, config: FeedingConfig,
               scoop_version: int | None = None) -> dict[str, Any]:

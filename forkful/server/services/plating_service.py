@@ -22,7 +22,8 @@ from forkful.server.events.broker import EventBroker
 from forkful.server.services.run_board import RunBoard
 from forkful.server.services.skill_service import SkillService
 from forkful.server.services.task_service import TaskService
-from forkful.skills.samples import PICKUP, PICKUP_ROBOT, sample_pickup
+from forkful.skills.roles import PICKUP, PICKUP_ROBOT
+from forkful.skills.samples import sample_pickup
 from forkful.skills.skill_motion import SkillMotion
 
 if TYPE_CHECKING:
@@ -44,12 +45,15 @@ class PlatingService(TaskService):
         self.skills = skills
 
     def pickup(self) -> tuple[SkillMotion, str]:
-        """The Niryo One's "pickup" skill at its current version, or the sample."""
-        skill = self.skills.find(PICKUP_ROBOT, PICKUP) if self.skills is not None else None
+        """The skill in the Niryo One's "pickup" role at its current version, or the
+        built-in sample when the role has none."""
+        skill = (self.skills.for_role(PICKUP_ROBOT, PICKUP) if self.skills is not None
+                 else None)
         if skill is None:
             return sample_pickup(), f"{PICKUP} (built-in sample)"
         motion, number = self.skills.motion(skill.id)  # type: ignore[union-attr]
-        return motion, f"{PICKUP} v{number} (skill {skill.id}, {PICKUP_ROBOT})"
+        return motion, (f"{skill.name} v{number} (skill {skill.id}, {PICKUP_ROBOT}'s "
+                        f"{PICKUP} role)")
 
     def start(self, config: PlatingConfig) -> dict[str, Any]:
         """Start plating; ConflictError while a run (of this service) is going."""

@@ -5,6 +5,8 @@ never changed; ``current`` says which one tasks use. Version 1 is the
 demonstration it was made from (or the built-in sample). A promotion adds the
 successful proposal of a session as a new version and makes it current; a rollback
 makes an earlier version current again. Both are logged with the token and the time.
+A task uses the skill in its role (:mod:`forkful.server.services.skill_roles`), so a
+skill can be renamed, and deleted once no role holds it.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select, update
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
 
 from forkful.errors import ConflictError, NotFoundError
@@ -25,9 +27,12 @@ from forkful.server.schemas.skills import (
     SkillCreate,
     SkillPublic,
     SkillTransferCreate,
+    SkillUpdate,
     SkillVersionPublic,
     SkillVersionSummary,
 )
+from forkful.server.services import skill_roles
+from forkful.server.services.skill_roles import SkillRoles
 from forkful.server.services.teaching_service import TeachingService
 from forkful.server.storage.models import (
     SessionRow,
@@ -38,10 +43,8 @@ from forkful.server.storage.models import (
     encode_array,
     utcnow,
 )
+from forkful.skills.roles import PICKUP, PICKUP_ROBOT, SCOOP, check_role, roles_of_robot
 from forkful.skills.samples import (
-    PICKUP,
-    PICKUP_ROBOT,
-    SCOOP,
     plate_frame,
     sample_pickup,
     sample_robots,
@@ -63,6 +66,7 @@ class SkillService:
     def __init__(self, teaching: TeachingService, check: Checker | None = None) -> None:
         self.teaching, self.db = teaching, teaching.db
         self.check = check
+        self.roles = SkillRoles(self.db)
 
     # -- reading ------------------------------------------------------------------------
     def _row(self, s: Session, skill_id: int) -> SkillRow:
@@ -101,6 +105,7 @@ class SkillService:
             current=next(v for v in versions if v.current), versions=versions,
             source_skill_id=row.source_skill_id, sessions=sessions,
             demonstrations=sorted(demos), log=list(row.log or []),
+            roles=skill_roles.roles_of(s, row),
             created_at=aware(row.created_at), updated_at=aware(row.updated_at))
 
     def list_skills(self, robot: str | None = None) -> list[SkillPublic]:
@@ -114,11 +119,10 @@ class SkillService:
         with self.db.read() as s:
             return self._public(s, self._row(s, skill_id))
 
-    def find(self, robot: str, name: str) -> SkillPublic | None:
-        with self.db.read() as s:
-            row = s.scalar(select(SkillRow).where(SkillRow.robot == robot,
-                                                  SkillRow.name == name))
-            return None if row is None else self._public(s, row)
+    def for_role(self, robot: str, role: str) -> SkillPublic | None:
+        """The skill ``robot``'s ``role`` uses (what its task runs); None: none yet."""
+        skill_id = self.roles.skill_id(robot, role)
+        return None if skill_id is None else self.get(skill_id)
 
     def _version_row(self, s: Session, row: SkillRow, number: int | None) -> SkillVersionRow:
         number = row.current if number is None else number
@@ -249,11 +253,46 @@ class SkillService:
                                                       SkillRow.name == name)) is None:
                     self._new_skill(s, name, make(robot), "sample", None, ("unchecked", ""))
                     added += 1
+        self.roles.adopt_named()  # the samples (and skills named like a role) take it
         return added
+
+    def rename(self, skill_id: int, body: SkillUpdate, token_id: int | None = None
+               ) -> SkillPublic:
+        """Give the skill another name (unique among its robot's skills); logged."""
+        with self.db.write() as s:
+            row = self._row(s, skill_id)
+            if body.name != row.name:
+                taken = s.scalar(select(SkillRow.id).where(SkillRow.robot == row.robot,
+                                                           SkillRow.name == body.name))
+                if taken is not None:
+                    raise ConflictError(f"{row.robot} already has a skill named "
+                                        f"{body.name!r} (skill {taken}); choose another name")
+                row.log = [*(row.log or []), {"at": utcnow().isoformat(), "action": "rename",
+                                              "from": row.current, "to": row.current,
+                                              "by": token_id, "old_name": row.name,
+                                              "name": body.name}]
+                row.name, row.updated_at = body.name, utcnow()
+            return self._public(s, row)
+
+    def delete(self, skill_id: int) -> None:
+        """Delete a skill and its versions; refused (409) while a role holds it. Its
+        sessions and the skills transferred from it stay, no longer linked to it."""
+        with self.db.write() as s:
+            row = self._row(s, skill_id)
+            skill_roles.forget(s, row)
+            s.execute(update(SessionRow).where(SessionRow.skill_id == row.id)
+                      .values(skill_id=None))
+            s.execute(update(SkillRow).where(SkillRow.source_skill_id == row.id)
+                      .values(source_skill_id=None))
+            s.execute(delete(SkillVersionRow).where(SkillVersionRow.skill_id == row.id))
+            s.delete(row)
 
     def promote(self, session_id: int, body: PromoteCreate,
                 token_id: int | None = None) -> SkillPublic:
-        """Make a session's success (default: its best) the current version of its skill."""
+        """Make a session's success (default: its best) the current version of its skill
+        (and, with ``body.role``, put the skill in that role of its robot)."""
+        if body.role is not None:
+            check_role(body.role)
         session = self.teaching.get_session(session_id)
         n = body.proposal if body.proposal is not None else session.best_proposal_id
         if n is None:
@@ -291,6 +330,8 @@ class SkillService:
             if same is not None:  # promoted before: use it again, no second copy
                 if same.number != row.current:
                     self._log(s, row, "promote", same.number, token_id)
+                if body.role is not None:
+                    skill_roles.put(s, row, body.role, "promote", token_id)
                 return self._public(s, row)
             motion = SkillMotion.from_joints(row.robot, taught.frame, np.array(proposal.times),
                                              np.array(proposal.positions))
@@ -304,6 +345,8 @@ class SkillService:
             s.execute(update(SessionRow).where(SessionRow.id == session_id,
                                                SessionRow.skill_id.is_(None))
                       .values(skill_id=row.id))
+            if body.role is not None:
+                skill_roles.put(s, row, body.role, "promote", token_id)
             return self._public(s, row)
 
     def rollback(self, skill_id: int, body: RollbackCreate,
@@ -345,6 +388,8 @@ class SkillService:
                                 "turns are relative to how the arm holds its spoon; only a "
                                 "joint version (a taught motion) transfers")
         robot = body.robot
+        roles = ([r for r in source.roles if r in roles_of_robot(robot)] if body.role is None
+                 else [] if body.role == "none" else [check_role(body.role, robot)])
         if robot == source.robot:
             raise ConflictError(f"skill {skill_id} is already {robot}'s; transfer moves a "
                                 "skill to another robot")
@@ -370,8 +415,19 @@ class SkillService:
                                           result.trajectory.positions, motion.name)
         safety = self._safety(derived, False)
         with self.db.write() as s:
-            row = self._new_skill(s, body.name or source.name, derived, "transfer", token_id,
+            name = body.name or self._free_name(s, robot, source.name, source.robot)
+            row = self._new_skill(s, name, derived, "transfer", token_id,
                                   safety, source_skill_id=skill_id,
                                   note=f"from skill {skill_id} v{number} on {source.robot}, "
                                        f"turned {np.degrees(angle):.0f}°")
+            for role in roles:  # the task on that robot uses it from now on
+                skill_roles.put(s, row, role, "transfer", token_id)
             return self._public(s, row)
+
+    @staticmethod
+    def _free_name(s: Session, robot: str, name: str, source_robot: str) -> str:
+        """``name``, or ``"NAME from SOURCE"`` (numbered) when ``robot`` has it already."""
+        taken = set(s.scalars(select(SkillRow.name).where(SkillRow.robot == robot)))
+        candidates = [name, f"{name} from {source_robot}"] + [
+            f"{name} from {source_robot} ({k})" for k in range(2, 1000)]
+        return next(c for c in candidates if c not in taken)

@@ -164,6 +164,20 @@ class SkillRow(Base):
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
+class SkillRoleRow(Base):
+    """One assignment of a skill to a robot's role (``scoop``, ``pickup``): the newest
+    row of a (robot, role) is the skill its task uses, the older rows its history."""
+
+    __tablename__ = "skill_roles"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    robot: Mapped[str] = mapped_column(String(64), index=True)
+    role: Mapped[str] = mapped_column(String(32))
+    skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id"), index=True)
+    action: Mapped[str] = mapped_column(String(16))  # assign|promote|transfer|sample|adopt
+    token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
 class SkillVersionRow(Base):
     """One version of a skill: its samples and where they came from. Never changed.
 

@@ -3,6 +3,7 @@
   "use strict";
   const { $, api, node, fmt, token, params } = window.Forkful;
   const when = (iso) => new Date(iso).toLocaleString([], { dateStyle: "medium", timeStyle: "short" });
+  const TASKS = { scoop: "feeding (scoop)", pickup: "plating (pickup)" };
   const origin = (v) => v.origin === "proposal" ? `session ${v.session_id}, proposal ${v.proposal + 1} (δ = ${fmt(v.delta)})`
     : v.origin === "demonstration" ? `demonstration ${v.demonstration_id}`
       : v.origin === "transfer" ? "moved from another robot" : "built-in sample";
@@ -15,7 +16,7 @@
       box.replaceChildren(...skills.map((k) => node("a", { class: "card", href: `?skill=${encodeURIComponent(k.id)}` },
         node("div", { class: "title" }, k.name),
         node("div", { class: "meta" }, node("span", { class: "badge done" }, `version ${k.current_version}`),
-          ` ${k.robot}`, node("br"), `of ${k.versions.length} · ${origin(k.current)}`, node("br"),
+          ` ${k.robot}`, ...k.roles.map((r) => node("span", { class: "badge" }, `used for ${TASKS[r] || r}`)), node("br"), `of ${k.versions.length} · ${origin(k.current)}`, node("br"),
           `roughness ${fmt(k.current.roughness)}`))));
     } catch (err) { box.textContent = `Skills could not be loaded: ${err.message}`; }
   }
@@ -34,6 +35,8 @@
     $("k-current").textContent = `version ${skill.current_version} of ${skill.versions.length}`;
     $("k-rough").textContent = fmt(skill.current.roughness);
     $("k-frame").textContent = skill.frame.slice(0, 3).map((v) => fmt(v, 3)).join(", ");
+    $("k-roles").textContent = skill.roles.length ? skill.roles.map((r) => TASKS[r] || r).join(", ") : "no task";
+    showManage(skill);
     $("k-versions").tBodies[0].replaceChildren(...skill.versions.slice().reverse().map((v) => {
       const action = v.current ? node("span", { class: "badge" }, "in use")
         : node("button", { class: "use-button small", "data-version": String(v.number),
@@ -50,7 +53,60 @@
     $("k-log").replaceChildren(...skill.log.slice().reverse().map((e) => node("li", {},
       `${when(e.at)}: ${e.action === "create" ? "made, version 1" : e.action === "promote"
         ? `version ${e.to} promoted${e.session ? ` from session ${e.session}` : ""}`
-        : `back from version ${e.from} to ${e.to}`}`)));
+        : e.action === "rename" ? `renamed from “${e.old_name}” to “${e.name}”`
+          : `back from version ${e.from} to ${e.to}`}`)));
+  }
+
+  // ---------- one skill: its roles, its name, deleting it ----------
+  async function showManage(skill) {
+    const roles = await api(`/robots/${encodeURIComponent(skill.robot)}/roles`).catch(() => []);
+    $("k-role-buttons").replaceChildren(...roles.map((r) => {
+      const holds = r.skill_id === skill.id;
+      const b = node("button", { class: "use-button small", "data-role": r.role, ...(holds ? { disabled: "" } : {}) },
+        holds ? `Used for ${TASKS[r.role] || r.role}` : `Use for ${TASKS[r.role] || r.role}`);
+      if (!holds) b.addEventListener("click", () => assign(skill, r));
+      const before = r.skill_id !== null && !holds ? ` (now “${r.skill_name}”)` : "";
+      return node("span", {}, b, before, " ");
+    }));
+    $("k-new-name").value = skill.name;
+    $("k-delete").disabled = skill.roles.length > 0;
+    $("k-delete").title = skill.roles.length ? "a task uses it: put another skill in its role first" : "";
+  }
+
+  async function assign(skill, role) {
+    const msg = $("k-manage-message");
+    if (!token()) { msg.textContent = "Choosing what a task uses needs an admin token."; return; }
+    const was = role.skill_name ? ` instead of “${role.skill_name}”` : "";
+    if (!window.confirm(`${TASKS[role.role] || role.role} on ${skill.robot} will use “${skill.name}”${was}. Go?`)) return;
+    try {
+      await api(`/robots/${encodeURIComponent(skill.robot)}/roles/${role.role}`,
+        { method: "PUT", body: JSON.stringify({ skill_id: skill.id }) });
+      msg.textContent = `${TASKS[role.role] || role.role} uses “${skill.name}” now.`;
+      await showSkill(skill.id);
+    } catch (err) { msg.textContent = `Not changed: ${err.message}`; }
+  }
+
+  async function rename(id) {
+    const msg = $("k-manage-message");
+    const name = $("k-new-name").value.trim();
+    if (!token()) { msg.textContent = "Renaming needs an admin token."; return; }
+    if (!name) { msg.textContent = "Give the skill a name."; return; }
+    try {
+      const skill = await api(`/skills/${id}`, { method: "PATCH", body: JSON.stringify({ name }) });
+      msg.textContent = `Renamed “${skill.name}”.`;
+      await showSkill(id);
+    } catch (err) { msg.textContent = `Not renamed: ${err.message}`; }
+  }
+
+  async function remove(id) {
+    const msg = $("k-manage-message");
+    if (!token()) { msg.textContent = "Deleting needs an admin token."; return; }
+    if (!window.confirm(`Delete “${$("k-name").textContent}” and all its versions? This cannot be undone.`)) return;
+    try {
+      await api(`/skills/${id}`, { method: "DELETE" });
+      $("skill-view").replaceChildren(node("p", { class: "message" }, "Skill deleted. ",
+        node("a", { href: "./" }, "Back to the list")));
+    } catch (err) { msg.textContent = `Not deleted: ${err.message}`; }
   }
 
   async function useVersion(skill, number) {
@@ -109,6 +165,8 @@
 
   window.Forkful.onSession = onSession;
   $("btn-use").addEventListener("click", useMotion);
+  $("k-rename").addEventListener("click", () => rename(params.get("skill")));
+  $("k-delete").addEventListener("click", () => remove(params.get("skill")));
   if (params.get("skill")) showSkill(params.get("skill"));
   else if (!params.get("session")) showSkills();
 })();

@@ -1,8 +1,9 @@
 """Skills: what a caretaker taught and improved, as the motions the robot performs.
 
-``/api/skills`` creates, lists and reads skills and their versions, rolls back,
-transfers to another robot and executes a version on a connected arm. Promoting a
-session's success is ``POST /api/sessions/{id}/promote``.
+``/api/skills`` creates, lists, reads, renames and deletes skills and their versions,
+rolls back, transfers to another robot and executes a version on a connected arm.
+Promoting a session's success is ``POST /api/sessions/{id}/promote``; which skill a
+task uses is its robot's role (``/api/robots/{name}/roles``).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import numpy as np
-from fastapi import APIRouter, Depends, Path, Query, Request
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
 
 from forkful.errors import ConflictError
 from forkful.server.api.deps import MAX_ID, AdminDep, DriversDep, HeavyDep, SessionId
@@ -22,6 +23,7 @@ from forkful.server.schemas.skills import (
     SkillExecute,
     SkillPublic,
     SkillTransferCreate,
+    SkillUpdate,
     SkillVersionPublic,
     SkillVersionSummary,
 )
@@ -57,6 +59,21 @@ def list_skills(skills: SkillsDep, robot: Annotated[str | None, Query(max_length
 def get_skill(skill_id: SkillId, skills: SkillsDep) -> SkillPublic:
     """The skill, its current version, every version and its promotion log."""
     return skills.get(skill_id)
+
+
+@router.patch("/{skill_id}", response_model=SkillPublic)
+def rename_skill(skill_id: SkillId, body: SkillUpdate, skills: SkillsDep,
+                 admin: AdminDep) -> SkillPublic:
+    """Rename the skill (409 if its robot has a skill of that name); tasks find it by
+    its role, so they keep using it."""
+    return skills.rename(skill_id, body, admin.id)
+
+
+@router.delete("/{skill_id}", status_code=204)
+def delete_skill(skill_id: SkillId, skills: SkillsDep, _admin: AdminDep) -> Response:
+    """Delete the skill and its versions: 409 while a role holds it (a task uses it)."""
+    skills.delete(skill_id)
+    return Response(status_code=204)
 
 
 @router.get("/{skill_id}/versions", response_model=list[SkillVersionSummary])
