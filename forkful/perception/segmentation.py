@@ -23,7 +23,11 @@ only when food-like: at least ``min_area`` pixels, half the pixels of the smalle
 taught sample (a sample is cut from inside one item) and a share
 ``min_area_fraction`` of the frame; at most ``max_area_fraction`` of it; and solid
 (area over convex-hull area ≥ ``min_solidity``): a slice is a compact blob, not a
-frame-wide smear.
+frame-wide smear. Nor is a blob many times the size of the class's other items a food
+item: the board or a tablecloth in the food's colour (a real photo gave the board,
+18,687 px, as a "tomato" beside 2-5 thousand pixel slices). A component over
+``max_size_ratio`` × the median area of at least two other items of its class is
+rejected, and :meth:`ColorSegmenter.instances` reports it with its reason.
 """
 
 from __future__ import annotations
@@ -155,7 +159,8 @@ class ColorSegmenter:
     def __init__(self, samples: Mapping[str, Sequence[np.ndarray]],
                  background: Sequence[np.ndarray], kernel: int = 3, min_area: int = 20,
                  max_distance: float | None = 32.0, min_area_fraction: float = 0.002,
-                 max_area_fraction: float = 1.0, min_solidity: float = 0.7) -> None:
+                 max_area_fraction: float = 1.0, min_solidity: float = 0.7,
+                 max_size_ratio: float = 4.0) -> None:
         if not samples:
             raise PerceptionError("give at least one food class with a sample image")
         if not background:
@@ -178,6 +183,7 @@ class ColorSegmenter:
         self.min_sample_area = min(sum(np.asarray(im).shape[0] * np.asarray(im).shape[1]
                                        for im in samples[c]) for c in samples) // 2
         self.min_solidity = min_solidity
+        self.max_size_ratio = max_size_ratio
         self._trees = [cKDTree(s.astype(np.float64)) for s in self.samples]
         self._exact: np.ndarray | None = None
         self._build_lut()
@@ -237,8 +243,10 @@ class ColorSegmenter:
             owner[dist.min(axis=1) > self.max_distance] = len(self.classes) - 1
         self._exact[packed] = owner
 
-    def instances(self, image: np.ndarray, roi: np.ndarray | None = None) -> list[Instance]:
-        """Every food instance (largest first within each class), inside ``roi`` if given."""
+    def instances(self, image: np.ndarray, roi: np.ndarray | None = None,
+                  rejected: list[tuple[Instance, str]] | None = None) -> list[Instance]:
+        """Every food instance (largest first within each class), inside ``roi`` if given;
+        blobs of a food's colour but not its size go to ``rejected`` with the reason."""
         labels = self.label(image)
         frame = int(labels.size if roi is None else np.count_nonzero(roi))
         found: list[Instance] = []
@@ -254,8 +262,28 @@ class ColorSegmenter:
                               int(stats[i, cv2.CC_STAT_AREA]),
                               tuple(int(v) for v in stats[i, :4]))  # type: ignore[arg-type]
                      for i in range(1, count) if self._food_like(comp, i, stats[i], frame)]
-            found += sorted(parts, key=lambda p: -p.area)
+            kept, too_large = self._sized_like_the_others(parts)
+            found += sorted(kept, key=lambda p: -p.area)
+            if rejected is not None:
+                rejected += too_large
         return found
+
+    def _sized_like_the_others(self, parts: list[Instance]
+                               ) -> tuple[list[Instance], list[tuple[Instance, str]]]:
+        """``parts`` of one class split: those within ``max_size_ratio`` of the median
+        area of the others (when there are two or more), and the rest with a reason."""
+        areas = np.array([p.area for p in parts], dtype=float)
+        kept, rejected = [], []
+        for k, part in enumerate(parts):
+            others = np.delete(areas, k)
+            typical = float(np.median(others)) if others.size >= 2 else float("inf")
+            if part.area > self.max_size_ratio * typical:
+                rejected.append((part, f"{part.area} px, {part.area / typical:.1f} × the "
+                                       f"median of the other {part.label} items "
+                                       f"({typical:.0f} px): not a food item"))
+            else:
+                kept.append(part)
+        return kept, rejected
 
     def _food_like(self, components: np.ndarray, i: int, stat: np.ndarray, frame: int
                    ) -> bool:

@@ -143,6 +143,30 @@ def test_the_four_slices_of_today(shared_data: Path) -> None:
     assert 200 < max(c[0] for c in centres) < 300
 
 
+def test_a_blob_many_times_a_slice_is_never_the_target(shared_data: Path) -> None:
+    """Issue 30, finding 10: a board in the food's colour (18,687 px on a real plating
+    photo) became the "tomato" to pick. Here the four real slices of today's board, and a
+    155 × 120 px patch of the real tomato sample's own pixels (18,600 px) laid over the
+    board's right side: the patch is rejected, the slices stay, the target is a slice."""
+    seg = _today(shared_data)
+    d = shared_data / "food_images"
+    board = read_image(d / "TodayBackground.jpg").copy()
+    sample = read_image(d / "TodayTomatoSmall.png")
+    reps = (120 // sample.shape[0] + 1, 155 // sample.shape[1] + 1, 1)
+    board[300:420, 420:575] = np.tile(sample, reps)[:120, :155]
+    rejected: list = []
+    found = seg.instances(board, rejected=rejected)
+    assert [f.label for f in found] == ["tomato"] * 4
+    assert max(f.area for f in found) < 6000
+    ((patch, why),) = rejected
+    assert patch.area > 15_000 and "× the median of the other tomato items" in why
+    target = seg.targets(board)["tomato"]
+    assert target.area < 6000 and target.center[0] < 420  # a slice, not the patch
+    # Alone, a large item is not judged: there is nothing to compare it with.
+    alone = read_image(d / "JustTomato.jpg")
+    assert len(seg.instances(alone)) == 1
+
+
 def test_detect_cli(shared_data: Path, tmp_path: Path) -> None:
     d = shared_data / "food_images"
     out = subprocess.run([str(FORKFUL), "detect", str(d / "TodayBackground.jpg"),

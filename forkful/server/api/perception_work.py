@@ -11,6 +11,7 @@ import numpy as np
 
 from forkful.perception.segmentation import (
     ColorSegmenter,
+    Instance,
     PerceptionError,
     decode_image,
     largest_per_class,
@@ -33,10 +34,12 @@ def detect(files: Files, classes: list[str], corners: np.ndarray | None,
     backgrounds = decode(files.get("background", []), max_pixels)
     (image,) = decode(files["image"][:1], max_pixels)
     roi = None if corners is None else polygon_mask(image.shape[:2], corners)
-    found = ColorSegmenter(samples, backgrounds).instances(image, roi)
+    rejected: list[tuple[Instance, str]] = []
+    found = ColorSegmenter(samples, backgrounds).instances(image, roi, rejected)
     return {"size": [image.shape[1], image.shape[0]],
             "instances": [i.to_dict() for i in found],
-            "targets": {k: v.to_dict() for k, v in largest_per_class(found).items()}}
+            "targets": {k: v.to_dict() for k, v in largest_per_class(found).items()},
+            "rejected": [{**i.to_dict(), "why": why} for i, why in rejected]}
 
 
 def spoon(files: Files, threshold: float | None, max_pixels: int) -> dict[str, Any]:

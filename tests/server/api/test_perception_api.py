@@ -33,6 +33,21 @@ def test_detect_finds_a_disc(server) -> None:
     assert none.status_code == 422 and "sample_<class>" in none.json()["detail"]
 
 
+def test_detect_never_targets_a_blob_many_times_the_other_items(server) -> None:
+    """Three discs and a board-sized slab of the same colour: the slab is rejected."""
+    scene = np.full((200, 300, 3), (170, 60, 20), np.uint8)
+    for x in (40, 90, 140):
+        cv2.circle(scene, (x, 40), 15, (40, 40, 200), -1)
+    cv2.rectangle(scene, (20, 90), (280, 190), (40, 40, 200), -1)  # 26,000 px
+    files = [("image", ("scene.png", _png(scene))),
+             ("sample_tomato", ("t.png", _png(np.full((4, 4, 3), (40, 40, 200), np.uint8)))),
+             ("background", ("b.png", _png(np.full((4, 4, 3), (170, 60, 20), np.uint8))))]
+    body = server.admin().post("/api/perception/detect", files=files).json()
+    assert len(body["instances"]) == 3 and body["targets"]["tomato"]["area"] < 1000
+    (slab,) = body["rejected"]
+    assert slab["area"] > 20_000 and "not a food item" in slab["why"]
+
+
 def test_locate_pixels_on_the_table(server) -> None:
     T = np.eye(4)
     T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down

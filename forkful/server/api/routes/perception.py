@@ -63,7 +63,9 @@ async def _files(form: Any, settings: Settings) -> dict[str, list[tuple[str, byt
 @router.post("/detect", openapi_extra=_DETECT_DOC)
 async def detect(request: Request, _admin: AdminDep, heavy: HeavyDep,
                  settings: SettingsDep) -> dict[str, Any]:
-    """Food instances in ``image``, taught by ``sample_<class>`` and ``background`` images."""
+    """Food instances in ``image``, taught by ``sample_<class>`` and ``background`` images;
+    each class's largest is its target, and blobs of a food's colour but many times the
+    size of its other items are listed in ``rejected``, with why, never targets."""
     form = await request.form()
     files = await _files(form, settings)
     if "image" not in files:
