@@ -38,6 +38,10 @@ def _plate(args: argparse.Namespace) -> int:
     config = PlatingConfig(slices=args.slices, pattern=Pattern(kind=args.pattern),
                            seed=args.seed, rotation=not args.no_rotation)
     config.pattern.places(PlatingLayout(), args.slices)  # a clear error before any run
+    from forkful.plating.pickup import PickupPlanner, sample_pickup
+
+    PickupPlanner(pickup or sample_pickup(), PlatingLayout(), config.rotation,
+                  config.rotations).preflight()  # one that plans nowhere: said now
     bar = None if args.quiet else progress_bar(args.layouts, "plating layouts")
     try:
         result = evaluate(config, args.layouts, pickup, workers=args.workers,
@@ -48,7 +52,7 @@ def _plate(args: argparse.Namespace) -> int:
     if args.plot:
         plot(result, args.plot)
     if args.json:
-        print(json.dumps({k: v for k, v in result.items() if k != "runs"}))
+        print(json.dumps(result))
     else:
         err = result["placement_error_mm"]
 
@@ -60,9 +64,17 @@ def _plate(args: argparse.Namespace) -> int:
         print(f"{'slices placed':<22}{result['placed']} of {result['slices']} "
               f"({100 * result['success_rate']:.0f} %)")
         print(f"{'placement error [mm]':<22}median {fmt(err['median'])}, max {fmt(err['max'])}")
-        print(f"{'time per slice [s]':<22}{result['seconds_per_slice']:.1f} (robot time)")
+        per = result["seconds_per_slice"]
+        print(f"{'time per slice [s]':<22}"
+              + ("- (none placed)" if per is None else f"{per:.1f} (robot time)"))
+        print(f"{'pickups':<22}" + ", ".join(f"{n} {k}" for k, n in result["attempts"].items()))
         skipped = ", ".join(f"{n} {r}" for r, n in result["skipped"].items()) or "none"
         print(f"{'skipped':<22}{skipped}")
+        for reason, n in result["not_placed"].items():
+            print(f"{'':<22}{n} × {reason}")
+        for run in result["runs"]:
+            if run["state"] != "done":
+                print(f"{'layout ' + str(run['seed']):<22}{run['state']}: {run['ended']}")
     return 0
 
 

@@ -3,8 +3,10 @@
 Each layout is one plating run on a fresh simulated UR5 (PyBullet) with the slices
 spread by its seed. The figures are those of ``forkful plate --json``: the success rate
 per slice (placed / slices), the placement error [mm] (where a served slice's centre
-landed, from the place it was served to), the robot's time per slice [s] (simulated
-clock) and the skipped slices by reason code. Layouts run in worker processes.
+landed, from the place it was served to), the robot's time per slice placed [s] (simulated
+clock; null when none was), every pickup attempt by outcome (placed, missed, dropped,
+skipped) with the reasons of those not placed, and the skipped slices by reason code.
+Layouts run in worker processes.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from forkful.plating.plating_config import PlatingConfig
+from forkful.plating.plating_config import OUTCOMES, PlatingConfig
 from forkful.plating.plating_loop import PlatingLoop
 from forkful.processes import die_with_parent
 from forkful.robots.robot import make_robot
@@ -44,7 +46,11 @@ def run_layout(config: PlatingConfig, pickup: SkillMotion | None = None) -> dict
     return {"seed": config.seed, "state": status.state, "placed": status.placed,
             "slices": config.slices, "seconds": loop.clock,
             "errors_mm": [s["error_mm"] for s in status.served if s["error_mm"] is not None],
-            "skipped": [max(s["reasons"], key=s["reasons"].get) for s in status.skipped]}
+            "skipped": [max(s["reasons"], key=s["reasons"].get) for s in status.skipped],
+            "outcomes": status.counts(),
+            "ended": status.log[-1].note if status.log else "",
+            "reasons": [f"{a['outcome']}: {a['reason']}" for a in status.attempts
+                        if a["outcome"] != "placed"]}
 
 
 def _worker_init(parent: int) -> None:
@@ -83,14 +89,18 @@ def summarize(runs: list[dict[str, Any]], rotation: bool) -> dict[str, Any]:
     placed = sum(r["placed"] for r in runs)
     errors = np.array([e for r in runs for e in r["errors_mm"]], dtype=float)
     skipped = Counter(reason for r in runs for reason in r["skipped"])
+    outcomes = {k: sum(r["outcomes"][k] for r in runs) for k in OUTCOMES}
+    reasons = Counter(reason for r in runs for reason in r["reasons"])
     return {"layouts": len(runs), "slices": slices, "placed": placed,
             "success_rate": placed / slices if slices else 0.0,
             "placement_error_mm": {"median": float(np.median(errors)) if errors.size else None,
                                    "max": float(errors.max()) if errors.size else None},
-            "seconds_per_slice": sum(r["seconds"] for r in runs) / slices if slices else 0.0,
+            # the robot's time per slice placed: none placed, no figure
+            "seconds_per_slice": sum(r["seconds"] for r in runs) / placed if placed else None,
+            "attempts": outcomes, "not_placed": dict(reasons.most_common()),
             "rotation": rotation, "skipped": dict(sorted(skipped.items())),
-            "runs": [{k: r[k] for k in ("seed", "state", "placed", "slices", "errors_mm")}
-                     for r in runs]}
+            "runs": [{k: r[k] for k in ("seed", "state", "placed", "slices", "errors_mm",
+                                        "ended")} for r in runs]}
 
 
 def plot(result: dict[str, Any], path: str | Path) -> Path:

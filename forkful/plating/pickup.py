@@ -36,6 +36,10 @@ PHASE_SETTLED = np.radians(8)  # [rad] an angle this close to its end value has 
 PICK_HEIGHT = 0.004  # [m] the pick point lies this far above the board (inside the slice)
 
 
+class PickupRefused(ForkfulError):
+    """A pickup skill that plans nowhere on the board: refused before a run (HTTP 422)."""
+
+
 class SliceSkipped(ForkfulError):
     """No rotation of the pickup works at this slice; ``reasons`` counts why."""
 
@@ -113,6 +117,25 @@ class PickupPlanner:
                           result.best.angle, result.best.cost, self.turn_at, self.lift_at,
                           reasons)
 
+    def preflight(self) -> None:
+        """Before a run: the pickup must plan somewhere on the board (its centre and the
+        centres of its four quarters); if it plans nowhere, :class:`PickupRefused` names
+        every place tried and why, instead of a run that skips every slice."""
+        cx, cy = self.layout.board_center
+        qx, qy = self.layout.board_size[0] / 4, self.layout.board_size[1] / 4
+        why = []
+        for x, y in ((cx, cy), (cx - qx, cy - qy), (cx + qx, cy - qy), (cx - qx, cy + qy),
+                     (cx + qx, cy + qy)):
+            try:
+                self.plan(np.array([x, y]))
+                return
+            except SliceSkipped as exc:
+                codes = ", ".join(f"{n} {r}" for r, n in exc.reasons.items()) or "no candidate"
+                why.append(f"at ({x:.3f}, {y:.3f}) m: {codes}")
+        raise PickupRefused(f"the pickup {self.skill.name!r} cannot be carried to the UR5 "
+                            f"anywhere on the board, so every slice would be skipped: "
+                            + "; ".join(why))
 
-__all__ = ["PICKUP", "PickupPlan", "PickupPlanner", "SliceSkipped", "phases",
+
+__all__ = ["PICKUP", "PickupPlan", "PickupPlanner", "PickupRefused", "SliceSkipped", "phases",
            "pickup_from_poses", "sample_pickup", "tip_path"]

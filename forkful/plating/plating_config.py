@@ -13,6 +13,10 @@ import numpy as np
 
 from forkful.plating.layout import Pattern
 
+#: What becomes of one pickup: on the plate, the fork up empty, lost on the way to the
+#: plate, or no plan for the slice (skipped, with the transfer's reason codes).
+OUTCOMES = ("placed", "missed", "dropped", "skipped")
+
 
 @dataclass
 class PlatingConfig:

@@ -42,7 +42,7 @@ from forkful.plating.layout import (
     spread,
 )
 from forkful.plating.pickup import PickupPlan, PickupPlanner, SliceSkipped, sample_pickup
-from forkful.plating.plating_config import PlatingConfig
+from forkful.plating.plating_config import OUTCOMES, PlatingConfig
 from forkful.plating.plating_world import PlatingWorld
 from forkful.plating.slice_finder import Detection, SliceFinder, teach_from_frame
 from forkful.plating.wrist_camera import WristCamera
@@ -65,11 +65,23 @@ class PlatingStatus(LoopStatus):
     plan: dict[str, Any] = field(default_factory=dict)  # the chosen rotation, its tip path
     served: list[dict[str, Any]] = field(default_factory=list)
     skipped: list[dict[str, Any]] = field(default_factory=list)
+    # every pickup tried or refused, in order: placed, missed (the fork came up empty),
+    # dropped (lost on the way to the plate) or skipped (no plan), with its reason
+    attempts: list[dict[str, Any]] = field(default_factory=list)
     skill: str = ""
+
+    def counts(self) -> dict[str, int]:
+        """Attempts by outcome: every one is counted once."""
+        out: dict[str, int] = dict.fromkeys(OUTCOMES, 0)
+        for a in self.attempts:
+            out[a["outcome"]] += 1
+        return out
 
 
 class PlatingLoop(ArmLoop):
     """One plating run on a connected UR5 ``robot``."""
+
+    status: PlatingStatus
 
     def __init__(self, robot: Robot, config: PlatingConfig | None = None,
                  pickup: SkillMotion | None = None, pickup_label: str = "",
@@ -143,6 +155,7 @@ class PlatingLoop(ArmLoop):
                 plan = self.planner.plan(target.xy)
             except SliceSkipped as exc:
                 self._skip(target, str(exc), exc.reasons)
+                self._attempt(target, "skipped", str(exc))
                 avoid.append(target.xy)
                 continue
             s.plan = {"kind": target.kind, "angle": round(plan.angle, 4),
@@ -155,6 +168,7 @@ class PlatingLoop(ArmLoop):
                 misses[key] = misses.get(key, 0) + 1
                 self._note(f"missed: nothing on the fork after the lift ({misses[key]} of "
                            f"{c.max_misses})")
+                self._attempt(target, "missed", "nothing on the fork after the lift")
                 if misses[key] >= c.max_misses:
                     self._skip(target, "missed: the fork came up empty", {"missed": 1})
                     avoid.append(target.xy)
@@ -173,16 +187,25 @@ class PlatingLoop(ArmLoop):
                                  "error_mm": None if error is None else round(error * 1000, 2),
                                  "angle": round(plan.angle, 4)})
                 self._enter("check", f"{held.kind} on the plate at place {k + 1}")
+                self._attempt(target, "placed", f"on the plate at place {k + 1}")
                 k += 1
             else:
+                self._attempt(target, "dropped", held.history[-1] if held.history
+                              else "not seen on the plate")
                 self._enter("check", f"no {held.kind} at place {k + 1}: dropped on the way "
                                      f"({held.history[-1] if held.history else 'unseen'}); "
                                      "looking for it again")
         return self._summary("every place served" if k >= c.slices else "gave up")
 
     def _summary(self, why: str) -> str:
-        s = self.status
-        return f"{why}: {s.placed} of {self.config.slices} placed, {len(s.skipped)} skipped"
+        n = self.status.counts()
+        return (f"{why}: {n['placed']} of {self.config.slices} placed; "
+                f"{n['missed']} missed, {n['dropped']} dropped, {n['skipped']} skipped")
+
+    def _attempt(self, target: Detection, outcome: str, reason: str) -> None:
+        self.status.attempts.append({"place": self.status.place, "kind": target.kind,
+                                     "xy": target.xy.round(4).tolist(), "outcome": outcome,
+                                     "reason": reason})
 
     # -- steps -------------------------------------------------------------------------
     def _look(self, why: str) -> np.ndarray:

@@ -50,10 +50,45 @@ def test_the_cli_prints_the_json_the_issue_names(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert set(data) == {"layouts", "slices", "placed", "success_rate", "placement_error_mm",
-                         "seconds_per_slice", "rotation", "skipped"}
+                         "seconds_per_slice", "rotation", "skipped", "attempts",
+                         "not_placed", "runs"}
+    assert data["attempts"]["placed"] == data["placed"]
     assert data["layouts"] == 1 and data["slices"] == 2 and data["rotation"] is False
     assert set(data["placement_error_mm"]) == {"median", "max"}
     assert (tmp_path / "p.png").stat().st_size > 1000
     bad = subprocess.run([str(FORKFUL), "plate", "--slices", "40"], capture_output=True,
                          text=True, timeout=60)
     assert bad.returncode == 2 and "--slices must be 1 to 8" in bad.stderr
+
+
+def test_every_pickup_is_counted_and_time_per_slice_is_none_without_a_slice(
+        shared_data: Path) -> None:
+    """Issue 30, finding 6: a held-out pickup placed 0 of 2, one slice missed 4 times and
+    counted nowhere, and the time per slice read 1.64 s. The real deposit recording as
+    the pickup comes up empty every time: each miss is counted, and there is no time per
+    slice placed."""
+    from forkful.plating.evaluation import run_layout, summarize
+    from forkful.plating.pickup import pickup_from_poses
+    from forkful.teaching.formats.trajectory_io import load_trajectory
+
+    poses = load_trajectory(shared_data / "demonstrations/niryo_one/deposit_tomato.txt",
+                            kind="pose", arm=1)
+    run = run_layout(PlatingConfig(slices=2, seed=0), pickup_from_poses(poses))
+    assert run["placed"] == 0 and run["outcomes"]["missed"] >= 2
+    assert sum(run["outcomes"].values()) == len(run["reasons"])  # every attempt, once
+    assert all(r.startswith(("missed:", "dropped:", "skipped:")) for r in run["reasons"])
+    summary = summarize([run], rotation=True)
+    assert summary["seconds_per_slice"] is None
+    assert summary["attempts"] == run["outcomes"]
+    assert summary["not_placed"]["missed: nothing on the fork after the lift"] >= 2
+
+
+def test_a_pickup_that_plans_nowhere_is_refused_before_the_run(shared_data: Path) -> None:
+    """The held-out pickup skipped both slices with joint jumps; a pickup that plans at
+    no place on the board now says so, with every place and reason, before a run."""
+    file = shared_data / "demonstrations/niryo_one/short_fork_stab.txt"
+    out = subprocess.run([str(FORKFUL), "plate", "--slices", "2", "--pickup", str(file),
+                          "--quiet"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2
+    assert "cannot be carried to the UR5 anywhere on the board" in out.stderr
+    assert "at (0.550, -0.300) m:" in out.stderr and "joint_jump" in out.stderr

@@ -48,6 +48,11 @@ class PlatingPublic(BaseModel):
     served: list[dict[str, Any]] = Field(description=(
         "every slice served: place, kind, target and landed [m], error_mm, angle [rad]"))
     skipped: list[dict[str, Any]] = Field(description="slices skipped, with reason codes")
+    attempts: list[dict[str, Any]] = Field(default_factory=list, description=(
+        "every pickup tried or refused, in order: place, kind, xy [m], outcome (placed, "
+        "missed, dropped or skipped) and reason"))
+    outcomes: dict[str, int] = Field(default_factory=dict, description=(
+        "the attempts by outcome; each one counted once"))
     target: list[float] = Field(description="tool target [m]")
     q: list[float] = Field(description="joint positions [rad]")
     log: list[FeedingTransition]

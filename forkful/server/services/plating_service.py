@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
-from forkful.plating.plating_config import PlatingConfig
+from forkful.plating.plating_config import OUTCOMES, PlatingConfig
 from forkful.robots.simulation.sim_config import SimRobotConfig
 from forkful.server.events.broker import EventBroker
 from forkful.server.services.run_board import RunBoard
@@ -58,9 +58,15 @@ class PlatingService(TaskService):
     def start(self, config: PlatingConfig) -> dict[str, Any]:
         """Start plating; ConflictError while a run (of this service) is going."""
         # the run's world is PyBullet's: it loads with the first run, not with the API
+        from forkful.plating.layout import PlatingLayout
+        from forkful.plating.pickup import PickupPlanner
         from forkful.plating.plating_loop import PlatingLoop
 
         pickup, label = self.pickup()
+        with self._guard:
+            self._check_idle()
+        # the pickup must plan somewhere on the board: refused now, not skipped slice by slice
+        PickupPlanner(pickup, PlatingLayout(), config.rotation, config.rotations).preflight()
         with self._guard:
             self._check_idle()
             sim = self._simulation(SimRobotConfig(
@@ -108,11 +114,13 @@ class PlatingService(TaskService):
         if loop is None:
             return {"running": False, "state": "idle", "place": 0, "slices": 0, "placed": 0,
                     "rotation": True, "skill": "", "detections": [], "plan": {},
-                    "served": [], "skipped": [], "target": [], "q": [], "log": []}
+                    "served": [], "skipped": [], "attempts": [],
+                    "outcomes": dict.fromkeys(OUTCOMES, 0), "target": [], "q": [], "log": []}
         s = loop.status
         return {"running": self.running, "state": s.state, "place": s.place,
                 "slices": loop.config.slices, "placed": s.placed,
                 "rotation": loop.config.rotation, "skill": s.skill,
                 "detections": list(s.detections), "plan": dict(s.plan),
-                "served": list(s.served), "skipped": list(s.skipped), "target": s.target,
+                "served": list(s.served), "skipped": list(s.skipped),
+                "attempts": list(s.attempts), "outcomes": s.counts(), "target": s.target,
                 "q": loop.q.tolist(), "log": [asdict(e) for e in s.log]}
