@@ -244,3 +244,22 @@ def test_plain_words_for_the_search(server, browser) -> None:
     cards = page.locator("#sessions").inner_text()
     assert "δ" not in cards and "answered" in cards, cards
     page.close()
+
+
+def test_an_upload_whose_demonstration_fails_its_own_check_says_so(server, browser,
+                                                                   shared_data: Path) -> None:
+    """Issue 30, finding 4: a real recording sent without "the arm itself made it" fails
+    the check itself; the tablet says why before it starts a session of failures."""
+    file = shared_data / "demonstrations/niryo_one/scoop_yogurt.txt"
+    page = browser.new_page(viewport={"width": 390, "height": 844})
+    page.goto(f"{server.base_url}/#token={server.admin_token}")
+    page.wait_for_selector("#upload:not([hidden])", timeout=30000)
+    page.set_input_files("#up-file", str(file))
+    page.select_option("#up-robot", "niryo_one")
+    page.locator("#up-kinesthetic").uncheck()
+    page.get_by_role("button", name="Upload and start a session").click()
+    wait_js(page, "document.querySelector('#up-message').textContent.includes("
+                  "'the demonstration itself fails the simulation check')", 60000)
+    assert "source=kinesthetic" in page.locator("#up-message").inner_text()
+    page.get_by_role("button", name="Start the session anyway").click()
+    page.wait_for_url("**/?session=*", timeout=30000)

@@ -82,6 +82,9 @@ class DemonstrationSummary(BaseModel):
     combination: dict[str, Any] | None = Field(default=None, description=(
         "for a reference combined from several demonstrations: its members' ids, the "
         "flagged ones with why, each one's distance to it and the spread's median and max"))
+    own_check: dict[str, Any] | None = Field(default=None, description=(
+        "in an upload's reply, for a file of a known robot not marked kinesthetic: the "
+        "demonstration's own simulation check (safe, reason, and what to do if it fails)"))
 
 
 class DemonstrationPublic(DemonstrationSummary):

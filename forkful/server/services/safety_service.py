@@ -73,6 +73,13 @@ def check_trajectory(model: str, times: np.ndarray, positions: np.ndarray,
             "model_note": model_note(allowance, checker.model.joint_names, checker.limits())}
 
 
+def own_failure_note(reason: str) -> str:
+    """What to say of a demonstration that fails the check itself (``reason``)."""
+    return (f"the demonstration itself fails the simulation check: {reason}. If the arm "
+            "performed it (moved by hand), upload it with source=kinesthetic: what the arm "
+            "did is then the model's fault and not held against the proposals")
+
+
 def _start_worker(parent_pid: int) -> None:
     """In the worker: end with the server, and yield the CPU to it (a label reply must
     not wait for a check)."""
@@ -162,10 +169,22 @@ class SafetyService:
             return
         result = self._worker().submit(check_trajectory, robot, times, positions,
                                        self.config, demo).result()
+        note = result["model_note"]
+        if demo is None and n == 0:  # not the arm's own: does the demonstration pass?
+            note = self._demonstration_note(session_id, robot) or note
         self.service.record_safety(session_id, n, result["safe"], result["reason"],
-                                   [v["t"] for v in result["violations"]],
-                                   model_note=result["model_note"])
+                                   [v["t"] for v in result["violations"]], model_note=note)
         self.teacher.answer(session_id, n, result["safe"], result["reason"], self._worker())
+
+    def _demonstration_note(self, session_id: int, robot: str) -> str:
+        """Whether the demonstration itself fails (checked with the first proposal of a
+        session it was not marked the arm's own): said once, on the session, instead of
+        a session of failures nobody explains."""
+        demo = self.service.get_demonstration(
+            self.service.get_session(session_id).demonstration_id)
+        safe, reason = self.check_now(robot, np.array(demo.times), np.array(demo.positions),
+                                      performed=False)
+        return "" if safe else own_failure_note(reason)
 
     def check_here(self, robot: str, times: np.ndarray, positions: np.ndarray,
                    performed: bool) -> tuple[bool, str]:

@@ -556,9 +556,20 @@
           headers: { Authorization: `Bearer ${token()}` } });
         const demo = await res.json();
         if (!res.ok) throw new Error(demo.detail || res.statusText);
-        const session = await api("/sessions", { method: "POST",
-          body: JSON.stringify({ demonstration_id: demo.id, name: demo.name }) });
-        location.search = `?session=${encodeURIComponent(session.id)}`;
+        const start = async () => {
+          const session = await api("/sessions", { method: "POST",
+            body: JSON.stringify({ demonstration_id: demo.id, name: demo.name }) });
+          location.search = `?session=${encodeURIComponent(session.id)}`;
+        };
+        if (demo.own_check && !demo.own_check.safe) {  // every proposal near it would fail too
+          const anyway = node("button", { type: "button" }, "Start the session anyway");
+          anyway.addEventListener("click", () => start().catch((err) => {
+            $("up-message").textContent = `Not started: ${err.message}`;
+          }));
+          $("up-message").replaceChildren(`Uploaded, but ${demo.own_check.advice}. `, anyway);
+          return;
+        }
+        await start();
       } catch (err) {
         $("up-message").textContent = `Not uploaded: ${err.message}`;
       }

@@ -159,3 +159,32 @@ def test_two_arm_files_need_the_arm_and_bad_uploads_say_why(live: LiveServer) ->
     sid = admin.get("/api/sessions").json()[-1]["id"]
     r = admin.post(f"/api/sessions/{sid}/proposals/0/label", json={"success": "yes"})
     assert r.status_code == 422
+
+
+@pytest.mark.parametrize(("file", "robot"), JOINTS)
+def test_a_real_recording_sent_without_its_origin_says_why_everything_fails(
+        live: LiveServer, file: str, robot: str) -> None:
+    """Issue 30, finding 4: uploaded without ``source`` (the default, upload), a real
+    recording gave a session whose every proposal failed, and nothing hinted why. The
+    upload's reply says whether the demonstration itself passes the check; when it does
+    not, so does the session, once, with what to do."""
+    admin = live.admin()
+    r = admin.post("/api/demonstrations", files={"file": (
+        Path(file).name, (SHARED / file).read_bytes())},
+        data={"format": "text", "robot": robot})
+    assert r.status_code == 201, r.text
+    own = r.json()["own_check"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": r.json()["id"]}).json()["id"]
+    poll_json(admin, f"/api/sessions/{sid}/proposals/0", lambda p: p["safety"] != "checking")
+    note = admin.get(f"/api/sessions/{sid}").json()["model_note"]
+    if own["safe"]:
+        assert own["advice"] == "" and "demonstration itself" not in note
+        return
+    assert "upload it with source=kinesthetic" in own["advice"]
+    assert own["reason"] and own["reason"] in own["advice"]
+    assert note.startswith("the demonstration itself fails the simulation check: ")
+    assert "source=kinesthetic" in note
+    kinesthetic = admin.post("/api/demonstrations", files={"file": (
+        Path(file).name, (SHARED / file).read_bytes())},
+        data={"format": "text", "robot": robot, "source": "kinesthetic"}).json()
+    assert kinesthetic["own_check"] is None  # what the arm did is not held against it

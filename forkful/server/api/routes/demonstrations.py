@@ -21,6 +21,7 @@ from forkful.server.schemas.core import (
     DemonstrationSummary,
     Name,
 )
+from forkful.server.services.safety_service import own_failure_note
 from forkful.teaching.formats import bag_upload
 from forkful.teaching.formats.trajectory_io import FORMATS, parse_trajectory
 from forkful.teaching.pose_trajectory import PoseTrajectory
@@ -204,6 +205,11 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
     content_type = request.headers.get("content-type", "")
     if content_type.startswith("multipart/form-data"):
         traj = await _from_form(request, heavy)
+        stored = await run_in_threadpool(service.add_demonstration, traj)
+        if traj.robot and traj.source is not Source.KINESTHETIC:
+            stored.own_check = await run_in_threadpool(
+                _own_check, request.app.state.safety, traj)
+        return stored
     elif content_type.startswith("application/json") or not content_type:
         try:
             data = json.loads(await request.body())
@@ -215,6 +221,16 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
     else:
         raise ForkfulError(f"send application/json or multipart/form-data, not {content_type}")
     return await run_in_threadpool(service.add_demonstration, traj)
+
+
+def _own_check(safety: Any, traj: Trajectory) -> dict[str, Any]:
+    """A recording's own simulation check, so an upload says at once when even the
+    demonstration fails (every proposal near it would, and nothing else would say why)."""
+    assert traj.robot is not None
+    safe, reason = safety.check_now(traj.robot, traj.times - traj.times[0], traj.positions,
+                                    performed=False)
+    return {"safe": safe, "reason": reason,
+            "advice": "" if safe else own_failure_note(reason)}
 
 
 @router.post("/topics", response_model=list[dict[str, Any]])
