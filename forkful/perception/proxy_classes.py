@@ -12,6 +12,18 @@ images, many poses). The object's lower quartile of the signature score must exc
 every other object's upper quartile. The gap between them is the margin, and its
 middle is the threshold.
 
+The signature explains; it does not identify. A threshold rule throws information
+away: an object's own vectors fall under its lower quartile a quarter of the time, and
+the other listed classes say more. :meth:`ProxyClassLearner.identify` therefore names
+the object with every object's whole signature: a per-class likelihood over every class
+some object scores on strongly, each a kernel density of that object's own scores
+(Gaussian kernels, Scott's bandwidth, so the long lower tails of real detector scores
+are kept as they are), multiplied across classes: a naive Bayes with equal priors. A
+detection is nothing the learner knows when it is both below even its rival's upper
+quartile on the winner's proxy classes and less likely under the winner than any of
+the winner's own training vectors, by as much again as their median is above the
+lowest.
+
 Detectors are pluggable (:class:`Detector`); :class:`OnnxClassifier` runs an ONNX
 model from a path the user gives through OpenCV's DNN module. Nothing is downloaded.
 """
@@ -53,14 +65,19 @@ class Signature:
 
 @dataclass(frozen=True)
 class Identification:
-    object: str | None  # None: nothing passes its threshold
-    score: float  # the winner's normalised score: 0 at its threshold, 1 at its own quartile
-    margin: float  # winner's lead over the runner-up, normalised the same way (confidence)
+    object: str | None  # None: not like any known object
+    score: float  # the winner's signature score: 0 at its threshold, 1 at its own lower
+    # quartile, -1 at its rival's upper one (no signature: 1 typical, 0 the unfamiliar bound)
+    margin: float  # the winner's log-likelihood lead over the runner-up [nats] (confidence)
 
 
 #: Below this normalised score (:meth:`ProxyClassLearner.normalised`: -1 is the rival's
 #: upper quartile) a detection is nothing the learner knows.
 UNFAMILIAR = -1.0
+
+
+MIN_BANDWIDTH = 0.003  # [score] floor of a kernel's width (a class that is always ~0)
+KERNELS = 256  # training vectors an object's densities keep at most (evenly chosen)
 
 
 class InseparableError(PerceptionError):
@@ -77,6 +94,11 @@ class ProxyClassLearner:
         self.candidates = candidates  # strongest classes per object tried in combinations
         self.signatures: dict[str, Signature] = {}
         self.unresolved: dict[str, str] = {}
+        self._columns = np.zeros(0, int)  # the classes the likelihood looks at
+        self._objects: list[str] = []
+        self._train: list[np.ndarray] = []  # per object: (m, columns) scores
+        self._bandwidth = np.zeros((0, 0))  # (objects, columns)
+        self._typical = self._bound = np.zeros(0)  # per object: median and lowest LL
 
     def _signature_scores(self, x: np.ndarray, idx: tuple[int, ...]) -> np.ndarray:
         return x[:, list(idx)].min(axis=1)  # looks like all of them: the weakest counts
@@ -117,7 +139,35 @@ class ProxyClassLearner:
                     f"by {-margin:.3f}")
             else:
                 self.signatures[name] = best
+        self._fit_likelihood(data)
         return self.signatures
+
+    def _fit_likelihood(self, data: Mapping[str, np.ndarray]) -> None:
+        """Per object and class, a kernel density of its scores over every object's
+        strongest classes; each object's own log-likelihoods set its typical and
+        unfamiliar marks."""
+        self._objects = list(data)
+        self._columns = np.array(sorted({int(i) for x in data.values()
+                                         for i in np.argsort(-np.median(x, axis=0))
+                                         [: self.candidates]}))
+        self._train = [x[np.linspace(0, len(x) - 1, min(len(x), KERNELS)).astype(int)]
+                       [:, self._columns] for x in data.values()]
+        self._bandwidth = np.array([np.maximum(1.06 * z.std(axis=0, ddof=1) * len(z) ** -0.2,
+                                               MIN_BANDWIDTH) for z in self._train])
+        own = [self._log_likelihood(x)[:, k] for k, x in enumerate(data.values())]
+        self._typical = np.array([np.median(o) for o in own])
+        # below the lowest own vector by as much again as the median is above it
+        self._bound = np.array([o.min() - (np.median(o) - o.min()) for o in own])
+
+    def _log_likelihood(self, x: np.ndarray) -> np.ndarray:
+        """(m, objects) log-likelihoods of score vectors x (m, n_classes)."""
+        z = np.asarray(x, dtype=float)[:, self._columns]
+        out = np.empty((len(z), len(self._objects)))
+        for k, (train, h) in enumerate(zip(self._train, self._bandwidth, strict=True)):
+            d = (z[:, None, :] - train[None]) / h  # (m, n_train, columns)
+            density = np.exp(-0.5 * d ** 2).mean(axis=1) / (h * np.sqrt(2 * np.pi))
+            out[:, k] = np.log(density + 1e-300).sum(axis=1)
+        return out
 
     def require_all(self) -> None:
         """Raise :class:`InseparableError` listing every object without a signature."""
@@ -134,18 +184,28 @@ class ProxyClassLearner:
         return (raw - s.threshold) / (s.margin / 2)
 
     def identify(self, scores: np.ndarray) -> Identification:
-        """Which known object one detection's score vector is, and how confidently."""
-        x = np.asarray(scores, dtype=float)[None, :]
-        index = {c: i for i, c in enumerate(self.class_names)}
-        lead = sorted(((self.normalised(float(self._signature_scores(
-            x, tuple(index[c] for c in s.classes))[0]), s), s.object)
-            for s in self.signatures.values()), reverse=True)
-        if not lead:
-            raise PerceptionError("fit() first: no object has a signature")
-        (best, obj), runner = lead[0], lead[1][0] if len(lead) > 1 else -np.inf
-        # The best on the common scale wins, unless it is below even its rival's upper
-        # quartile: then it is nothing this learner knows.
-        return Identification(obj if best > UNFAMILIAR else None, best, best - runner)
+        """Which known object one detection's score vector is, and how confidently: the
+        most likely object under the whole signatures (see the module)."""
+        if not self._objects:
+            raise PerceptionError("fit() first: no object is known")
+        x = np.asarray(scores, dtype=float).reshape(1, -1)
+        if x.shape[1] != len(self.class_names):
+            raise PerceptionError(f"a detection needs {len(self.class_names)} scores")
+        ll = self._log_likelihood(x)[0]
+        order = np.argsort(-ll)
+        k = int(order[0])
+        runner = float(ll[order[1]]) if len(order) > 1 else -np.inf
+        typical = float((ll[k] - self._bound[k])
+                        / max(self._typical[k] - self._bound[k], 1e-9))
+        score, known = typical, typical >= 0  # as likely as the object's own vectors
+        signature = self.signatures.get(self._objects[k])
+        if signature is not None:  # or it shows the object's proxy classes
+            index = {c: i for i, c in enumerate(self.class_names)}
+            raw = self._signature_scores(x, tuple(index[c] for c in signature.classes))[0]
+            score = self.normalised(float(raw), signature)
+            known = known or score > UNFAMILIAR
+        return Identification(self._objects[k] if known else None, score,
+                              float(ll[k] - runner))
 
 
 class OnnxClassifier:

@@ -154,3 +154,68 @@ def test_identification_is_calibrated_across_scales() -> None:
         held_out = _draw(rng, obj, 200)
         right = sum(learner.identify(v).object == obj for v in held_out)
         assert right / len(held_out) >= 0.95, (obj, right)
+
+
+# Tables built like the thesis's Table 2.1 (withheld from this repository's copy): seven
+# everyday objects, each with its four strongest detector classes and their five-number
+# summaries (min, lower quartile, median, upper quartile, max), once for a Faster R-CNN
+# and once for a YOLO. Classes overlap between objects (a can scores as both bottle and
+# cup, a mug as cup and bowl), lower tails are long (min far under the lower quartile),
+# and YOLO's scores are lower and more skewed. Every other COCO class scores near zero.
+FASTER_RCNN = {
+    "mug": {"cup": (0.20, 0.62, 0.78, 0.90, 0.99), "bowl": (0.01, 0.10, 0.22, 0.35, 0.70),
+            "vase": (0.0, 0.02, 0.05, 0.10, 0.30), "wine glass": (0.0, 0.01, 0.03, 0.06, 0.2)},
+    "can": {"bottle": (0.05, 0.30, 0.45, 0.58, 0.85), "cup": (0.08, 0.32, 0.46, 0.60, 0.88),
+            "vase": (0.0, 0.03, 0.08, 0.15, 0.40), "remote": (0.0, 0.01, 0.02, 0.05, 0.2)},
+    "bottle": {"bottle": (0.20, 0.62, 0.76, 0.87, 0.98), "vase": (0.0, 0.12, 0.25, 0.38, 0.7),
+               "cup": (0.0, 0.02, 0.05, 0.10, 0.30), "wine glass": (0.0, 0.02, 0.05, 0.1, 0.3)},
+    "marker": {"toothbrush": (0.02, 0.25, 0.38, 0.50, 0.80),
+               "remote": (0.01, 0.15, 0.28, 0.40, 0.70),
+               "knife": (0.0, 0.03, 0.07, 0.14, 0.4), "scissors": (0.0, 0.01, 0.03, 0.06, 0.2)},
+    "tv remote": {"remote": (0.10, 0.55, 0.70, 0.82, 0.97),
+                  "cell phone": (0.01, 0.20, 0.33, 0.45, 0.75),
+                  "toothbrush": (0.0, 0.02, 0.05, 0.10, 0.3),
+                  "knife": (0.0, 0.01, 0.03, 0.06, 0.2)},
+    "spoon": {"spoon": (0.10, 0.50, 0.66, 0.78, 0.96), "fork": (0.01, 0.15, 0.28, 0.40, 0.7),
+              "knife": (0.0, 0.08, 0.16, 0.26, 0.6), "toothbrush": (0.0, 0.02, 0.05, 0.1, 0.3)},
+    "tennis ball": {"sports ball": (0.15, 0.65, 0.80, 0.90, 0.99),
+                    "orange": (0.01, 0.18, 0.32, 0.45, 0.75),
+                    "apple": (0.0, 0.05, 0.12, 0.22, 0.5),
+                    "banana": (0.0, 0.01, 0.02, 0.05, 0.15)},
+}
+YOLO = {obj: {c: (0.0, 0.75 * q1, 0.9 * q2, q3, top)  # longer lower tails, lower middles
+              for c, (_, q1, q2, q3, top) in classes.items()}
+        for obj, classes in FASTER_RCNN.items()}
+COCO80 = COCO + [f"coco_{k}" for k in range(80 - len(COCO))]
+
+
+def _through_quartiles(rng: np.random.Generator, table: dict, obj: str, n: int) -> np.ndarray:
+    """Score vectors of ``obj``: each listed class drawn through its five numbers by a
+    piecewise-linear inverse CDF, every other class near zero."""
+    x = rng.uniform(0.0, 0.01, (n, len(COCO80)))
+    for name, five in table[obj].items():
+        x[:, COCO80.index(name)] = np.interp(rng.uniform(0, 1, n), [0, .25, .5, .75, 1], five)
+    return x
+
+
+@pytest.mark.parametrize("table", [FASTER_RCNN, YOLO], ids=["faster_rcnn", "yolo"])
+def test_identification_uses_the_whole_signature(table: dict) -> None:
+    """Issue 30, finding 9: on tables like Table 2.1, trained on 25 vectors an object,
+    the quartile-threshold rule named the right object for 78 % (Faster R-CNN) and 89 %
+    (YOLO) of held-out vectors. The whole signature's likelihood: at least 95 % for every
+    object, and never worse than the threshold rule."""
+    rng = np.random.default_rng(11)
+    learner = ProxyClassLearner(COCO80)
+    learner.fit({obj: _through_quartiles(rng, table, obj, 25) for obj in table})
+    index = {c: i for i, c in enumerate(COCO80)}
+    rates, rule = {}, {}
+    for obj in table:
+        held_out = _through_quartiles(rng, table, obj, 400)
+        rates[obj] = np.mean([learner.identify(v).object == obj for v in held_out])
+        # the threshold rule alone: the best normalised signature score wins
+        rule[obj] = np.mean([max(learner.signatures.values(), key=lambda s: learner.normalised(
+            float(np.min(v[[index[c] for c in s.classes]])), s)).object == obj
+            for v in held_out])
+    print({"whole signature": rates, "threshold rule": rule})
+    assert min(rates.values()) >= 0.95, rates
+    assert np.mean(list(rates.values())) >= np.mean(list(rule.values()))

@@ -77,6 +77,9 @@ def proxy_classes(class_names: list[str], objects: dict[str, list[list[float]]],
         if len(rows) > 10_000 or any(len(r) != width for r in rows):
             raise PerceptionError(f"{name!r}: every score vector needs {width} scores "
                                   "(one per class name), at most 10000 vectors")
+    if len(objects) * max(1, len(detections)) > 100_000:
+        raise PerceptionError("at most 100000 object × detection pairs in one request; "
+                              "send the detections in smaller batches")
     learner = ProxyClassLearner(class_names)
     observations = {k: np.array(v, dtype=float).reshape(-1, width) for k, v in objects.items()}
     signatures = learner.fit(observations)
