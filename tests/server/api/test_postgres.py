@@ -97,6 +97,7 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
                               ("teaching_sessions", "teacher"),
                               ("demonstrations", "combination")):
             conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {column}"))
+        conn.execute(text("DROP TABLE skill_roles"))
         conn.execute(text("DROP TABLE skill_versions"))
         conn.execute(text("DROP TABLE skills"))
     assert current_version(db.engine) == 1

@@ -27,6 +27,7 @@ def _downgrade_to_v1(db: Database) -> None:
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN skill_id"))
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN teacher"))
         conn.execute(text("ALTER TABLE demonstrations DROP COLUMN combination"))
+        conn.execute(text("DROP TABLE skill_roles"))
         conn.execute(text("DROP TABLE skill_versions"))
         conn.execute(text("DROP TABLE skills"))
 

@@ -17,7 +17,7 @@ from forkful.teaching.formats.bag_import import bag_topics, import_joint_states
 from forkful.teaching.formats.trajectory_io import load_trajectory
 
 _MEASURE = """
-import json, resource, sys
+import json, sys
 from pathlib import Path
 from forkful.teaching.formats.bag_import import bag_topics
 try:
@@ -25,7 +25,9 @@ try:
     said = "read"
 except Exception as exc:
     said = f"{type(exc).__name__}: {exc}"
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+# VmHWM, not ru_maxrss: that one keeps the forking parent's high-water mark across exec
+peak = next(int(line.split()[1]) for line in open("/proc/self/status")
+            if line.startswith("VmHWM:")) / 1024
 print(json.dumps({"said": said, "peak_mb": peak}))
 """
 
