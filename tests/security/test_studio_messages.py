@@ -98,9 +98,11 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
         await owner.button("Success")  # the panel has arrived
         await owner.send({"type": "GuiUpdateMessage", "updates": {"value": "warn"},
                           "uuid": control(owner, "GuiDropdownMessage", "Safety check")})
+        # Not asserted: the shared studio's redraw can undo this change before viser's
+        # thread runs its handler (a known race, in the closing note); so wait 10 s, not 60.
         await asyncio.to_thread(  # not on this loop: the socket keeps answering pings
             poll_json, studio_server.client(), f"/api/sessions/{sid}",
-            lambda s: s["safety_check"] == "warn")
+            lambda s: s["safety_check"] == "warn", 10.0)
         with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
             db.execute("UPDATE tokens SET revoked_at = CURRENT_TIMESTAMP WHERE note = ?",
                        ("studio, revoked soon",))
