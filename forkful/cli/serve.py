@@ -17,6 +17,8 @@ from forkful.errors import ForkfulError
 
 
 def _serve(args: argparse.Namespace) -> int:
+    if not 1 <= args.workers <= 64:  # said at once, before the server's imports
+        raise ForkfulError(f"--workers must be 1 to 64, got {args.workers}")
     import uvicorn
 
     from forkful.server.app import create_app
@@ -107,9 +109,8 @@ def _check_port(host: str, port: int, option: str, hint: str = "") -> None:
 
 def _check_workers(workers: int, sqlite: bool, studio_port: int | None,
                    upstream: str | None) -> None:
-    """``--workers N``: processes that share events, locks and jobs through PostgreSQL."""
-    if not 1 <= workers <= 64:
-        raise ForkfulError(f"--workers must be 1 to 64, got {workers}")
+    """``--workers N`` (1 to 64, checked first): processes that share events, locks and
+    jobs through PostgreSQL."""
     if workers == 1:
         return
     if sqlite:
