@@ -73,7 +73,7 @@ def test_every_pickup_is_counted_and_time_per_slice_is_none_without_a_slice(
 
     poses = load_trajectory(shared_data / "demonstrations/niryo_one/deposit_tomato.txt",
                             kind="pose", arm=1)
-    run = run_layout(PlatingConfig(slices=2, seed=0), pickup_from_poses(poses))
+    run = run_layout(PlatingConfig(slices=2, seed=0, max_misses=1), pickup_from_poses(poses))
     assert run["placed"] == 0 and run["outcomes"]["missed"] >= 2
     assert sum(run["outcomes"].values()) == len(run["reasons"])  # every attempt, once
     assert all(r.startswith(("missed:", "dropped:", "skipped:")) for r in run["reasons"])
