@@ -54,7 +54,7 @@ class Topic:
         return {"topic": self.name, "type": self.msgtype, "messages": self.count}
 
 
-def _too_large(exc: BaseException) -> BagTooLargeError | None:
+def _too_large(exc: BaseException | None) -> BagTooLargeError | None:
     """What a bound hit while reading (memory, a file's size) says, or None."""
     if isinstance(exc, MemoryError):
         return BagTooLargeError("reading this bag needs more memory than an upload may use; "
@@ -79,7 +79,7 @@ def _reader(path: Path) -> Iterator[Any]:
     except TrajectoryFormatError:
         raise
     except Exception as exc:  # whatever a garbled file makes it raise
-        bound = _too_large(exc) or _too_large(exc.__cause__ or exc.__context__ or exc)
+        bound = _too_large(exc) or _too_large(exc.__cause__ or exc.__context__)
         if bound is not None:
             raise bound from None
         raise TrajectoryFormatError(
