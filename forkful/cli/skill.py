@@ -162,9 +162,12 @@ def _rollback(args: argparse.Namespace) -> int:
 
 def _transfer(args: argparse.Namespace) -> int:
     from forkful.server.schemas.skills import SkillTransferCreate
+    from forkful.skills.samples import plate_frame
 
     with _services(args) as (_, _, skills):
-        frame = None if args.food is None else [*args.food, 0.0, 1.0, 0.0, 0.0, 0.0]
+        # The food's surface at the height of the robot's own dish (its plate's top).
+        top = float(plate_frame(args.robot).position[2]) if args.food is not None else 0.0
+        frame = None if args.food is None else [*args.food, top, 1.0, 0.0, 0.0, 0.0]
         _print_skill(skills.transfer(args.id, SkillTransferCreate(
             robot=args.robot, frame=frame, name=args.name, role=args.role)), args.json)
         return 0
@@ -288,7 +291,9 @@ def add_commands(sub: Any, common: argparse.ArgumentParser) -> None:
                                   help="a derived skill for another robot (chapter 5)")
     transfer.add_argument("id", type=int)
     transfer.add_argument("--robot", required=True)
-    transfer.add_argument("--food", type=float, nargs=2, default=None, metavar=("X", "Y"))
+    transfer.add_argument("--food", type=float, nargs=2, default=None, metavar=("X", "Y"),
+                          help="where the food is [m] in that robot's base frame, at its "
+                          "dish's height; default: its dish (its plate, or first bowl)")
     transfer.add_argument("--name", default=None,
                           help="default: the same, or 'NAME from ROBOT' when it is taken")
     transfer.add_argument("--role", default=None, help="the role it takes there (scoop, "

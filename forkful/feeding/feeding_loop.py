@@ -28,6 +28,7 @@ from forkful.feeding.ablation import RECTANGLE
 from forkful.feeding.spoon_camera import SpoonCamera, tuned_checker
 from forkful.robots.control.pose_tracker import TrackerConfig
 from forkful.robots.control.trajectory_player import TrajectoryPlayer
+from forkful.robots.models.registry import skill_robot
 from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.robot import Robot
 from forkful.robots.safety_layer import SafetyLimits
@@ -53,6 +54,8 @@ MOUTHS = {"ur5": (0.30, -0.45, 0.40), "kinova_mico": (0.35, -0.25, 0.30),
 #: Joint poses [rad] to start feeding from, for arms whose home is a singular "candle"
 #: (the tracker cannot leave a singularity). Well-conditioned, tool over the table.
 READY_POSES = {"kinova_mico": (-0.207, 2.621, 4.382, 2.645, 1.651, -2.275),
+               # the spoon level, its bowl up, 40 cm out and 25 cm over the table
+               "ur5": (0.204, -1.692, 2.13, -0.438, 2.56, 0.0),
                "niryo_one": (-0.691, -0.347, -0.766, -0.745, 1.223, 0.304),
                "niryo_one_v2": (-0.691, -0.347, -0.766, -0.745, 1.223, 0.304)}
 
@@ -121,7 +124,7 @@ class FeedingLoop(ArmLoop):
             translation_step=c.speed / rate, rotation_step=0.6 / rate,
             cylindrical=c.cylindrical, rotation_weight=0.0 if position_only else 1.0,
             rotation_tolerance=np.pi if position_only else 0.01), on_event, step_physics,
-            limits, c.realtime)
+            limits, c.realtime, model=skill_robot(robot.model.name))  # the spoon's tip
         self.scoop = scoop or sample_scoop(self.model.name)
         self.frame = self.scoop.frame  # the plate: where the skill's food is
         self.plate_origin = self.frame.position.copy()

@@ -13,7 +13,7 @@ convex hulls, so the two agree on what touches.
 - The board: a box on the table under the food, moved with :meth:`place_board`.
   The utensil touches the food on purpose, so only the arm's links are checked
   against the board, not the tool frame's link.
-- A tool (:class:`ToolBox`, the UR5's fork): a box fixed to the tool frame, checked
+- A tool (:class:`ToolBox`, an arm's fork or spoon): a box fixed to the tool frame, checked
   against the table, the board and every link not on the tool's joint or the one
   before it. Its last ``free_tip`` metres (the prongs, which go into the food) are
   left out of it.
@@ -33,6 +33,9 @@ import pinocchio as pin
 
 from forkful.robots.models.collision_matrix import collision_geometry, srdf_path
 from forkful.robots.models.robot_model import RobotModel
+from forkful.robots.models.utensils import ToolBox
+
+__all__ = ["Board", "CollisionChecker", "ToolBox"]
 
 
 @dataclass(frozen=True)
@@ -40,25 +43,6 @@ class Board:
     """A cutting board on the table: size (x, y, thickness) [m]."""
 
     size: tuple[float, float, float] = (0.30, 0.30, 0.02)
-
-
-@dataclass(frozen=True)
-class ToolBox:
-    """A straight tool out of the tool frame: ``T_tool_tip`` (4x4, the tip's +x along
-    the tool), its cross-section ``width`` × ``thickness`` [m], and ``free_tip`` [m] at
-    the tip left out (what touches the food)."""
-
-    T_tool_tip: np.ndarray
-    width: float = 0.022
-    thickness: float = 0.004
-    free_tip: float = 0.02
-
-    def placement(self) -> tuple[np.ndarray, np.ndarray]:
-        """The box's centre pose in the tool frame (4x4) and its full size (3,) [m]."""
-        length = float(np.linalg.norm(self.T_tool_tip[:3, 3])) - self.free_tip
-        T = self.T_tool_tip.copy()
-        T[:3, 3] = T[:3, 3] - T[:3, 0] * (self.free_tip + length / 2)
-        return T, np.array([length, self.width, self.thickness])
 
 
 class CollisionChecker:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from forkful.errors import MotionAbortedError, MotionConflictError
+from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.robot import Robot
 
 
@@ -86,12 +87,15 @@ class SafetyLayer:
     """Wraps a connected :class:`Robot`; ``send`` goes through the limits above."""
 
     def __init__(self, robot: Robot, limits: SafetyLimits | None = None,
-                 clock: Callable[[], float] | None = None) -> None:
+                 clock: Callable[[], float] | None = None,
+                 model: RobotModel | None = None) -> None:
         """``clock`` [s] defaults to the robot's own (:meth:`Robot.clock`): the wall clock
-        for real arms, simulated time for a simulation."""
+        for real arms, simulated time for a simulation. ``model``: the robot's model
+        ending at the utensil it holds (default: its own tool frame); the tool speed
+        caps hold at that tip, the point that reaches the mouth."""
         self.robot, self.limits = robot, limits or SafetyLimits()
         self.clock = clock or robot.clock
-        self.model = robot.model
+        self.model = model or robot.model
         self.dt = robot.config.control_period  # [s]
         self.mouth: np.ndarray | None = None  # [m] base frame, when located
         self.motion: Motion | None = None

@@ -7,6 +7,10 @@ least squares IK, each sample seeded from the one before (the first from the tau
 joints), so the arm keeps the same posture family. A **pose** skill has only tool
 poses in the task frame (a human fork recording, the built-in sample stroke); the
 feeding loop follows them with its pose tracker.
+
+The tool is the skill's utensil: every arm holds its spoon (``SKILL_UTENSIL``,
+:mod:`forkful.robots.models.utensils`), so a UR5's skill is the path of its spoon's
+tip, not of its flange, in the transfer, the simulation check and feeding alike.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from scipy.spatial.transform import Rotation
 from forkful.errors import ForkfulError
 from forkful.robots.control.trajectory_player import PoseRecording
 from forkful.robots.kinematics.dls import DLSIK
-from forkful.robots.models.registry import load_robot
+from forkful.robots.models.registry import skill_robot
 from forkful.robots.transforms import matrix_to_pose, pose_to_matrix, wxyz_to_xyzw
 from forkful.teaching.costs import roughness
 from forkful.teaching.task_frame import TaskFrame
@@ -46,7 +50,7 @@ class SkillMotion:
     @classmethod
     def from_joints(cls, robot: str, frame: TaskFrame, times: np.ndarray, joints: np.ndarray,
                     name: str = "") -> SkillMotion:
-        model = load_robot(robot)
+        model = skill_robot(robot)
         q = np.asarray(joints, dtype=float)
         tool = frame.relative(np.array([model.fk(row) for row in q]))
         return cls(robot, frame, np.asarray(times, float), tool, q, name)
@@ -97,7 +101,7 @@ class SkillMotion:
             raise ForkfulError("a pose skill has no joints; follow its tool poses instead")
         if frame is None or frame.same_as(self.frame):
             return self.joints.copy()
-        model = load_robot(self.robot)
+        model = skill_robot(self.robot)
         ik = DLSIK(model, tolerance=1e-6, max_iterations=200)
         targets = frame.matrix() @ self.tool
         out = np.empty_like(self.joints)

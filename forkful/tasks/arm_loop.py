@@ -23,6 +23,7 @@ import numpy as np
 
 from forkful.errors import ForkfulError, MotionAbortedError
 from forkful.robots.control.pose_tracker import PoseTracker, TrackerConfig
+from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.robot import Robot
 from forkful.robots.safety_layer import Motion, SafetyLayer, SafetyLimits
 from forkful.robots.simulation.replay import sample
@@ -57,12 +58,15 @@ class ArmLoop:
                  on_event: Callable[[str, dict[str, Any]], None] | None = None,
                  step_physics: Callable[[], None] | None = None,
                  limits: SafetyLimits | None = None, realtime: bool = False,
-                 clock: Callable[[], float] | None = None) -> None:
+                 clock: Callable[[], float] | None = None,
+                 model: RobotModel | None = None) -> None:
         """``step_physics`` moves a simulation on one period after each command (default:
         ``robot.advance`` where the robot has it). ``clock`` is the safety layer's
-        (default: the robot's own). ``realtime`` paces cycles to the wall clock."""
+        (default: the robot's own). ``realtime`` paces cycles to the wall clock.
+        ``model``: the robot's model ending where the task's utensil ends (default: the
+        robot's own), whose tool the Cartesian moves steer."""
         self.robot = robot
-        self.model = robot.model
+        self.model = model or robot.model
         self.rate = 1.0 / robot.config.control_period  # [Hz]
         self.tracker = PoseTracker(self.model, tracker)
         self.on_event = on_event or (lambda _kind, _data: None)
@@ -73,7 +77,7 @@ class ArmLoop:
         self._halt = threading.Event()
         self._estop = False
         self._lock = threading.Lock()
-        self.layer = SafetyLayer(robot, limits, clock)
+        self.layer = SafetyLayer(robot, limits, clock, self.model)
         self.q = robot.read_state().q
         self.clock = 0.0  # [s] control time since the start
 

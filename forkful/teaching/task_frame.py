@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from forkful.errors import TrajectoryError
-from forkful.robots.models.registry import load_robot
+from forkful.robots.models.registry import skill_robot
 from forkful.robots.transforms import matrix_to_pose, pose_to_matrix
 
 #: How far above the plate the deepest point of a scoop passes [m] (the spoon's bowl
@@ -74,7 +74,7 @@ class TaskFrame:
     def of_joints(cls, robot: str, joints: np.ndarray) -> TaskFrame:
         """The default frame of ``robot``'s joint motion (n, dof) [rad]: under its tool's
         deepest point."""
-        model = load_robot(robot)
+        model = skill_robot(robot)
         return cls.under_deepest_point(np.array([model.fk(q)[:3, 3] for q in joints]))
 
     def to_list(self) -> list[float]:

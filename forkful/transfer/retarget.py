@@ -19,9 +19,10 @@ wins; cost is the joint-space path length Σ‖Δq‖ [rad].
   cell's starts (in a workspace map), the sampled configurations nearest the start
   pose, and fixed random seeds.
 - Collisions: coal convex hulls through Pinocchio (:mod:`forkful.robots.collision`), checked in
-  cost order so that most candidates never need a check. The UR5's fork is a box on
-  its flange (its prongs left free to touch the food), checked against the arm, the
-  table and the board.
+  cost order so that most candidates never need a check. The arm's utensil (its fork
+  for a pickup, its spoon for a scoop: :mod:`forkful.robots.models.utensils`) is a box
+  on its tool frame (the prongs or the bowl left free to touch the food), checked
+  against the arm, the table and the board.
 
 Frames: poses are ``T_base_tip`` in the target robot's base frame, +z up, the table
 top at z = 0. The utensil points along the tip frame's +x axis, as in the Niryo
@@ -37,13 +38,14 @@ from typing import Any
 import numpy as np
 
 from forkful.errors import ForkfulError
-from forkful.robots.collision import Board, CollisionChecker, ToolBox
+from forkful.robots.collision import Board, CollisionChecker
 from forkful.robots.kinematics import path_limits, ur_ik
 from forkful.robots.kinematics.chain_follow import follow_chain
 from forkful.robots.kinematics.chain_ik import Chain, SeedAtlas
 from forkful.robots.kinematics.spherical_wrist import SphericalWrist
 from forkful.robots.models.registry import load_robot
-from forkful.robots.models.utensils import default_utensil
+from forkful.robots.models.utensils import tool_box
+from forkful.robots.models.utensils import utensil as utensil_of
 from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.trajectory import Source, Trajectory
 
@@ -51,9 +53,10 @@ from forkful.teaching.trajectory import Source, Trajectory
 #: the sampled configurations nearest the start pose tried too.
 WARM_RANDOM_SEEDS, ATLAS_SEEDS = 3, 4
 
-#: Why a candidate was kept or dropped, in the order the checks run.
+#: Why a candidate was kept or dropped, in the order the checks run; "simulation": a
+#: caller's check in the full scene (PyBullet, its dishes too) refused the chosen one.
 REASONS = ("feasible", "unreachable", "joint_jump", "joint_limits", "velocity",
-           "self_collision", "table", "board")
+           "self_collision", "table", "board", "simulation")
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,10 @@ class TransferConfig:
     food_height: float = 0.005  # [m] the pick point sits this far above the board
     dls_seeds: int = 8  # start seeds for the DLS arms
     board: Board = field(default_factory=Board)
+    table_z: float = 0.0  # [m] the table top in the base frame
+    #: [m] the pick point's height in the base frame; default: the board's top plus
+    #: ``food_height`` (a scoop's depth in its dish says it instead)
+    food_z: float | None = None
 
 
 @dataclass
@@ -133,7 +140,10 @@ class Transfer:
     """Transfers tool paths onto one target robot in one scene (table and board)."""
 
     def __init__(self, robot: str, config: TransferConfig | None = None,
-                 T_flange_tip: np.ndarray | None = None) -> None:
+                 T_flange_tip: np.ndarray | None = None, utensil: str = "fork") -> None:
+        """``utensil``: the arm's own utensil the path's tip is (its fork for a pickup,
+        its spoon for a scoop), collided as its box; ``T_flange_tip`` instead: a bare
+        tip on the tool frame, with no box."""
         self.config = config or TransferConfig()
         if self.config.rotations < 1:
             raise ForkfulError(f"rotations must be at least 1, got {self.config.rotations}")
@@ -141,16 +151,17 @@ class Transfer:
         self.is_ur5 = robot == "ur5"
         tool = None
         if T_flange_tip is None:  # the arm's own utensil, checked as a box
-            utensil = default_utensil(robot)
-            T_flange_tip = np.eye(4) if utensil is None else utensil
-            tool = None if utensil is None else ToolBox(utensil)
+            T = utensil_of(robot, utensil)
+            T_flange_tip = np.eye(4) if T is None else T
+            tool = tool_box(robot, utensil)
         self.tool = tool
         self.T_tip_flange = np.linalg.inv(T_flange_tip)
         self.angles = 2 * np.pi * np.arange(self.config.rotations) / self.config.rotations
         self.checker: CollisionChecker | None = None
         self._self_checker: CollisionChecker | None = None
         if self.config.check_collisions:  # with the arm's own allowed-collision matrix
-            self.checker = CollisionChecker(self.robot, board=self.config.board, tool=tool)
+            self.checker = CollisionChecker(self.robot, table_z=self.config.table_z,
+                                            board=self.config.board, tool=tool)
         # The chain ends at the utensil's tip: a five-joint arm's free roll is about it.
         self._chain = None if self.is_ur5 else Chain.from_robot(self.robot, T_flange_tip)
         # A spherical wrist (the Niryo One): every start branch in closed form; other
@@ -165,7 +176,8 @@ class Transfer:
     # -- candidates ---------------------------------------------------------------
     def food_point(self, xy: np.ndarray) -> np.ndarray:
         """Where the pick point goes for food at table position ``xy`` [m]."""
-        z = self.config.board.size[2] + self.config.food_height
+        c = self.config
+        z = c.table_z + c.board.size[2] + c.food_height if c.food_z is None else c.food_z
         return np.array([float(xy[0]), float(xy[1]), z])
 
     def candidates(self, times: np.ndarray, T_tip: np.ndarray, food_xy: np.ndarray,

@@ -119,10 +119,12 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init(robot: str, config: TransferConfig, times: np.ndarray, T_tip: np.ndarray,
-          T_flange_tip: np.ndarray | None = None, parent_pid: int | None = None) -> None:
+          T_flange_tip: np.ndarray | None = None, parent_pid: int | None = None,
+          utensil: str = "fork") -> None:
     if parent_pid is not None:  # a worker process: end with whoever started it
         die_with_parent(parent_pid)
-    _WORKER.update(transfer=Transfer(robot, config, T_flange_tip), times=times, T_tip=T_tip)
+    _WORKER.update(transfer=Transfer(robot, config, T_flange_tip, utensil), times=times,
+                   T_tip=T_tip)
 
 
 def _row(args: tuple[int, float, np.ndarray]) -> tuple[int, np.ndarray, np.ndarray,
@@ -152,11 +154,12 @@ def compute_maps(robot: str, poses: PoseTrajectory, extent: float = 1.6,
                  resolution: float = 0.02, config: TransferConfig | None = None,
                  workers: int = 2, progress: bool = True,
                  on_row: Callable[[int, int], None] | None = None,
-                 T_flange_tip: np.ndarray | None = None) -> WorkspaceMaps:
+                 T_flange_tip: np.ndarray | None = None,
+                 utensil: str = "fork") -> WorkspaceMaps:
     """Both maps over a square of side ``extent`` [m] centred on the base, cells of
     ``resolution`` [m]. ``on_row(done, total)`` is called as rows finish.
-    ``T_flange_tip``: the tool on the arm's tool frame, as :class:`Transfer` takes it
-    (default: the arm's own utensil)."""
+    ``utensil`` / ``T_flange_tip``: the tool on the arm's tool frame, as
+    :class:`Transfer` takes them (default: the arm's own fork)."""
     if resolution <= 0 or extent <= 0:
         raise ForkfulError("extent and resolution must be positive")
     config = config or TransferConfig()
@@ -174,13 +177,13 @@ def compute_maps(robot: str, poses: PoseTrajectory, extent: float = 1.6,
     pool = None
     try:
         if workers <= 1:
-            _init(robot, config, times, T_tip, T_flange_tip)
+            _init(robot, config, times, T_tip, T_flange_tip, None, utensil)
             results = map(_row, jobs)
         else:  # a broken worker raises BrokenProcessPool here instead of hanging
             pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
                                        initializer=_init,
                                        initargs=(robot, config, times, T_tip, T_flange_tip,
-                                                 os.getpid()))
+                                                 os.getpid(), utensil))
             results = (f.result() for f in as_completed([pool.submit(_row, job)
                                                           for job in jobs]))
         for done, (j, without, with_, angle, why) in enumerate(results, start=1):

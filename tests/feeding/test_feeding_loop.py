@@ -33,12 +33,12 @@ def test_a_run_scoops_checks_feeds_and_returns(robot: SimRobot) -> None:
     status = loop.run()
     assert status.state == "done"
     bite = ["move_to_plate", "scoop", "check_spoon", "move_to_mouth", "wait_for_bite", "return"]
-    assert _states(loop) == bite + bite + ["done"]
+    assert _states(loop) == ["move_to_ready", *bite, *bite, "done"]
     assert status.grams_fed > 2 * 3.0  # two good spoonfuls
     assert status.grams_fed == pytest.approx(before - loop.plate.grams)  # from this plate
     assert [d["state"] for k, d in events if k == "state"] == _states(loop)
     assert sum(k == "tick" for k, _ in events) > 100  # 10 Hz over a minute of robot time
-    mouth = robot.model.fk(robot.read_state().q)[:3, 3]
+    mouth = loop.model.fk(robot.read_state().q)[:3, 3]
     assert np.linalg.norm(mouth - (loop.plate_origin + np.array([0, 0, 0.12]))) < 0.01  # back above
 
 
@@ -62,7 +62,7 @@ def test_the_mouth_is_tracked_where_it_moves(robot: SimRobot) -> None:
         if kind == "state" and data["state"] == "move_to_mouth":  # moves while on the way
             threading.Thread(target=loop.set_mouth, args=(moved,)).start()
         if kind == "state" and data["state"] == "wait_for_bite":
-            at_mouth.append(robot.model.fk(loop.q)[:3, 3])
+            at_mouth.append(loop.model.fk(loop.q)[:3, 3])
 
     loop.on_event = watch
     assert loop.run().state == "done"
@@ -131,7 +131,7 @@ def test_every_command_goes_through_the_safety_layer(robot: SimRobot) -> None:
 
     loop = Traced(robot, FeedingConfig(bites=1, bite_delay=0.5, speed=0.12))
     assert loop.run().state == "done"
-    tips = np.array([robot.model.fk(q)[:3, 3] for q in trace])
+    tips = np.array([loop.model.fk(q)[:3, 3] for q in trace])
     speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) * loop.rate  # [m/s]
     near = np.linalg.norm(tips[1:] - loop.mouth, axis=1) < loop.layer.limits.mouth_radius
     assert near.any() and speed[near].max() <= 0.06 * 1.01

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 from sqlalchemy import func, select
 
-from forkful.robots.models.registry import load_robot
+from forkful.robots.models.registry import skill_robot
 from forkful.robots.simulation.layouts import layout_for
 from forkful.robots.simulation.safety import SafetyChecker
 from forkful.server.auth.tokens import Authenticator
@@ -50,7 +50,7 @@ def test_sample_data_is_a_kinesthetic_pepper_session(tmp_path: Path) -> None:
     assert (moving == 0).mean() > 0.1  # and the hand pauses
     assert 1.0 < demo.roughness < 100.0  # thesis's Pepper demonstration: 9.78
     # It serves: down into the rice container and out over the target bowl, in reach.
-    model = load_robot("pepper_left_arm")
+    model = skill_robot("pepper_left_arm")  # where its spoon's tip goes
     tips = np.array([model.fk(row)[:3, 3] for row in q])
     container, target = (o for o in layout_for("pepper_left_arm").objects)
     low = tips[np.argmin(tips[:, 2])]

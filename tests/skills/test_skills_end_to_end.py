@@ -105,10 +105,89 @@ def _feed_with_the_promoted(live: LiveServer, robot: str, out: dict, source: str
                              "scoops": status["scoop_log"]}) + "\n")
 
 
+@pytest.fixture(scope="module")
+def niryo_promoted(live: LiveServer) -> dict:
+    """The real Niryo scoop, improved unattended and promoted into niryo_one's "scoop"."""
+    return _improve_promote(live, _upload_real_scoop(live), "niryo_one")
+
+
 def test_the_real_niryo_scoop_is_taught_improved_promoted_and_fed_with(
+        live: LiveServer, niryo_promoted: dict) -> None:
+    _feed_with_the_promoted(live, "niryo_one", niryo_promoted, "scoop_yogurt.txt")
+
+
+def test_the_promoted_real_scoop_moves_to_the_ur5_and_feeds_three_bites_there(
+        live: LiveServer, niryo_promoted: dict) -> None:
+    """Thesis chapter 5's promise: taught on the Niryo One, used by the UR5. The
+    transfer puts the UR5's spoon on, takes the scoop role there, and feeding on the
+    UR5 scoops with it, every bite logged with its version and role."""
+    admin = live.admin()
+    skill = niryo_promoted["skill"]
+    moved = admin.post(f"/api/skills/{skill['id']}/transfer", json={"robot": "ur5"})
+    assert moved.status_code == 201, moved.text
+    derived = moved.json()
+    assert derived["roles"] == ["scoop"] and derived["current"]["safety"] == "safe"
+    note = derived["current"]["note"]
+    assert f"skill {skill['id']} v{skill['current_version']} on niryo_one" in note
+    assert "at food (0.45, 0.25) m (ur5's plate, the default)" in note
+    status = _feed(live, "ur5")
+    label = f"{derived['name']} v1 (skill {derived['id']}, role scoop)"
+    assert status["skill"] == label
+    assert {s["skill"] for s in status["scoop_log"]} == {label}
+    assert sorted({s["bite"] for s in status["scoop_log"]}) == [1, 2, 3]
+    assert status["grams_fed"] > 3 * niryo_promoted["session"]["teacher"]["required_grams"]
+    with RESULTS.open("a") as fh:
+        fh.write(json.dumps({"robot": "ur5", "transferred_from": skill["id"], "note": note,
+                             "grams_fed": status["grams_fed"],
+                             "scoops": status["scoop_log"]}) + "\n")
+
+
+TARGETS = ["ur5", "kinova_mico", "pepper_left_arm", "niryo_one_v2"]
+
+
+def test_every_real_joint_recording_transfers_to_every_arm_or_says_where_and_why(
         live: LiveServer) -> None:
-    out = _improve_promote(live, _upload_real_scoop(live), "niryo_one")
-    _feed_with_the_promoted(live, "niryo_one", out, "scoop_yogurt.txt")
+    """Each real recording of the thesis's arm, uploaded as the arm's own, made a skill
+    and carried to every other arm: a safe version in the scoop role there, or a 409
+    naming the place and the checks. The table goes to artifacts/."""
+    if not SHARED.is_dir():
+        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
+    admin = live.admin()
+    table = []
+    for name in ("scoop_yogurt.txt", "deposit_yogurt.txt", "wash_spoon.txt"):
+        file = SHARED / "niryo_one" / name
+        demo = admin.post("/api/demonstrations", files={"file": (name, file.read_bytes())},
+                          data={"format": "text", "robot": "niryo_one",
+                                "source": "kinesthetic"})
+        assert demo.status_code == 201, demo.text
+        source = admin.post("/api/skills", json={"name": f"{name} skill",
+                                                 "demonstration_id": demo.json()["id"]})
+        assert source.status_code == 201, source.text
+        source_path = np.array(admin.get(
+            f"/api/skills/{source.json()['id']}/versions/1").json()["tool_path"])
+        for robot in TARGETS:
+            moved = admin.post(f"/api/skills/{source.json()['id']}/transfer",
+                               json={"robot": robot, "role": "none"})  # roles untouched
+            row = {"recording": name, "robot": robot, "status": moved.status_code}
+            if moved.status_code == 409:
+                detail = moved.json()["detail"]
+                assert " at food (" in detail and " m (" in detail, detail
+                row["reason"] = detail
+            else:
+                assert moved.status_code == 201, moved.text
+                derived = moved.json()
+                assert derived["current"]["safety"] == "safe", derived["current"]
+                assert derived["roles"] == []
+                path = np.array(admin.get(
+                    f"/api/skills/{derived['id']}/versions/1").json()["tool_path"])
+                row["path_error_mm"] = float(np.abs(path - source_path).max() * 1000)
+                assert row["path_error_mm"] < 2.0
+                row["note"] = derived["current"]["note"]
+            table.append(row)
+    assert any(r["robot"] == "ur5" and r["status"] == 201 for r in table)
+    with RESULTS.open("a") as fh:
+        for row in table:
+            fh.write(json.dumps({"transfer_table": row}) + "\n")
 
 
 def test_the_seeded_pepper_sample_is_improved_promoted_and_fed_with(live: LiveServer) -> None:
@@ -140,3 +219,48 @@ def test_a_real_scoop_transfers_to_another_arm_as_a_linked_skill(live: LiveServe
                   if s["name"] == "scoop" and s["current"]["origin"] == "sample")
     pose = admin.post(f"/api/skills/{sample['id']}/transfer", json={"robot": "kinova_mico"})
     assert pose.status_code == 409 and "joint version" in pose.json()["detail"]
+
+
+def test_the_teacher_can_ask_for_a_margin_and_every_success_shows_its_grams(
+        live: LiveServer) -> None:
+    """The thesis's 50 % rule keeps the smoothest success even when it scoops just
+    enough. Each labelled proposal now carries the grams the teacher saw it keep, so the
+    caretaker can choose; the teacher can ask for 80 % of the demonstration's grams. The
+    two choices are fed three bites each and the grams per bite recorded."""
+    admin = live.admin()
+    demo_id = _upload_real_scoop(live)
+    session = admin.post("/api/sessions", json={
+        "demonstration_id": demo_id, "delta0": 0.05, "max_iterations": 8,
+        "teacher": {"food": "rice", "required_share": 0.8}})
+    assert session.status_code == 201, session.text
+    teacher = session.json()["teacher"]
+    assert teacher["required_grams"] == pytest.approx(0.8 * teacher["demonstration_grams"])
+    both = admin.post("/api/sessions", json={"demonstration_id": demo_id, "teacher": {
+        "required_share": 0.8, "required_grams": 2.0}})
+    assert both.status_code == 422 and "not both" in both.text
+    sid = session.json()["id"]
+    done = poll_json(admin, f"/api/sessions/{sid}", lambda s: s["state"] == "done",
+                     limit_s=600)
+    judged = [p for p in done["history"] if p["reason"] == "simulated teacher"]
+    assert judged and all(p["grams"] is not None for p in judged)
+    for p in judged:  # the figure is the teacher's own, the one its note gives
+        assert f"scooped {p['grams']:.2f} g" in p["note"]
+        assert p["label"] == (p["grams"] >= teacher["required_grams"] and
+                              p["safety"] != "unsafe")
+    successes = sorted((p for p in done["history"] if p["label"]), key=lambda p: p["roughness"])
+    assert successes
+    smoothest, fullest = successes[0], max(successes, key=lambda p: p["grams"])
+    fed = {}
+    for which, proposal in (("smoothest", smoothest), ("most grams", fullest)):
+        promoted = admin.post(f"/api/sessions/{sid}/promote", json={
+            "proposal": proposal["n"], "skill_name": f"scoop, {which}", "role": "scoop"})
+        assert promoted.status_code == 200, promoted.text
+        assert promoted.json()["current"]["proposal"] == proposal["n"]
+        status = _feed(live, "niryo_one")
+        fed[which] = {"proposal": proposal["n"], "roughness": proposal["roughness"],
+                      "teacher_grams": proposal["grams"],
+                      "bites": [s["grams"] for s in status["scoop_log"]],
+                      "grams_fed": status["grams_fed"]}
+    with RESULTS.open("a") as fh:
+        fh.write(json.dumps({"margin": 0.8, "required_grams": teacher["required_grams"],
+                             "fed": fed}) + "\n")

@@ -11,16 +11,20 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 from importlib.metadata import PackageNotFoundError, distribution
 from math import pi
 from pathlib import Path
+from typing import Any
 
 import pinocchio as pin
 
 from forkful.errors import RobotModelError, UnknownRobotError
 from forkful.robots.models import niryo_one
 from forkful.robots.models.robot_model import RobotModel, RobotSpec
+from forkful.robots.models.utensils import SKILL_UTENSIL
+from forkful.robots.models.utensils import utensil as utensil_of
 
 URDF_DIR = Path(__file__).with_name("urdf")
 
@@ -120,9 +124,43 @@ def _pin_model(name: str) -> pin.Model:
     return pin.buildModelFromUrdf(str(path))
 
 
-def load_robot(name: str) -> RobotModel:
-    """A fresh :class:`RobotModel` of ``name`` (its own Pinocchio data, shared model)."""
-    return RobotModel(robot_spec(name), _pin_model(name))
+@cache
+def _utensil_model(name: str, utensil: str) -> tuple[Any, str]:
+    """A copy of ``name``'s model with a frame ``UTENSIL_tip`` at the tip of its
+    ``utensil`` on the tool frame, and that frame's name (the tool frame itself when it
+    is the tip already)."""
+    spec = robot_spec(name)
+    T = utensil_of(name, utensil)
+    base = _pin_model(name)
+    if T is None:
+        return base, spec.tool_frame
+    P: Any = pin  # a compiled module without type stubs (see pyproject's pyright note)
+    model = P.Model(base)
+    tool_id = model.getFrameId(spec.tool_frame)
+    tool = model.frames[tool_id]
+    frame = f"{utensil}_tip"
+    model.addFrame(P.Frame(frame, tool.parentJoint, tool_id,
+                           tool.placement * P.SE3(T[:3, :3].copy(), T[:3, 3].copy()),
+                           P.FrameType.OP_FRAME))
+    return model, frame
+
+
+def load_robot(name: str, utensil: str | None = None) -> RobotModel:
+    """A fresh :class:`RobotModel` of ``name`` (its own Pinocchio data, shared model).
+
+    ``utensil`` (``"spoon"`` or ``"fork"``, :mod:`forkful.robots.models.utensils`): the
+    model's tool frame is that utensil's tip, so its ``fk`` is where the spoon is."""
+    if utensil is None:
+        return RobotModel(robot_spec(name), _pin_model(name))
+    model, frame = _utensil_model(name, utensil)
+    return RobotModel(replace(robot_spec(name), tool_frame=frame), model, utensil)
+
+
+def skill_robot(name: str) -> RobotModel:
+    """``name``'s model ending at the tip of the utensil its taught motions hold
+    (``SKILL_UTENSIL``, the spoon): what a demonstration's, a proposal's and a skill's
+    tool path is, and what feeding moves."""
+    return load_robot(name, SKILL_UTENSIL)
 
 
 @cache

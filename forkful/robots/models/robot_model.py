@@ -35,11 +35,13 @@ class RobotModel:
 
     Attributes: ``name``, ``joint_names``, ``lower`` / ``upper`` [rad],
     ``velocity_limits`` [rad/s], ``acceleration_limits`` [rad/s^2], ``urdf_path``,
-    ``tool_frame`` and ``home`` [rad].
+    ``tool_frame``, ``home`` [rad] and ``utensil`` (the utensil whose tip the tool frame
+    is, when the model was loaded with one: ``"spoon"``, ``"fork"``, or None).
     """
 
-    def __init__(self, spec: RobotSpec, model: pin.Model) -> None:
+    def __init__(self, spec: RobotSpec, model: pin.Model, utensil: str | None = None) -> None:
         self.spec = spec
+        self.utensil = utensil
         self.name = spec.name
         self.urdf_path = spec.urdf_path
         self.tool_frame = spec.tool_frame

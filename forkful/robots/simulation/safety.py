@@ -9,6 +9,11 @@ comes with a sentence a caretaker can read: "joint_3 exceeds 2.0 rad/s at t = 3.
 Self-collision skips adjacent links, and also pairs that already touch in the home
 pose. Those are primitive links meeting at a joint, not a collision
 (:meth:`PyBulletWorld.add_robot`).
+
+The arm holds the task's utensil (a spoon by default): where its model ends at the
+flange, the utensil's box (:func:`forkful.robots.models.utensils.tool_box`, the same
+box the transfer's check collides) follows the tool frame, checked against the scene
+and every link that does not hold it.
 """
 
 from __future__ import annotations
@@ -17,8 +22,10 @@ import time
 
 import numpy as np
 import pybullet as pb
+from scipy.spatial.transform import Rotation
 
 from forkful.robots.models.registry import load_robot
+from forkful.robots.models.utensils import tool_box
 from forkful.robots.simulation.layouts import layout_for
 from forkful.robots.simulation.pybullet_world import PyBulletWorld
 from forkful.robots.simulation.safety_rules import (
@@ -34,7 +41,8 @@ from forkful.robots.simulation.scene import add_scene
 class SafetyChecker:
     """Checks trajectories of one robot model in its scene (one PyBullet client)."""
 
-    def __init__(self, model: str, config: SafetyConfig | None = None) -> None:
+    def __init__(self, model: str, config: SafetyConfig | None = None,
+                 utensil: str = "spoon") -> None:
         self.config = config or SafetyConfig()
         self.model = load_robot(model)
         self.world = PyBulletWorld(gravity=0.0)
@@ -49,6 +57,55 @@ class SafetyChecker:
         for c in pb.getContactPoints(self.arm.body, self.bodies["table"], physicsClientId=cid):
             pb.setCollisionFilterPair(self.arm.body, self.bodies["table"], c[3], -1, 0,
                                       physicsClientId=cid)
+        self.utensil = utensil
+        self._tool: tuple[int, np.ndarray, set[int]] | None = None
+        box = tool_box(model, utensil)
+        if box is not None:
+            T_box, size = box.placement()
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(size / 2).tolist(),
+                                            physicsClientId=cid)
+            body = pb.createMultiBody(0, shape, physicsClientId=cid)
+            self._tool = (body, T_box, self._holding_links())
+
+    def _holding_links(self) -> set[int]:
+        """The PyBullet links that hold the utensil: on the tool frame's joint, the joint
+        before it or one after it (as the transfer's check leaves them out)."""
+        pin_model = self.model.model
+        tool_joint = pin_model.frames[pin_model.getFrameId(self.model.tool_frame)].parentJoint
+        parents = pin_model.parents
+        out = set()
+        for name, i in self.arm.link_index.items():
+            if not pin_model.existFrame(name):
+                continue
+            j = pin_model.frames[pin_model.getFrameId(name)].parentJoint
+            if j == tool_joint or parents[tool_joint] == j or parents[j] == tool_joint:
+                out.add(i)
+        return out
+
+    def _pose(self, q: np.ndarray) -> None:
+        """The arm at ``q`` [rad], its utensil with it."""
+        self.arm.reset(q)
+        if self._tool is not None:
+            body, T_box, _ = self._tool
+            T = self.model.fk(q) @ T_box
+            pb.resetBasePositionAndOrientation(
+                body, T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist(),
+                physicsClientId=self.world.client)
+
+    def _tool_contacts(self) -> list[str]:
+        """The utensil's contacts as posed: ``self:UTENSIL/link``, ``scene:UTENSIL/object``."""
+        if self._tool is None:
+            return []
+        body, _, holding = self._tool
+        cid, out = self.world.client, []
+        for c in pb.getClosestPoints(body, self.arm.body, 0.0, physicsClientId=cid):
+            if c[8] < 0.0 and c[4] not in holding:
+                out.append(f"self:{self.utensil}/{self.link_names.get(c[4], str(c[4]))}")
+        for name, other in self.bodies.items():
+            if any(c[8] < 0.0 for c in pb.getClosestPoints(body, other, 0.0,
+                                                           physicsClientId=cid)):
+                out.append(f"scene:{self.utensil}/{name}")
+        return out
 
     def close(self) -> None:
         self.world.close()
@@ -57,16 +114,17 @@ class SafetyChecker:
         """The contacts of the arm as posed: ``self:a/b`` or ``scene:link/object``."""
         cid = self.world.client
         pb.performCollisionDetection(physicsClientId=cid)
+        tool = -2 if self._tool is None else self._tool[0]
         out = []
         for c in pb.getContactPoints(bodyA=self.arm.body, physicsClientId=cid):
-            if c[8] >= 0.0:  # near misses inside the contact margin are not contacts
-                continue
+            if c[8] >= 0.0 or c[2] == tool:  # near misses are not contacts; the utensil's
+                continue  # own are found below
             a = self.link_names.get(c[3], str(c[3]))
             if c[2] == self.arm.body:
                 out.append(f"self:{a}/{self.link_names.get(c[4], str(c[4]))}")
             else:
                 out.append(f"scene:{a}/{self.names.get(c[2], 'object')}")
-        return out
+        return out + self._tool_contacts()
 
     def allowance(self, times: np.ndarray, positions: np.ndarray) -> Allowance:
         """What the demonstration ``positions`` (n, dof) [rad] at ``times`` [s] itself
@@ -75,7 +133,7 @@ class SafetyChecker:
         q = np.asarray(positions, dtype=float)
         found: set[str] = set()
         for qi in q:
-            self.arm.reset(qi)
+            self._pose(qi)
             found.update(self._contacts())
         v, a = derivatives(np.asarray(times, dtype=float), q)
         return Allowance(frozenset(found), np.abs(v).max(axis=0),
@@ -125,7 +183,7 @@ class SafetyChecker:
                                f"t = {t_rel[i]:.1f} s ({abs(a[i - 1, j]):.2f} rad/s²)")
         if self.config.collisions:
             for i, qi in enumerate(q):
-                self.arm.reset(qi)
+                self._pose(qi)
                 hit = next((c for c in self._contacts() if c not in allowance.contacts), None)
                 if hit is None:
                     continue

@@ -70,6 +70,20 @@ def derivatives(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v, a
 
 
+def stretch_needed(times: np.ndarray, q: np.ndarray, velocity_limits: np.ndarray,
+                   acceleration_limits: np.ndarray, margin: float = 0.9) -> float:
+    """The least time stretch s >= 1 that keeps ``q`` (n, dof) [rad] at ``times`` [s]
+    within ``margin`` of the joint velocity [rad/s] and acceleration [rad/s²] limits:
+    speeds scale by 1/s, accelerations by 1/s²."""
+    v, a = derivatives(np.asarray(times, float), np.asarray(q, float))
+    need = [1.0]
+    if len(v):
+        need.append(float(np.max(np.abs(v) / (margin * velocity_limits))))
+    if len(a):
+        need.append(float(np.sqrt(np.max(np.abs(a) / (margin * acceleration_limits)))))
+    return max(need)
+
+
 def model_note(allowance: Allowance, model_names: list[str],
                limits: tuple[np.ndarray, np.ndarray]) -> str:
     """The sentence, said once per session, of what the demonstration itself does beyond

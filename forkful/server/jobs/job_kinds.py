@@ -18,7 +18,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from pydantic import BaseModel
 
 from forkful.server.schemas.jobs import (
@@ -43,6 +42,7 @@ class JobKind:
 
 def workspace_map(body: WorkspaceMapCreate, context: JobContext) -> Answer:
     from forkful.robots.models.registry import load_robot
+    from forkful.robots.models.utensils import SKILL_UTENSIL
     from forkful.teaching.worlds.synthetic import fork_pickup
     from forkful.transfer.retarget import Transfer, TransferConfig
     from forkful.transfer.workspace import compute_maps, reachable_extent
@@ -53,13 +53,13 @@ def workspace_map(body: WorkspaceMapCreate, context: JobContext) -> Answer:
     extent = body.extent or (1.6 if body.robot == "ur5"
                              else reachable_extent(Transfer(body.robot, config)))
     if body.skill_id is None:  # the generated fork pickup, with each arm's fork
-        poses, tool = fork_pickup(), None
-    else:  # a skill's path is its arm's tool frame's: the same tool on the mapped arm
-        poses, tool = context.skills().tool_path(body.skill_id), np.eye(4)
+        poses, utensil = fork_pickup(), "fork"
+    else:  # a skill's path is its spoon's tip: the mapped arm holds its own spoon
+        poses, utensil = context.skills().tool_path(body.skill_id), SKILL_UTENSIL
     maps = compute_maps(body.robot, poses, extent=extent, resolution=body.resolution,
                         config=config, workers=min(2, os.cpu_count() or 1), progress=False,
                         on_row=lambda done, total: context.progress(
-                            done / total, f"row {done} of {total}"), T_flange_tip=tool)
+                            done / total, f"row {done} of {total}"), utensil=utensil)
     stats = maps.stats()
     return maps.to_dict(), (f"{stats['with_rotation']['feasible_area_m2']:.2f} m² feasible "
                             f"with rotation, {stats['without_rotation']['feasible_area_m2']:.2f}"

@@ -10,7 +10,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
 from forkful.teaching.trajectory import Source
 
@@ -82,6 +82,10 @@ class DemonstrationSummary(BaseModel):
     combination: dict[str, Any] | None = Field(default=None, description=(
         "for a reference combined from several demonstrations: its members' ids, the "
         "flagged ones with why, each one's distance to it and the spread's median and max"))
+    placed: str | None = Field(default=None, description=(
+        "in an upload's reply, for a person's fork recording (format=human_fork): where "
+        "it was placed on the robot, the turn, and how many times slower than the person "
+        "it is, for the arm's joint limits"))
     own_check: dict[str, Any] | None = Field(default=None, description=(
         "in an upload's reply, for a file of a known robot not marked kinesthetic: the "
         "demonstration's own simulation check (safe, reason, and what to do if it fails)"))
@@ -129,9 +133,19 @@ class TeacherCreate(BaseModel):
     required_grams: float | None = Field(default=None, gt=0, le=20, allow_inf_nan=False,
                                          description="default: half of what the "
                                                      "demonstration scoops (thesis §4.3.3)")
+    required_share: float | None = Field(default=None, gt=0, le=1, allow_inf_nan=False,
+                                         description=(
+        "instead of required_grams: the share of the demonstration's grams a proposal "
+        "must keep, e.g. 0.8 for a margin over the thesis's 0.5 (the default)"))
     frame: Frame | None = Field(default=None, description=(
         "where the food lies; default: level, just under the demonstration's deepest "
         "tool point"))
+
+    @model_validator(mode="after")
+    def _one_requirement(self) -> TeacherCreate:
+        if self.required_grams is not None and self.required_share is not None:
+            raise ValueError("give required_grams or required_share, not both")
+        return self
 
 
 class SessionCreate(BaseModel):
@@ -185,6 +199,8 @@ class ProposalSummary(BaseModel):
         "simulation check: checking until done, then safe or unsafe; skipped when off"))
     safety_reason: str = Field(default="", description=(
         "why it is unsafe, e.g. 'joint_3 exceeds 2.0 rad/s at t = 3.4 s'"))
+    grams: float | None = Field(default=None, description=(
+        "[g] what the automatic teacher saw it keep in the spoon (None: a person answered)"))
 
 
 class ProposalPublic(ProposalSummary):

@@ -57,7 +57,9 @@ class SkillTransferCreate(BaseModel):
     model_config = STRICT
     robot: str = Field(max_length=64, description="the robot to move the skill to")
     frame: Frame | None = Field(default=None, description=(
-        "where the food is for that robot; default: the same place in its base frame"))
+        "where the food is for that robot, its surface at the frame's z; default: the "
+        "dish that robot's feeding scoops from (its plate, or its first bowl). The reply's "
+        "version note names the place used"))
     name: Name | None = Field(default=None, min_length=1, description=(
         "default: the same name, or, when that robot has a skill of that name, "
         "'NAME from ROBOT'"))

@@ -56,7 +56,8 @@ class AutoTeacher:
         body = LabelCreate(success=result["success"], note=result["note"][:2000],
                            failure_intervals=result["failure_intervals"] or None)
         with contextlib.suppress(ConflictError):  # someone answered meanwhile: it stands
-            self.service.label(session_id, n, body, reason=REASON)
+            self.service.label(session_id, n, body, reason=REASON,
+                               grams=float(result["grams"]))
         return True
 
     def pending(self) -> list[tuple[int, int]]:

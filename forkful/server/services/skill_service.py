@@ -45,15 +45,14 @@ from forkful.server.storage.models import (
 )
 from forkful.skills.roles import PICKUP, PICKUP_ROBOT, SCOOP, check_role, roles_of_robot
 from forkful.skills.samples import (
-    plate_frame,
     sample_pickup,
     sample_robots,
     sample_scoop,
 )
 from forkful.skills.skill_motion import SkillMotion
+from forkful.skills.skill_transfer import transfer_skill
 from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.task_frame import TaskFrame
-from forkful.transfer.retarget import Transfer, pick_index
 
 #: (robot, times [s], joints [rad], the arm made it) -> (safe, reason): a simulation check.
 Checker = Callable[[str, np.ndarray, np.ndarray, bool], tuple[bool, str]]
@@ -376,10 +375,9 @@ class SkillService:
     def transfer(self, skill_id: int, body: SkillTransferCreate,
                  token_id: int | None = None) -> SkillPublic:
         """A derived skill for ``body.robot``: the current version's tool path carried to
-        that arm by the transfer pipeline (place, rotate, follow, check, choose).
-
-        The derived task frame moves with the path, so the motion relative to it is the
-        source's: ``F_B = Trans(food) · Rz(angle) · Trans(-pick) · F_A``."""
+        that arm by :func:`forkful.skills.skill_transfer.transfer_skill` (place, rotate,
+        follow, check, choose, then the simulation check); ConflictError when no candidate
+        passes. The version's note names the turn and the place."""
         load_robot(body.robot)  # names the valid robots if unknown
         motion, number = self.motion(skill_id)
         source = self.get(skill_id)
@@ -393,33 +391,19 @@ class SkillService:
         if robot == source.robot:
             raise ConflictError(f"skill {skill_id} is already {robot}'s; transfer moves a "
                                 "skill to another robot")
-        T_base = motion.frame.matrix() @ motion.tool
-        poses = self.tool_path(skill_id, motion, source.robot)
-        food = (np.array(body.frame[:2]) if body.frame is not None
-                else plate_frame(robot).position[:2])
-        # The skill's tool is each arm's own tool frame (its spoon), not the fork the
-        # pickup transfer puts on a UR5's flange.
-        result = Transfer(robot, T_flange_tip=np.eye(4)).transfer(poses, food)
-        if result.trajectory is None or result.best is None:
-            reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
-            raise ConflictError(f"skill {skill_id} cannot be moved to {robot} at food "
-                                f"({food[0]:g}, {food[1]:g}) m: {reasons or 'no candidate'}")
-        pick = T_base[pick_index(T_base), :3, 3]
-        angle = result.best.angle
-        c, s = np.cos(angle), np.sin(angle)
-        move = np.eye(4)
-        move[:2, :2] = [[c, -s], [s, c]]
-        move[:3, 3] = result.food - move[:3, :3] @ pick
-        frame = TaskFrame.from_matrix(move @ motion.frame.matrix())
-        derived = SkillMotion.from_joints(robot, frame, motion.times,
-                                          result.trajectory.positions, motion.name)
-        safety = self._safety(derived, False)
+        moved = transfer_skill(motion, robot, lambda m: self._safety(m, False), body.frame,
+                               label=f"skill {skill_id}")
         with self.db.write() as s:
             name = body.name or self._free_name(s, robot, source.name, source.robot)
-            row = self._new_skill(s, name, derived, "transfer", token_id,
-                                  safety, source_skill_id=skill_id,
+            row = self._new_skill(s, name, moved.motion, "transfer", token_id,
+                                  moved.safety, source_skill_id=skill_id,
                                   note=f"from skill {skill_id} v{number} on {source.robot}, "
-                                       f"turned {np.degrees(angle):.0f}°")
+                                       f"turned {np.degrees(moved.angle):.0f}° ("
+                                       f"{moved.feasible} of {len(moved.result.candidates)} "
+                                       f"candidates feasible), at food "
+                                       f"{moved.place.describe()}"
+                                       + (f", {moved.stretch:.2g}× slower for its joint "
+                                          "limits" if moved.stretch > 1.0 else ""))
             for role in roles:  # the task on that robot uses it from now on
                 skill_roles.put(s, row, role, "transfer", token_id)
             return self._public(s, row)

@@ -59,7 +59,7 @@ from forkful.teaching.psps import PSPS, DeltaSearch, Proposal, propose
 from forkful.teaching.robust_search import RobustDeltaSearch, search_from_dict
 from forkful.teaching.task_frame import TaskFrame
 from forkful.teaching.trajectory import Trajectory
-from forkful.teaching.worlds.scoop_teacher import ScoopTeacher
+from forkful.teaching.worlds.scoop_teacher import REQUIRED_SHARE, ScoopTeacher
 
 
 def _initial_safety(mode: str) -> str:
@@ -268,7 +268,8 @@ class TeachingService(SafetyRecords):
         frame = (TaskFrame.from_list(frame_values) if frame_values is not None else
                  TaskFrame.of_joints(demo.robot, demo.positions))
         teacher = ScoopTeacher.calibrated(demo.robot, frame, demo.times, demo.positions,
-                                          body.teacher.food)
+                                          body.teacher.food,
+                                          body.teacher.required_share or REQUIRED_SHARE)
         if body.teacher.required_grams is not None:
             teacher = replace(teacher, required_grams=body.teacher.required_grams)
         return teacher.to_dict()
@@ -296,14 +297,14 @@ class TeachingService(SafetyRecords):
             select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
                    ProposalRow.distance, ProposalRow.safety, ProposalRow.safety_reason,
                    LabelRow.success, LabelRow.failure_intervals,
-                   LabelRow.note, LabelRow.reason, LabelRow.created_at)
+                   LabelRow.note, LabelRow.reason, LabelRow.created_at, LabelRow.grams)
             .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
             .where(ProposalRow.session_id == session_id).order_by(ProposalRow.n)).all()
         return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
             reason=r.reason or "", labelled_at=aware(r.created_at) if r.created_at else None,
-            safety=r.safety, safety_reason=r.safety_reason or "")
+            safety=r.safety, safety_reason=r.safety_reason or "", grams=r.grams)
             for r in rows]
 
     def _session_view(self, s: Session | Connection, rec: Any) -> SessionPublic:
@@ -349,7 +350,7 @@ class TeachingService(SafetyRecords):
                    ProposalRow.distance, ProposalRow.lam, ProposalRow.safety,
                    ProposalRow.safety_reason, LabelRow.success,
                    LabelRow.failure_intervals, LabelRow.note, LabelRow.reason,
-                   LabelRow.created_at.label("labelled_at")]
+                   LabelRow.created_at.label("labelled_at"), LabelRow.grams]
         if with_samples:
             columns.append(ProposalRow.positions)
         rec = s.execute(select(*columns).outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
@@ -376,7 +377,7 @@ class TeachingService(SafetyRecords):
             label=rec.success, failure_intervals=rec.failure_intervals or [],
             note=rec.note or "", reason=rec.reason or "",
             labelled_at=aware(rec.labelled_at) if rec.labelled_at else None,
-            safety=rec.safety, safety_reason=rec.safety_reason or "",
+            safety=rec.safety, safety_reason=rec.safety_reason or "", grams=rec.grams,
             joint_names=list(demo.names), times=times, positions=samples)
 
     @classmethod
@@ -385,7 +386,7 @@ class TeachingService(SafetyRecords):
         """A freshly computed (unlabelled) proposal, straight from the solver's arrays."""
         rec = SimpleNamespace(n=p.n, delta=p.delta, roughness=p.cost, distance=p.distance,
                               success=None, failure_intervals=[], note="", reason="",
-                              labelled_at=None, safety=safety, safety_reason="")
+                              labelled_at=None, safety=safety, safety_reason="", grams=None)
         return cls._proposal_public(rec, demo, p.trajectory.positions, arrays)
 
     def get_proposal(self, session_id: int, n: int, arrays: bool = False) -> ProposalPublic:
@@ -428,8 +429,9 @@ class TeachingService(SafetyRecords):
             return self._locks.setdefault(session_id, threading.Lock())
 
     def label(self, session_id: int, n: int, body: LabelCreate, token_id: int | None = None,
-              reason: str = "teacher") -> LabelResult:
-        """Record the teacher's answer for proposal ``n`` and compute what comes next.
+              reason: str = "teacher", grams: float | None = None) -> LabelResult:
+        """Record the teacher's answer for proposal ``n`` and compute what comes next
+        (``grams`` [g]: what the automatic teacher saw it keep).
 
         The next proposal is computed before the write transaction (under the session's
         own lock), so the store is held only for the inserts and the commit.
@@ -474,7 +476,7 @@ class TeachingService(SafetyRecords):
                 s.execute(insert(LabelRow).values(
                     proposal_id=prop.id, success=body.success, failure_intervals=intervals,
                     note=body.note or "", reason=reason, token_id=token_id,
-                    created_at=utcnow()))
+                    created_at=utcnow(), grams=grams))
                 changes = {"search": search.to_dict(), "updated_at": utcnow(),
                            "state": "done" if done else "active"}
                 s.execute(update(SessionRow).where(SessionRow.id == session_id).values(changes))

@@ -45,6 +45,9 @@ MIGRATIONS: dict[int, list[AddColumn]] = {
     5: [  # several demonstrations of one task (issue 19): the combined reference's members
         AddColumn("demonstrations", "combination", "JSON"),
     ],
+    6: [  # a teacher that judges the task (issue 30): the grams each proposal kept
+        AddColumn("labels", "grams", "FLOAT"),
+    ],
 }
 LATEST = max(MIGRATIONS)
 

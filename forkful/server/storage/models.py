@@ -140,6 +140,8 @@ class LabelRow(Base):
     note: Mapped[str] = mapped_column(Text, default="")
     reason: Mapped[str] = mapped_column(String(32), default="teacher")
     token_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    # [g] what the automatic teacher saw the proposal keep in the spoon (None: a person)
+    grams: Mapped[float | None] = mapped_column(Float, nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 

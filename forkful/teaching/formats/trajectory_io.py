@@ -25,10 +25,11 @@ import numpy as np
 
 from forkful.errors import TrajectoryFormatError
 from forkful.robots.transforms import xyzw_to_wxyz
+from forkful.teaching.formats import human_fork
 from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.trajectory import Source, Trajectory
 
-FORMATS = ("json", "csv", "text")
+FORMATS = ("json", "csv", "text", "human_fork")
 _EXTENSIONS = {".json": "json", ".csv": "csv", ".txt": "text", ".dat": "text"}
 _TIME_COLUMNS = ("t", "time", "time_s", "t_s", "time(s)", "t[s]")
 _POSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
@@ -127,6 +128,13 @@ def _parse_csv(text: str, robot: str | None, **fields: Any) -> AnyTrajectory:
             f"{', '.join(_TIME_COLUMNS)}), got {header[0]!r}"
         )
     table = _number_rows(rows, len(header), "the header")
+    asked_human = fields.pop("human", False)
+    if human_fork.is_human_fork(header):  # detected from its header
+        return human_fork.from_table(header, table, **fields)
+    if asked_human:
+        raise TrajectoryFormatError(
+            f"format=human_fork needs the instrumented fork's columns "
+            f"({', '.join(human_fork.COLUMNS)}); the header is {', '.join(header)}")
     names = header[1:]
     if [n.lower() for n in names] == _POSE_COLUMNS:
         return PoseTrajectory(times=table[:, 0], positions=table[:, 1:4],
@@ -140,7 +148,8 @@ def parse_trajectory(text: str | bytes, fmt: str, *, kind: Kind = "joint",
                      robot: str | None = None, names: list[str] | None = None,
                      source: Source | str = Source.UPLOAD, name: str = "",
                      arm: int | None = None) -> AnyTrajectory:
-    """Parse ``text`` in format ``fmt`` (``json``, ``csv`` or ``text``).
+    """Parse ``text`` in format ``fmt`` (``json``, ``csv``, ``text`` or ``human_fork``, a
+    CSV of the instrumented fork, also detected from a CSV's header).
 
     ``robot``, ``names``, ``kind`` and ``arm`` describe header-less text; JSON and CSV
     carry their own names (a ``robot`` given here fills in one the file lacks).
@@ -164,8 +173,9 @@ def parse_trajectory(text: str | bytes, fmt: str, *, kind: Kind = "joint",
         if isinstance(data, dict) and data.get("kind") == "pose_trajectory":
             return PoseTrajectory.from_dict(data)
         return Trajectory.from_dict(data)
-    if fmt == "csv":
-        return _parse_csv(text, robot, source=source, name=name)
+    if fmt in ("csv", "human_fork"):
+        return _parse_csv(text, robot, source=source, name=name,
+                          **({"human": True} if fmt == "human_fork" else {}))
     return _from_table(_text_table(text), kind, names, arm, robot=robot, source=source,
                        name=name)
 

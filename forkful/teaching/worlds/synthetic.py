@@ -111,17 +111,18 @@ def fork_pickup(n: int = 100, rate_hz: float = 10.0, depth: float = 0.10,
 #: Pepper serving rice (thesis §4.3.3), as hand-guided joint poses [rad] of its left arm
 #: (LShoulderPitch, LShoulderRoll, LElbowYaw, LElbowRoll, LWristYaw): from home, over
 #: the rice container, down into the rice, dragged through it, lifted, over the target
-#: bowl, tipped out and back. ``True`` marks the drag, where every joint moves at once
+#: bowl, tipped out and back; the spoon's tip (:mod:`forkful.robots.models.utensils`)
+#: goes where the poses say. ``True`` marks the drag, where every joint moves at once
 #: (the hand pulls the spoon through the rice); elsewhere joints move a few at a time.
 PEPPER_SERVING: tuple[tuple[tuple[float, ...], bool], ...] = (
     ((1.20, 0.30, -1.20, -0.60, 0.00), False),
-    ((1.54, 0.50, -1.21, -1.27, 0.00), False),
-    ((1.36, 0.19, -1.15, -0.51, 0.00), False),
-    ((1.15, 0.32, -1.16, -0.09, 0.00), True),
-    ((1.38, 0.55, -1.19, -0.80, 0.00), False),
-    ((1.10, 0.77, -1.21, -0.10, 0.00), False),
-    ((1.10, 0.77, -1.21, -0.10, 1.00), False),
-    ((1.10, 0.77, -1.21, -0.10, 0.00), False),
+    ((1.50, 0.84, -1.39, -1.37, -0.06), False),
+    ((1.34, 0.50, -1.24, -0.66, -0.09), False),
+    ((1.21, 0.65, -1.24, -0.36, -0.09), True),
+    ((1.35, 0.86, -1.29, -0.92, -0.07), False),
+    ((1.18, 1.10, -1.24, -0.36, -0.13), False),
+    ((1.18, 1.10, -1.24, -0.36, 0.87), False),
+    ((1.18, 1.10, -1.24, -0.36, -0.13), False),
 )
 
 

@@ -538,18 +538,34 @@
         $("up-message").textContent = "";
       } catch (err) { $("up-message").textContent = `Cannot read this bag: ${err.message}`; }
     };
+    const showFields = () => {  // only the fields that apply to the chosen format
+      const format = $("up-format").value;
+      $("up-kind-label").hidden = !["text", "bag"].includes(format);
+      $("up-arm-label").hidden = format !== "text";
+      $("up-cut-label").hidden = !["bag", "human_fork"].includes(format);
+      $("up-kinesthetic-label").hidden = format === "human_fork";  // a person's, not the arm's
+    };
+    $("up-format").addEventListener("change", showFields);
+    showFields();
     $("up-format").addEventListener("change", listTopics);
     $("up-file").addEventListener("change", listTopics);
     $("upload").addEventListener("submit", async (event) => {
       event.preventDefault();
       const form = new FormData();
       form.append("file", $("up-file").files[0]);
-      form.append("format", $("up-format").value);
+      const format = $("up-format").value;
+      form.append("format", format);
       form.append("robot", $("up-robot").value);
-      form.append("kind", $("up-kind").value);
-      if ($("up-arm").value !== "") form.append("arm", $("up-arm").value);
-      if ($("up-format").value === "bag" && $("up-topic").value) form.append("topic", $("up-topic").value);
-      form.append("source", $("up-kinesthetic").checked ? "kinesthetic" : "upload");
+      if (!$("up-kind-label").hidden) form.append("kind", $("up-kind").value);
+      if (!$("up-arm-label").hidden && $("up-arm").value !== "") form.append("arm", $("up-arm").value);
+      if (format === "bag" && $("up-topic").value) form.append("topic", $("up-topic").value);
+      if (!$("up-cut-label").hidden) {
+        if ($("up-start").value !== "") form.append("start", $("up-start").value);
+        if ($("up-end").value !== "") form.append("end", $("up-end").value);
+      }
+      if (!$("up-kinesthetic-label").hidden) {
+        form.append("source", $("up-kinesthetic").checked ? "kinesthetic" : "upload");
+      }
       $("up-message").textContent = "Uploading…";
       try {
         const res = await fetch("/api/demonstrations", { method: "POST", body: form,
@@ -561,6 +577,7 @@
             body: JSON.stringify({ demonstration_id: demo.id, name: demo.name }) });
           location.search = `?session=${encodeURIComponent(session.id)}`;
         };
+        if (demo.placed) $("up-message").textContent = `Uploaded: ${demo.placed}.`;
         if (demo.own_check && !demo.own_check.safe) {  // every proposal near it would fail too
           const anyway = node("button", { type: "button" }, "Start the session anyway");
           anyway.addEventListener("click", () => start().catch((err) => {

@@ -128,9 +128,21 @@
     const ratio = s.demo_roughness / s.best_roughness;
     $("use-text").textContent = `Best success: proposal ${s.best_proposal_id + 1}. Roughness ` +
       `${fmt(s.demo_roughness)} → ${fmt(s.best_roughness)} (${fmt(ratio, 3)}× smoother than the demonstration).`;
-    const key = `${s.id}:${s.best_proposal_id}:${s.skill_id}`;
+    const successes = s.history.filter((p) => p.label === true);
+    const key = `${s.id}:${s.best_proposal_id}:${s.skill_id}:${successes.length}`;
     if (shownFor === key) return;
     shownFor = key;
+    // Every success beside its roughness and what the teacher saw it keep: the smoothest
+    // may keep just enough, a rougher one a margin (the thesis's 50 % rule hides it).
+    const needs = s.teacher ? s.teacher.required_grams : null;
+    const kept = (p) => (p.grams === null || p.grams === undefined ? ""
+      : `, kept ${fmt(p.grams, 3)} g${needs ? ` of ${fmt(needs, 3)} needed` : ""}`);
+    const sorted = [...successes].sort((a, b) => a.roughness - b.roughness);
+    $("use-pick").replaceChildren(...sorted.map((p) => node("option", { value: String(p.n) },
+      `proposal ${p.n + 1}: roughness ${fmt(p.roughness)}${kept(p)}` +
+      (p.n === s.best_proposal_id ? " (smoothest)" : ""))));
+    $("use-pick").value = String(s.best_proposal_id);
+    $("use-pick-label").hidden = sorted.length < 2;
     $("use-name-label").hidden = s.skill_id !== null;
     $("btn-use").disabled = !token();
     $("use-message").textContent = token() ? "" : "Using a motion needs an admin token.";
@@ -148,6 +160,7 @@
   async function useMotion() {
     const s = await api(`/sessions/${encodeURIComponent(params.get("session"))}`);
     const body = s.skill_id !== null ? {} : { skill_name: $("use-name").value.trim() };
+    if ($("use-pick").value !== "") body.proposal = Number($("use-pick").value);
     if (s.skill_id === null && !body.skill_name) { $("use-message").textContent = "Give the skill a name."; return; }
     $("btn-use").disabled = true;
     try {

@@ -17,6 +17,7 @@ import trimesh
 import viser
 from viser.extras import ViserUrdf
 
+from forkful.robots.models.registry import skill_robot
 from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.simulation.layouts import SceneLayout
 
@@ -128,5 +129,7 @@ class PathView:
 
 
 def tool_path(model: RobotModel, positions: np.ndarray) -> np.ndarray:
-    """The tool tip's positions (n, 3) [m] along a joint trajectory (n, dof) [rad]."""
-    return np.array([model.fk(q)[:3, 3] for q in np.asarray(positions, dtype=float)])
+    """The spoon tip's positions (n, 3) [m] along a joint trajectory (n, dof) [rad] of
+    ``model``'s arm (the tip the teacher, the check and feeding use)."""
+    spoon = skill_robot(model.name)
+    return np.array([spoon.fk(q)[:3, 3] for q in np.asarray(positions, dtype=float)])

@@ -14,9 +14,9 @@ def test_a_quick_run_finishes_and_logs_every_transition(server) -> None:
     assert started.status_code == 201, started.text
     status = poll_json(admin, "/api/feeding", lambda s: not s["running"])
     assert status["state"] == "done" and status["grams_fed"] > 3.0
-    assert [e["state"] for e in status["log"]] == [
-        "move_to_plate", "scoop", "check_spoon", "move_to_mouth", "wait_for_bite", "return",
-        "done"]
+    assert [e["state"] for e in status["log"]] == [  # out of the home pose, spoon level
+        "move_to_ready", "move_to_plate", "scoop", "check_spoon", "move_to_mouth",
+        "wait_for_bite", "return", "done"]
 
 
 def test_start_conflict_mouth_sse_and_stop(server) -> None:
@@ -41,7 +41,8 @@ def test_start_conflict_mouth_sse_and_stop(server) -> None:
     thread.join(10)
     kinds = {k for k, _ in events}
     assert {"status", "state", "tick"} <= kinds
-    assert [d["state"] for k, d in events if k == "state"][:2] == ["move_to_plate", "scoop"]
+    assert [d["state"] for k, d in events if k == "state"][:3] == [
+        "move_to_ready", "move_to_plate", "scoop"]
 
 
 def test_estop_and_bad_requests(server) -> None:

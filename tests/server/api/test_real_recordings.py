@@ -114,6 +114,8 @@ def test_a_pose_recording_is_taught_on_its_robot(live: LiveServer, file: str, ro
     # thesis's UR5 replayed (its fork goes 4 cm below the base's plane: that table stood
     # lower than the simulated one, which the session then says once).
     data = {"format": "text", "robot": robot, "kind": "pose", "source": "kinesthetic"}
+    if robot == "ur5":  # the chapter-5 pickup: its fork's tip, not a spoon's
+        data["utensil"] = "fork"
     if arm is not None:
         data["arm"] = str(arm)
     r = live.admin().post("/api/demonstrations", files={"file": (
@@ -188,3 +190,106 @@ def test_a_real_recording_sent_without_its_origin_says_why_everything_fails(
         Path(file).name, (SHARED / file).read_bytes())},
         data={"format": "text", "robot": robot, "source": "kinesthetic"}).json()
     assert kinesthetic["own_check"] is None  # what the arm did is not held against it
+
+
+def _folded_scoop_poses(fold_to: float = -1.25) -> bytes:
+    """The real scoop's spoon poses, with the elbow folded (joint_3 to ``fold_to`` rad
+    and back over 5 s): where the model's hulls touch themselves, as the held-out
+    ``scoop_cheerios_poses.txt`` did ("1 self_collision") though the arm performed it."""
+    from forkful.robots.models.registry import skill_robot
+    from forkful.robots.transforms import matrix_to_pose
+    from forkful.teaching.formats.trajectory_io import dump_trajectory, load_trajectory
+    from forkful.teaching.pose_trajectory import PoseTrajectory
+
+    joints = load_trajectory(SHARED / "niryo_one/scoop_yogurt.txt", robot="niryo_one")
+    q = joints.positions.copy()
+    window = np.zeros(len(q))
+    window[15:66] = (1 - np.cos(np.linspace(0.0, 2 * np.pi, 51))) / 2
+    q[:, 2] += window * (fold_to - q[:, 2])
+    spoon = skill_robot("niryo_one")
+    position, quaternion = matrix_to_pose(np.array([spoon.fk(row) for row in q]))
+    poses = PoseTrajectory(times=joints.times, positions=position, quaternions=quaternion,
+                           robot="niryo_one", name="folded scoop")
+    return dump_trajectory(poses, "text").encode()
+
+
+def test_a_kinesthetic_pose_recording_is_held_to_what_the_arm_did(live: LiveServer) -> None:
+    """A pose recording the arm made is treated as its joint recording would be: no
+    refusal for a contact the model invents, a model note, proposals allowed it."""
+    admin = live.admin()
+    data = {"format": "text", "robot": "niryo_one", "kind": "pose"}
+    files = {"file": ("folded_poses.txt", _folded_scoop_poses())}
+    refused = admin.post("/api/demonstrations", files=files, data=data)  # source=upload
+    assert refused.status_code == 422
+    assert "self_collision" in refused.json()["detail"]
+    assert "source=kinesthetic" in refused.json()["detail"]  # says what would do
+    taken = admin.post("/api/demonstrations", files=files,
+                       data={**data, "source": "kinesthetic"})
+    assert taken.status_code == 201, taken.text
+    demo = taken.json()
+    created = admin.post("/api/sessions", json={"demonstration_id": demo["id"],
+                                                "delta0": 0.05})
+    assert created.status_code == 201, created.text
+    sid = created.json()["id"]
+    first = poll_json(admin, f"/api/sessions/{sid}/proposals/0",
+                      lambda p: p["safety"] != "checking")
+    session = admin.get(f"/api/sessions/{sid}").json()
+    assert "the demonstration itself touches" in session["model_note"]
+    assert "hits" not in first["safety_reason"], first["safety_reason"]
+
+
+HUMAN = SHARED / "human_fork" / "subject11_potato_salad_1.csv"
+
+
+def test_a_persons_fork_recording_becomes_a_session_on_the_ur5(live: LiveServer) -> None:
+    """Detected from its header (format=csv) or named (format=human_fork): placed at the
+    UR5's plate, slowed for its limits, and a session whose first proposal passes."""
+    admin = live.admin()
+    for fmt in ("csv", "human_fork"):
+        up = admin.post("/api/demonstrations", files={"file": (HUMAN.name, HUMAN.read_bytes())},
+                        data={"format": fmt, "robot": "ur5", "start": "1.0", "end": "3.2"})
+        assert up.status_code == 201, up.text
+        demo = up.json()
+        assert demo["robot"] == "ur5" and demo["source"] == "upload"
+        assert "at food (0.45, 0.25) m" in demo["placed"] and "ur5's plate" in demo["placed"]
+        assert "slower than the person" in demo["placed"]
+        assert demo["own_check"]["safe"], demo["own_check"]
+    created = admin.post("/api/sessions", json={"demonstration_id": demo["id"],
+                                                "delta0": 0.05})
+    assert created.status_code == 201, created.text
+    first = poll_json(admin, f"/api/sessions/{created.json()['id']}/proposals/0",
+                      lambda p: p["safety"] != "checking")
+    assert first["safety"] == "safe", first["safety_reason"]
+
+
+def test_a_persons_fork_recording_on_the_niryo_says_why_not(live: LiveServer) -> None:
+    r = live.admin().post("/api/demonstrations", files={"file": (HUMAN.name, HUMAN.read_bytes())},
+                          data={"format": "human_fork", "robot": "niryo_one", "start": "1.0",
+                                "end": "3.2"})
+    assert r.status_code == 422
+    assert "cannot be followed by niryo_one at food (0.22, 0.14) m: " in r.json()["detail"]
+
+
+@pytest.mark.parametrize(("extra", "says"), [
+    ({"kind": "joint"}, "kind is pose"),
+    ({"source": "kinesthetic"}, "a person's fork"),
+    ({"arm": "0"}, "'arm' field"),
+    ({"topic": "/x"}, "format=bag only"),
+    ({}, "'robot' field")])
+def test_an_option_that_does_not_apply_to_a_fork_file_is_a_422(
+        live: LiveServer, extra: dict, says: str) -> None:
+    data = {"format": "human_fork", **({"robot": "ur5"} if extra else {}), **extra}
+    r = live.admin().post("/api/demonstrations", files={"file": (HUMAN.name, HUMAN.read_bytes())},
+                          data=data)
+    assert r.status_code == 422 and says in r.json()["detail"], r.text
+
+
+def test_kind_pose_on_a_joint_csv_is_a_422_not_ignored(live: LiveServer) -> None:
+    csv = b"t,joint_1,joint_2,joint_3,joint_4,joint_5,joint_6\n" + b"".join(
+        f"{k / 10},0,0,0,0,0,0\n".encode() for k in range(5))
+    r = live.admin().post("/api/demonstrations", files={"file": ("j.csv", csv)},
+                          data={"format": "csv", "robot": "niryo_one", "kind": "pose"})
+    assert r.status_code == 422 and "holds joint columns" in r.json()["detail"]
+    cut = live.admin().post("/api/demonstrations", files={"file": ("j.csv", csv)},
+                            data={"format": "csv", "robot": "niryo_one", "start": "1"})
+    assert cut.status_code == 422 and "taken whole" in cut.json()["detail"]

@@ -27,6 +27,7 @@ def _downgrade_to_v1(db: Database) -> None:
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN skill_id"))
         conn.execute(text("ALTER TABLE teaching_sessions DROP COLUMN teacher"))
         conn.execute(text("ALTER TABLE demonstrations DROP COLUMN combination"))
+        conn.execute(text("ALTER TABLE labels DROP COLUMN grams"))
         conn.execute(text("DROP TABLE skill_roles"))
         conn.execute(text("DROP TABLE skill_versions"))
         conn.execute(text("DROP TABLE skills"))
@@ -54,7 +55,7 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
 
     db = Database(f"sqlite:///{tmp_path / 'old.db'}")
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3, 4, 5]
+    assert db.create_all() == [2, 3, 4, 5, 6]
     columns = {c["name"] for c in inspect(db.engine).get_columns("proposals")}
     assert {"safety", "safety_reason"} <= columns
     s = TeachingService(db).get_session(session.id)
@@ -62,6 +63,7 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
     assert s.safety_check == "auto"  # old sessions get the default mode
     assert [p.safety for p in s.history] == ["skipped", "skipped"]  # never checked
     assert s.skill_id is None and s.teacher is None  # a person teaches, no skill yet
+    assert s.history[0].grams is None  # a person answered: no teacher's grams
     assert {"skills", "skill_versions"} <= set(inspect(db.engine).get_table_names())
     assert migrate(db.engine) == []
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 from typing import Any
 
-import numpy as np
 from fastapi import APIRouter, Request
 from pydantic import TypeAdapter, ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
 from forkful.errors import ForkfulError
+from forkful.robots.models.utensils import SKILL_UTENSIL, UTENSILS
 from forkful.server.api.deps import AdminDep, DemoId, HeavyDep, ServiceDep
 from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.schemas.core import (
@@ -22,11 +22,13 @@ from forkful.server.schemas.core import (
     Name,
 )
 from forkful.server.services.safety_service import own_failure_note
-from forkful.teaching.formats import bag_upload
+from forkful.skills.skill_transfer import TransferPlace
+from forkful.teaching.formats import bag_upload, human_fork
 from forkful.teaching.formats.trajectory_io import FORMATS, parse_trajectory
 from forkful.teaching.pose_trajectory import PoseTrajectory
+from forkful.teaching.task_frame import SCOOP_BOTTOM
 from forkful.teaching.trajectory import Source, Trajectory
-from forkful.transfer.retarget import Transfer
+from forkful.transfer.pose_demonstration import place_human_demonstration, poses_to_joints
 
 router = APIRouter(prefix="/demonstrations", tags=["demonstrations"])
 _NAME = TypeAdapter(Name)
@@ -68,6 +70,9 @@ _UPLOAD_DOC: dict[str, Any] = {
                             "description": "which arm of a two-arm pose file"},
                     "food_x": {"type": "number", "description": "place the poses here [m]"},
                     "food_y": {"type": "number"},
+                    "utensil": {"type": "string", "enum": ["spoon", "fork"],
+                                "description": "the tip tool poses are (kind=pose); "
+                                               "default spoon"},
                 },
             }},
         },
@@ -143,6 +148,10 @@ async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
     if (food[0] is None) != (food[1] is None):
         raise ForkfulError("give both food_x and food_y, or neither")
     robot = form.get("robot") or None
+    utensil = str(form.get("utensil") or SKILL_UTENSIL)
+    if utensil not in UTENSILS:
+        raise ForkfulError(f"the 'utensil' field is the one whose tip tool poses are: "
+                           f"{', '.join(UTENSILS)}")
     source = str(form.get("source") or "upload")
     if source not in ("upload", "kinesthetic"):
         raise ForkfulError("the 'source' field is upload, or kinesthetic for a recording the "
@@ -165,14 +174,44 @@ async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
             _form_int(form, "decimate", 1, 10_000) or 1, str(form.get("joint_map") or ""),
             frame, Source(source), name)
     else:
+        for key in ("topic", "decimate", "joint_map", "frame"):
+            if form.get(key):
+                raise ForkfulError(f"the '{key}' field is for format=bag only")
+        if arm is not None and fmt != "text":
+            raise ForkfulError(f"the 'arm' field picks one arm of a two-arm text file "
+                               f"(format=text); a {fmt} file has one")
         traj = parse_trajectory(raw, str(fmt), kind=kind, arm=arm,  # type: ignore[arg-type]
                                 robot=str(robot) if robot else None, name=name,
                                 source=source)
+        cut = (_form_seconds(form, "start"), _form_seconds(form, "end"))
+        if isinstance(traj, PoseTrajectory) and traj.frame == human_fork.FRAME:
+            if source == "kinesthetic":
+                raise ForkfulError("a human_fork file is a person's fork, not the arm's own "
+                                   "recording: leave 'source' out")
+            if form.get("kind") == "joint":
+                raise ForkfulError("a human_fork file holds a person's fork poses: kind is "
+                                   "pose (or leave it out)")
+            if not robot:
+                raise ForkfulError("add a 'robot' field: the arm this person's motion is "
+                                   "placed on")
+            return await heavy.run(_placed_human, human_fork.window(traj, *cut), str(robot),
+                                   None if food[0] is None else food, utensil)
+        if cut != (None, None):
+            raise ForkfulError("'start' and 'end' cut a bag or a human_fork recording; a "
+                               f"{fmt} file is taken whole")
+        if form.get("kind") == "pose" and not isinstance(traj, PoseTrajectory):
+            raise ForkfulError(f"kind=pose, but this {fmt} file holds joint columns; a pose "
+                               "CSV's header is t,x,y,z,qw,qx,qy,qz")
+        if form.get("kind") == "joint" and isinstance(traj, PoseTrajectory):
+            raise ForkfulError(f"kind=joint, but this {fmt} file holds tool poses")
+    if form.get("utensil") and not isinstance(traj, PoseTrajectory):
+        raise ForkfulError("the 'utensil' field is for tool poses (kind=pose) only")
     if isinstance(traj, PoseTrajectory):
         if not robot:
             raise ForkfulError("this file holds tool poses: add a 'robot' field to turn them "
                                "into that robot's joints")
-        return await heavy.run(_poses_to_joints, traj, str(robot), food, Source(source))
+        return await heavy.run(poses_to_joints, traj, str(robot), Source(source),
+                               None if food[0] is None else food, utensil)
     if traj.robot is None:
         raise ForkfulError("say which robot recorded it: add a 'robot' field")
     if traj.space != "joint":
@@ -180,21 +219,16 @@ async def _from_form(request: Request, heavy: HeavyWork) -> Trajectory:
     return traj
 
 
-def _poses_to_joints(poses: PoseTrajectory, robot: str,
-                     food: tuple[float | None, float | None], source: Source) -> Trajectory:
-    transfer = Transfer(robot)
-    if food[0] is None:
-        result = transfer.identity(poses)
-        where = "where it was recorded"
-    else:
-        result = transfer.transfer(poses, np.array(food, dtype=float))
-        where = f"at food ({food[0]:g}, {food[1]:g}) m"
-    if result.trajectory is None:
-        reasons = ", ".join(f"{n} {r}" for r, n in result.reason_counts().items())
-        raise ForkfulError(f"these tool poses cannot be replayed on {robot} {where}: "
-                           f"{reasons or 'no candidate'}")
-    return result.trajectory.replace(source=source, name=poses.name or "poses",
-                                     meta={**result.trajectory.meta, "from": "tool poses"})
+def _placed_human(poses: PoseTrajectory, robot: str, food: tuple[float, float] | None,
+                  utensil: str) -> Trajectory:
+    """A person's fork motion placed on ``robot`` at ``food`` (default: its dish)."""
+    place = TransferPlace.at(robot, food)
+    placed = place_human_demonstration(poses, robot, (float(place.xy[0]), float(place.xy[1])),
+                                       place.config(SCOOP_BOTTOM), utensil)
+    note = placed.describe()
+    if place.dish is not None:
+        note += f" (at {robot}'s {place.dish.name}, the default)"
+    return placed.trajectory.replace(meta={**placed.trajectory.meta, "placed": note})
 
 
 @router.post("", response_model=DemonstrationSummary, status_code=201, openapi_extra=_UPLOAD_DOC)
@@ -206,6 +240,7 @@ async def create_demonstration(request: Request, service: ServiceDep, heavy: Hea
     if content_type.startswith("multipart/form-data"):
         traj = await _from_form(request, heavy)
         stored = await run_in_threadpool(service.add_demonstration, traj)
+        stored.placed = traj.meta.get("placed")
         if traj.robot and traj.source is not Source.KINESTHETIC:
             stored.own_check = await run_in_threadpool(
                 _own_check, request.app.state.safety, traj)
