@@ -6,13 +6,13 @@ The skill's motion is the path of its spoon's tip. The target arm holds its own 
 spoon on, and collides its handle, as the simulation check does. The path's pick point
 (its lowest tip position) goes to the food: by default the dish feeding scoops from in
 the target's scene (its plate, or its first bowl), as deep in it as it was in the
-source's task frame. The transfer's own check (coal) knows the arm, the table and the
-dish's floor and the joint speeds; the motion is then slowed as far as the target's
-joint speed and acceleration limits need (a bigger arm's are lower). The simulation
-check (PyBullet) knows the whole scene, the dish's rim and
-the other dishes too. The cheapest candidates are checked in turn
-(``MAX_SIMULATED_CANDIDATES``), and a transfer none of them passes is refused with the
-place and every check's count: never stored as an unsafe version.
+source's task frame. The search's own checks know the arm's reach, its joint limits
+and speeds, the arm, the table and the dish's floor (coal); the chosen motion is then
+slowed as far as the target's joint speed and acceleration limits need (a bigger arm's
+are lower), and replayed in the simulation check (PyBullet), which knows the whole
+scene: the dish's rim and the other dishes too. The cheapest candidates are checked in
+turn (``MAX_SIMULATED_CANDIDATES``); a transfer none of them passes is refused with the
+place and every check's count, never stored as an unsafe version.
 
 The derived task frame moves with the path, so the motion relative to it is the
 source's: ``F_B = Trans(food) · Rz(angle) · Trans(-pick) · F_A``.
@@ -40,7 +40,8 @@ from forkful.transfer.retarget import Transfer, TransferConfig, TransferResult, 
 #: The cheapest candidates the simulation check is asked about before a transfer is
 #: refused (each check replays the whole motion in PyBullet, about 0.1-0.3 s).
 MAX_SIMULATED_CANDIDATES = 8
-#: The most a transferred motion may be slowed for the target's joint limits [×].
+#: The slowdown [×] the search allows a candidate's joint speeds; the chosen motion is
+#: then stretched exactly as far as speeds and accelerations need (the note says how far).
 MAX_STRETCH = 4.0
 #: A bowl's floor as the scene builds it: a square of 1.4 radii, 6 mm thick.
 BOWL_FLOOR = (1.4, 0.006)

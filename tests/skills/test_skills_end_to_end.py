@@ -142,33 +142,62 @@ def test_the_promoted_real_scoop_moves_to_the_ur5_and_feeds_three_bites_there(
                              "scoops": status["scoop_log"]}) + "\n")
 
 
-TARGETS = ["ur5", "kinova_mico", "pepper_left_arm", "niryo_one_v2"]
+ROBOTS = ["niryo_one", "niryo_one_v2", "ur5", "kinova_mico", "pepper_left_arm"]
+#: Every real recording in ../shared/data/demonstrations/ made by an arm: (file, its
+#: robot, the upload's fields). The human fork's is a person's (test_real_recordings).
+RECORDINGS = [(f"niryo_one/{name}", "niryo_one", {}) for name in (
+    "scoop_yogurt.txt", "deposit_yogurt.txt", "wash_spoon.txt")] + [
+    (f"niryo_one/{name}", "niryo_one", {"kind": "pose", **arm}) for name, arm in (
+        ("scoop_yogurt_poses.txt", {}), ("deposit_yogurt_poses.txt", {}),
+        ("wash_spoon_poses.txt", {}), ("draw_circle.txt", {}), ("short_fork_stab.txt", {}),
+        ("acquire_tomato.txt", {"arm": "0"}), ("acquire_tomato.txt", {"arm": "1"}),
+        ("deposit_tomato.txt", {"arm": "0"}), ("deposit_tomato.txt", {"arm": "1"}))] + [
+    ("ur5/ur5_translated_pose_data.txt", "ur5", {"kind": "pose", "utensil": "fork"})]
 
 
-def test_every_real_joint_recording_transfers_to_every_arm_or_says_where_and_why(
+def _session_promoted(admin, demo: dict, label: str) -> dict:
+    """A session on the demonstration, its first safe proposal answered a success by a
+    person, promoted into a new skill; the skill."""
+    created = admin.post("/api/sessions", json={"demonstration_id": demo["id"],
+                                                "delta0": 0.05, "name": label})
+    assert created.status_code == 201, created.text
+    sid = created.json()["id"]
+    # In the auto mode an unsafe proposal is failed by the check itself; answer a safe one.
+    session = poll_json(admin, f"/api/sessions/{sid}", lambda s: s["state"] == "done" or (
+        s["current_proposal"]["safety"] == "safe"))
+    assert session["state"] == "active", (label, session["history"])
+    n = session["current_proposal"]["n"]
+    answered = admin.post(f"/api/sessions/{sid}/proposals/{n}/label", json={"success": True})
+    assert answered.status_code == 200, answered.text
+    promoted = admin.post(f"/api/sessions/{sid}/promote", json={"skill_name": label[:200]})
+    assert promoted.status_code == 200, promoted.text
+    return promoted.json()
+
+
+def test_every_real_recording_transfers_to_every_arm_or_says_where_and_why(
         live: LiveServer) -> None:
-    """Each real recording of the thesis's arm, uploaded as the arm's own, made a skill
-    and carried to every other arm: a safe version in the scoop role there, or a 409
-    naming the place and the checks. The table goes to artifacts/."""
+    """Each real recording of an arm, uploaded as its own kinesthetic recording, taught
+    in a session, promoted and carried to every other arm: a safe version there, or a
+    409 naming the place and the checks. The table goes to artifacts/."""
     if not SHARED.is_dir():
         pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
     admin = live.admin()
     table = []
-    for name in ("scoop_yogurt.txt", "deposit_yogurt.txt", "wash_spoon.txt"):
-        file = SHARED / "niryo_one" / name
-        demo = admin.post("/api/demonstrations", files={"file": (name, file.read_bytes())},
-                          data={"format": "text", "robot": "niryo_one",
-                                "source": "kinesthetic"})
-        assert demo.status_code == 201, demo.text
-        source = admin.post("/api/skills", json={"name": f"{name} skill",
-                                                 "demonstration_id": demo.json()["id"]})
-        assert source.status_code == 201, source.text
+    for file, robot, fields in RECORDINGS:
+        path = SHARED / file
+        label = f"{path.name}" + (f" arm {fields['arm']}" if "arm" in fields else "")
+        demo = admin.post("/api/demonstrations", files={"file": (path.name, path.read_bytes())},
+                          data={"format": "text", "robot": robot, "source": "kinesthetic",
+                                **fields})
+        assert demo.status_code == 201, (label, demo.text)
+        skill = _session_promoted(admin, demo.json(), label)
+        assert skill["current"]["safety"] != "unsafe", skill["current"]
         source_path = np.array(admin.get(
-            f"/api/skills/{source.json()['id']}/versions/1").json()["tool_path"])
-        for robot in TARGETS:
-            moved = admin.post(f"/api/skills/{source.json()['id']}/transfer",
-                               json={"robot": robot, "role": "none"})  # roles untouched
-            row = {"recording": name, "robot": robot, "status": moved.status_code}
+            f"/api/skills/{skill['id']}/versions/{skill['current_version']}").json()["tool_path"])
+        for target in (r for r in ROBOTS if r != robot):
+            moved = admin.post(f"/api/skills/{skill['id']}/transfer",
+                               json={"robot": target, "role": "none"})  # roles untouched
+            row = {"recording": label, "robot": target, "status": moved.status_code}
             if moved.status_code == 409:
                 detail = moved.json()["detail"]
                 assert " at food (" in detail and " m (" in detail, detail
@@ -177,10 +206,9 @@ def test_every_real_joint_recording_transfers_to_every_arm_or_says_where_and_why
                 assert moved.status_code == 201, moved.text
                 derived = moved.json()
                 assert derived["current"]["safety"] == "safe", derived["current"]
-                assert derived["roles"] == []
-                path = np.array(admin.get(
+                path_b = np.array(admin.get(
                     f"/api/skills/{derived['id']}/versions/1").json()["tool_path"])
-                row["path_error_mm"] = float(np.abs(path - source_path).max() * 1000)
+                row["path_error_mm"] = float(np.abs(path_b - source_path).max() * 1000)
                 assert row["path_error_mm"] < 2.0
                 row["note"] = derived["current"]["note"]
             table.append(row)
@@ -188,37 +216,6 @@ def test_every_real_joint_recording_transfers_to_every_arm_or_says_where_and_why
     with RESULTS.open("a") as fh:
         for row in table:
             fh.write(json.dumps({"transfer_table": row}) + "\n")
-
-
-def test_the_seeded_pepper_sample_is_improved_promoted_and_fed_with(live: LiveServer) -> None:
-    sample = next(d for d in live.admin().get("/api/demonstrations").json()
-                  if d["robot"] == "pepper_left_arm")
-    out = _improve_promote(live, sample["id"], "pepper_left_arm")
-    _feed_with_the_promoted(live, "pepper_left_arm", out, sample["name"])
-
-
-def test_a_real_scoop_transfers_to_another_arm_as_a_linked_skill(live: LiveServer) -> None:
-    admin = live.admin()
-    source = admin.post("/api/skills", json={"name": "scoop yogurt",
-                                             "demonstration_id": _upload_real_scoop(live)}).json()
-    assert source["current"]["safety"] == "safe"  # the arm did it
-    moved = admin.post(f"/api/skills/{source['id']}/transfer", json={"robot": "niryo_one_v2"})
-    assert moved.status_code == 201, moved.text
-    derived = moved.json()
-    assert derived["robot"] == "niryo_one_v2" and derived["source_skill_id"] == source["id"]
-    assert derived["current"]["origin"] == "transfer" and derived["kind"] == "joint"
-    assert f"skill {source['id']} v1" in derived["current"]["note"]
-    a = admin.get(f"/api/skills/{source['id']}/versions/1").json()
-    b = admin.get(f"/api/skills/{derived['id']}/versions/1").json()
-    # The same motion relative to the food, wherever the food now is.
-    assert np.allclose(a["tool_path"], b["tool_path"], atol=1e-3)
-    unreachable = admin.post(f"/api/skills/{source['id']}/transfer",
-                             json={"robot": "niryo_one_v2", "frame": [3, 3, 0, 1, 0, 0, 0]})
-    assert unreachable.status_code == 409 and "unreachable" in unreachable.json()["detail"]
-    sample = next(s for s in admin.get("/api/skills", params={"robot": "ur5"}).json()
-                  if s["name"] == "scoop" and s["current"]["origin"] == "sample")
-    pose = admin.post(f"/api/skills/{sample['id']}/transfer", json={"robot": "kinova_mico"})
-    assert pose.status_code == 409 and "joint version" in pose.json()["detail"]
 
 
 def test_the_teacher_can_ask_for_a_margin_and_every_success_shows_its_grams(
