@@ -263,3 +263,29 @@ def test_an_upload_whose_demonstration_fails_its_own_check_says_so(server, brows
     assert "source=kinesthetic" in page.locator("#up-message").inner_text()
     page.get_by_role("button", name="Start the session anyway").click()
     page.wait_for_url("**/?session=*", timeout=30000)
+
+
+def test_a_persons_fork_csv_is_uploaded_from_the_tablet(server, browser,
+                                                        shared_data: Path) -> None:
+    """Issue 30, finding 5: the form takes a person's fork recording, shows only the
+    fields that apply to it (no joint/pose choice, no arm, no "the arm made it", a part to
+    keep), and a session on the UR5 starts from it."""
+    file = shared_data / "demonstrations/human_fork/subject11_potato_salad_1.csv"
+    page = browser.new_page(viewport={"width": 820, "height": 1180})
+    page.goto(f"{server.base_url}/#token={server.admin_token}")
+    page.wait_for_selector("#upload:not([hidden])", timeout=30000)
+    page.set_input_files("#up-file", str(file))
+    page.select_option("#up-format", "human_fork")
+    for hidden in ("#up-kind-label", "#up-arm-label", "#up-kinesthetic-label"):
+        assert not page.locator(hidden).is_visible(), hidden
+    assert page.locator("#up-cut-label").is_visible()
+    page.select_option("#up-robot", "ur5")
+    page.fill("#up-start", "1.0")
+    page.fill("#up-end", "3.2")
+    page.get_by_role("button", name="Upload and start a session").click()
+    page.wait_for_url("**/?session=*", timeout=60000)
+    sid = int(page.url.rsplit("=", 1)[1])
+    session = server.admin().get(f"/api/sessions/{sid}").json()
+    demo = server.admin().get(f"/api/demonstrations/{session['demonstration_id']}").json()
+    assert demo["robot"] == "ur5" and 2.2 < demo["duration"] < 2.2 * 20
+    page.close()

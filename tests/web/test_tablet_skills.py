@@ -87,3 +87,46 @@ def test_the_skill_page_puts_a_skill_in_a_role_renames_and_deletes_it(server, br
     page.get_by_role("button", name="Delete skill").click()
     wait_js(page, "document.body.textContent.includes('Skill deleted.')")
     assert admin.get(f"/api/skills/{skill['id']}").status_code == 404
+
+
+def test_use_this_motion_lists_every_success_with_the_grams_it_kept(server, browser) -> None:
+    """Issue 30, finding 8: the smoothest success may keep just enough food; the tablet
+    lists every success with its roughness and the grams the teacher saw it keep, and
+    uses the one chosen."""
+    from server_process import poll_json
+
+    admin = server.admin()
+    demo = next(d for d in admin.get("/api/demonstrations").json()
+                if d["robot"] == "pepper_left_arm")
+    created = admin.post("/api/sessions", json={"demonstration_id": demo["id"], "delta0": 0.05,
+                                                "max_iterations": 5,
+                                                "teacher": {"food": "rice"}})
+    assert created.status_code == 201, created.text
+    sid = created.json()["id"]
+    done = poll_json(admin, f"/api/sessions/{sid}", lambda s: s["state"] == "done",
+                     limit_s=600)
+    successes = [p for p in done["history"] if p["label"]]
+    assert len(successes) >= 2, done["history"]
+    page = browser.new_page(viewport={"width": 820, "height": 1180})
+    page.goto(f"{server.base_url}/?session={sid}#token={server.admin_token}")
+    wait_js(page, "!document.querySelector('#use-box').hidden")
+    options = page.locator("#use-pick option")
+    assert options.count() == len(successes)
+    needs = done["teacher"]["required_grams"]
+    texts = [options.nth(k).inner_text() for k in range(options.count())]
+    for p in successes:
+        assert any(t.startswith(f"proposal {p['n'] + 1}: roughness") and
+                   "g of" in t and "needed" in t for t in texts), (p, texts)
+    assert texts[0].endswith("(smoothest)") and f"{needs:.3g}" in texts[0]
+    other = max(successes, key=lambda p: p["roughness"])
+    page.select_option("#use-pick", str(other["n"]))
+    page.locator("#use-name").fill("serving, chosen")
+    page.get_by_role("button", name="Use this motion").click()
+    wait_js(page, "/now uses|Not/.test(document.querySelector('#use-message').textContent)")
+    assert "now uses" in page.locator("#use-message").inner_text(), \
+        page.locator("#use-message").inner_text()
+    skill = next(s for s in admin.get("/api/skills", params={"robot": "pepper_left_arm"}
+                                      ).json() if s["name"] == "serving, chosen")
+    assert skill["current"]["proposal"] == other["n"]
+    wait_js(page, "document.querySelector('#btn-use').textContent === 'In use'")
+    page.close()

@@ -149,12 +149,25 @@
     if (s.skill_id !== null) {
       const skill = await api(`/skills/${s.skill_id}`).catch(() => null);
       if (!skill) return;
-      const inUse = skill.current.session_id === s.id && skill.current.proposal === s.best_proposal_id;
-      $("btn-use").textContent = inUse ? "In use" : `Use for “${skill.name}”`;
-      $("btn-use").disabled = inUse || !token();
-      $("use-message").replaceChildren(inUse ? `“${skill.name}” uses it: version ${skill.current_version}. ` : "",
-        node("a", { href: `?skill=${encodeURIComponent(skill.id)}` }, "See its versions"));
+      usedBy = { skill, session: s.id };
+      if (skill.current.session_id === s.id && sorted.some((p) => p.n === skill.current.proposal)) {
+        $("use-pick").value = String(skill.current.proposal);  // the one in use
+      }
+      showInUse();
     }
+  }
+
+  // Whether the success picked is the version its skill uses now.
+  let usedBy = null;
+  function showInUse() {
+    if (!usedBy) return;
+    const { skill, session } = usedBy;
+    const inUse = skill.current.session_id === session &&
+      skill.current.proposal === Number($("use-pick").value);
+    $("btn-use").textContent = inUse ? "In use" : `Use for “${skill.name}”`;
+    $("btn-use").disabled = inUse || !token();
+    $("use-message").replaceChildren(inUse ? `“${skill.name}” uses it: version ${skill.current_version}. ` : "",
+      node("a", { href: `?skill=${encodeURIComponent(skill.id)}` }, "See its versions"));
   }
 
   async function useMotion() {
@@ -166,9 +179,9 @@
     try {
       const skill = await api(`/sessions/${s.id}/promote`, { method: "POST", body: JSON.stringify(body) });
       shownFor = null;
+      await onSession(await api(`/sessions/${s.id}`));
       $("use-message").replaceChildren(`“${skill.name}” now uses this motion (version ${skill.current_version}). `,
         node("a", { href: `?skill=${encodeURIComponent(skill.id)}` }, "See its versions"));
-      await onSession(await api(`/sessions/${s.id}`));
     } catch (err) {
       $("btn-use").disabled = false;
       $("use-message").textContent = err.status === 401 || err.status === 403
@@ -178,6 +191,7 @@
 
   window.Forkful.onSession = onSession;
   $("btn-use").addEventListener("click", useMotion);
+  $("use-pick").addEventListener("change", showInUse);
   $("k-rename").addEventListener("click", () => rename(params.get("skill")));
   $("k-delete").addEventListener("click", () => remove(params.get("skill")));
   if (params.get("skill")) showSkill(params.get("skill"));
