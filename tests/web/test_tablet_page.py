@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from page_helpers import wait_js
@@ -246,15 +247,20 @@ def test_plain_words_for_the_search(server, browser) -> None:
     page.close()
 
 
+def _upload_form(server, browser, file: Path, width: int = 390, height: int = 844) -> Any:
+    """The list page, as an admin, with ``file`` chosen in the upload form."""
+    page = browser.new_page(viewport={"width": width, "height": height})
+    page.goto(f"{server.base_url}/#token={server.admin_token}")
+    page.wait_for_selector("#upload:not([hidden])", timeout=30000)
+    page.set_input_files("#up-file", str(file))
+    return page
+
+
 def test_an_upload_whose_demonstration_fails_its_own_check_says_so(server, browser,
                                                                    shared_data: Path) -> None:
     """Issue 30, finding 4: a real recording sent without "the arm itself made it" fails
     the check itself; the tablet says why before it starts a session of failures."""
-    file = shared_data / "demonstrations/niryo_one/scoop_yogurt.txt"
-    page = browser.new_page(viewport={"width": 390, "height": 844})
-    page.goto(f"{server.base_url}/#token={server.admin_token}")
-    page.wait_for_selector("#upload:not([hidden])", timeout=30000)
-    page.set_input_files("#up-file", str(file))
+    page = _upload_form(server, browser, shared_data / "demonstrations/niryo_one/scoop_yogurt.txt")
     page.select_option("#up-robot", "niryo_one")
     page.locator("#up-kinesthetic").uncheck()
     page.get_by_role("button", name="Upload and start a session").click()
@@ -270,11 +276,8 @@ def test_a_persons_fork_csv_is_uploaded_from_the_tablet(server, browser,
     """Issue 30, finding 5: the form takes a person's fork recording, shows only the
     fields that apply to it (no joint/pose choice, no arm, no "the arm made it", a part to
     keep), and a session on the UR5 starts from it."""
-    file = shared_data / "demonstrations/human_fork/subject11_potato_salad_1.csv"
-    page = browser.new_page(viewport={"width": 820, "height": 1180})
-    page.goto(f"{server.base_url}/#token={server.admin_token}")
-    page.wait_for_selector("#upload:not([hidden])", timeout=30000)
-    page.set_input_files("#up-file", str(file))
+    page = _upload_form(server, browser, shared_data / "demonstrations/human_fork/"
+                        "subject11_potato_salad_1.csv", 820, 1180)
     page.select_option("#up-format", "human_fork")
     for hidden in ("#up-kind-label", "#up-arm-label", "#up-kinesthetic-label"):
         assert not page.locator(hidden).is_visible(), hidden
