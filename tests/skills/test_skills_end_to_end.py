@@ -177,11 +177,18 @@ def _session_promoted(admin, demo: dict, label: str) -> dict:
 def test_every_real_recording_transfers_to_every_arm_or_says_where_and_why(
         live: LiveServer) -> None:
     """Each real recording of an arm, uploaded as its own kinesthetic recording, taught
-    in a session, promoted and carried to every other arm: a safe version there, or a
-    409 naming the place and the checks. The table goes to artifacts/."""
+    in a session, promoted and carried to every other arm: a safe version there in the
+    scoop role (so feeding there uses it), or a 409 naming the place and the checks. The
+    roles are put back afterwards; the table goes to artifacts/."""
     if not SHARED.is_dir():
         pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
     admin = live.admin()
+
+    def in_role(robot: str) -> int | None:
+        roles = admin.get(f"/api/robots/{robot}/roles").json()
+        return next(r["skill_id"] for r in roles if r["role"] == "scoop")
+
+    before = {robot: in_role(robot) for robot in ROBOTS}
     table = []
     for file, robot, fields in RECORDINGS:
         path = SHARED / file
@@ -196,7 +203,7 @@ def test_every_real_recording_transfers_to_every_arm_or_says_where_and_why(
             f"/api/skills/{skill['id']}/versions/{skill['current_version']}").json()["tool_path"])
         for target in (r for r in ROBOTS if r != robot):
             moved = admin.post(f"/api/skills/{skill['id']}/transfer",
-                               json={"robot": target, "role": "none"})  # roles untouched
+                               json={"robot": target, "role": "scoop"})
             row = {"recording": label, "robot": target, "status": moved.status_code}
             if moved.status_code == 409:
                 detail = moved.json()["detail"]
@@ -206,6 +213,7 @@ def test_every_real_recording_transfers_to_every_arm_or_says_where_and_why(
                 assert moved.status_code == 201, moved.text
                 derived = moved.json()
                 assert derived["current"]["safety"] == "safe", derived["current"]
+                assert in_role(target) == derived["id"]  # the task there uses it
                 path_b = np.array(admin.get(
                     f"/api/skills/{derived['id']}/versions/1").json()["tool_path"])
                 row["path_error_mm"] = float(np.abs(path_b - source_path).max() * 1000)
@@ -213,9 +221,44 @@ def test_every_real_recording_transfers_to_every_arm_or_says_where_and_why(
                 row["note"] = derived["current"]["note"]
             table.append(row)
     assert any(r["robot"] == "ur5" and r["status"] == 201 for r in table)
+    for robot, skill_id in before.items():  # as they were, for the tests after this one
+        if skill_id is not None:
+            put = admin.put(f"/api/robots/{robot}/roles/scoop", json={"skill_id": skill_id})
+            assert put.status_code == 200, put.text
     with RESULTS.open("a") as fh:
         for row in table:
             fh.write(json.dumps({"transfer_table": row}) + "\n")
+
+
+def test_the_seeded_pepper_sample_is_improved_promoted_and_fed_with(live: LiveServer) -> None:
+    sample = next(d for d in live.admin().get("/api/demonstrations").json()
+                  if d["robot"] == "pepper_left_arm")
+    out = _improve_promote(live, sample["id"], "pepper_left_arm")
+    _feed_with_the_promoted(live, "pepper_left_arm", out, sample["name"])
+
+
+def test_a_real_scoop_transfers_to_another_arm_as_a_linked_skill(live: LiveServer) -> None:
+    admin = live.admin()
+    source = admin.post("/api/skills", json={"name": "scoop yogurt",
+                                             "demonstration_id": _upload_real_scoop(live)}).json()
+    assert source["current"]["safety"] == "safe"  # the arm did it
+    moved = admin.post(f"/api/skills/{source['id']}/transfer", json={"robot": "niryo_one_v2"})
+    assert moved.status_code == 201, moved.text
+    derived = moved.json()
+    assert derived["robot"] == "niryo_one_v2" and derived["source_skill_id"] == source["id"]
+    assert derived["current"]["origin"] == "transfer" and derived["kind"] == "joint"
+    assert f"skill {source['id']} v1" in derived["current"]["note"]
+    a = admin.get(f"/api/skills/{source['id']}/versions/1").json()
+    b = admin.get(f"/api/skills/{derived['id']}/versions/1").json()
+    # The same motion relative to the food, wherever the food now is.
+    assert np.allclose(a["tool_path"], b["tool_path"], atol=1e-3)
+    unreachable = admin.post(f"/api/skills/{source['id']}/transfer",
+                             json={"robot": "niryo_one_v2", "frame": [3, 3, 0, 1, 0, 0, 0]})
+    assert unreachable.status_code == 409 and "unreachable" in unreachable.json()["detail"]
+    sample = next(s for s in admin.get("/api/skills", params={"robot": "ur5"}).json()
+                  if s["name"] == "scoop" and s["current"]["origin"] == "sample")
+    pose = admin.post(f"/api/skills/{sample['id']}/transfer", json={"robot": "kinova_mico"})
+    assert pose.status_code == 409 and "joint version" in pose.json()["detail"]
 
 
 def test_the_teacher_can_ask_for_a_margin_and_every_success_shows_its_grams(
