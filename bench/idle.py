@@ -21,6 +21,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import socket
 import statistics
 import subprocess
@@ -118,6 +119,8 @@ def run(seconds: float, runs: int) -> dict[str, object]:
 
 
 def main() -> int:
+    signal.signal(signal.SIGTERM, lambda signum, _f: sys.exit(128 + signum))  # cleanup runs
+    signal.signal(signal.SIGHUP, lambda signum, _f: sys.exit(128 + signum))
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--seconds", type=float, default=10.0)

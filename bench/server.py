@@ -57,7 +57,7 @@ sys.path.insert(0, str(REPO))
 sys.path[:0] = [str(REPO / "tests"), str(REPO / "tests" / "server")]
 
 from postgres_fixture import postgres_server  # noqa: E402  (the tests' throwaway server)
-from server_process import free_port  # noqa: E402
+from server_process import end_cleanly_on_signals, free_port  # noqa: E402
 
 from forkful.teaching.worlds.synthetic import kinesthetic_demo  # noqa: E402
 
@@ -80,6 +80,14 @@ class Deployment:
 
     def __init__(self, root: Path, database_url: str, replicas: int) -> None:
         self.root, self.url, self.procs = root, database_url, []
+        try:
+            self._start(replicas)
+        except BaseException:  # a start cut short (a signal, a failure) leaves nothing
+            self.close()
+            raise
+
+    def _start(self, replicas: int) -> None:
+        root, database_url = self.root, self.url
         self.bases: list[str] = []
         self.api_pids: list[int] = []
         self.worker_pids: list[int] = []
@@ -540,6 +548,7 @@ def _think(text: str) -> tuple[float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    end_cleanly_on_signals()  # whatever ends the run, what it started is stopped
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print machine-readable figures")
     parser.add_argument("--replicas", type=int, default=2, help="forkful serve processes (2)")

@@ -35,7 +35,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
-from server_process import LiveServer, family_peak_rss_mb  # noqa: E402  (the tests' own)
+from server_process import (  # noqa: E402  (the tests' own)
+    LiveServer,
+    end_cleanly_on_signals,
+    family_peak_rss_mb,
+)
 
 GOAL_MS = 100.0  # [ms] STOP's p99 beside heavy work
 ISSUE_MS = 46_100.0  # [ms] STOP's worst beside three 25 Mpx images, as the issue measured
@@ -118,6 +122,7 @@ def run_once(stops: int, image: str) -> dict[str, float]:
 
 
 def main() -> int:
+    end_cleanly_on_signals()  # whatever ends the run, the server it started is stopped
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     parser.add_argument("--runs", type=int, default=3, help="runs (3)")

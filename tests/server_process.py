@@ -221,3 +221,16 @@ def family_peak_rss_mb(pid: int) -> float:
         peaks += [int(line.split()[1]) / 1024 for line in status.splitlines()
                   if line.startswith("VmHWM:")]
     return max(peaks)
+
+
+def end_cleanly_on_signals() -> None:
+    """Make SIGTERM and SIGHUP raise SystemExit in the main thread, as Ctrl-C raises
+    KeyboardInterrupt, so that every ``finally`` and context manager runs: a benchmark
+    ended by a timeout's SIGTERM still stops the servers and the PostgreSQL it started."""
+    import signal
+
+    def leave(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, leave)
