@@ -45,6 +45,9 @@ LEVEL_SPOON = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 #: capture at 100+ Hz carries jitter whose finite-difference accelerations would
 #: otherwise decide the slowdown.
 HUMAN_RATE_HZ = 10.0
+#: [s] the longest person's motion placed on an arm (a scoop lasts seconds; cut a longer
+#: recording to its scoop with start and end): bounds the resampled path and the search.
+MAX_HUMAN_SECONDS = 120.0
 
 
 class PoseReplayError(ForkfulError):
@@ -120,6 +123,11 @@ def place_human_demonstration(poses: PoseTrajectory, robot: str, food: tuple[flo
                               utensil: str = SKILL_UTENSIL) -> PlacedDemonstration:
     """A person's fork ``poses`` as ``robot``'s joints at ``food`` (x, y) [m] (``config``:
     the dish's board and the pick's height); PoseReplayError naming the checks."""
+    duration = float(poses.times[-1] - poses.times[0])
+    if duration > MAX_HUMAN_SECONDS:
+        raise PoseReplayError(f"this person's motion lasts {duration:.4g} s; at most "
+                              f"{MAX_HUMAN_SECONDS:g} s is placed on an arm: keep its scoop "
+                              "with start and end [s]")
     base = config or TransferConfig()
     config = TransferConfig(**{**base.__dict__, "duration_scale": MAX_HUMAN_SLOWDOWN})
     transfer = Transfer(robot, config, utensil=utensil)

@@ -284,6 +284,15 @@ def test_an_option_that_does_not_apply_to_a_fork_file_is_a_422(
     assert r.status_code == 422 and says in r.json()["detail"], r.text
 
 
+def test_a_forks_recording_too_long_to_place_is_a_422(live: LiveServer) -> None:
+    """Two samples a billion seconds apart would be 10^10 samples once resampled."""
+    csv = (b"Time(s),P_x(m),P_y(m),P_z(m),O_x(rad),O_y(rad),O_z(rad)\n"
+           + b"".join(f"{t},0.2,0.0,0.3,0,0,0\n".encode() for t in (0, 1, 2, 1e9)))
+    r = live.admin().post("/api/demonstrations", files={"file": ("long.csv", csv)},
+                          data={"format": "csv", "robot": "ur5"})
+    assert r.status_code == 422 and "at most 120 s" in r.json()["detail"], r.text
+
+
 def test_kind_pose_on_a_joint_csv_is_a_422_not_ignored(live: LiveServer) -> None:
     csv = b"t,joint_1,joint_2,joint_3,joint_4,joint_5,joint_6\n" + b"".join(
         f"{k / 10},0,0,0,0,0,0\n".encode() for k in range(5))
