@@ -95,12 +95,12 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
                               ("demonstrations", "time_origin"),
                               ("teaching_sessions", "skill_id"),
                               ("teaching_sessions", "teacher"),
-                              ("demonstrations", "combination")):
+                              ("demonstrations", "combination"), ("labels", "grams")):
             conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {column}"))
         conn.execute(text("DROP TABLE skill_roles"))
         conn.execute(text("DROP TABLE skill_versions"))
         conn.execute(text("DROP TABLE skills"))
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3, 4, 5]
-    assert current_version(db.engine) == 5
+    assert db.create_all() == [2, 3, 4, 5, 6]
+    assert current_version(db.engine) == 6
     db.dispose()

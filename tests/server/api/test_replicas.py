@@ -55,7 +55,8 @@ def _session(admin, **extra) -> int:
 
 def test_both_replicas_listen_and_see_the_worker(replicas) -> None:
     for replica in replicas:
-        health = replica.client().get("/api/health").json()
+        # The worker says it is there once it has started: wait for that, not a clock.
+        health = poll_json(replica.client(), "/api/health", lambda h: h["workers"] >= 1)
         assert (health["database"], health["events"]) == ("postgresql", "listening")
         assert health["jobs"] == "queue" and health["workers"] >= 1
 
