@@ -59,6 +59,10 @@
 
   // ---------- one skill: its roles, its name, deleting it ----------
   async function showManage(skill) {
+    // What the skill itself says is shown at once, with its roles (no wait for the robot's).
+    $("k-new-name").value = skill.name;
+    $("k-delete").disabled = skill.roles.length > 0;
+    $("k-delete").title = skill.roles.length ? "a task uses it: put another skill in its role first" : "";
     const roles = await api(`/robots/${encodeURIComponent(skill.robot)}/roles`).catch(() => []);
     $("k-role-buttons").replaceChildren(...roles.map((r) => {
       const holds = r.skill_id === skill.id;
@@ -68,9 +72,6 @@
       const before = r.skill_id !== null && !holds ? ` (now “${r.skill_name}”)` : "";
       return node("span", {}, b, before, " ");
     }));
-    $("k-new-name").value = skill.name;
-    $("k-delete").disabled = skill.roles.length > 0;
-    $("k-delete").title = skill.roles.length ? "a task uses it: put another skill in its role first" : "";
   }
 
   async function assign(skill, role) {
