@@ -284,7 +284,8 @@ def test_the_teacher_can_ask_for_a_margin_and_every_success_shows_its_grams(
     judged = [p for p in done["history"] if p["reason"] == "simulated teacher"]
     assert judged and all(p["grams"] is not None for p in judged)
     for p in judged:  # the figure is the teacher's own, the one its note gives
-        assert f"scooped {p['grams']:.2f} g" in p["note"]
+        assert (f"scooped {p['grams']:.2f} g" in p["note"]
+                or f"kept {p['grams']:.2f} g" in p["note"])
         assert p["label"] == (p["grams"] >= teacher["required_grams"] and
                               p["safety"] != "unsafe")
     successes = sorted((p for p in done["history"] if p["label"]), key=lambda p: p["roughness"])

@@ -91,18 +91,25 @@ class ScoopOutcome:
 
 @dataclass
 class ScoopJudgement:
-    """The teacher's answer, the grams [g] it saw, and where it failed [s]."""
+    """The teacher's answer, the grams [g] the task gets (kept), and where it failed [s].
+    ``scooped`` [g]: what the spoon picked up, when more than it kept."""
 
     success: bool
     grams: float
     required: float
     reasons: list[str] = field(default_factory=list)
     failure_intervals: list[tuple[float, float]] = field(default_factory=list)
+    scooped: float | None = None
 
     @property
     def note(self) -> str:
-        said = f"scooped {self.grams:.2f} g (needs {self.required:.2f} g)"
-        return "; ".join([said, *self.reasons]) if self.reasons else said
+        """The caretaker's line: 'scooped 6.00 g (needs 3.00 g)', or what was lost first
+        and then what was kept."""
+        if self.scooped is not None and self.scooped > self.grams:
+            said = f"kept {self.grams:.2f} g (needs {self.required:.2f} g)"
+        else:
+            said = f"scooped {self.grams:.2f} g (needs {self.required:.2f} g)"
+        return "; ".join([*self.reasons, said]) if self.reasons else said
 
 
 @dataclass(frozen=True)
@@ -183,7 +190,8 @@ class ScoopTeacher:
     def judge(self, times: np.ndarray, q: np.ndarray, safe: bool = True,
               unsafe_reason: str = "", margin_s: float = 0.5) -> ScoopJudgement:
         outcome = self.outcome(times, q)
-        verdict = ScoopJudgement(True, outcome.kept, self.required_grams)
+        verdict = ScoopJudgement(True, outcome.kept, self.required_grams,
+                                 scooped=outcome.scooped)
         if not safe:
             verdict.reasons.append(unsafe_reason or "failed the simulation check")
         if outcome.spill and outcome.kept <= 0.0:

@@ -79,7 +79,9 @@ def test_food_must_stay_in_the_spoon_until_the_motion_ends(shared_data) -> None:
     assert outcome.scooped == pytest.approx(teacher.demonstration_grams)  # it did scoop
     assert outcome.kept == 0.0 and outcome.spill.startswith("spilled it at t = ")
     verdict = teacher.judge(times, rolled)
-    assert not verdict.success and "but spilled it" in verdict.note
+    assert not verdict.success
+    assert verdict.note.startswith("scooped 6.00 g but spilled it at t = ")
+    assert verdict.note.endswith("; kept 0.00 g (needs 3.00 g)")
 
 
 def test_the_pepper_serving_tips_its_rice_into_the_target_bowl() -> None:
