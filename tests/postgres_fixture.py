@@ -46,17 +46,24 @@ def postgres_server() -> Iterator[str]:
         if out.returncode != 0:
             raise RuntimeError(f"{cmd[0]} failed: {out.stderr or out.stdout}")
 
+    def stop() -> None:
+        if (data / "postmaster.pid").exists():
+            subprocess.run([*prefix, pg_ctl, "-D", str(data), "-m", "immediate", "stop"],
+                           capture_output=True, timeout=60)
+        shutil.rmtree(root, ignore_errors=True)
+
     try:
         run(initdb, "-D", str(data), "-A", "trust", "-U", "forkful", "-E", "UTF8")
         run(pg_ctl, "-D", str(data), "-l", str(root / "log"), "-w", "-t", "60", "-o",
             f"-p {port} -k {sock} -c listen_addresses=127.0.0.1 -c fsync=on", "start")
+        time.sleep(0.2)
     except (RuntimeError, subprocess.TimeoutExpired, FileNotFoundError) as exc:
-        shutil.rmtree(root, ignore_errors=True)
+        stop()
         raise RuntimeError(str(exc)) from exc
-    time.sleep(0.2)
+    except BaseException:  # a start cut short (a signal) may have left the server running
+        stop()
+        raise
     try:
         yield f"postgresql://forkful@127.0.0.1:{port}/postgres"
     finally:
-        subprocess.run([*prefix, pg_ctl, "-D", str(data), "-m", "immediate", "stop"],
-                       capture_output=True, timeout=60)
-        shutil.rmtree(root, ignore_errors=True)
+        stop()
