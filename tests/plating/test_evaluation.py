@@ -1,5 +1,6 @@
-"""The results the issue asks for: 20 seeded layouts of 6 slices, with the rotation
-search and with only the recorded heading (thesis Figs. 5.5 and 5.6 as task success)."""
+"""The results the issue asks for: seeded layouts of 6 slices (12 here, 20 in its closing
+note), with the rotation search and with only the recorded heading (thesis Figs. 5.5 and
+5.6 as task success)."""
 
 from __future__ import annotations
 
@@ -14,11 +15,14 @@ from forkful.plating.evaluation import evaluate
 from forkful.plating.plating_config import PlatingConfig
 
 FORKFUL = Path(sys.executable).with_name("forkful")
+#: Seeded layouts per run in CI: 12 of the 20 the issue measured (its closing note has the
+#: 20-layout figures), to keep the whole suite within its 30 minutes.
+LAYOUTS = 12
 
 
 @pytest.fixture(scope="module")
 def results() -> dict[bool, dict]:
-    return {rotate: evaluate(PlatingConfig(slices=6, seed=0, rotation=rotate), 20, workers=2)
+    return {rotate: evaluate(PlatingConfig(slices=6, seed=0, rotation=rotate), LAYOUTS, workers=2)
             for rotate in (True, False)}
 
 
@@ -26,7 +30,7 @@ def test_rotation_search_shows_as_task_success(results) -> None:
     turned, recorded = results[True], results[False]
     print(json.dumps({k: {n: v for n, v in r.items() if n != "runs"}
                       for k, r in (("with_rotation", turned), ("as_recorded", recorded))}))
-    assert turned["slices"] == recorded["slices"] == 120
+    assert turned["slices"] == recorded["slices"] == 6 * LAYOUTS
     assert turned["success_rate"] >= 0.9
     assert turned["success_rate"] - recorded["success_rate"] >= 0.25
     # As recorded, the slices lost are the ones no rotation 0 reaches: skipped, with codes.
