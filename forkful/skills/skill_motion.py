@@ -26,6 +26,7 @@ from forkful.robots.kinematics.dls import DLSIK
 from forkful.robots.models.registry import skill_robot
 from forkful.robots.transforms import matrix_to_pose, pose_to_matrix, wxyz_to_xyzw
 from forkful.teaching.costs import roughness
+from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.task_frame import TaskFrame
 
 IK_TOLERANCE = 1e-3  # [m or rad] a replayed pose may be this far off
@@ -87,6 +88,13 @@ class SkillMotion:
     def tip_in_frame(self) -> np.ndarray:
         """The tool's path (n, 3) [m] in the task frame."""
         return self.tool[:, :3, 3].copy()
+
+    def base_path(self) -> PoseTrajectory:
+        """The tool's poses in the robot's base frame (its spoon tip's), as the transfer
+        and workspace maps take a path."""
+        position, quaternion = matrix_to_pose(self.frame.matrix() @ self.tool)
+        return PoseTrajectory(times=self.times, positions=position, quaternions=quaternion,
+                              robot=self.robot, name=self.name)
 
     def recording(self) -> PoseRecording:
         """The tool poses in the task frame, for the pose tracker's player."""

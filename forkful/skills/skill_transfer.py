@@ -30,10 +30,8 @@ from forkful.robots.collision import Board
 from forkful.robots.models.utensils import SKILL_UTENSIL
 from forkful.robots.simulation.layouts import SceneObject, layout_for
 from forkful.robots.simulation.safety_rules import stretch_needed
-from forkful.robots.transforms import matrix_to_pose
 from forkful.skills.samples import plate_frame
 from forkful.skills.skill_motion import SkillMotion
-from forkful.teaching.pose_trajectory import PoseTrajectory
 from forkful.teaching.task_frame import TaskFrame
 from forkful.transfer.retarget import Transfer, TransferConfig, TransferResult, pick_index
 
@@ -138,10 +136,7 @@ def transfer_skill(motion: SkillMotion, robot: str, check: Check,
     # The pick sits as deep in the target's food as it did in the source's frame.
     transfer = Transfer(robot, place.config(float(motion.tool[k, 2, 3])),
                         utensil=SKILL_UTENSIL)
-    position, quaternion = matrix_to_pose(T_base)
-    poses = PoseTrajectory(times=motion.times, positions=position, quaternions=quaternion,
-                           robot=motion.robot, name=motion.name)
-    result = transfer.transfer(poses, place.xy)
+    result = transfer.transfer(motion.base_path(), place.xy)
     refused: list[str] = []
     best = result.best
     while best is not None and best.q is not None:

@@ -20,7 +20,6 @@ from sqlalchemy.orm import Session
 
 from forkful.errors import ConflictError, NotFoundError
 from forkful.robots.models.registry import load_robot
-from forkful.robots.transforms import matrix_to_pose
 from forkful.server.schemas.skills import (
     PromoteCreate,
     RollbackCreate,
@@ -362,15 +361,10 @@ class SkillService:
                 self._log(s, row, "rollback", target, token_id)
             return self._public(s, row)
 
-    def tool_path(self, skill_id: int, motion: SkillMotion | None = None,
-                  robot: str | None = None) -> PoseTrajectory:
-        """The current version's tool path in its robot's base frame (the tool frame of
-        that arm, its spoon or fork), as transfer and workspace maps take it."""
-        if motion is None:
-            motion, _ = self.motion(skill_id)
-        position, quaternion = matrix_to_pose(motion.frame.matrix() @ motion.tool)
-        return PoseTrajectory(times=motion.times, positions=position, quaternions=quaternion,
-                              robot=robot or self.get(skill_id).robot, name=motion.name)
+    def tool_path(self, skill_id: int) -> PoseTrajectory:
+        """The current version's tool path in its robot's base frame (that arm's spoon
+        tip), as workspace maps take it."""
+        return self.motion(skill_id)[0].base_path()
 
     def transfer(self, skill_id: int, body: SkillTransferCreate,
                  token_id: int | None = None) -> SkillPublic:
