@@ -120,7 +120,7 @@ class SkillTransfer:
     def feasible(self) -> int:
         """Candidates (rotation, IK branch) that passed the search's checks (collisions are
         checked in cost order only until one is free, as `forkful transfer` counts)."""
-        return sum(c.reason == "feasible" for c in self.result.candidates)
+        return sum(c.feasible for c in self.result.candidates)
 
 
 def transfer_skill(motion: SkillMotion, robot: str, check: Check,

@@ -140,7 +140,7 @@ def place_human_demonstration(poses: PoseTrajectory, robot: str, food: tuple[flo
     traj = result.trajectory
     slowdown = stretch_needed(traj.times, traj.positions, transfer.robot.velocity_limits,
                               transfer.robot.acceleration_limits)
-    feasible = sum(c.reason == "feasible" for c in result.candidates)
+    feasible = sum(c.feasible for c in result.candidates)
     placed = traj.replace(times=traj.times * slowdown, source=poses.source,
                           name=poses.name or "person's fork",
                           meta={**traj.meta, "from": "a person's fork poses",
