@@ -34,7 +34,7 @@ from forkful.robots.simulation.sim_robot import SimRobotConfig
 from forkful.teaching.psps import PSPS
 from forkful.teaching.worlds.synthetic import kinesthetic_demo
 from forkful.web.studio.scene import RobotView
-from forkful.web.studio.studio import FRAME_RATE
+from forkful.web.studio.studio_view import FRAME_RATE
 
 GOAL_UPDATES = 30.0
 GOAL_CHECK_SHARE = 0.10

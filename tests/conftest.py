@@ -6,6 +6,10 @@ from pathlib import Path
 
 import pytest
 
+# Imported before tests/ joins sys.path: its forkful/ folder (the tests of the package as a
+# whole) would otherwise be imported as a namespace package of that name.
+import forkful  # noqa: F401
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
 

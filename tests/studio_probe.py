@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import re
 from concurrent.futures import ThreadPoolExecutor
 
 import viser
@@ -47,8 +48,19 @@ def studio_page(browser, server, token: str | None):
     page = context.new_page()
     page.goto(server.studio_url)
     page.get_by_text("Studio access:").wait_for(timeout=60000)
-    page.get_by_text("proposal 1 of").wait_for(timeout=60000)
+    page.get_by_text(re.compile(r"proposal \d+ of")).wait_for(timeout=60000)
     return page
+
+
+def pick_session(page, session_id: int) -> None:
+    """Choose session ``session_id`` in a studio page's own session picker, and wait until
+    the page shows it."""
+    picker = page.get_by_label("Session", exact=True)
+    picker.click()
+    page.get_by_role("option", name=f"{session_id}: ").first.click()
+    page.wait_for_function(
+        "([el, id]) => el.value.startsWith(id + ': ')",
+        arg=[picker.element_handle(), session_id], timeout=30000)
 
 
 class RawStudio:

@@ -67,13 +67,12 @@ def _serve(args: argparse.Namespace) -> int:
         return 0
     studio = viser_server = None
     if studio_port and not settings.studio_upstream:
-        import viser
-
         from forkful.web.studio.studio import Studio
+        from forkful.web.studio.viser_port import start_viser
 
         # Loopback only, whatever --host is: browsers come in through the API's /studio,
         # which checks their origin and token (forkful.server.api.routes.studio).
-        viser_server = viser.ViserServer(host="127.0.0.1", port=studio_port, verbose=False)
+        viser_server = start_viser("127.0.0.1", studio_port)
         studio = Studio(viser_server, app.state.service, feeding=app.state.feeding,
                         drivers=app.state.drivers, skills=app.state.skills,
                         plating=app.state.plating, jobs=app.state.jobs)

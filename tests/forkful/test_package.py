@@ -117,7 +117,7 @@ def test_a_fresh_venv_gets_one_package_that_serves(wheel: Path, tmp_path: Path) 
         assert (package / "robots" / "models" / "urdf" / f"{robot}.srdf").is_file(), robot
     for page in ("index.html", "app.js", "skills.js", "style.css"):
         assert (package / "web" / "static" / page).is_file(), page
-    for addition in ("a11y.js", "a11y.css"):
+    for addition in ("a11y.js", "a11y.css", "known-refusals.js"):
         assert (package / "web" / "studio" / addition).is_file(), addition
 
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}

@@ -7,10 +7,11 @@ from __future__ import annotations
 import sqlite3
 from pathlib import Path
 
+import httpx
 from server_process import LiveServer, poll_json
 from studio_probe import open_socket as _open
+from studio_probe import pick_session, studio_page
 from studio_probe import run as _run
-from studio_probe import studio_page
 
 
 def _seeded(server: LiveServer) -> int:
@@ -47,7 +48,9 @@ def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, brows
     foreign = admin.post(f"/api/sessions/{other}/share").json()["token"]
     page = studio_page(browser, studio_server, foreign)
     page.get_by_text(f"labeler of session {other}").wait_for()
-    page.wait_for_timeout(2000)
+    # its view opens on its own session; it picks another one in its own picker
+    assert page.get_by_label("Session", exact=True).input_value().startswith(f"{other}: ")
+    pick_session(page, sid)
     page.get_by_role("button", name="Success").click()
     page.get_by_text(f"this labeler token is for session {other}, not {sid}").wait_for()
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 0
@@ -58,7 +61,7 @@ def test_an_admin_label_carries_its_token(studio_server: LiveServer, browser) ->
     sid = _seeded(studio_server)
     page = studio_page(browser, studio_server, studio_server.admin_token)
     page.get_by_text("signed in as admin").wait_for()
-    page.wait_for_timeout(2000)
+    pick_session(page, sid)  # a new view shows the newest session
     page.get_by_role("button", name="Success").click()
     page.get_by_text("Recorded success").wait_for(timeout=15000)
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 1
@@ -66,6 +69,30 @@ def test_an_admin_label_carries_its_token(studio_server: LiveServer, browser) ->
     with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
         (role,) = db.execute("SELECT role FROM tokens WHERE id = ?", (token_id,)).fetchone()
     assert token_id is not None and role == "admin"
+
+
+def test_each_browser_picks_its_own_session(studio_server: LiveServer, browser) -> None:
+    """Round two, finding 2, in two Chromium pages: a view-only viewer switches its own
+    picker; the admin's page still shows its session, and its Success labels that one."""
+    admin = studio_server.admin()
+    sid = _seeded(studio_server)
+    other = admin.post("/api/sessions", json={"demonstration_id": admin.get(
+        f"/api/sessions/{sid}").json()["demonstration_id"], "name": "viewer pick"}).json()["id"]
+    for s in (sid, other):
+        poll_json(studio_server.client(), f"/api/sessions/{s}",
+                  lambda x: x["current_proposal"]["safety"] != "checking")
+    before = {s: admin.get(f"/api/sessions/{s}").json()["iteration"] for s in (sid, other)}
+    owner = studio_page(browser, studio_server, studio_server.admin_token)
+    pick_session(owner, sid)
+    viewer = studio_page(browser, studio_server, None)
+    pick_session(viewer, other)
+    viewer.get_by_text("viewer pick").first.wait_for()
+    assert owner.get_by_label("Session", exact=True).input_value().startswith(f"{sid}: ")
+    owner.get_by_role("button", name="Success").click()
+    owner.get_by_text("Recorded success").wait_for(timeout=15000)
+    after = {s: admin.get(f"/api/sessions/{s}").json()["iteration"] for s in (sid, other)}
+    assert after == {sid: before[sid] + 1, other: before[other]}, (before, after)
+    assert viewer.get_by_label("Session", exact=True).input_value().startswith(f"{other}: ")
 
 
 def test_origins_are_checked_and_viser_is_not_reachable_directly(
@@ -79,6 +106,19 @@ def test_origins_are_checked_and_viser_is_not_reachable_directly(
     assert listening and all(a.startswith("127.0.0.1") for a in listening), listening
     direct = _run(_open(f"ws://127.0.0.1:{studio_server.studio_port}/", None))
     assert direct.startswith("closed"), direct
+
+
+def test_the_viser_port_serves_no_page(studio_server: LiveServer) -> None:
+    """Finding 9 of issue 31: viser's own page (no CSP) is not served on its port; the
+    studio's page comes from the API's /studio/, with the CSP."""
+    for path in ("/", "/index.html", "/assets/"):
+        reply = httpx.get(f"http://127.0.0.1:{studio_server.studio_port}{path}")
+        assert reply.status_code == 404, (path, reply.status_code)
+        assert reply.headers["content-security-policy"].startswith("default-src 'none'")
+        assert "<script" not in reply.text and "/studio/" in reply.text
+    page = httpx.get(f"{studio_server.base_url}/studio/")
+    assert page.status_code == 200 and "<script" in page.text
+    assert "script-src" in page.headers["content-security-policy"]
 
 
 def _listening_addresses(port: int) -> list[str]:

@@ -72,6 +72,32 @@ def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
     _estopped(studio_server)
 
 
+def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
+                                                  browser) -> None:
+    """Finding 1 in headless Chromium: after a raw viewer's attacks on STOP, an admin's
+    STOP pressed in a real browser stops a feeding run."""
+    feeding_scooping(studio_server)
+
+    async def attack() -> None:
+        viewer = await RawStudio.open(studio_server)
+        stop = await viewer.button("STOP")
+        for attack in ATTACKS:
+            await viewer.send({"type": "GuiUpdateMessage", "uuid": stop, "updates": attack})
+        await viewer.close()
+
+    _run(attack())
+    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    context.add_cookies([{"name": name, "value": value, "url": studio_server.base_url}
+                         for name, value in (part.split("=", 1) for part in _studio_cookie(
+                             studio_server, studio_server.admin_token).split("; "))])
+    page = context.new_page()
+    page.goto(studio_server.studio_url or "")
+    page.get_by_text("signed in as admin").wait_for(timeout=60000)  # (it shows the run)
+    page.get_by_role("button", name="STOP").click()
+    page.get_by_text("STOPPED").first.wait_for(timeout=30000)
+    _estopped(studio_server)
+
+
 def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
                                                    tmp_path) -> None:
     """Round two, finding 7: every studio action re-checks its token. A socket opened
@@ -85,7 +111,8 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
                    str(studio_server.data_dir), cwd=tmp_path)
     assert made.returncode == 0, made.stderr
     token = made.stdout.strip().splitlines()[-1]
-    sid = min(s["id"] for s in studio_server.client().get("/api/sessions").json())
+    # the newest session: the one a new view shows
+    sid = max(s["id"] for s in studio_server.client().get("/api/sessions").json())
     cookie = _studio_cookie(studio_server, token)
     before = studio_server.client().get(f"/api/sessions/{sid}").json()["iteration"]
 
@@ -98,11 +125,12 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
         await owner.button("Success")  # the panel has arrived
         await owner.send({"type": "GuiUpdateMessage", "updates": {"value": "warn"},
                           "uuid": control(owner, "GuiDropdownMessage", "Safety check")})
-        # Not asserted: the shared studio's redraw can undo this change before viser's
-        # thread runs its handler (a known race, in the closing note); so wait 10 s, not 60.
-        await asyncio.to_thread(  # not on this loop: the socket keeps answering pings
+        # Each browser's own view: no other redraw can undo this change before viser's
+        # thread runs its handler (the shared studio could), so it is asserted.
+        changed = await asyncio.to_thread(  # not on this loop: the socket answers pings
             poll_json, studio_server.client(), f"/api/sessions/{sid}",
-            lambda s: s["safety_check"] == "warn", 10.0)
+            lambda s: s["safety_check"] == "warn", 60.0)
+        assert changed["safety_check"] == "warn", changed
         with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
             db.execute("UPDATE tokens SET revoked_at = CURRENT_TIMESTAMP WHERE note = ?",
                        ("studio, revoked soon",))
@@ -120,3 +148,56 @@ def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,
     assert after["iteration"] == before  # the revoked token labelled nothing
     admin = studio_server.admin()
     assert admin.patch(f"/api/sessions/{sid}", json={"safety_check": "auto"}).status_code == 200
+
+
+def _markdown(m: dict) -> str:
+    return str(m.get("updates", {}).get("_markdown", "")) if m.get(
+        "type") == "GuiUpdateMessage" else str(m.get("props", {}).get("_markdown", ""))
+
+
+def test_each_browser_has_its_own_picker(studio_server: LiveServer) -> None:
+    """Round two, finding 2: each browser has its own picker, replay and labels. A
+    view-only viewer switches its session picker to another session; the admin's studio
+    still shows the first, and its Success labels the first (the picker was shared, and
+    an admin's next Success went to the viewer's choice)."""
+    admin = studio_server.admin()
+    sid = min(s["id"] for s in studio_server.client().get("/api/sessions").json())
+    demo = admin.get(f"/api/sessions/{sid}").json()["demonstration_id"]
+    other = admin.post("/api/sessions", json={"demonstration_id": demo,
+                                              "name": "viewer pick"}).json()["id"]
+    for s in (sid, other):
+        poll_json(studio_server.client(), f"/api/sessions/{s}",
+                  lambda x: x["current_proposal"]["safety"] != "checking")
+    before = {s: studio_server.client().get(f"/api/sessions/{s}").json()["iteration"]
+              for s in (sid, other)}
+
+    async def pick(client: RawStudio, session: int, name: str) -> None:
+        picker = (await client.wait_for(
+            lambda m: m.get("type") == "GuiDropdownMessage"
+            and m.get("props", {}).get("label") == "Session"))["uuid"]
+        earlier = {id(m) for m in client.seen}  # the redraw this pick makes, not an old one
+        await client.send({"type": "GuiUpdateMessage", "uuid": picker,
+                           "updates": {"value": f"{session}: {name}"}})
+        await client.wait_for(lambda m: f"**{name}**" in _markdown(m) and id(m) not in earlier)
+
+    async def switch_then_answer() -> None:
+        owner = await RawStudio.open(studio_server, cookie=_studio_cookie(
+            studio_server, studio_server.admin_token))
+        success = await owner.button("Success")
+        first = admin.get(f"/api/sessions/{sid}").json()["name"]
+        await pick(owner, sid, first)  # a new view shows the newest session
+        seen = len(owner.seen)
+        viewer = await RawStudio.open(studio_server)
+        await pick(viewer, sid, first)
+        await pick(viewer, other, "viewer pick")  # its own view follows its own picker
+        await owner.send({"type": "GuiUpdateMessage", "uuid": success,
+                          "updates": {"value": True}})
+        await owner.wait_for(lambda m: "Recorded success" in _markdown(m))
+        assert not any("viewer pick" in _markdown(m) for m in owner.seen[seen:])
+        await viewer.close()
+        await owner.close()
+
+    _run(switch_then_answer())
+    after = {s: studio_server.client().get(f"/api/sessions/{s}").json()["iteration"]
+             for s in (sid, other)}
+    assert after == {sid: before[sid] + 1, other: before[other]}, (before, after)

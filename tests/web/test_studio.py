@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import httpx
@@ -22,7 +23,10 @@ def signed_in(browser, server: LiveServer, token: str | None, **page_args):
 def test_serve_announces_the_studio(studio_server: LiveServer) -> None:
     assert httpx.get(f"{studio_server.base_url}/api/studio").json()["url"] == (
         studio_server.studio_url)
-    assert "3D studio" in studio_server.log.read_text()
+    printed = studio_server.log.read_text()
+    assert "3D studio" in printed
+    # viser's own address is not advertised: it serves no page (issue 32, point 3)
+    assert f":{studio_server.studio_port}" not in printed, printed
     page = httpx.get(studio_server.studio_url, timeout=10)
     assert page.status_code == 200 and "<html" in page.text.lower()
     assert "frame-ancestors 'none'" in page.headers["content-security-policy"]
@@ -60,3 +64,35 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     first.wait_for_timeout(1500)
     first.screenshot(path=str(artifacts / "studio.png"))
     assert (artifacts / "studio.png").stat().st_size > 30_000
+
+
+def test_the_studio_panel_reads_plainly(studio_server: LiveServer, browser,
+                                        artifacts: Path) -> None:
+    """Issue 32, point 7, in Chromium at a tablet's 820 px: the joint plot's legend names
+    every joint's two lines, the failure-mark fields start empty (they showed 0), and the
+    page logs no error and no failed request (an uncaught EvalError and a failed blob:
+    image were seen: the wrist camera's image is now added only with a plating run)."""
+    problems: list[str] = []
+    page = browser.new_page(viewport={"width": 820, "height": 1180})
+    page.on("pageerror", lambda e: problems.append(f"page error: {e} {e.stack}"))
+    said: list[str] = []
+    page.on("console", lambda m: problems.append(f"console: {m.text}")
+            if m.type == "error" else said.append(m.text))
+    page.on("requestfailed", lambda r: problems.append(f"failed: {r.url} {r.failure}"))
+    page.goto(studio_server.studio_url)
+    page.get_by_text(re.compile(r"proposal \d+ of")).wait_for(timeout=60000)
+    legend = page.locator(".u-legend").first
+    legend.wait_for(timeout=30000)
+    names = httpx.get(f"{studio_server.base_url}/api/robots/pepper_left_arm").json()[
+        "joint_names"]
+    text = legend.inner_text()
+    for name in names:
+        assert f"{name} (demo)" in text and text.count(name) == 2, (name, text)
+    for field in ("from", "to"):
+        assert page.get_by_role("textbox", name=field, exact=True).input_value() == ""
+    page.get_by_label("Play").uncheck()  # settle: the legend and fields are drawn
+    page.get_by_text("Failed between (s)").scroll_into_view_if_needed()
+    page.screenshot(path=str(artifacts / "studio-plot-820.png"))
+    assert problems == [], problems
+    # viser's splat sorter, refused by the CSP as it must be, is said once as information
+    assert sum("splat sorter is off" in line for line in said) == 1, said

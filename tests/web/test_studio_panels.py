@@ -20,10 +20,11 @@ from forkful.server.services.safety_service import SafetyService
 from forkful.server.services.teaching_service import TeachingService
 from forkful.teaching.trajectory import Source, Trajectory
 from forkful.web.studio.studio import Studio
+from forkful.web.studio.studio_view import StudioView
 
 
 @pytest.fixture
-def studio(tmp_path: Path) -> Iterator[tuple[Studio, SafetyService]]:
+def studio(tmp_path: Path) -> Iterator[tuple[StudioView, SafetyService]]:
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)
     bootstrap(db, settings)
@@ -32,10 +33,10 @@ def studio(tmp_path: Path) -> Iterator[tuple[Studio, SafetyService]]:
     safety.resume()  # the seeded session's first proposal
     assert safety.wait_idle(120)
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    st = Studio(server, service)
+    st = Studio(server, service).open_view(server)  # every browser sees this view
     st.playing.value = False
     yield st, safety
-    st.close()
+    st.studio.close()
     safety.close()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -65,14 +66,33 @@ def test_the_robot_picker_records_on_another_robot(studio) -> None:
     assert st.robot_view.model.name == "pepper_left_arm"
 
 
+def test_the_joint_plot_names_its_lines_and_has_room_for_ticks(studio) -> None:
+    """Issue 32, point 7: a single "0" tick and no legend. A fixed height with ticks at
+    least 18 px apart, both axes labelled, and a legend naming each joint's two lines."""
+    st, _ = studio
+    assert st.plot is not None and st.robot_view is not None
+    legend, axes = st.plot.legend, st.plot.axes
+    assert legend is not None and legend["show"] is True
+    assert axes is not None and [a["label"] for a in axes] == ["t [s]", "rad"]
+    assert axes[1]["space"] <= 20
+    assert st.plot.height is not None and st.plot.height >= 200  # ~7 ticks over ±1.5 rad
+    labels = [series["label"] for series in st.plot.series]
+    for name in st.robot_view.model.joint_names:
+        assert name in labels and f"{name} (demo)" in labels
+
+
 def test_marking_the_failure_interval_on_the_timeline(studio) -> None:
     st, _ = studio
     assert st.session is not None and not st.labels.success.disabled  # checked, safe
+    # Empty until marked (issue 32, point 7: they started at 0, which read as a mark).
+    assert (st.labels.fail_from.value, st.labels.fail_to.value) == ("", "")
+    assert st.labels.interval() is None
     st.timeline.value = 2.0
     st.labels.mark("from")
     st.timeline.value = 4.5
     st.labels.mark("to")
-    assert (st.labels.fail_from.value, st.labels.fail_to.value) == (2.0, 4.5)
+    assert (st.labels.fail_from.value, st.labels.fail_to.value) == ("2", "4.5")
+    assert st.labels.interval() == (2.0, 4.5)
     t = st.demo_samples[0]
     assert st.labels.marked is not None
     assert len(st.labels.marked.points) == int(((t >= 2.0) & (t <= 4.5)).sum())
@@ -83,6 +103,11 @@ def test_marking_the_failure_interval_on_the_timeline(studio) -> None:
     stored = st.service.get_session(sid).history[0]
     assert stored.label is False and stored.failure_intervals == [[2.0, 4.5]]
     assert st.labels.marked is None  # cleared with the answer
+    assert (st.labels.fail_from.value, st.labels.fail_to.value) == ("", "")
+    st.labels.fail_from.value, st.labels.fail_to.value = "1.5", "soon"  # typed in
+    assert st.labels.interval() is None
+    st.labels.fail_to.value = "3 s"
+    assert st.labels.interval() == (1.5, 3.0)
 
 
 def test_an_unsafe_proposal_is_red_with_its_reason_and_auto_fails(studio) -> None:
@@ -126,17 +151,17 @@ def test_the_buttons_wait_for_the_simulation_check(studio) -> None:
 
 
 @contextmanager
-def task_studio(tmp_path: Path, **tasks: object) -> Iterator[Studio]:
+def task_studio(tmp_path: Path, **tasks: object) -> Iterator[StudioView]:
     """A studio over a fresh store with the given task services (feeding=..., plating=...)."""
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)
     bootstrap(db, settings)
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    st = Studio(server, TeachingService(db), **tasks)  # type: ignore[arg-type]
+    st = Studio(server, TeachingService(db), **tasks).open_view(server)  # type: ignore[arg-type]
     try:
         yield st
     finally:
-        st.close()
+        st.studio.close()
         for task in tasks.values():
             task.close()  # type: ignore[attr-defined]
         with warnings.catch_warnings():
@@ -189,7 +214,8 @@ def test_the_plating_panel_shows_the_frame_plan_and_slices(tmp_path: Path) -> No
             assert st.robot_view is not None and st.robot_view.model.name == "ur5"
             np.testing.assert_allclose(st.robot_view.q, status["q"], atol=0.05)
             assert st.plating.path is not None  # the chosen rotation's tip path
-            assert st.plating.frame.image.shape == (240, 320, 3)  # the wrist camera's frame
+            assert st.plating.frame is not None  # the wrist camera's frame, added with the first
+            assert st.plating.frame.image.shape == (240, 320, 3)
             assert "**turn**, place 1 of 2" in st.plating.status.content
         assert st.stop_everything() == "**STOPPED** plating."
         assert plating.status()["state"] == "estopped"

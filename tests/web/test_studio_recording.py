@@ -22,7 +22,7 @@ def test_record_save_and_start_a_session(tmp_path: Path) -> None:
     bootstrap(db, settings)
     service = TeachingService(db)
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    studio = Studio(server, service)
+    studio = Studio(server, service).open_view(server)
     try:
         studio.recording.start()
         assert studio.sim is not None and studio.sim.teach_mode
@@ -52,7 +52,7 @@ def test_record_save_and_start_a_session(tmp_path: Path) -> None:
         assert studio.recording.gizmo is None and studio.recording.sliders == []
         assert not studio.sim.teach_mode
     finally:
-        studio.close()
+        studio.studio.close()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             server.stop()
@@ -65,7 +65,7 @@ def test_demonstration_ghost_follows_the_replay(tmp_path: Path) -> None:
     db = open_database(settings)
     bootstrap(db, settings)
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    studio = Studio(server, TeachingService(db))
+    studio = Studio(server, TeachingService(db)).open_view(server)
     try:
         studio.playing.value = False  # else the replay loop moves the ghost on meanwhile
         studio.ghost_box.value = True
@@ -76,7 +76,7 @@ def test_demonstration_ghost_follows_the_replay(tmp_path: Path) -> None:
         studio._update_ghost(3.0)
         assert studio.ghost is None
     finally:
-        studio.close()
+        studio.studio.close()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             server.stop()

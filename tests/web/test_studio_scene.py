@@ -16,7 +16,16 @@ from forkful.robots import load_robot
 from forkful.robots.simulation.layouts import layout_for
 from forkful.server.bootstrap import sample_demonstration
 from forkful.teaching.psps import PSPS
-from forkful.web.studio.scene import PATH_COLORS, PathView, RobotView, TableView, tool_path
+from forkful.web.studio.scene import (
+    MAX_DRAWN_POINTS,
+    PATH_COLORS,
+    VIEW_DIRECTION,
+    PathView,
+    RobotView,
+    TableView,
+    framing,
+    tool_path,
+)
 
 
 @pytest.fixture
@@ -38,12 +47,37 @@ def test_every_robot_is_drawn_and_posed(server: viser.ViserServer, name: str) ->
         view.remove()
 
 
+@pytest.mark.parametrize("name", ["ur5", "niryo_one", "kinova_mico", "pepper_left_arm"])
+def test_the_camera_frames_the_arm_and_its_dishes(name: str) -> None:
+    """Issue 32, point 7: the arm was small in a large table view. Every dish and the base
+    are in a 50° view, and the farthest of them near its edge (the view is not mostly table)."""
+    layout, reach = layout_for(name), load_robot(name).reach
+    position, look_at = (np.array(v) for v in framing(layout, reach))
+    axis = (look_at - position) / np.linalg.norm(look_at - position)
+    np.testing.assert_allclose(-axis, VIEW_DIRECTION, atol=1e-9)
+    points = [(0.0, 0.0, layout.table_z)] + [(o.xy[0], o.xy[1], layout.table_z)
+                                             for o in layout.objects]
+    angles = []
+    for point in np.array(points):
+        ray = (point - position) / np.linalg.norm(point - position)
+        angles.append(np.degrees(np.arccos(np.clip(ray @ axis, -1, 1))))
+    assert max(angles) < 25.0, angles  # inside the view
+    assert max(angles) > 9.0, angles  # and not a speck in its middle
+    assert np.linalg.norm(look_at - position) < 2.5 * reach
+
+
 def test_paths_update_and_refuse_bad_input(server: viser.ViserServer) -> None:
     path = PathView(server, "/paths/p", np.random.default_rng(0).normal(size=(20, 3)))
     assert path.label == "pending" and len(path._segments()) == 19
     path.update_label("success")
     dotted = PathView(server, "/paths/d", np.zeros((21, 3)), "demonstration", dotted=True)
     assert len(dotted._segments()) == 10
+    # A long path is drawn through evenly spaced points, its ends among them (issue 32,
+    # point 7: 1,500-point paths cost an idle tab half a core with software WebGL).
+    long = np.cumsum(np.random.default_rng(1).normal(size=(2000, 3)), axis=0)
+    drawn = PathView(server, "/paths/long", long)
+    assert len(drawn.points) == 2000 and len(drawn._segments()) == MAX_DRAWN_POINTS - 1
+    np.testing.assert_array_equal(drawn.drawn_points()[[0, -1]], long[[0, -1]].astype(np.float32))
     with pytest.raises(ValueError, match="choose one of"):
         path.update_label("maybe")
     with pytest.raises(ValueError, match="points"):

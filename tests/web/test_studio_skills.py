@@ -32,7 +32,7 @@ def test_a_version_replays_beside_the_one_in_use(tmp_path: Path) -> None:
     service.label(session.id, 0, LabelCreate(success=True))
     assert skills.promote(session.id, PromoteCreate()).current_version == 2
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    st = Studio(server, service, skills=skills)
+    st = Studio(server, service, skills=skills).open_view(server)
     try:
         panel = st.skills
         assert panel is not None
@@ -63,7 +63,7 @@ def test_a_version_replays_beside_the_one_in_use(tmp_path: Path) -> None:
         panel.skill.value = f"{sample.id}: scoop"
         assert "a pose version" in panel.start() and not panel.tracks  # its tool path only
     finally:
-        st.close()
+        st.studio.close()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             server.stop()

@@ -6,7 +6,8 @@ and the token at the WebSocket upgrade (:mod:`forkful.server.api.routes.studio`)
 then relays the connection here with a one-time ticket in the URL
 (:mod:`forkful.server.auth.studio_tickets`: in memory, or in the store when the studio runs
 as its own process). A connection that arrives without a valid ticket (someone
-dialling the studio's port directly) is closed.
+dialling the studio's port directly) is closed, and a plain HTTP request to that port gets
+a 404 instead of viser's page (:mod:`forkful.web.studio.viser_port`).
 
 The roles are the API's:
 
@@ -41,6 +42,7 @@ from forkful.server.auth.studio_tickets import MemoryTickets, Tickets
 from forkful.server.auth.tokens import TokenInfo, token_by_id
 from forkful.server.storage.database import Database
 from forkful.server.storage.models import utcnow
+from forkful.web.studio.viser_port import serve_no_pages
 
 Need = Literal["token", "session", "admin"]
 
@@ -72,11 +74,11 @@ class StudioAccess:
         self.watched = threading.Event()
         # viser's own connection hook runs as the WebSocket opens, before any message
         # from it is handled (its ClientHandle comes only with the first camera message).
+        serve_no_pages(server)  # its port answers the relayed WebSocket, and no page
         infra = server._websock_server
         self._guard(infra)
         infra.on_client_connect(self._opened)
         infra.on_client_disconnect(self._disconnected)
-        server.on_client_connect(self._connected)
 
     @property
     def port(self) -> int:
@@ -125,7 +127,12 @@ class StudioAccess:
         else:  # not through the route: no origin or token was checked
             self._close(conn)
 
-    def _connected(self, client: viser.ClientHandle) -> None:
+    def admitted(self, client: viser.ClientHandle) -> bool:
+        """Whether ``client`` came through the route with a ticket (and is still here)."""
+        with self._lock:
+            return client.client_id in self._clients
+
+    def greet(self, client: viser.ClientHandle) -> None:
         """Tell the browser what it may do."""
         with self._lock:
             if client.client_id not in self._clients:

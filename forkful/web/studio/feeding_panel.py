@@ -10,21 +10,19 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import viser
-
 from forkful.errors import ForkfulError
 from forkful.feeding.feeding_loop import FeedingConfig
 from forkful.server.services.feeding_service import FeedingService
 from forkful.web.studio.markdown import escape
 
 if TYPE_CHECKING:
-    from forkful.web.studio.studio import Studio
+    from forkful.web.studio.studio_view import StudioView, Target
 
 
 class FeedingPanel:
     """GUI and markers for one :class:`FeedingService`, inside a studio."""
 
-    def __init__(self, server: viser.ViserServer, feeding: FeedingService, studio: Studio
+    def __init__(self, server: Target, feeding: FeedingService, studio: StudioView
                  ) -> None:
         self.server, self.feeding, self.studio = server, feeding, studio
         gui = server.gui

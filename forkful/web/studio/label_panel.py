@@ -3,9 +3,9 @@ interval marked on the timeline.
 
 The buttons stay disabled while the shown proposal is still being checked in
 simulation. An unsafe proposal shows its reason. "Mark start / end at the playhead"
-sets the interval from the replay's time slider, and the marked piece of the
-proposal's tool path is drawn thick and orange in the 3D view. The marked interval
-goes with a Failure answer, in the demonstration's own times.
+sets the interval from the replay's time slider (or type seconds into the empty from / to
+fields), and the marked piece of the proposal's tool path is drawn thick and orange in the
+3D view. The marked interval goes with a Failure answer, in the demonstration's own times.
 """
 
 from __future__ import annotations
@@ -22,19 +22,22 @@ from forkful.web.studio.markdown import escape
 from forkful.web.studio.scene import PathView
 
 if TYPE_CHECKING:
-    from forkful.web.studio.studio import Studio
+    from forkful.web.studio.studio_view import StudioView, Target
 
 
 class LabelPanel:
-    def __init__(self, server: viser.ViserServer, studio: Studio) -> None:
+    def __init__(self, server: Target, studio: StudioView) -> None:
         self.server, self.studio = server, studio
         gui = server.gui
         self.safety = gui.add_markdown("")
         self.success = gui.add_button("Success", color="green")
         self.failure = gui.add_button("Failure", color="red")
         with gui.add_folder("Failed between (s)"):
-            self.fail_from = gui.add_number("from", initial_value=0.0, step=0.1)
-            self.fail_to = gui.add_number("to", initial_value=0.0, step=0.1)
+            # Text, not numbers: empty until someone marks (a 0 read as a mark at 0 s).
+            self.fail_from = gui.add_text("from", initial_value="",
+                                          hint="seconds into the replay; empty: no mark")
+            self.fail_to = gui.add_text("to", initial_value="",
+                                        hint="seconds into the replay; empty: no mark")
             self.mark_from = gui.add_button("Mark start at the playhead")
             self.mark_to = gui.add_button("Mark end at the playhead")
             self.mark_clear = gui.add_button("Clear the mark")
@@ -83,20 +86,36 @@ class LabelPanel:
                 lines.append(f"✗ δ = {p.delta:g} failed in simulation: {escape(p.safety_reason)}")
         return "  \n".join(lines)
 
+    @staticmethod
+    def _seconds(field: viser.GuiTextHandle) -> float | None:
+        """A from / to field's seconds; None when empty or not a number."""
+        try:
+            value = float(str(field.value).strip().rstrip("s").strip())
+        except ValueError:
+            return None
+        return value if np.isfinite(value) and value >= 0.0 else None
+
+    def interval(self) -> tuple[float, float] | None:
+        """The marked interval [s] into the replay, or None (nothing, or not from < to)."""
+        t0, t1 = self._seconds(self.fail_from), self._seconds(self.fail_to)
+        return (t0, t1) if t0 is not None and t1 is not None and t1 > t0 else None
+
+    def _set(self, t0: float | None, t1: float | None) -> None:
+        self.fail_from.value = "" if t0 is None else f"{t0:g}"
+        self.fail_to.value = "" if t1 is None else f"{t1:g}"
+
     def mark(self, which: str) -> None:
         """Mark where the replay failed: ``from`` / ``to`` the playhead, or ``clear``."""
         with self.studio.lock:
             t = round(float(self.studio.timeline.value), 2)
+            t0, t1 = self._seconds(self.fail_from), self._seconds(self.fail_to)
             if which == "clear":
-                self.fail_from.value = self.fail_to.value = 0.0
+                t0 = t1 = None
             elif which == "from":
-                self.fail_from.value = t
-                if float(self.fail_to.value) < t:
-                    self.fail_to.value = t
+                t0, t1 = t, (t if t1 is None or t1 < t else t1)
             else:
-                self.fail_to.value = t
-                if float(self.fail_from.value) > t:
-                    self.fail_from.value = t
+                t0, t1 = (t if t0 is None or t0 > t else t0), t
+            self._set(t0, t1)
             self.draw_mark()
 
     def draw_mark(self) -> None:
@@ -104,10 +123,11 @@ class LabelPanel:
         if self.marked is not None:
             self.marked.remove()
             self.marked = None
-        t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
+        marked = self.interval()
         path, demo = self.studio.shown_tool_path, self.studio.demo_samples
-        if path is None or demo is None or t1 <= t0:
+        if path is None or demo is None or marked is None:
             return
+        t0, t1 = marked
         inside = (demo[0] >= t0) & (demo[0] <= t1)
         if inside.sum() >= 2:
             self.marked = PathView(self.server, "/paths/marked", np.asarray(path)[inside],
@@ -116,7 +136,7 @@ class LabelPanel:
     def reset_mark(self) -> None:
         """Put back a mark changed by a client that may not answer."""
         with self.studio.lock:
-            self.fail_from.value = self.fail_to.value = 0.0
+            self._set(None, None)
             self.draw_mark()
 
     def label(self, success: bool, token: TokenInfo | None = None) -> None:
@@ -133,9 +153,10 @@ class LabelPanel:
                 except ForkfulError as exc:
                     st.message.content = f"Not recorded: {escape(exc)}"
                     return
-            t0, t1 = float(self.fail_from.value), float(self.fail_to.value)
+            marked = self.interval()
             start = float(st.service.get_demonstration(s.demonstration_id).times[0])
-            intervals = [[start + t0, start + t1]] if not success and t1 > t0 else None
+            intervals = ([[start + marked[0], start + marked[1]]]
+                         if not success and marked is not None else None)
             try:
                 st.service.label(s.id, s.current_proposal.n,
                                  LabelCreate(success=success, failure_intervals=intervals),
@@ -145,5 +166,5 @@ class LabelPanel:
                                       f"for δ = {s.current_proposal.delta:g}.")
             except ForkfulError as exc:
                 st.message.content = f"Could not record the label: {escape(exc)}"
-            self.fail_from.value = self.fail_to.value = 0.0
+            self._set(None, None)
             st.refresh(force=True)

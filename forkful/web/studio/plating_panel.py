@@ -21,7 +21,7 @@ from forkful.server.services.plating_service import PlatingService
 from forkful.web.studio.markdown import escape
 
 if TYPE_CHECKING:
-    from forkful.web.studio.studio import Studio
+    from forkful.web.studio.studio_view import StudioView, Target
 
 SLICE_COLOURS = {"tomato": (192, 121, 70), "mozzarella": (250, 252, 248)}
 
@@ -29,20 +29,22 @@ SLICE_COLOURS = {"tomato": (192, 121, 70), "mozzarella": (250, 252, 248)}
 class PlatingPanel:
     """GUI, camera frame and scene parts for one :class:`PlatingService`."""
 
-    def __init__(self, server: viser.ViserServer, plating: PlatingService, studio: Studio
+    def __init__(self, server: Target, plating: PlatingService, studio: StudioView
                  ) -> None:
         self.server, self.plating, self.studio = server, plating, studio
         gui = server.gui
-        with gui.add_folder("Plating (simulated)", expand_by_default=False):
+        self.folder = gui.add_folder("Plating (simulated)", expand_by_default=False)
+        with self.folder:
             self.slices = gui.add_slider("Slices", min=1, max=8, step=1, initial_value=6)
             self.rotation = gui.add_checkbox("Rotation search", initial_value=True,
                                              hint="turn the pickup about each slice")
             self.seed = gui.add_number("Layout seed", initial_value=0, min=0, step=1)
             self.start = gui.add_button("Start plating")
             self.status = gui.add_markdown("Not plating.")
-            self.frame = gui.add_image(np.zeros((120, 160, 3), np.uint8),
-                                       label="wrist camera")
             self.served = gui.add_markdown("")
+        # The wrist camera's frame, added with a run's first frame: viser's image control
+        # revokes its blob URL when it redraws, and an idle page would log a failed load.
+        self.frame: viser.GuiImageHandle | None = None
         self.start.on_click(studio.access.gated("admin", lambda _: self.start_run()))
         self.path: viser.SceneNodeHandle | None = None
         self.discs: list[viser.SceneNodeHandle] = []
@@ -70,13 +72,22 @@ class PlatingPanel:
             self._image_id = id(loop.image)
             framed = self.plating.annotated_frame()  # the slices found, circled
             if framed is not None:
-                self.frame.image = cv2.cvtColor(framed, cv2.COLOR_BGR2RGB)
+                self.show_frame(cv2.cvtColor(framed, cv2.COLOR_BGR2RGB))
         self.update_path(status["plan"].get("tip_path", []))
         self.update_discs(status["served"])
         if not status["running"]:
             return False
         self.studio.show_run("ur5", status["q"])
         return True
+
+    def show_frame(self, rgb: np.ndarray) -> None:
+        """The wrist camera's annotated frame (h, w, 3) RGB, under the run's status."""
+        if self.frame is None:
+            with self.folder:
+                self.frame = self.server.gui.add_image(rgb, label="wrist camera",
+                                                       order=self.status.order + 0.5)
+        else:
+            self.frame.image = rgb
 
     def update_status(self, status: dict) -> None:
         line = (f"**{status['state'].replace('_', ' ')}**, place {status['place']} of "
@@ -116,5 +127,6 @@ class PlatingPanel:
             disc.remove()
         self.discs = []
         for handle in (self.slices, self.rotation, self.seed, self.start, self.status,
-                       self.frame, self.served):
-            handle.remove()
+                       self.frame, self.served, self.folder):
+            if handle is not None:
+                handle.remove()

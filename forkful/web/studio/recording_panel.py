@@ -21,7 +21,7 @@ from forkful.web.studio.markdown import escape
 from forkful.web.studio.recorder import Recorder
 
 if TYPE_CHECKING:
-    from forkful.web.studio.studio import Studio
+    from forkful.web.studio.studio_view import StudioView, Target
 
 RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
 
@@ -29,7 +29,7 @@ RECORD_RATE_HZ = 20.0  # [Hz] joint samples while recording
 class RecordingPanel:
     """Record / Stop / Save, the gizmo and the joint sliders of one studio."""
 
-    def __init__(self, server: viser.ViserServer, studio: Studio) -> None:
+    def __init__(self, server: Target, studio: StudioView) -> None:
         self.server, self.studio = server, studio
         gui = server.gui
         with gui.add_folder("Record (kinesthetic, in simulation)", expand_by_default=False):
@@ -78,6 +78,7 @@ class RecordingPanel:
                     "admin", lambda _: self.on_sliders([s.value for s in self.sliders])))
             self.recorder.start()
             st.message.content = "Recording: drag the gizmo or the joint sliders."
+        st.studio.wake()  # the record loop samples from now, even with nobody watching
 
     def _gizmo_pose(self) -> np.ndarray:
         assert self.gizmo is not None

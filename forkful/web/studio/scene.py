@@ -21,6 +21,9 @@ from forkful.robots.models.registry import skill_robot
 from forkful.robots.models.robot_model import RobotModel
 from forkful.robots.simulation.layouts import SceneLayout
 
+#: What a scene part draws on: one browser's handle, or the server (every browser's).
+Target = viser.ClientHandle | viser.ViserServer
+
 #: Path colours by label (RGB 0-255).
 PATH_COLORS: dict[str, tuple[int, int, int]] = {
     "demonstration": (20, 20, 20), "pending": (230, 184, 0), "success": (46, 157, 58),
@@ -31,7 +34,7 @@ PATH_COLORS: dict[str, tuple[int, int, int]] = {
 class RobotView:
     """The robot model, drawn from its URDF and posed by joint angles [rad]."""
 
-    def __init__(self, server: viser.ViserServer, model: RobotModel, name: str = "/robot",
+    def __init__(self, server: Target, model: RobotModel, name: str = "/robot",
                  color: tuple[float, float, float, float] | None = None) -> None:
         """``color`` (RGBA 0-1) paints every link, e.g. a translucent ghost."""
         self.model = model
@@ -59,7 +62,7 @@ class RobotView:
 class TableView:
     """The table and what stands on it (bowls, plates), from a scene layout."""
 
-    def __init__(self, server: viser.ViserServer, layout: SceneLayout, name: str = "/table"
+    def __init__(self, server: Target, layout: SceneLayout, name: str = "/table"
                  ) -> None:
         thickness = 0.04
         self.handles: list = [server.scene.add_box(
@@ -87,18 +90,34 @@ class TableView:
         self.handles = []
 
 
-class PathView:
-    """A tool-tip path (n, 3) [m] as a line, solid or dotted, coloured by its label."""
+#: The most points of a path drawn: a browser draws every segment again at each frame (viser
+#: renders on demand, and once a second besides), and with software WebGL 1,500-point
+#: paths made an idle studio tab cost half a core; 160 points follow a 2 cm-resolution
+#: scoop closely at the studio's zoom.
+MAX_DRAWN_POINTS = 160
 
-    def __init__(self, server: viser.ViserServer, name: str, points: np.ndarray,
+
+class PathView:
+    """A tool-tip path (n, 3) [m] as a line, solid or dotted, coloured by its label;
+    drawn through at most :data:`MAX_DRAWN_POINTS` of its points, the ends among them."""
+
+    def __init__(self, server: Target, name: str, points: np.ndarray,
                  label: str = "pending", dotted: bool = False, thickness: float = 0.004) -> None:
         self.server, self.name, self.dotted, self.thickness = server, name, dotted, thickness
         self.label = label
         self.handle = None
         self.update_points(points)
 
+    def drawn_points(self) -> np.ndarray:
+        """The points the line goes through: all of them, or evenly spaced ones."""
+        n = len(self.points)
+        if n <= MAX_DRAWN_POINTS:
+            return self.points
+        return self.points[np.unique(np.linspace(0, n - 1, MAX_DRAWN_POINTS).round().astype(int))]
+
     def _segments(self) -> np.ndarray:
-        seg = np.stack([self.points[:-1], self.points[1:]], axis=1)
+        drawn = self.drawn_points()
+        seg = np.stack([drawn[:-1], drawn[1:]], axis=1)
         return seg[::2] if self.dotted else seg  # every other piece: a dotted line
 
     def _draw(self) -> None:
@@ -126,6 +145,27 @@ class PathView:
         if self.handle is not None:
             self.handle.remove()
             self.handle = None
+
+
+#: Where the camera looks from, relative to what it frames: in front, to the right, above.
+VIEW_DIRECTION = np.array([1.0, -0.8, 0.65]) / np.linalg.norm([1.0, -0.8, 0.65])
+
+
+def framing(layout: SceneLayout, reach: float, fov_deg: float = 50.0
+            ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """A camera ``(position, look_at)`` [m] that frames an arm and what it works on.
+
+    It frames the base, the arm standing at about half its reach [m] and the dishes of
+    ``layout``, not the whole table: the sphere holding them fills a ``fov_deg`` view.
+    """
+    z = layout.table_z
+    points = np.array([(0.0, 0.0, z), (0.0, 0.0, z + 0.5 * reach)]
+                      + [(o.xy[0], o.xy[1], z + o.height) for o in layout.objects])
+    center = (points.min(axis=0) + points.max(axis=0)) / 2
+    radius = max(float(np.linalg.norm(points - center, axis=1).max()), 0.15)
+    distance = 1.4 * radius / np.sin(np.radians(fov_deg) / 2)
+    position = center + distance * VIEW_DIRECTION
+    return tuple(float(v) for v in position), tuple(float(v) for v in center)  # type: ignore[return-value]
 
 
 def tool_path(model: RobotModel, positions: np.ndarray) -> np.ndarray:

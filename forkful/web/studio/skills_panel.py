@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-import viser
 
 from forkful.errors import ForkfulError
 from forkful.robots.models.registry import load_robot
@@ -27,7 +26,7 @@ from forkful.web.studio.markdown import escape
 from forkful.web.studio.scene import PathView, RobotView
 
 if TYPE_CHECKING:
-    from forkful.web.studio.studio import Studio
+    from forkful.web.studio.studio_view import StudioView, Target
 
 NONE = "(no skills for this robot)"
 CURRENT_COLOR = (0.2, 0.75, 0.35, 0.35)  # RGBA: the version in use, translucent green
@@ -56,7 +55,7 @@ class _Track:
 
 
 class SkillsPanel:
-    def __init__(self, server: viser.ViserServer, skills: SkillService, studio: Studio) -> None:
+    def __init__(self, server: Target, skills: SkillService, studio: StudioView) -> None:
         self.server, self.skills, self.studio = server, skills, studio
         gui = server.gui
         with gui.add_folder("Skills", expand_by_default=False):

@@ -3,10 +3,15 @@
 It runs in the ``forkful serve`` process on the same :class:`TeachingService` as the
 REST API, or as its own process on the same store (``forkful studio``,
 :mod:`forkful.web.studio.studio_process`); either way a label given in the studio or
-the API shows in both (the studio polls the store twice a second). The current
-proposal replays in PyBullet under position control (240 Hz) and is streamed to the
-browser at 40 frames per second, at 1/5 speed by default, as the thesis replays were.
-The viser server is passed in explicitly.
+the API shows in both (each view polls the store twice a second).
+
+Every browser gets a :class:`~forkful.web.studio.studio_view.StudioView` of its own (its
+pickers, replay, marks and scene), made when viser hands over its client and ended when it
+leaves. What the views share lives here: the services, the tokens and roles
+(:class:`~forkful.web.studio.access.StudioAccess`), STOP, and three background loops (the
+store poll, the replay at 40 frames per second, the recording's samples), which sleep
+while nobody watches. At most :data:`MAX_VIEWS` browsers have a view at once: each holds a
+PyBullet simulation. The viser server is passed in explicitly.
 """
 
 from __future__ import annotations
@@ -18,21 +23,10 @@ from typing import Any
 
 import numpy as np
 import viser
-from viser import uplot
 
-from forkful.errors import ForkfulError
-from forkful.robots.models.registry import load_robot, robot_names
-from forkful.robots.robot import make_robot
-from forkful.robots.simulation.layouts import layout_for
-from forkful.robots.simulation.replay import Replay, sample
-from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 from forkful.server.auth.studio_tickets import Tickets
 from forkful.server.jobs.job_queue import InProcessQueue, JobQueue
 from forkful.server.jobs.job_store import JobStore
-from forkful.server.schemas.core import (
-    SessionPublic,
-    SessionUpdate,
-)
 from forkful.server.services.driver_service import DriverService
 from forkful.server.services.feeding_service import FeedingService
 from forkful.server.services.plating_service import PlatingService
@@ -40,25 +34,17 @@ from forkful.server.services.skill_service import SkillService
 from forkful.server.services.stop_everywhere import announce, stop_here
 from forkful.server.services.teaching_service import TeachingService
 from forkful.web.studio.access import StudioAccess
-from forkful.web.studio.feeding_panel import FeedingPanel
-from forkful.web.studio.label_panel import LabelPanel
-from forkful.web.studio.markdown import escape
-from forkful.web.studio.plating_panel import PlatingPanel
-from forkful.web.studio.recording_panel import RECORD_RATE_HZ, RecordingPanel
-from forkful.web.studio.scene import PathView, RobotView, TableView, tool_path
-from forkful.web.studio.skills_panel import SkillsPanel
-from forkful.web.studio.workspace_panel import WorkspacePanel
+from forkful.web.studio.recording_panel import RECORD_RATE_HZ
+from forkful.web.studio.studio_view import FRAME_RATE, StudioView, Target
 
 log = logging.getLogger(__name__)
 
-FRAME_RATE = 40.0  # [Hz] updates streamed to the browser (the goal is >= 30)
 IDLE_WAIT_S = 1.0  # [s] a loop with nobody watching sleeps this long, or until a browser comes
-SAFETY_MODES = ("auto", "warn", "off")
-JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+MAX_VIEWS = 8  # browsers with a studio view at once (each holds a PyBullet simulation)
 
 
 class Studio:
-    """One studio over a viser server; every browser tab sees the same state."""
+    """The studio over a viser server: a view per browser, and what the views share."""
 
     def __init__(self, server: viser.ViserServer, service: TeachingService,
                  poll_s: float = 0.5, feeding: FeedingService | None = None,
@@ -72,252 +58,74 @@ class Studio:
         self._own_jobs = jobs is None
         self.jobs = jobs or InProcessQueue(JobStore(service.db, service.broker, "in-process"),
                                            None, lambda: skills)  # type: ignore[arg-type,return-value]
-        self._lock = threading.RLock()
-        self.lock = self._lock  # for the panels
+        self.lock = threading.RLock()
         self._stop = threading.Event()
-        self.session: SessionPublic | None = None
-        self.robot_view: RobotView | None = None
-        self.ghost: RobotView | None = None
-        self.demo_samples: tuple[np.ndarray, np.ndarray] | None = None
-        self.table: TableView | None = None
-        self.paths: dict[str, PathView] = {}
-        self._tool_paths: dict[tuple, np.ndarray] = {}  # tool-tip paths of immutable proposals
-        self.sim: SimRobot | None = None
-        self.replay: Replay | None = None
-        self._shown: tuple[int, str] | None = None  # (session id, updated_at) drawn
-        self.shown_tool_path: np.ndarray | None = None  # (n, 3) [m] of the shown proposal
+        self._woken = threading.Condition()  # idle loops wait on it: see wake()
+        self._stops, self._stopped = 0, ""  # STOPs so far, and what the last one said
+        self.drivers, self.feeding_service = drivers, feeding
+        self.plating_service, self.skills_service = plating, skills
+        self.tool_paths: dict[tuple, np.ndarray] = {}  # of immutable proposals, every view's
+        self.views: dict[int, StudioView] = {}  # by viser client id (-1: the server's own)
         # A narrow, collapsible panel: on an 820 px tablet the scene stays in view.
         server.gui.configure_theme(control_layout="collapsible", control_width="small",
                                    show_share_button=False)
         server.scene.set_up_direction("+z")
-        server.initial_camera.position = (1.1, -0.9, 0.75)  # [m] in front, to the right
-        server.initial_camera.look_at = (0.2, 0.05, 0.1)
-        self.drivers, self.feeding_service = drivers, feeding
-        self.plating_service = plating
-        self._syncing = False  # set while the studio itself changes a picker
         self.access = StudioAccess(server, tickets, db=service.db)
-        gui = server.gui
-        self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
-                                          hint="stop every robot, feeding and plating now")
-        # Anyone in the studio may stop, view-only viewers too: stopping is always safe.
-        self.stop_button.on_click(lambda event: self.stop_pressed(event))
-        sessions = service.list_sessions()
-        first_robot = sessions[0].robot if sessions and sessions[0].robot else robot_names()[0]
-        self.robot_picker = gui.add_dropdown("Robot", options=robot_names(),
-                                             initial_value=first_robot)
-        options = self._session_options(first_robot, sessions)
-        self.picker = gui.add_dropdown("Session", options=options, initial_value=options[0])
-        self.safety_mode = gui.add_dropdown("Safety check", options=SAFETY_MODES,
-                                            initial_value="auto",
-                                            hint="auto: unsafe proposals fail without "
-                                                 "asking; warn: shown only; off: unchecked")
-        self.info = gui.add_markdown("")
-        self.plot = None  # joints against time, made when a session is drawn
-        self.labels = LabelPanel(server, self)
-        with gui.add_folder("Replay"):
-            self.playing = gui.add_checkbox("Play", initial_value=True)
-            self.ghost_box = gui.add_checkbox("Demonstration ghost", initial_value=False)
-            self.speed = gui.add_slider("Speed", min=0.05, max=1.0, step=0.05,
-                                        initial_value=0.2)
-            self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01,
-                                           initial_value=0.0)
-        self.recording = RecordingPanel(server, self)
-        self.message = gui.add_markdown("")
-        self.feeding = None if feeding is None else FeedingPanel(server, feeding, self)
-        self.plating = None if plating is None else PlatingPanel(server, plating, self)
-        self.skills = None if skills is None else SkillsPanel(server, skills, self)
-        self.workspace = WorkspacePanel(server, self)
-        self.picker.on_update(lambda _: self._picked(force=True))
-        self.robot_picker.on_update(lambda _: self._robot_picked())
-        self.safety_mode.on_update(self.access.gated(
-            "admin", lambda _: self._safety_picked(), refused=lambda: self.refresh(force=True)))
-        self.timeline.on_update(self._scrub)
-        self.refresh(force=True)
+        server.on_client_connect(self._connected)
+        server.on_client_disconnect(self._disconnected)
         self._threads = [threading.Thread(target=self._poll_loop, daemon=True),
                          threading.Thread(target=self._replay_loop, daemon=True),
                          threading.Thread(target=self._record_loop, daemon=True)]
         for t in self._threads:
             t.start()
 
-    @staticmethod
-    def _option(s: SessionPublic) -> str:
-        return f"{s.id}: {s.name or 'session'}"
+    # -- views ------------------------------------------------------------------------
+    def open_view(self, target: Target, session_id: int | None = None) -> StudioView:
+        """A view drawn on ``target``: one client, or the server (scripts and tests),
+        showing ``session_id`` first (else the newest session)."""
+        key = -1 if isinstance(target, viser.ViserServer) else target.client_id
+        stops = self._stops
+        with self.lock:
+            view = StudioView(target, self, session_id)
+            old, self.views[key] = self.views.get(key), view
+        if old is not None:
+            old.close()
+        if self._stops != stops:  # STOP pressed (its button shows first) while it was made
+            view.show_stopped(self._stopped)
+        return view
 
-    def _session_options(self, robot: str, sessions: list[SessionPublic] | None = None
-                         ) -> list[str]:
-        """The picker's entries: the sessions of ``robot``, newest first."""
-        sessions = self.service.list_sessions() if sessions is None else sessions
-        return ([self._option(s) for s in sessions if s.robot == robot]
-                or [f"(no sessions for {robot} yet)"])
-
-    def _picked(self, force: bool = False) -> None:
-        if not self._syncing:
-            self.refresh(force=force)
-
-    def _robot_picked(self) -> None:
-        """Show the chosen robot and its sessions (or the robot alone, to record on)."""
-        if self._syncing:
+    def _connected(self, client: viser.ClientHandle) -> None:
+        """A browser whose ticket the access check redeemed gets its own view."""
+        if not self.access.admitted(client):
             return
-        with self._lock:
-            robot = str(self.robot_picker.value)
-            options = self._session_options(robot)
-            self._syncing = True
-            try:
-                self.picker.options = options
-                self.picker.value = options[0]
-            finally:
-                self._syncing = False
-            if self._selected_id() is None:
-                self._show_robot(robot)
-                self._clear_session()
-                self.info.content = (f"No teaching session on **{robot}** yet. Record a "
-                                     "demonstration below (Record folder) to start one.")
-            else:
-                self.refresh(force=True)
+        with self.lock:
+            full = len([k for k in self.views if k >= 0]) >= MAX_VIEWS
+        if full:
+            client.gui.add_markdown(f"**The studio is open in {MAX_VIEWS} browsers, its "
+                                    "most.** Close one of them, or label on the tablet page.")
+            stop = client.gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
+                                         hint="stop every robot, feeding and plating now")
+            stop.on_click(self.stop_pressed)  # a browser without a view still stops
+        else:  # a labeler's view opens on its own session
+            token = self.access.token(client)
+            self.open_view(client, token.session_id if token is not None else None)
+        self.access.greet(client)
+        if not self.access.admitted(client):  # it left while its view was being made
+            self._disconnected(client)
+        self.wake()
 
-    def _safety_picked(self) -> None:
-        if self._syncing or self.session is None:
-            return
-        mode = str(self.safety_mode.value)
-        try:
-            self.service.update_session(self.session.id, SessionUpdate(safety_check=mode))
-            self.message.content = f"Safety check for this session: **{mode}**."
-        except ForkfulError as exc:
-            self.message.content = f"Could not change the safety check: {escape(exc)}"
-        self.refresh(force=True)
-    def _selected_id(self) -> int | None:
-        value = self.picker.value
-        return int(value.split(":", 1)[0]) if value and value[0].isdigit() else None
+    def wake(self) -> None:
+        """Wake the loops now (a browser came, a recording started), not within a second."""
+        with self._woken:
+            self._woken.notify_all()
 
-    # -- drawing ----------------------------------------------------------------
-    def refresh(self, force: bool = False) -> None:
-        """Redraw when the selected session changed (by anyone) or on request."""
-        sid = self._selected_id()
-        if sid is None:
-            return
-        with self._lock:
-            session = self.service.get_session(sid)
-            stamp = (sid, session.updated_at.isoformat())
-            if not force and stamp == self._shown:
-                return
-            self._shown, self.session = stamp, session
-            self._draw(session)
+    def _disconnected(self, client: Any) -> None:
+        with self.lock:
+            view = self.views.pop(client.client_id, None)
+        if view is not None:
+            view.close()
 
-    def _show_robot(self, model_name: str) -> None:
-        """Load ``model_name``'s drawing, table and simulation (when not shown already)."""
-        if self.robot_view is not None and self.robot_view.model.name == model_name:
-            return
-        if self.recording.active:
-            self.recording.end()
-        self.workspace.forget(model_name)
-        for part in (self.robot_view, self.table):
-            if part is not None:
-                part.remove()
-        model = load_robot(model_name)
-        self.robot_view = RobotView(self.server, model)
-        self.table = TableView(self.server, layout_for(model_name))
-        if self.sim is not None:
-            self.sim.disconnect()
-        self.sim = make_robot(SimRobotConfig(model=model_name))  # type: ignore[assignment]
-        self.sim.connect()
-        if self.skills is not None:
-            self.skills.update_skills(model_name)
-
-    def _clear_session(self) -> None:
-        for path in self.paths.values():
-            path.remove()
-        self.paths = {}
-        if self.plot is not None:
-            self.plot.remove()
-            self.plot = None
-        self.session, self._shown, self.replay, self.demo_samples = None, None, None, None
-        self.shown_tool_path = None
-        self.labels.update(None, None)
-
-    def _draw(self, s: SessionPublic) -> None:
-        model_name = s.robot or "pepper_left_arm"
-        self._syncing = True
-        try:  # the pickers follow the session (chosen here or by anyone else)
-            if self.robot_picker.value != model_name:
-                self.robot_picker.value = model_name
-                self.picker.options = self._session_options(model_name)
-                self.picker.value = self._option(s)
-            self.safety_mode.value = s.safety_check
-        finally:
-            self._syncing = False
-        self._show_robot(model_name)
-        assert self.robot_view is not None
-        model = self.robot_view.model
-        for path in self.paths.values():
-            path.remove()
-        self.paths = {}
-        demo = self.service.get_demonstration(s.demonstration_id)
-        self.demo_samples = (np.array(demo.times) - demo.times[0], np.array(demo.positions))
-        key = ("demo", demo.id, model.name)
-        if key not in self._tool_paths:
-            self._tool_paths[key] = tool_path(model, np.array(demo.positions))
-        self.paths["demo"] = PathView(self.server, "/paths/demonstration", self._tool_paths[key],
-                                      "demonstration", dotted=True)
-        # A proposal never changes once made (only its label does): read each one once.
-        shown_n = s.current_proposal.n if s.current_proposal else s.best_proposal_id
-        shown = None
-        for p in s.history:
-            label = ("best" if p.n == s.best_proposal_id else "success" if p.label
-                     else "failure" if p.label is False or p.safety == "unsafe"
-                     else "pending")
-            key = (s.id, p.n, model.name)
-            full = None
-            if key not in self._tool_paths or p.n == shown_n:
-                full = self.service.get_proposal(s.id, p.n)
-                self._tool_paths[key] = tool_path(model, np.array(full.positions))
-            if p.n == shown_n:
-                shown = full
-                self.shown_tool_path = self._tool_paths[key]
-            self.paths[str(p.n)] = PathView(self.server, f"/paths/proposal_{p.n}",
-                                            self._tool_paths[key], label)
-        self._plot(np.array(demo.times), np.array(demo.positions),
-                   None if shown is None else np.array(shown.positions), model.joint_names)
-        if shown is not None and self.sim is not None:
-            self.replay = Replay(self.sim, np.array(shown.times), np.array(shown.positions),
-                                 speed=float(self.speed.value), frame_rate=FRAME_RATE)
-            self.replay.seek(0.0)
-            self.timeline.max = max(0.01, self.replay.duration)
-        cur = s.current_proposal
-        bounds = f"[{s.delta_min:g}, {'?' if s.delta_max is None else f'{s.delta_max:g}'}]"
-        self.info.content = (
-            f"**{escape(s.name)}** ({s.robot})  \n"
-            f"proposal {cur.n + 1 if cur else s.iteration} of {s.max_iterations}, "
-            f"δ = {cur.delta:g}  \n" if cur else f"**{escape(s.name)}**: done  \n") + (
-            f"δ bounds {bounds}  \nroughness: demonstration {s.demo_roughness:.3g}, "
-            f"best {s.best_roughness:.3g} rad²/s³  \n"
-            + (f"δ search: noise-tolerant, {escape(s.confidence)}" if s.search == "robust"
-               else "δ search: Algorithm 1"))
-        self.labels.update(s, shown)
-
-    def _plot(self, t: np.ndarray, demo: np.ndarray, proposal: np.ndarray | None,
-              names: list[str]) -> None:
-        """Joints against time: the demonstration dashed, the proposal solid (Fig. 4.6)."""
-        step = max(1, len(t) // 400)  # a few hundred points are plenty on screen
-        t = t[::step] - t[0]
-        data = [t]
-        series: list[uplot.Series] = [uplot.Series(label="t [s]")]
-        for j, name in enumerate(names):
-            color = JOINT_COLORS[j % len(JOINT_COLORS)]
-            data.append(demo[::step, j])
-            series.append(uplot.Series(label=f"{name} demo", stroke=color, width=1,
-                                       dash=[4, 4]))
-            if proposal is not None:
-                data.append(proposal[::step, j])
-                series.append(uplot.Series(label=name, stroke=color, width=2))
-        if self.plot is not None:
-            self.plot.remove()
-        self.plot = self.server.gui.add_uplot(tuple(np.asarray(d, dtype=np.float64)
-                                                    for d in data),
-                                              tuple(series), title="joints [rad] against t [s]",
-                                              scales={"x": uplot.Scale(time=False)},
-                                              legend=uplot.Legend(show=False),
-                                              aspect=1.6, order=self.info.order + 0.5)
-
+    # -- STOP ---------------------------------------------------------------------------
     def stop_pressed(self, event: Any) -> None:
         """STOP from a browser: logged with who pressed it, then :meth:`stop_everything`."""
         client = getattr(event, "client", None)
@@ -328,132 +136,71 @@ class Studio:
         self.stop_everything()
 
     def stop_everything(self) -> str:
-        """The STOP button: feeding, plating, every connected driver, and the replay."""
+        """The STOP button: feeding, plating, every connected driver, every replay."""
         tasks = [self.feeding_service, self.plating_service]
         stopped = stop_here(self.drivers, tasks, emergency=False)
         announce(self.service.broker, emergency=False)  # and every other process
         for task in tasks:
             if task is not None:
                 task.wait_stopped()
-        self.playing.value = False
         text = f"**STOPPED** {', '.join(stopped) or 'the replay'}."
-        self.message.content = text
+        self._stopped, self._stops = text, self._stops + 1  # before the views are read
+        for view in tuple(self.views.values()):  # no lock: STOP never waits for a redraw
+            view.show_stopped(text)
         return text
 
-    def pause_replay(self) -> None:
-        self.playing.value = False
-        self.replay = None
-
-    def select_session(self, session: SessionPublic) -> None:
-        """Show ``session`` (e.g. one just started from a recording)."""
-        self._syncing = True
-        try:
-            self.picker.options = self._session_options(session.robot or "")
-            self.picker.value = self._option(session)
-        finally:
-            self._syncing = False
-        self.refresh(force=True)
-
+    # -- background loops -----------------------------------------------------------------
     def _idle(self) -> bool:
         """Nobody watches and nothing runs: the loops wait for a browser instead of polling."""
-        if self.access.watched.is_set() or self.recording.active:
+        if self.access.watched.is_set():
+            return False
+        if any(v.recording.active for v in tuple(self.views.values())):
             return False
         if any(t is not None and t.running for t in (self.feeding_service,
                                                      self.plating_service)):
             return False
-        self.access.watched.wait(IDLE_WAIT_S)
+        with self._woken:
+            self._woken.wait(IDLE_WAIT_S)
         return True
-
-    def _record_loop(self) -> None:
-        while not self._stop.wait(1.0 / RECORD_RATE_HZ):
-            if self._idle():
-                continue
-            with self._lock:
-                self.recording.sample()
-
-    # -- background loops ---------------------------------------------------------
-    def _scrub(self, _event: object) -> None:
-        with self._lock:
-            if self.replay is not None and not self.playing.value:
-                self.replay.seek(float(self.timeline.value))
-                if self.robot_view is not None and self.sim is not None:
-                    self.robot_view.update_joints(self.sim.read_state().q)
-
-    def _update_ghost(self, t: float) -> None:
-        """The demonstration at the same moment, drawn translucent over the proposal."""
-        wanted = bool(self.ghost_box.value) and self.robot_view is not None
-        if not wanted:
-            if self.ghost is not None:
-                self.ghost.remove()
-                self.ghost = None
-            return
-        assert self.robot_view is not None
-        if self.ghost is None or self.ghost.model.name != self.robot_view.model.name:
-            if self.ghost is not None:
-                self.ghost.remove()
-            self.ghost = RobotView(self.server, self.robot_view.model, name="/ghost",
-                                   color=(0.55, 0.55, 0.6, 0.35))
-        if self.demo_samples is not None:
-            self.ghost.update_joints(sample(*self.demo_samples, t))
-
-    def _sync_options(self) -> None:
-        """Sessions made elsewhere (the API, another tab) appear in the picker."""
-        with self._lock:
-            options = tuple(self._session_options(str(self.robot_picker.value)))
-            if options != tuple(self.picker.options):
-                self._syncing = True
-                try:
-                    self.picker.options = options
-                finally:
-                    self._syncing = False
 
     def _poll_loop(self) -> None:
         while not self._stop.wait(self.poll_s):
             if self._idle():
                 continue
             try:
-                self._sync_options()
-                self.refresh()
+                sessions = self.service.list_sessions()  # once for every view
+                for view in tuple(self.views.values()):
+                    view._sync_options(sessions)
+                    view.refresh()
             except Exception:
+                log.exception("the studio's poll failed; trying again")
                 time.sleep(self.poll_s)
-
-    def show_run(self, model_name: str, q: list[float]) -> None:
-        """Draw a task run's arm, feeding or plating (the replay pauses meanwhile)."""
-        if self.robot_picker.value != model_name:
-            self.robot_picker.value = model_name  # loads that robot and its sessions
-        if self.robot_view is not None and self.robot_view.model.name == model_name:
-            self.robot_view.update_joints(np.array(q))
 
     def _replay_loop(self) -> None:
         period = 1.0 / FRAME_RATE
         while not self._stop.wait(period):
             if self._idle():
                 continue
-            with self._lock:
-                if self.feeding is not None and self.feeding.update():
-                    continue  # a feeding run owns the drawn robot
-                if self.plating is not None and self.plating.update():
-                    continue  # so does a plating run
-                if self.skills is not None and self.skills.update(period):
-                    continue  # so does a comparison of skill versions
-                replay, view, sim = self.replay, self.robot_view, self.sim
-                if replay is None or view is None or sim is None or not self.playing.value:
-                    continue
-                replay.speed = float(self.speed.value)
-                replay.advance(period)
-                view.update_joints(sim.read_state().q)
-                self._update_ghost(replay.t)
-                if replay.done:
-                    replay.seek(0.0)  # loop the replay
-                self.timeline.value = round(replay.t, 2)
+            with self.lock:
+                for view in tuple(self.views.values()):
+                    view.step(period)
+
+    def _record_loop(self) -> None:
+        while not self._stop.wait(1.0 / RECORD_RATE_HZ):
+            if self._idle():
+                continue
+            with self.lock:
+                for view in tuple(self.views.values()):
+                    view.recording.sample()
 
     def close(self) -> None:
         self._stop.set()
+        self.wake()
         for t in self._threads:
             t.join(timeout=2)
+        with self.lock:
+            views, self.views = list(self.views.values()), {}
+        for view in views:
+            view.close()
         if self._own_jobs:
             self.jobs.close()
-        if self.skills is not None:
-            self.skills.end()
-        if self.sim is not None:
-            self.sim.disconnect()

@@ -23,7 +23,6 @@ from forkful.server.config import Settings
 
 
 def run_studio(settings: Settings, viser_host: str, viser_port: int) -> int:
-    import viser
 
     from forkful.server.auth.studio_tickets import StoreTickets
     from forkful.server.bootstrap import open_database
@@ -39,6 +38,7 @@ def run_studio(settings: Settings, viser_host: str, viser_port: int) -> int:
     from forkful.server.services.stop_everywhere import ORIGIN, obey
     from forkful.server.services.teaching_service import TeachingService
     from forkful.web.studio.studio import Studio
+    from forkful.web.studio.viser_port import start_viser
 
     db = open_database(settings)
     if db.is_sqlite:
@@ -58,7 +58,7 @@ def run_studio(settings: Settings, viser_host: str, viser_port: int) -> int:
     plating = PlatingService(broker, skills, board)
     drivers = DriverService(service)
     obey(broker, drivers, [feeding, plating])
-    server = viser.ViserServer(host=viser_host, port=viser_port, verbose=False)
+    server = start_viser(viser_host, viser_port)
     studio = Studio(server, service, feeding=feeding, drivers=drivers, skills=skills,
                     plating=plating, jobs=jobs, tickets=StoreTickets(db))
     stop = threading.Event()

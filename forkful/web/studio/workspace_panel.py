@@ -25,7 +25,7 @@ from forkful.transfer.workspace import WorkspaceMaps
 from forkful.web.studio.markdown import escape
 
 if TYPE_CHECKING:
-    from forkful.web.studio.studio import Studio
+    from forkful.web.studio.studio_view import StudioView, Target
 
 RESOLUTIONS = {"10 cm (fast)": 0.10, "5 cm": 0.05, "2 cm (as the bench)": 0.02}
 GRID_HEIGHT = 0.003  # [m] the squares float this far above the table top
@@ -42,7 +42,7 @@ def cell_colours(costs: np.ndarray) -> np.ndarray:
 class WorkspacePanel:
     """GUI and the coloured grid of one studio's workspace map."""
 
-    def __init__(self, server: viser.ViserServer, studio: Studio) -> None:
+    def __init__(self, server: Target, studio: StudioView) -> None:
         self.server, self.studio = server, studio
         gui = server.gui
         with gui.add_folder("Workspace map", expand_by_default=False):

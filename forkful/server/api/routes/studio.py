@@ -95,7 +95,9 @@ def studio_redirect() -> RedirectResponse:
 
 
 #: Forkful's accessibility additions to viser's page (names, 44 px targets, contrast).
-ADDITIONS = {"a11y.js": "text/javascript", "a11y.css": "text/css"}
+#: ``known-refusals.js``: the refusals its CSP makes on purpose, said as information.
+ADDITIONS = {"a11y.js": "text/javascript", "a11y.css": "text/css",
+             "known-refusals.js": "text/javascript"}
 _ADDITIONS_DIR = STUDIO_ASSETS_DIR
 
 
@@ -106,7 +108,8 @@ def _with_nonce(page: bytes, nonce: str) -> bytes:
     page = page.replace(b'e.type="module";', f'e.type="module";e.nonce="{nonce}";'.encode(), 1)
     head = (b'<link rel="stylesheet" href="/studio/a11y.css">'
             b'<script src="/studio/a11y.js" defer></script></head>')
-    return page.replace(b"</head>", head, 1)
+    first = b'<head><script src="/studio/known-refusals.js"></script>'  # before viser's
+    return page.replace(b"</head>", head, 1).replace(b"<head>", first, 1)
 
 
 @page_router.get("/studio/{name}", include_in_schema=False)
