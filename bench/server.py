@@ -19,11 +19,17 @@ Passes, in one run:
 - **teaching** on all replicas: each client thinks 0.5-1.5 s between labels, as a fast
   person on a tablet does. Judged against p99 <= 50 ms.
 - **saturation** on one replica, then on all: no pause at all, closed loop. The ratio
-  of their throughputs is judged against >= 1.6 (2 replicas).
+  of their throughputs is reported, not judged: on a 2-core machine the replicas,
+  PostgreSQL and the clients share the cores (issue 33 dropped that goal).
 - **cross-replica events**, during the teaching pass: for a few sessions, an SSE
   client on another replica than the one that took each label; the delay from the
   label's reply to that replica's ``label`` event (0 if the event came first). Judged
   against p99 <= 100 ms.
+- **floor**: ``bench/floor_app.py``, a bare FastAPI POST that writes one row to the same
+  store, closed loop. A label's replica CPU in the teaching pass is judged against
+  <= 4 ms, and against <= 4x the floor's (``ratio_to_floor``); ``--json`` gives
+  ``cpu_ms_per_label`` (replica, postgres, clients, workers), ``floor_ms_per_label`` and
+  ``capacity``, the labels/s per core projected to 4-, 8- and 16-core machines.
 """
 
 from __future__ import annotations
@@ -62,7 +68,9 @@ from server_process import end_cleanly_on_signals, free_port  # noqa: E402
 from forkful.teaching.worlds.synthetic import kinesthetic_demo  # noqa: E402
 
 GOAL_P99_MS = 50.0  # teaching pass
-GOAL_SCALING = 1.6  # saturation throughput, 2 replicas over 1
+GOAL_LABEL_CPU_MS = 4.0  # replica CPU a label (issue 33)
+GOAL_RATIO_TO_FLOOR = 4.0  # ... and at most 4x a bare FastAPI POST that writes one row
+FLOOR_CLIENTS, FLOOR_REQUESTS = 8, 150  # the floor's closed-loop threads, POSTs each
 GOAL_EVENT_P99_MS = 100.0  # label accepted -> SSE heard on another replica
 GOAL_REPLY_BYTES = 5000
 #: Client threads are spread over processes, as tablets do not share one interpreter.
@@ -488,6 +496,62 @@ def fanout_pass(deployment: Deployment, streams: int, labels: int = 10) -> dict:
             "replica_cpu_s": cpu}
 
 
+def floor_pass(url: str, root: Path, clients: int, requests: int) -> dict:
+    """The floor (``bench/floor_app.py``): a bare FastAPI POST writing one row to the same
+    store, on uvicorn, closed loop from ``clients`` threads of ``requests`` POSTs each.
+    CPU a request of its server process and of PostgreSQL."""
+    port = free_port()
+    log = root / "floor.log"
+    with log.open("wb") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "uvicorn", "--app-dir", str(Path(__file__).parent),
+             "floor_app:app_from_environment", "--factory", "--host", "127.0.0.1",
+             "--port", str(port), "--log-level", "warning"],
+            env={**os.environ, "FLOOR_DATABASE_URL": url}, stdout=out, stderr=out)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise SystemExit(f"the floor app did not start: {log.read_text()[-2000:]}")
+            with contextlib.suppress(httpx.HTTPError):
+                if httpx.get(f"{base}/health", timeout=1).status_code == 200:
+                    break
+            time.sleep(0.1)
+        errors: list[str] = []
+        body = json.dumps({"success": True}).encode()
+
+        def client() -> None:
+            c = LeanClient(base, "none")
+            try:
+                for _ in range(requests):
+                    status, _, reply = c.request("POST", "/floor", body)
+                    if status != 200:
+                        errors.append(f"{status} {reply[:200]!r}")
+            finally:
+                c.close()
+
+        for _ in range(2):  # warm: connections, statement caches, the first insert
+            client()
+        cpu, pg = cpu_seconds([proc.pid]), cpu_seconds(postgres_pids())
+        t0 = time.monotonic()
+        threads = [threading.Thread(target=client) for _ in range(clients)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        wall = time.monotonic() - t0
+        cpu, pg = cpu_seconds([proc.pid]) - cpu, cpu_seconds(postgres_pids()) - pg
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    if errors:
+        raise SystemExit(f"{len(errors)} floor POSTs failed, first: {errors[0]}")
+    n = clients * requests
+    return {"requests": n, "requests_per_s": n / wall, "cpu_ms_per_request": 1e3 * cpu / n,
+            "postgres_cpu_ms_per_request": 1e3 * pg / n}
+
+
 @contextlib.contextmanager
 def store(database_url: str | None, root: Path) -> Iterator[str]:
     if database_url == "sqlite":
@@ -514,6 +578,7 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
                 passes.append(run_pass("saturation", deployment, n, saturation_clients,
                                        labels, (0.0, 0.0), safety_check))
             fanout = fanout_pass(deployment, fanout_streams) if fanout_streams else None
+            floor = floor_pass(url, Path(tmp), FLOOR_CLIENTS, FLOOR_REQUESTS)
         finally:
             deployment.close()
     teaching = passes[0]
@@ -521,13 +586,23 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
     scaling = saturation[replicas] / saturation[1] if replicas > 1 else None
     event_p99 = teaching.get("events", {}).get("p99_ms")
     reply = max(p["label_reply_bytes"] for p in passes)
+    # What a label costs, per part, in the teaching pass; against the bare POST's floor.
+    cpu_ms = {"replica": teaching["api_cpu_ms_per_label"],
+              "postgres": teaching["postgres_cpu_ms_per_label"],
+              "clients": teaching["client_cpu_ms_per_label"],
+              "workers": teaching["worker_cpu_ms_per_label"]}
+    floor_ms = floor["cpu_ms_per_request"]
+    ratio = cpu_ms["replica"] / floor_ms
     goals = {
         "teaching_p99": {"goal_ms": GOAL_P99_MS, "value_ms": teaching["p99_ms"],
                          "ratio": teaching["p99_ms"] / GOAL_P99_MS,
                          "met": teaching["p99_ms"] <= GOAL_P99_MS},
-        "saturation_scaling": {"goal": GOAL_SCALING, "value": scaling,
-                               "ratio": None if scaling is None else scaling / GOAL_SCALING,
-                               "met": None if scaling is None else scaling >= GOAL_SCALING},
+        "replica_cpu_per_label": {"goal_ms": GOAL_LABEL_CPU_MS, "value_ms": cpu_ms["replica"],
+                                  "ratio": cpu_ms["replica"] / GOAL_LABEL_CPU_MS,
+                                  "met": cpu_ms["replica"] <= GOAL_LABEL_CPU_MS},
+        "ratio_to_floor": {"goal": GOAL_RATIO_TO_FLOOR, "value": ratio,
+                           "ratio": ratio / GOAL_RATIO_TO_FLOOR,
+                           "met": ratio <= GOAL_RATIO_TO_FLOOR},
         "cross_replica_event_p99": {
             "goal_ms": GOAL_EVENT_P99_MS, "value_ms": event_p99,
             "ratio": None if event_p99 is None else event_p99 / GOAL_EVENT_P99_MS,
@@ -539,7 +614,24 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             else "postgresql", "replicas": replicas, "passes": passes,
             "cross_replica_event_p99_ms": event_p99, "label_reply_bytes": reply,
             "saturation_scaling": scaling, "goals": goals, "fanout": fanout,
+            "cpu_ms_per_label": cpu_ms, "floor_ms_per_label": floor_ms,
+            "ratio_to_floor": ratio, "floor": floor, "capacity": capacity(cpu_ms),
             "cpus": os.cpu_count()}
+
+
+def capacity(cpu_ms: dict[str, float]) -> dict:
+    """The capacity model (a projection from the measured CPU a label, not a measurement):
+    labels/s a replica core serves and a PostgreSQL core serves, and what a machine of 4,
+    8 or 16 cores running both would serve with its cores shared in that proportion,
+    clients and safety workers elsewhere."""
+    replica, postgres = cpu_ms["replica"], cpu_ms["postgres"]
+    per_label = replica + postgres  # [ms of CPU] a label costs the machine
+    return {"labels_per_s_per_replica_core": 1e3 / replica,
+            "labels_per_s_per_postgres_core": 1e3 / postgres,
+            "machines": {str(cores): {"labels_per_s": cores * 1e3 / per_label,
+                                      "replica_cores": cores * replica / per_label,
+                                      "postgres_cores": cores * postgres / per_label}
+                         for cores in (4, 8, 16)}}
 
 
 def _think(text: str) -> tuple[float, float]:
@@ -590,6 +682,18 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['postgres_cpu_ms_per_label']:.1f}, workers {r['worker_cpu_ms_per_label']:.1f}, "
               f"clients {r['client_cpu_ms_per_label']:.1f} ms"
               + ("" if wal is None else f"; {wal / 1e3:.1f} kB of WAL a label"))
+    fl = out["floor"]
+    c = out["cpu_ms_per_label"]
+    print(f"teaching pass, CPU a label: replica {c['replica']:.2f} ms, PostgreSQL "
+          f"{c['postgres']:.2f}, clients {c['clients']:.2f}, workers {c['workers']:.2f}; "
+          f"floor (a bare FastAPI POST writing one row, {fl['requests']} in this run): "
+          f"{out['floor_ms_per_label']:.2f} ms server, {fl['postgres_cpu_ms_per_request']:.2f} "
+          f"ms PostgreSQL; replica / floor = {out['ratio_to_floor']:.2f}")
+    cap = out["capacity"]
+    print(f"capacity (a projection): {cap['labels_per_s_per_replica_core']:.0f} labels/s a "
+          f"replica core, {cap['labels_per_s_per_postgres_core']:.0f} a PostgreSQL core; "
+          + ", ".join(f"{k} cores {m['labels_per_s']:.0f} labels/s" for k, m in
+                      cap["machines"].items()))
     if out["fanout"]:
         f = out["fanout"]
         print(f"fan-out: {f['streams']} streams x {f['events']} labels, "

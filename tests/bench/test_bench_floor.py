@@ -1,0 +1,43 @@
+"""bench/server.py's floor (issue 33): the bare one-row POST a label is measured against,
+and the capacity model it projects from the measured CPU a label."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+from fastapi.testclient import TestClient
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+
+
+def _module(name: str):
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(BENCH.parent / "tests"))  # server.py imports the test helpers
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCH.parent / "tests"))
+    return module
+
+
+def test_the_floor_writes_one_row_a_post(tmp_path: Path) -> None:
+    floor = _module("floor_app")
+    client = TestClient(floor.create(f"sqlite:///{tmp_path / 'floor.db'}"))
+    assert client.get("/health").json() == {"status": "ok"}
+    assert [client.post("/floor", json={"success": True}).json()["id"]
+            for _ in range(3)] == [1, 2, 3]
+    assert client.post("/floor", json={"success": "maybe"}).status_code == 422
+
+
+def test_the_capacity_model_shares_the_cores_as_a_label_does() -> None:
+    server = _module("server")
+    cap = server.capacity({"replica": 15.0, "postgres": 5.0, "clients": 3.0, "workers": 0.1})
+    assert round(cap["labels_per_s_per_replica_core"], 6) == round(1000 / 15, 6)
+    assert round(cap["labels_per_s_per_postgres_core"], 6) == 200
+    eight = cap["machines"]["8"]
+    assert round(eight["labels_per_s"], 6) == 400  # 8 cores x 1000 / (15 + 5) ms
+    assert round(eight["replica_cores"], 6) == 6 and round(eight["postgres_cores"], 6) == 2
