@@ -201,3 +201,31 @@ def test_each_browser_has_its_own_picker(studio_server: LiveServer) -> None:
     after = {s: studio_server.client().get(f"/api/sessions/{s}").json()["iteration"]
              for s in (sid, other)}
     assert after == {sid: before[sid] + 1, other: before[other]}, (before, after)
+
+
+def test_a_browser_looks_at_its_arm_and_dishes(studio_server: LiveServer) -> None:
+    """Issue 32, point 7: a new view points its browser's camera at ``framing``'s point.
+    (viser moves look_at along with a later position, so the order of the two matters:
+    set the other way round, the camera looked past the arm at the empty table.)"""
+    import numpy as np
+
+    from forkful.robots.models.registry import load_robot
+    from forkful.robots.simulation.layouts import layout_for
+    from forkful.web.studio.scene import framing
+
+    async def camera() -> tuple[str, list, list]:
+        client = await RawStudio.open(studio_server)
+        robot = (await client.wait_for(lambda m: m.get("type") == "GuiDropdownMessage"
+                                       and m.get("props", {}).get("label") == "Robot"))
+        await client.wait_for(lambda m: m.get("type") == "SetCameraLookAtMessage")
+        await client.wait_for(lambda m: "proposal" in _markdown(m))  # the view is drawn
+        said = {kind: [m for m in client.seen if m.get("type") == kind][-1]
+                for kind in ("SetCameraLookAtMessage", "SetCameraPositionMessage")}
+        await client.close()
+        return (robot["value"], said["SetCameraLookAtMessage"]["look_at"],
+                said["SetCameraPositionMessage"]["position"])
+
+    name, look_at, position = _run(camera())  # type: ignore[misc]
+    want_position, want_look_at = framing(layout_for(name), load_robot(name).reach)
+    np.testing.assert_allclose(look_at, want_look_at, atol=1e-6)
+    np.testing.assert_allclose(position, want_position, atol=1e-6)

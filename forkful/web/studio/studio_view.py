@@ -229,10 +229,10 @@ class StudioView:
             clients = list(self.server.get_clients().values())
         else:
             clients = [self.server]
-        for client in clients:
+        for client in clients:  # position first: viser moves look_at along with it
             with client.atomic():
-                client.camera.look_at = look_at
                 client.camera.position = position
+                client.camera.look_at = look_at
 
     def _clear_session(self) -> None:
         for path in self.paths.values():
