@@ -30,6 +30,8 @@ Passes, in one run:
   <= 4 ms, and against <= 4x the floor's (``ratio_to_floor``); ``--json`` gives
   ``cpu_ms_per_label`` (replica, postgres, clients, workers), ``floor_ms_per_label`` and
   ``capacity``, the labels/s per core projected to 4-, 8- and 16-core machines.
+- **the PSPS step alone**: the next proposal computed in this process on the same
+  demonstration and δ sequence (``psps_step_ms``): the part of a label no server can cut.
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ GOAL_P99_MS = 50.0  # teaching pass
 GOAL_LABEL_CPU_MS = 4.0  # replica CPU a label (issue 33)
 GOAL_RATIO_TO_FLOOR = 4.0  # ... and at most 4x a bare FastAPI POST that writes one row
 FLOOR_CLIENTS, FLOOR_REQUESTS = 8, 150  # the floor's closed-loop threads, POSTs each
+DELTA0, SUCCESS_UP_TO = 0.01, 0.05  # [rad] the sessions' first δ; clients say success up to
 GOAL_EVENT_P99_MS = 100.0  # label accepted -> SSE heard on another replica
 GOAL_REPLY_BYTES = 5000
 #: Client threads are spread over processes, as tablets do not share one interpreter.
@@ -270,7 +273,7 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                 while current["safety"] == "checking":  # as the tablet: answer once checked
                     time.sleep(0.25)
                     current = current_proposal()
-                answer = b'{"success": true}' if current["delta"] <= 0.05 else \
+                answer = b'{"success": true}' if current["delta"] <= SUCCESS_UP_TO else \
                     b'{"success": false}'
                 t0 = time.perf_counter()
                 status, headers, content = next_client().request(
@@ -351,7 +354,7 @@ class EventWatch:
                     time.sleep(0.25)
                     cur = c.get(f"/api/sessions/{sid}").json()["current_proposal"]
                 r = c.post(f"/api/sessions/{sid}/proposals/{cur['n']}/label",
-                           json={"success": cur["delta"] <= 0.05})
+                           json={"success": cur["delta"] <= SUCCESS_UP_TO})
                 with self._lock:
                     self.replied[(sid, cur["n"])] = time.perf_counter()
                 if r.status_code != 200:
@@ -379,15 +382,39 @@ class EventWatch:
                 for (sid, n), t in self.replied.items() if n in self.heard[sid]]
 
 
+def _demo():
+    """The bench's demonstration: Pepper's 5 joints x 2000 samples at 100 Hz."""
+    return kinesthetic_demo(n=2000, robot="pepper_left_arm", rate_hz=100.0, seed=1)
+
+
+def psps_step(labels: int, repeats: int = 5) -> dict:
+    """The exact PSPS step alone (``propose``), in this process, on the bench's
+    demonstration and the δ sequence its clients' answers make: a label's own floor,
+    which no server can go below. CPU [ms] a step, the best of ``repeats`` sessions."""
+    from forkful.teaching.psps import PSPS
+
+    demo = _demo()
+    best = float("inf")
+    for _ in range(repeats):
+        run = PSPS(demo, DELTA0)
+        run.current()  # the session's first proposal, made at its start, not by a label
+        c0 = time.process_time()
+        for _ in range(labels):
+            run.label(run.proposals[-1].delta <= SUCCESS_UP_TO)
+            run.current()  # the next proposal, as a label computes it
+        best = min(best, (time.process_time() - c0) / labels * 1e3)
+    return {"cpu_ms_per_step": best, "steps": labels, "demonstration": "5 x 2000, 100 Hz"}
+
+
 def _sessions(base: str, token: str, count: int, labels: int, safety_check: str) -> list[int]:
-    demo = kinesthetic_demo(n=2000, robot="pepper_left_arm", rate_hz=100.0, seed=1)
+    demo = _demo()
     with httpx.Client(base_url=base, headers={"Authorization": f"Bearer {token}"},
                       timeout=60) as c:
         demo_id = c.post("/api/demonstrations", json={
             "robot": "pepper_left_arm", "times": demo.times.tolist(),
             "positions": demo.positions.tolist(), "name": "bench 5x2000"}).json()["id"]
         return [c.post("/api/sessions", json={
-            "demonstration_id": demo_id, "delta0": 0.01, "max_iterations": labels + 1,
+            "demonstration_id": demo_id, "delta0": DELTA0, "max_iterations": labels + 1,
             "safety_check": safety_check}).json()["id"] for _ in range(count)]
 
 
@@ -581,6 +608,7 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             floor = floor_pass(url, Path(tmp), FLOOR_CLIENTS, FLOOR_REQUESTS)
         finally:
             deployment.close()
+    step = psps_step(labels)  # with nothing else running
     teaching = passes[0]
     saturation = {p["replicas"]: p["labels_per_s"] for p in passes if p["name"] == "saturation"}
     scaling = saturation[replicas] / saturation[1] if replicas > 1 else None
@@ -616,6 +644,7 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             "saturation_scaling": scaling, "goals": goals, "fanout": fanout,
             "cpu_ms_per_label": cpu_ms, "floor_ms_per_label": floor_ms,
             "ratio_to_floor": ratio, "floor": floor, "capacity": capacity(cpu_ms),
+            "psps_step_ms": step["cpu_ms_per_step"], "psps_step": step,
             "cpus": os.cpu_count()}
 
 
@@ -689,6 +718,9 @@ def main(argv: list[str] | None = None) -> int:
           f"floor (a bare FastAPI POST writing one row, {fl['requests']} in this run): "
           f"{out['floor_ms_per_label']:.2f} ms server, {fl['postgres_cpu_ms_per_request']:.2f} "
           f"ms PostgreSQL; replica / floor = {out['ratio_to_floor']:.2f}")
+    print(f"the PSPS step alone (the next proposal, in one process): "
+          f"{out['psps_step_ms']:.2f} ms a label; the replica's label beyond it: "
+          f"{c['replica'] - out['psps_step_ms']:.2f} ms")
     cap = out["capacity"]
     print(f"capacity (a projection): {cap['labels_per_s_per_replica_core']:.0f} labels/s a "
           f"replica core, {cap['labels_per_s_per_postgres_core']:.0f} a PostgreSQL core; "

@@ -164,8 +164,13 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
 
     ``delta`` ≤ 0 returns the demonstration; a ``delta`` at or beyond the
     least-squares line's distance returns that line. Otherwise the distance equals
-    ``delta`` to ``rtol`` (relative, on the squared distance). ``lam0`` is an optional
-    first guess of λ (the previous proposal's): the answer is the same, only sooner.
+    ``delta`` to ``rtol`` (relative, on the squared distance), or as closely as F can be
+    computed where that is coarser: at large λ, R + λM is ill-conditioned, and on a
+    2000-sample, 100 Hz demonstration F is good to about 2·10⁻⁵ (checked against
+    extended precision). The search stops once F's computed values stop rising with λ,
+    instead of bisecting their rounding (it took up to 30 solves where 7 do). ``lam0``
+    is an optional first guess of λ (the previous proposal's): the answer is the same,
+    only sooner.
     """
     shape = np.shape(values)
     y = _columns(values)
@@ -197,17 +202,23 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         gamma0 = system.factor(0.0).solve(b)
         lam = float(np.sqrt(target / float(np.sum(system.d * system.q(gamma0) ** 2))))
     lo, hi = 0.0, float("inf")
+    f_lo, f_hi = 0.0, float("inf")  # F as computed at lo and hi
     best: tuple[float, float, np.ndarray | None] = (float("inf"), lam, None)
     for iteration in range(1, max_iterations + 1):
         f, df, gamma = system.residual(lam, b)
         if abs(f - target) < best[0]:
             best = (abs(f - target), lam, gamma)
+        # F rises with λ; computed values that do not (F below the bracket's lower end
+        # above it, or above its upper end below it) are rounding: R + λM is
+        # ill-conditioned at large λ, and no λ can be told from its neighbours any more.
+        rounding = not f_lo <= f <= f_hi
         if f < target:
-            lo = lam
+            lo, f_lo = lam, f
         else:
-            hi = lam
+            hi, f_hi = lam, f
         # Done when δ is met, or when the bracket is as tight as F's rounding allows.
-        if abs(f - target) <= rtol * target or (np.isfinite(hi) and hi - lo <= 1e-11 * hi):
+        if (abs(f - target) <= rtol * target or rounding
+                or (np.isfinite(hi) and hi - lo <= 1e-11 * hi)):
             _, lam, best_gamma = best
             assert best_gamma is not None
             return result(system.values(lam, y, best_gamma), lam, iteration, "exact")

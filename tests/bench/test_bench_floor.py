@@ -41,3 +41,9 @@ def test_the_capacity_model_shares_the_cores_as_a_label_does() -> None:
     eight = cap["machines"]["8"]
     assert round(eight["labels_per_s"], 6) == 400  # 8 cores x 1000 / (15 + 5) ms
     assert round(eight["replica_cores"], 6) == 6 and round(eight["postgres_cores"], 6) == 2
+
+
+def test_the_psps_step_is_timed_alone_on_the_bench_demonstration() -> None:
+    server = _module("server")
+    step = server.psps_step(3, repeats=1)
+    assert step["steps"] == 3 and 0 < step["cpu_ms_per_step"] < 1000
