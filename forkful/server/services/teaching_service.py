@@ -20,7 +20,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Connection, insert, select, update
+from sqlalchemy import Connection, bindparam, insert, select, update
 from sqlalchemy.orm import Session
 
 from forkful.errors import ConflictError, NotFoundError
@@ -64,6 +64,18 @@ from forkful.teaching.worlds.scoop_teacher import REQUIRED_SHARE, ScoopTeacher
 
 def _initial_safety(mode: str) -> str:
     return "skipped" if mode == "off" else "checking"
+
+
+def _proposal_by_n(with_samples: bool) -> Any:
+    """A proposal of a session by its number (``session_id``, ``n``), with its label."""
+    columns = [ProposalRow.id, ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
+               ProposalRow.distance, ProposalRow.lam, ProposalRow.safety,
+               ProposalRow.safety_reason, LabelRow.success, LabelRow.failure_intervals,
+               LabelRow.note, LabelRow.reason, LabelRow.created_at.label("labelled_at"),
+               LabelRow.grams, *([ProposalRow.positions] if with_samples else [])]
+    return (select(*columns).outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+            .where(ProposalRow.session_id == bindparam("session_id"),
+                   ProposalRow.n == bindparam("n")))
 
 
 
@@ -214,6 +226,21 @@ class TeachingService(SafetyRecords):
                SessionRow.created_at, SessionRow.updated_at,
                DemonstrationRow.robot, DemonstrationRow.roughness.label("demo_roughness"))
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
+    # A label's statements, built once (building one costs more than running it).
+    _SESSION_BY_ID = _SESSION.where(SessionRow.id == bindparam("session_id"))
+    _PROPOSAL_BY_N = (_proposal_by_n(False), _proposal_by_n(True))  # by with_samples
+    _SUCCESSES = (select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness)
+                  .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+                  .where(ProposalRow.session_id == bindparam("session_id"),
+                         LabelRow.success.is_(True)).order_by(ProposalRow.n))
+    _LOCK_SESSION = (select(SessionRow.id).where(SessionRow.id == bindparam("session_id"))
+                     .with_for_update())
+    _LABEL_OF = select(LabelRow.success).where(LabelRow.proposal_id == bindparam("proposal_id"))
+    _INSERT_LABEL = insert(LabelRow)
+    _INSERT_PROPOSAL = insert(ProposalRow)
+    _ADVANCE = (update(SessionRow).where(SessionRow.id == bindparam("session_id"))
+                .values(search=bindparam("new_search"), updated_at=bindparam("new_updated_at"),
+                        state=bindparam("new_state")))
 
     def create_session(self, body: SessionCreate) -> tuple[SessionPublic, ProposalPublic]:
         """A new session on a demonstration, with its first proposal (δ0) computed."""
@@ -287,7 +314,7 @@ class TeachingService(SafetyRecords):
             self.on_proposal(session_id, n)
 
     def _session_record(self, s: Session | Connection, session_id: int) -> Any:
-        rec = s.execute(self._SESSION.where(SessionRow.id == session_id)).one_or_none()
+        rec = s.execute(self._SESSION_BY_ID, {"session_id": session_id}).one_or_none()
         if rec is None:
             raise NotFoundError(f"no teaching session {session_id}")
         return rec
@@ -308,10 +335,18 @@ class TeachingService(SafetyRecords):
             for r in rows]
 
     def _session_view(self, s: Session | Connection, rec: Any) -> SessionPublic:
-        search = search_from_dict(rec.search)
         history = self._summaries(s, rec.id)
         current = next((p for p in history if p.label is None), None)
-        wins = [p for p in history if p.label and search.keeps(p.delta)]
+        return self._view(rec, search_from_dict(rec.search), history,
+                          [p for p in history if p.label], current)
+
+    @staticmethod
+    def _view(rec: Any, search: DeltaSearch, history: list[ProposalSummary],
+              successes: list[Any], current: Any) -> SessionPublic:
+        """A session from its record and search, its ``successes`` (each with ``n``,
+        ``delta`` and ``roughness``) and its ``current`` proposal (``n``, ``delta``,
+        ``safety``; None when none waits), with ``history`` as given."""
+        wins = [p for p in successes if search.keeps(p.delta)]
         best = min(wins, key=lambda p: p.roughness) if wins else None
         return SessionPublic.model_construct(
             id=rec.id, name=rec.name, demonstration_id=rec.demonstration_id, robot=rec.robot,
@@ -346,16 +381,8 @@ class TeachingService(SafetyRecords):
 
     def _proposal_record(self, s: Session | Connection, session_id: int, n: int,
                          with_samples: bool = False) -> Any:
-        columns = [ProposalRow.id, ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
-                   ProposalRow.distance, ProposalRow.lam, ProposalRow.safety,
-                   ProposalRow.safety_reason, LabelRow.success,
-                   LabelRow.failure_intervals, LabelRow.note, LabelRow.reason,
-                   LabelRow.created_at.label("labelled_at"), LabelRow.grams]
-        if with_samples:
-            columns.append(ProposalRow.positions)
-        rec = s.execute(select(*columns).outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
-                        .where(ProposalRow.session_id == session_id, ProposalRow.n == n)
-                        ).one_or_none()
+        rec = s.execute(self._PROPOSAL_BY_N[int(with_samples)],
+                        {"session_id": session_id, "n": n}).one_or_none()
         if rec is None:
             last = s.scalar(select(ProposalRow.n).where(ProposalRow.session_id == session_id)
                             .order_by(ProposalRow.n.desc()).limit(1))
@@ -431,7 +458,8 @@ class TeachingService(SafetyRecords):
     def label(self, session_id: int, n: int, body: LabelCreate, token_id: int | None = None,
               reason: str = "teacher", grams: float | None = None) -> LabelResult:
         """Record the teacher's answer for proposal ``n`` and compute what comes next
-        (``grams`` [g]: what the automatic teacher saw it keep).
+        (``grams`` [g]: what the automatic teacher saw it keep). The session comes back
+        without its history (``get_session`` has it), as the label route sends it.
 
         The next proposal is computed before the write transaction (under the session's
         own lock), so the store is held only for the inserts and the commit.
@@ -451,6 +479,7 @@ class TeachingService(SafetyRecords):
                 demo = self._demo_by_id(s, rec.demonstration_id)
                 if prop.success is not None:
                     return self._replay(s, rec, demo, n, prop.success, body)
+                successes = s.execute(self._SUCCESSES, {"session_id": session_id}).all()
                 if (reason == "teacher" and rec.safety_check == "auto"
                         and prop.safety == "checking"):
                     raise ConflictError(
@@ -467,24 +496,31 @@ class TeachingService(SafetyRecords):
             with self.db.write_connection() as s:
                 if not self.db.is_sqlite:  # SQLite's writers are already one at a time
                     # FOR UPDATE orders labellers of one session across server processes.
-                    s.execute(select(SessionRow.id).where(SessionRow.id == session_id)
-                              .with_for_update())
-                again = s.scalar(select(LabelRow.success).where(LabelRow.proposal_id == prop.id))
+                    s.execute(self._LOCK_SESSION, {"session_id": session_id})
+                again = s.scalar(self._LABEL_OF, {"proposal_id": prop.id})
                 if again is not None:  # another process labelled it meanwhile
                     return self._replay(s, self._session_record(s, session_id), demo, n,
                                         again, body)
-                s.execute(insert(LabelRow).values(
-                    proposal_id=prop.id, success=body.success, failure_intervals=intervals,
-                    note=body.note or "", reason=reason, token_id=token_id,
-                    created_at=utcnow(), grams=grams))
+                s.execute(self._INSERT_LABEL, {
+                    "proposal_id": prop.id, "success": body.success,
+                    "failure_intervals": intervals, "note": body.note or "", "reason": reason,
+                    "token_id": token_id, "created_at": utcnow(), "grams": grams})
                 changes = {"search": search.to_dict(), "updated_at": utcnow(),
                            "state": "done" if done else "active"}
-                s.execute(update(SessionRow).where(SessionRow.id == session_id).values(changes))
+                s.execute(self._ADVANCE, {"session_id": session_id,
+                                          **{f"new_{k}": v for k, v in changes.items()}})
                 safety = _initial_safety(rec.safety_check)
                 if nxt is not None:
-                    s.execute(insert(ProposalRow).values(**self._proposal_values(
-                        session_id, nxt, safety)))
-                view = self._session_view(s, SimpleNamespace(**{**rec._asdict(), **changes}))
+                    s.execute(self._INSERT_PROPOSAL,
+                              self._proposal_values(session_id, nxt, safety))
+                # The session as it now stands, without reading its history back: the
+                # label's own proposal joins the successes, and the next one waits.
+                view = self._view(  # the search as stored (and as every later read sees it)
+                    SimpleNamespace(**{**rec._asdict(), **changes}),
+                    search_from_dict(changes["search"]), [],
+                    [*successes, prop] if body.success else successes,
+                    None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
+                                                             safety=safety))
                 # Heard with the commit (on every replica, in commit order).
                 self.broker.publish(session_id, "label", {
                     "session": view.model_dump(mode="json", exclude={"history"}),

@@ -121,11 +121,12 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     """
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
-    if samples == "inline":
-        if result.next_proposal is None:
-            return rendered(result)
-        return rendered(result.model_copy(
-            update={"next_proposal": _with_lists(result.next_proposal)}))
+    if samples == "inline":  # with the session's history, which the label leaves out
+        update: dict = {"session": result.session.model_copy(
+            update={"history": service.list_proposals(session_id)})}
+        if result.next_proposal is not None:
+            update["next_proposal"] = _with_lists(result.next_proposal)
+        return rendered(result.model_copy(update=update))
     small = {"session": result.session.model_copy(update={"history": []})}
     nxt = result.next_proposal
     if nxt is not None:

@@ -1,0 +1,36 @@
+"""TeachingService: what a label answers is what the store then says."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from forkful.server.schemas.core import LabelCreate, SessionCreate
+from forkful.server.services.teaching_service import TeachingService
+from forkful.server.storage.database import Database
+from forkful.teaching.worlds.synthetic import kinesthetic_demo
+
+
+@pytest.mark.parametrize("search", ["algorithm1", "robust"])
+def test_a_labels_session_is_the_stored_one(tmp_path: Path, search: str) -> None:
+    """Two paths to one result: the session a label answers with is built without reading
+    the history back (issue 33), and must equal what ``get_session`` then reads, history
+    apart: iteration, bounds, best proposal, current proposal, state."""
+    db = Database(f"sqlite:///{tmp_path / 'store.db'}")
+    db.create_all()
+    service = TeachingService(db)
+    demo = service.add_demonstration(kinesthetic_demo(n=300, robot="pepper_left_arm"))
+    session, _ = service.create_session(SessionCreate.model_validate(
+        {"demonstration_id": demo.id, "delta0": 0.02, "max_iterations": 9,
+         "safety_check": "off", "search": search}))
+    answers = iter([True, True, False, True, False, False, True, True, False])
+    results = []
+    while (current := service.get_session(session.id).current_proposal) is not None:
+        result = service.label(session.id, current.n, LabelCreate(success=next(answers)))
+        stored = service.get_session(session.id)
+        assert result.session.history == []
+        assert result.session == stored.model_copy(update={"history": []}), current.n
+        results.append(result)
+    assert len(results) == 9 and results[-1].done and results[-1].session.state == "done"
+    assert results[-1].session.best_proposal_id is not None  # a success was kept
