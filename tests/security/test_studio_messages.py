@@ -96,6 +96,7 @@ def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
     page.get_by_role("button", name="STOP").click()
     page.get_by_text("STOPPED").first.wait_for(timeout=30000)
     _estopped(studio_server)
+    context.close()  # its view ends with it: no page left drawing for the next tests
 
 
 def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,

@@ -64,6 +64,8 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     first.wait_for_timeout(1500)
     first.screenshot(path=str(artifacts / "studio.png"))
     assert (artifacts / "studio.png").stat().st_size > 30_000
+    for page in (tablet, first, second):  # an open studio page keeps drawing
+        page.context.close()
 
 
 def test_the_studio_panel_reads_plainly(studio_server: LiveServer, browser,
@@ -96,3 +98,4 @@ def test_the_studio_panel_reads_plainly(studio_server: LiveServer, browser,
     assert problems == [], problems
     # viser's splat sorter, refused by the CSP as it must be, is said once as information
     assert sum("splat sorter is off" in line for line in said) == 1, said
+    page.close()

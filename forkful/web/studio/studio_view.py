@@ -91,8 +91,14 @@ class StudioView:
         shown = self._option(first) if first is not None and first.robot == first_robot \
             else options[0]
         self.picker = gui.add_dropdown("Session", options=options, initial_value=shown)
+        # The shown session's mode from the start: the first redraw then leaves the
+        # dropdown alone, so a change its browser makes before that redraw is kept.
+        drawn = first if first is not None and shown == self._option(first) else None
+        if drawn is not None:
+            self._drawn_safety = (drawn.id, drawn.safety_check)
         self.safety_mode = gui.add_dropdown("Safety check", options=SAFETY_MODES,
-                                            initial_value="auto",
+                                            initial_value=drawn.safety_check if drawn
+                                            else "auto",
                                             hint="auto: unsafe proposals fail without "
                                                  "asking; warn: shown only; off: unchecked")
         self.info = gui.add_markdown("")
@@ -134,15 +140,21 @@ class StudioView:
         return ([self._option(s) for s in sessions if s.robot == robot]
                 or [f"(no sessions for {robot} yet)"])
 
+    # The pickers' callbacks take the lock before they look at ``_syncing``: a browser's
+    # change is handled on viser's thread pool, and while another thread redraws (holding
+    # the lock, with ``_syncing`` set for its own changes) it must wait, not be taken for
+    # the redraw's own doing and dropped. The redraw's own changes call back on the
+    # redrawing thread itself, which holds the lock already.
     def _picked(self, force: bool = False) -> None:
-        if not self._syncing:
-            self.refresh(force=force)
+        with self._lock:
+            if not self._syncing:
+                self.refresh(force=force)
 
     def _robot_picked(self) -> None:
         """Show the chosen robot and its sessions (or the robot alone, to record on)."""
-        if self._syncing:
-            return
         with self._lock:
+            if self._syncing:
+                return
             robot = str(self.robot_picker.value)
             options = self._session_options(robot)
             self._syncing = True
@@ -170,16 +182,17 @@ class StudioView:
                     self._syncing = False
 
     def _safety_picked(self) -> None:
-        if self._syncing or self.session is None:
-            return
-        mode = str(self.safety_mode.value)
-        try:
-            self.service.update_session(self.session.id,
-                                        SessionUpdate.model_validate({"safety_check": mode}))
-            self.message.content = f"Safety check for this session: **{mode}**."
-        except ForkfulError as exc:
-            self.message.content = f"Could not change the safety check: {escape(exc)}"
-        self.refresh(force=True)
+        with self._lock:
+            if self._syncing or self.session is None:
+                return
+            mode = str(self.safety_mode.value)
+            try:
+                self.service.update_session(
+                    self.session.id, SessionUpdate.model_validate({"safety_check": mode}))
+                self.message.content = f"Safety check for this session: **{mode}**."
+            except ForkfulError as exc:
+                self.message.content = f"Could not change the safety check: {escape(exc)}"
+            self.refresh(force=True)
 
     def _selected_id(self) -> int | None:
         value = self.picker.value
