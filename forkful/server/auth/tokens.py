@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Row, select
+from sqlalchemy import Row, bindparam, select
 
 from forkful.errors import (
     AuthenticationError,
@@ -135,7 +135,11 @@ class FailureLimiter:
 
 
 class Authenticator:
-    """Checks ``Authorization: Bearer`` headers against the token table."""
+    """Checks ``Authorization: Bearer`` headers against the token table: one indexed
+    look-up a request (nothing cached, so a revoked token stops at once)."""
+
+    #: Built once: building the statement cost more than running it.
+    _BY_HASH = select(TokenRow.__table__).where(TokenRow.token_hash == bindparam("token_hash"))
 
     def __init__(self, db: Database, failures_per_minute: int) -> None:
         self.db = db
@@ -162,8 +166,7 @@ class Authenticator:
         if scheme.lower() != "bearer" or not token.strip():
             raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
         with self.db.read_connection() as conn:
-            row = conn.execute(select(TokenRow.__table__).where(
-                TokenRow.token_hash == hash_token(token.strip()))).first()
+            row = conn.execute(self._BY_HASH, {"token_hash": hash_token(token.strip())}).first()
         return token_info(row)
 
 
