@@ -233,11 +233,9 @@ class TeachingService(SafetyRecords):
                   .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
                   .where(ProposalRow.session_id == bindparam("session_id"),
                          LabelRow.success.is_(True)).order_by(ProposalRow.n))
+    _LOCK_SESSION = (select(SessionRow.id).where(SessionRow.id == bindparam("session_id"))
+                     .with_for_update())
     _LABEL_OF = select(LabelRow.success).where(LabelRow.proposal_id == bindparam("proposal_id"))
-    #: PostgreSQL: the session locked and the proposal's label (if any), one round trip.
-    _LOCK_SESSION_LABEL = (select(SessionRow.id, _LABEL_OF.scalar_subquery())
-                           .where(SessionRow.id == bindparam("session_id"))
-                           .with_for_update(of=SessionRow))
     _INSERT_LABEL = insert(LabelRow)
     _INSERT_PROPOSAL = insert(ProposalRow)
     _ADVANCE = (update(SessionRow).where(SessionRow.id == bindparam("session_id"))
@@ -496,12 +494,13 @@ class TeachingService(SafetyRecords):
                 nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
                                                 lam0=prop.lam)
             with self.db.write_connection() as s:
-                key = {"session_id": session_id, "proposal_id": prop.id}
-                if self.db.is_sqlite:  # its writers are already one at a time
-                    again = s.scalar(self._LABEL_OF, key)
-                else:  # FOR UPDATE orders labellers of one session across server processes
-                    locked = s.execute(self._LOCK_SESSION_LABEL, key).first()
-                    again = None if locked is None else locked[1]
+                if not self.db.is_sqlite:  # SQLite's writers are already one at a time
+                    # FOR UPDATE orders labellers of one session across server processes.
+                    # The label is read by a statement of its own, after the lock: one
+                    # statement's snapshot is taken before it waits, and would miss the
+                    # label the lock's holder committed meanwhile.
+                    s.execute(self._LOCK_SESSION, {"session_id": session_id})
+                again = s.scalar(self._LABEL_OF, {"proposal_id": prop.id})
                 if again is not None:  # another process labelled it meanwhile
                     return self._replay(s, self._session_record(s, session_id), demo, n,
                                         again, body)
