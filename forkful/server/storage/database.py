@@ -21,6 +21,7 @@ from forkful.errors import ForkfulError
 from forkful.server.storage.migrations import migrate
 
 STARTUP_LOCK = 7_311_001  # advisory lock key: creating tables and first-start seeding
+PING_AFTER_S = 5.0  # [s] a pooled PostgreSQL connection idle this long is pinged before use
 
 
 class Database:
@@ -44,7 +45,8 @@ class Database:
         else:
             if parsed.drivername == "postgresql":  # use psycopg 3, which Forkful depends on
                 url = parsed.set(drivername="postgresql+psycopg").render_as_string(False)
-            self.engine = create_engine(url, pool_size=10, max_overflow=20, pool_pre_ping=True)
+            self.engine = create_engine(url, pool_size=10, max_overflow=20)
+            self._ping_when_idle(self.engine)
         # SQLite has one writer at a time; queueing writers here, rather than in SQLite's
         # sleeping busy handler, keeps the wait short and fair under many clients.
         self._write_lock = threading.Lock() if self.is_sqlite else None
@@ -58,6 +60,35 @@ class Database:
         self._read = sessionmaker(self._reader, expire_on_commit=False)
         self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
                                    expire_on_commit=False)
+
+    @staticmethod
+    def _ping_when_idle(engine: Engine) -> None:
+        """Check a pooled connection before use only when it has been idle a while.
+
+        SQLAlchemy's ``pool_pre_ping`` sends ``SELECT 1`` at every checkout: a round trip
+        and a statement on both ends, three or four times a label. A connection back in
+        the pool within ``PING_AFTER_S`` was in use a moment ago; an older one (the
+        server may have restarted since) is pinged, and a dead one is replaced before
+        anyone uses it. One found closed locally is replaced without a round trip."""
+        import time
+
+        from sqlalchemy import exc
+
+        @event.listens_for(engine, "checkin")
+        def _checkin(_dbapi_conn, record) -> None:  # type: ignore[no-untyped-def]
+            record.info["returned_at"] = time.monotonic()
+
+        @event.listens_for(engine, "checkout")
+        def _checkout(dbapi_conn, record, _proxy) -> None:  # type: ignore[no-untyped-def]
+            if getattr(dbapi_conn, "closed", False) or getattr(dbapi_conn, "broken", False):
+                raise exc.DisconnectionError("the connection was closed")
+            returned = record.info.get("returned_at")
+            if returned is None or time.monotonic() - returned < PING_AFTER_S:
+                return  # new, or in use a moment ago
+            try:
+                engine.dialect.do_ping(dbapi_conn)  # what pool_pre_ping does, in autocommit
+            except Exception as error:  # the pool replaces it and checks out another
+                raise exc.DisconnectionError(str(error)) from error
 
     @staticmethod
     def _sqlite_pragmas(engine: Engine) -> None:

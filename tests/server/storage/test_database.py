@@ -59,3 +59,27 @@ def test_a_connection_back_from_a_read_still_rolls_a_failed_write_back(db: Datab
     with db.read_connection() as conn:
         kept = conn.execute(select(EventPayloadRow.body)).scalars().all()
     assert "never kept" not in kept and "never kept either" not in kept
+
+
+def test_a_connection_is_pinged_only_after_idling(db: Database, monkeypatch) -> None:
+    """Issue 33: no ``SELECT 1`` before each use of a connection that was in use a moment
+    ago (``pool_pre_ping`` sent one at every checkout, several a label), and one that
+    idled is pinged, so a connection the server dropped meanwhile is replaced unseen."""
+    from forkful.server.storage import database
+
+    pings: list[int] = []
+    ping = db.engine.dialect.do_ping
+    monkeypatch.setattr(db.engine.dialect, "do_ping", lambda c: (pings.append(1), ping(c))[1])
+    monkeypatch.setattr(database, "PING_AFTER_S", 1e9)  # never idle long enough
+    for _ in range(5):
+        with db.read_connection() as conn:
+            conn.execute(text("SELECT 1"))
+    assert pings == []
+    monkeypatch.setattr(database, "PING_AFTER_S", 0.0)  # every pooled connection is old
+    with db.write_connection() as conn:  # the server drops every other connection
+        conn.execute(text("SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
+                          "pid <> pg_backend_pid() AND usename = current_user"))
+    for _ in range(3):  # each checkout pings; a dead connection is replaced, not handed out
+        with db.read_connection() as conn:
+            assert conn.execute(text("SELECT 42")).scalar() == 42
+    assert len(pings) >= 3
