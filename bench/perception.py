@@ -22,7 +22,13 @@ extra; skipped otherwise, with ``open3d_ms: null``): 36 PyBullet-rendered head c
   point-to-plane ``registration_icp`` with the same gate schedule (one iteration per
   gate value), and with one 2 cm gate; time per registration and mouth error;
 - a raw guess 30 degrees / 6 cm off, nothing else: ours (``locate``) against Open3D
-  point-to-plane with a Tukey kernel and the same schedule. Success: mouth within 1 cm.
+  point-to-plane with a Tukey kernel and the same schedule. Success: mouth within 1 cm;
+- Open3D's configurations (``OPEN3D_CONFIGS``: one gate, two gates, our schedule, each
+  plain and with Tukey's kernel), each timed from the same starts and run from the raw
+  guesses too. ``open3d_best``: the fastest that reaches our median mouth error within
+  5 % and >= 90 % success from a raw guess (null when none does), against ours as
+  ``ratio_to_open3d_best``; ``open3d_fastest_same_error``: the fastest with our error
+  alone. Times are each method's best of 3 passes over the clouds.
 """
 
 from __future__ import annotations
@@ -156,23 +162,16 @@ def _icp() -> dict:
             "icp_cloud_points": len(clouds[0]), "goal_tracking_hz": GOAL_TRACK_HZ}
 
 
-def _open3d_icp(o3d, target, cloud: np.ndarray, T_init: np.ndarray, gates: list[float],
-                kernel: float | None = None) -> np.ndarray:
-    """Open3D point-to-plane ICP over a gate schedule [m] (one gate per iteration; a
-    run of equal gates is one call), or 30 iterations at one gate when ``gates`` has
-    one value; returns T_head_world."""
+def _open3d_icp(o3d, target, cloud: np.ndarray, T_init: np.ndarray,
+                steps: tuple[tuple[float, int], ...], kernel: float | None = None
+                ) -> np.ndarray:
+    """Open3D point-to-plane ICP, one ``registration_icp`` call per ``(gate [m],
+    iterations)`` step, Tukey's kernel (k [m]) when given; returns T_head_world."""
     reg = o3d.pipelines.registration
     source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
-    loss = reg.TukeyLoss(k=kernel) if kernel else None
-    method = (reg.TransformationEstimationPointToPlane(loss) if loss
+    method = (reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=kernel)) if kernel
               else reg.TransformationEstimationPointToPlane())
     T = T_init
-    steps: list[tuple[float, int]] = []  # runs of one gate value become one call
-    for g in gates if len(gates) > 1 else [gates[0]] * 30:
-        if steps and steps[-1][0] == g:
-            steps[-1] = (g, steps[-1][1] + 1)
-        else:
-            steps.append((g, 1))
     for gate, iterations in steps:
         T = reg.registration_icp(source, target, gate, T, method,
                                  reg.ICPConvergenceCriteria(max_iteration=iterations)
@@ -180,8 +179,52 @@ def _open3d_icp(o3d, target, cloud: np.ndarray, T_init: np.ndarray, gates: list[
     return np.asarray(T)
 
 
-def compare_icp(poses: int = 12) -> dict:
-    """Ours against Open3D on rendered head clouds (see the module's docstring)."""
+def _schedule(iterations: int = 30) -> tuple[tuple[float, int], ...]:
+    """Our default gate schedule as Open3D calls: 5 -> 1 cm over the first half, one
+    iteration a gate, then the rest at 1 cm (a run of equal gates is one call)."""
+    gates = [round(0.05 + (0.01 - 0.05) * min(1.0, k / (iterations // 2)), 6)
+             for k in range(iterations)]
+    steps: list[tuple[float, int]] = []
+    for g in gates:
+        steps = [*steps[:-1], (g, steps[-1][1] + 1)] if steps and steps[-1][0] == g \
+            else [*steps, (g, 1)]
+    return tuple(steps)
+
+
+#: Open3D's configurations tried: one gate, two gates, our schedule, each plain and with
+#: Tukey's kernel (k = the last gate). name -> (steps of (gate [m], iterations), kernel).
+OPEN3D_CONFIGS: dict[str, tuple[tuple[tuple[float, int], ...], float | None]] = {
+    "one gate 2 cm x 30": (((0.02, 30),), None),
+    "one gate 1 cm x 30": (((0.01, 30),), None),
+    "one gate 3 cm x 30": (((0.03, 30),), None),
+    "two gates 3 cm x 10, 1 cm x 20": (((0.03, 10), (0.01, 20)), None),
+    "two gates 5 cm x 10, 1 cm x 20": (((0.05, 10), (0.01, 20)), None),
+    "our schedule 5 -> 1 cm, 30": (_schedule(), None),
+    "Tukey, one gate 2 cm x 30": (((0.02, 30),), 0.02),
+    "Tukey, two gates 5 cm x 10, 1 cm x 20": (((0.05, 10), (0.01, 20)), 0.01),
+    "Tukey, our schedule 5 -> 1 cm, 30": (_schedule(), 0.01),
+}
+#: What ``open3d_best`` must reach: our median mouth error within 5 %, and this share of
+#: raw guesses within 1 cm of the mouth.
+SAME_ERROR, SAME_SUCCESS = 1.05, 0.90
+
+
+def _timed(work, repeats: int) -> tuple[list, float, float]:
+    """``work()``'s answers, and its best wall and CPU time [s] over ``repeats`` runs."""
+    best_wall = best_cpu = float("inf")
+    answers: list = []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        answers = work()
+        best_wall = min(best_wall, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return answers, best_wall, best_cpu
+
+
+def compare_icp(poses: int = 12, repeats: int = 3) -> dict:
+    """Ours against Open3D on rendered head clouds (see the module's docstring).
+
+    Times are each method's best of ``repeats`` passes over every cloud, per cloud."""
     from forkful.perception.head_scene import HeadScene, perturbed
     from forkful.perception.registration import locate
 
@@ -192,51 +235,67 @@ def compare_icp(poses: int = 12) -> dict:
     coarse = [coarse_start(model, c.cloud, perturbed(c.T_true, rng, 20.0, 0.05), c.eye)
               for c in cases]
     raw = [perturbed(c.T_true, rng, 30.0, 0.06) for c in cases]
+    n = len(cases)
 
     def err(c, T_world_head) -> float:
         return float(np.linalg.norm((T_world_head[:3, :3] @ model.mouth + T_world_head[:3, 3])
                                     - (c.T_true[:3, :3] @ model.mouth + c.T_true[:3, 3])))
 
-    t0, c0 = time.perf_counter(), time.process_time()
-    ours = [register(model, c.cloud, s).T_world_head for c, s in zip(cases, coarse, strict=True)]
-    ours_ms = (time.perf_counter() - t0) / len(cases) * 1e3
-    ours_cpu_ms = (time.process_time() - c0) / len(cases) * 1e3  # = wall: one thread
-    t0 = time.perf_counter()
-    ours_raw = [locate(model, c.cloud, g, c.eye).T_world_head
-                for c, g in zip(cases, raw, strict=True)]
-    ours_raw_ms = (time.perf_counter() - t0) / len(cases) * 1e3
-    out = {"cases": len(cases), "ours_ms": ours_ms, "ours_cpu_ms": ours_cpu_ms,
-           "ours_raw_guess_ms": ours_raw_ms,
+    def median_mm(found: list) -> float:
+        return 1e3 * float(np.median([err(c, T) for c, T in zip(cases, found, strict=True)]))
+
+    def success(found: list) -> float:
+        return float(np.mean([err(c, T) <= 0.01 for c, T in zip(cases, found, strict=True)]))
+
+    ours, wall, cpu = _timed(lambda: [register(model, c.cloud, s).T_world_head
+                                      for c, s in zip(cases, coarse, strict=True)], repeats)
+    ours_ms, ours_cpu_ms = wall / n * 1e3, cpu / n * 1e3  # = wall: one thread
+    ours_raw, wall, _ = _timed(lambda: [locate(model, c.cloud, g, c.eye).T_world_head
+                                        for c, g in zip(cases, raw, strict=True)], 1)
+    out = {"cases": n, "ours_ms": ours_ms, "ours_cpu_ms": ours_cpu_ms,
+           "ours_raw_guess_ms": wall / n * 1e3,
            "open3d_ms": None, "open3d_one_gate_ms": None, "ratio": None,
-           "median_mouth_error_mm": {"ours": 1e3 * float(np.median(
-               [err(c, T) for c, T in zip(cases, ours, strict=True)])), "open3d": None},
-           "success_raw_guess": {"ours": float(np.mean(
-               [err(c, T) <= 0.01 for c, T in zip(cases, ours_raw, strict=True)])),
-               "open3d": None}}
+           "median_mouth_error_mm": {"ours": median_mm(ours), "open3d": None},
+           "success_raw_guess": {"ours": success(ours_raw), "open3d": None},
+           "open3d_configs": [], "open3d_best": None, "ratio_to_open3d_best": None,
+           "open3d_fastest_same_error": None}
     try:
         import open3d as o3d
     except ImportError:
         return out
     target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(model.points))
     target.normals = o3d.utility.Vector3dVector(model.normals)
-    iterations = 30
-    schedule = [0.05 + (0.01 - 0.05) * min(1.0, k / (iterations // 2)) for k in range(iterations)]
     inv = np.linalg.inv
-    t0 = time.perf_counter()
-    theirs = [inv(_open3d_icp(o3d, target, c.cloud, inv(s), schedule))
-              for c, s in zip(cases, coarse, strict=True)]
-    o3d_ms = (time.perf_counter() - t0) / len(cases) * 1e3
-    t0 = time.perf_counter()
-    for c, s in zip(cases, coarse, strict=True):
-        _open3d_icp(o3d, target, c.cloud, inv(s), [0.02])
-    one_ms = (time.perf_counter() - t0) / len(cases) * 1e3
-    theirs_raw = [inv(_open3d_icp(o3d, target, c.cloud, inv(g), schedule, kernel=0.01))
-                  for c, g in zip(cases, raw, strict=True)]
-    out.update(open3d_ms=o3d_ms, open3d_one_gate_ms=one_ms, ratio=o3d_ms / ours_ms)
-    out["median_mouth_error_mm"]["open3d"] = 1e3 * float(np.median(
-        [err(c, T) for c, T in zip(cases, theirs, strict=True)]))
-    out["success_raw_guess"]["open3d"] = float(np.mean(
-        [err(c, T) <= 0.01 for c, T in zip(cases, theirs_raw, strict=True)]))
+    for name, (steps, kernel) in OPEN3D_CONFIGS.items():
+        found, wall, cpu = _timed(lambda steps=steps, kernel=kernel: [
+            inv(_open3d_icp(o3d, target, c.cloud, inv(s), steps, kernel))
+            for c, s in zip(cases, coarse, strict=True)], repeats)
+        from_raw = [inv(_open3d_icp(o3d, target, c.cloud, inv(g), steps, kernel))
+                    for c, g in zip(cases, raw, strict=True)]
+        row = {"config": name, "ms": wall / n * 1e3, "cpu_ms": cpu / n * 1e3,
+               "median_mouth_error_mm": median_mm(found), "success_raw_guess": success(from_raw)}
+        row["same_accuracy"] = bool(
+            row["median_mouth_error_mm"] <= SAME_ERROR * out["median_mouth_error_mm"]["ours"]
+            and row["success_raw_guess"] >= SAME_SUCCESS)
+        out["open3d_configs"].append(row)
+    rows = {r["config"]: r for r in out["open3d_configs"]}
+    same, one = rows["our schedule 5 -> 1 cm, 30"], rows["one gate 2 cm x 30"]
+    out.update(open3d_ms=same["ms"], open3d_one_gate_ms=one["ms"], ratio=same["ms"] / ours_ms)
+    out["median_mouth_error_mm"]["open3d"] = same["median_mouth_error_mm"]
+    out["success_raw_guess"]["open3d"] = rows["Tukey, our schedule 5 -> 1 cm, 30"][
+        "success_raw_guess"]
+    keys = ("config", "ms", "median_mouth_error_mm", "success_raw_guess")
+    qualified = [r for r in out["open3d_configs"] if r["same_accuracy"]]
+    if qualified:
+        best = min(qualified, key=lambda r: r["ms"])
+        out["open3d_best"] = {k: best[k] for k in keys}
+        out["ratio_to_open3d_best"] = best["ms"] / ours_ms
+    # The fastest with our median error alone, whatever it does from a raw guess.
+    same_error = [r for r in out["open3d_configs"] if r["median_mouth_error_mm"]
+                  <= SAME_ERROR * out["median_mouth_error_mm"]["ours"]]
+    if same_error:
+        fastest = min(same_error, key=lambda r: r["ms"])
+        out["open3d_fastest_same_error"] = {k: fastest[k] for k in keys}
     return out
 
 
@@ -293,6 +352,21 @@ def main(argv: list[str] | None = None) -> int:
     if icp["ratio"] is not None:
         print(f"Open3D / ours time: {icp['ratio']:.2f}x (Open3D with one gate: "
               f"{icp['open3d_one_gate_ms']:.1f} ms)")
+        print(f"{'Open3D configuration':<40} {'ms':>7} {'CPU ms':>7} {'error mm':>9} "
+              f"{'raw ok':>7}  same accuracy")
+        for row in icp["open3d_configs"]:
+            print(f"{row['config']:<40} {row['ms']:>7.1f} {row['cpu_ms']:>7.1f} "
+                  f"{row['median_mouth_error_mm']:>9.3f} {row['success_raw_guess']:>7.0%}  "
+                  f"{'yes' if row['same_accuracy'] else 'no'}")
+        best, fastest = icp["open3d_best"], icp["open3d_fastest_same_error"]
+        print("Open3D's fastest with our accuracy (error within 5 %, >= 90 % from a raw "
+              "guess): " + ("none" if best is None else
+                            f"{best['config']}, {best['ms']:.1f} ms: ours / it "
+                            f"{1 / icp['ratio_to_open3d_best']:.2f}x the time"))
+        print("Open3D's fastest with our median error alone: " + (
+            "none" if fastest is None else f"{fastest['config']}, {fastest['ms']:.1f} ms, "
+            f"{fastest['success_raw_guess']:.0%} from a raw guess (ours "
+            f"{icp['ours_ms']:.1f} ms, {icp['success_raw_guess']['ours']:.0%})"))
     print(f"spoon check: {r['spoon_check_ms']:.2f} ms per image")
     return 0
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from datetime import datetime
 from types import SimpleNamespace
@@ -342,7 +342,7 @@ class TeachingService(SafetyRecords):
 
     @staticmethod
     def _view(rec: Any, search: DeltaSearch, history: list[ProposalSummary],
-              successes: list[Any], current: Any) -> SessionPublic:
+              successes: Sequence[Any], current: Any) -> SessionPublic:
         """A session from its record and search, its ``successes`` (each with ``n``,
         ``delta`` and ``roughness``) and its ``current`` proposal (``n``, ``delta``,
         ``safety``; None when none waits), with ``history`` as given."""
