@@ -9,12 +9,14 @@ on a lock upgrade; on PostgreSQL the session row is locked ``FOR UPDATE``.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from sqlalchemy import Connection, Engine, create_engine, event, text
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import DisconnectionError
 from sqlalchemy.orm import Session, sessionmaker
 
 from forkful.errors import ForkfulError
@@ -70,9 +72,6 @@ class Database:
         the pool within ``PING_AFTER_S`` was in use a moment ago; an older one (the
         server may have restarted since) is pinged, and a dead one is replaced before
         anyone uses it. One found closed locally is replaced without a round trip."""
-        import time
-
-        from sqlalchemy import exc
 
         @event.listens_for(engine, "checkin")
         def _checkin(_dbapi_conn, record) -> None:  # type: ignore[no-untyped-def]
@@ -81,14 +80,14 @@ class Database:
         @event.listens_for(engine, "checkout")
         def _checkout(dbapi_conn, record, _proxy) -> None:  # type: ignore[no-untyped-def]
             if getattr(dbapi_conn, "closed", False) or getattr(dbapi_conn, "broken", False):
-                raise exc.DisconnectionError("the connection was closed")
+                raise DisconnectionError("the connection was closed")
             returned = record.info.get("returned_at")
             if returned is None or time.monotonic() - returned < PING_AFTER_S:
                 return  # new, or in use a moment ago
             try:
                 engine.dialect.do_ping(dbapi_conn)  # what pool_pre_ping does, in autocommit
             except Exception as error:  # the pool replaces it and checks out another
-                raise exc.DisconnectionError(str(error)) from error
+                raise DisconnectionError(str(error)) from error
 
     @staticmethod
     def _sqlite_pragmas(engine: Engine) -> None:
