@@ -103,9 +103,7 @@ class Studio:
         if full:
             client.gui.add_markdown(f"**The studio is open in {MAX_VIEWS} browsers, its "
                                     "most.** Close one of them, or label on the tablet page.")
-            stop = client.gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
-                                         hint="stop every robot, feeding and plating now")
-            stop.on_click(self.stop_pressed)  # a browser without a view still stops
+            self.add_stop_button(client.gui)  # a browser without a view still stops
         else:  # a labeler's view opens on its own session
             token = self.access.token(client)
             self.open_view(client, token.session_id if token is not None else None)
@@ -126,6 +124,14 @@ class Studio:
             view.close()
 
     # -- STOP ---------------------------------------------------------------------------
+    def add_stop_button(self, gui: Any) -> viser.GuiButtonHandle:
+        """A browser's STOP button, in ``gui`` (a client's or the server's). Anyone in the
+        studio may press it, view-only viewers too: stopping is always safe."""
+        button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
+                                hint="stop every robot, feeding and plating now")
+        button.on_click(self.stop_pressed)
+        return button
+
     def stop_pressed(self, event: Any) -> None:
         """STOP from a browser: logged with who pressed it, then :meth:`stop_everything`."""
         client = getattr(event, "client", None)

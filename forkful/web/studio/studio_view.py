@@ -77,10 +77,7 @@ class StudioView:
         self.shown_tool_path: np.ndarray | None = None  # (n, 3) [m] of the shown proposal
         self._syncing = False  # set while the view itself changes a picker
         gui = target.gui
-        self.stop_button = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
-                                          hint="stop every robot, feeding and plating now")
-        # Anyone in the studio may stop, view-only viewers too: stopping is always safe.
-        self.stop_button.on_click(lambda event: studio.stop_pressed(event))
+        self.stop_button = studio.add_stop_button(gui)
         sessions = self.service.list_sessions()
         first = next((s for s in sessions if s.id == session_id), sessions[0] if sessions
                      else None)
