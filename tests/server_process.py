@@ -200,11 +200,12 @@ def label(client: httpx.Client, sid: int, n: int, body: dict[str, Any]) -> httpx
     return client.post(f"/api/sessions/{sid}/proposals/{n}/label", json=body)
 
 
-def feeding_scooping(server: LiveServer) -> None:
-    """Start a 3-bite feeding run as the admin and wait until it scoops (a live run)."""
+def feeding_running(server: LiveServer) -> None:
+    """Start a 3-bite feeding run as the admin and wait until it runs. It is live, paced
+    to the wall clock, and runs for minutes: a STOP long after this finds it running."""
     admin = server.admin()
     assert admin.post("/api/feeding/start", json={"bites": 3}).status_code == 201
-    poll_json(admin, "/api/feeding", lambda s: s["running"] and s["state"] == "scoop", 60)
+    assert poll_json(admin, "/api/feeding", lambda s: s["running"], 60)["running"]
 
 
 def family_peak_rss_mb(pid: int) -> float:

@@ -11,6 +11,10 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 PROTOCOL = f"viser-v{viser.__version__}"
+#: A studio page's browser context in tests. Software WebGL draws it: at half the device
+#: pixels a frame costs a quarter, and Playwright's clicks, which wait for the page's
+#: frames, come twice as soon. The layout, in CSS pixels, is a 1200 x 900 screen's.
+STUDIO_CONTEXT = {"viewport": {"width": 1200, "height": 900}, "device_scale_factor": 0.5}
 
 
 def run(coro) -> str:
@@ -19,7 +23,7 @@ def run(coro) -> str:
         return pool.submit(asyncio.run, coro).result()
 
 
-async def open_socket(url: str, origin: str | None, hold_s: float = 15.0) -> str:
+async def open_socket(url: str, origin: str | None, hold_s: float = 5.0) -> str:
     """How a WebSocket to ``url`` fares: refused at the upgrade, open (it keeps sending),
     or closed by the server within ``hold_s``."""
     headers = {"Origin": origin} if origin else {}
@@ -40,7 +44,7 @@ async def open_socket(url: str, origin: str | None, hold_s: float = 15.0) -> str
 def studio_page(browser, server, token: str | None):
     """A new browser signed in with ``token`` (None: none) on ``server``'s studio, once the
     studio shows who it is and the first proposal (``server.studio_url``)."""
-    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    context = browser.new_context(**STUDIO_CONTEXT)
     if token is not None:
         r = context.request.post(f"{server.base_url}/api/studio/login",
                                  headers={"Authorization": f"Bearer {token}"})

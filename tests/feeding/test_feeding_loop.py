@@ -72,13 +72,21 @@ def test_the_mouth_is_tracked_where_it_moves(robot: SimRobot) -> None:
 
 def test_stop_and_estop_end_the_run_and_hold_the_arm(robot: SimRobot) -> None:
     for emergency in (False, True):
-        loop = FeedingLoop(robot, FeedingConfig(bites=3, realtime=True))
+        scooping, stopped = threading.Event(), threading.Event()
+
+        def on_event(kind: str, data: dict, scooping=scooping, stopped=stopped) -> None:
+            if kind == "state" and data["state"] == "scoop":
+                scooping.set()
+                stopped.wait(60)  # the run waits in its scoop until this thread stops it
+
+        # On the simulated clock: the stop comes from another thread, in the scoop.
+        loop = FeedingLoop(robot, FeedingConfig(bites=3), on_event=on_event)
         thread = threading.Thread(target=loop.run)
         thread.start()
-        while loop.status.state != "scoop":
-            threading.Event().wait(0.01)
+        assert scooping.wait(60)
         loop.estop() if emergency else loop.stop()
-        thread.join(5)
+        stopped.set()
+        thread.join(30)
         assert not thread.is_alive()
         assert loop.status.state == ("estopped" if emergency else "stopped")
         held = robot.read_state().q

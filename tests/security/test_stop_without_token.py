@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from page_helpers import wait_js
-from server_process import LiveServer, feeding_scooping, poll_json
+from server_process import LiveServer, feeding_running, poll_json
 
 STOP = {"X-Forkful-Stop": "1"}
 
@@ -33,7 +33,7 @@ def test_the_rule_over_rest(live: LiveServer) -> None:
         assert refused.status_code == 401 and "X-Forkful-Stop" in refused.json()["detail"]
         foreign = anonymous.post(path, headers={**STOP, "Origin": "https://evil.example"})
         assert foreign.status_code == 401, path  # another site cannot stop the arm
-    feeding_scooping(live)
+    feeding_running(live)
     stopped = anonymous.post("/api/stop", headers={**STOP, "Origin": live.base_url})
     assert stopped.status_code == 200, stopped.text
     assert stopped.json()["feeding"] in ("stopped", "estopped")
@@ -51,7 +51,7 @@ def test_stop_from_every_page_without_a_token(live: LiveServer, browser, artifac
     skill = live.client().get("/api/skills").json()[0]["id"]
     pages = {"list": "/", "session": f"/?session={sid}", "skill": f"/?skill={skill}"}
     for name, path in pages.items():
-        feeding_scooping(live)
+        feeding_running(live)
         page = browser.new_page(viewport={"width": width, "height": 900})
         page.goto(live.base_url + path)
         page.get_by_role("button", name="STOP").click()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from page_helpers import wait_js
 from server_process import LiveServer, label
+from studio_probe import STUDIO_CONTEXT
 
 IMG = '<img src=x onerror="document.title=\'XSS\'">'
 FRAME = '<iframe srcdoc="<script>parent.document.title=\'XSS\'</script>"></iframe>'
@@ -64,7 +65,7 @@ def test_the_tablet_shows_user_text_as_text(poisoned, browser) -> None:
 
 def test_the_studio_shows_user_text_as_text(poisoned, browser) -> None:
     live, _ = poisoned
-    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    context = browser.new_context(**STUDIO_CONTEXT)
     page = context.new_page()
     page.goto(live.studio_url)
     page.get_by_text("Studio access:").wait_for(timeout=60000)

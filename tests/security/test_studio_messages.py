@@ -7,8 +7,8 @@ from __future__ import annotations
 import asyncio
 
 import httpx
-from server_process import LiveServer, feeding_scooping, poll_json
-from studio_probe import RawStudio
+from server_process import LiveServer, feeding_running, poll_json
+from studio_probe import STUDIO_CONTEXT, RawStudio
 from studio_probe import run as _run
 
 
@@ -37,7 +37,7 @@ ATTACKS = ({"update_cb": []}, {"removed": True}, {"value": True, "update_cb": []
 
 
 def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
-    feeding_scooping(studio_server)
+    feeding_running(studio_server)
 
     async def attack_then_stop(cookie: str | None) -> str:
         viewer = await RawStudio.open(studio_server)
@@ -57,7 +57,7 @@ def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
     _estopped(studio_server)
 
     # ... and an admin's STOP from a fresh connection stops the next run too.
-    feeding_scooping(studio_server)
+    feeding_running(studio_server)
 
     async def admin_stop() -> None:
         cookie = _studio_cookie(studio_server, studio_server.admin_token)
@@ -76,7 +76,7 @@ def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
                                                   browser) -> None:
     """Finding 1 in headless Chromium: after a raw viewer's attacks on STOP, an admin's
     STOP pressed in a real browser stops a feeding run."""
-    feeding_scooping(studio_server)
+    feeding_running(studio_server)
 
     async def attack() -> None:
         viewer = await RawStudio.open(studio_server)
@@ -86,7 +86,7 @@ def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
         await viewer.close()
 
     _run(attack())
-    context = browser.new_context(viewport={"width": 1200, "height": 900})
+    context = browser.new_context(**STUDIO_CONTEXT)
     context.add_cookies([{"name": name, "value": value, "url": studio_server.base_url}
                          for name, value in (part.split("=", 1) for part in _studio_cookie(
                              studio_server, studio_server.admin_token).split("; "))])

@@ -42,7 +42,8 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
 
     first = signed_in(browser, studio_server, studio_server.admin_token,
                       viewport={"width": 1200, "height": 800})
-    second = signed_in(browser, studio_server, None, viewport={"width": 900, "height": 700})
+    second = signed_in(browser, studio_server, None, viewport={"width": 900, "height": 700},
+                       device_scale_factor=0.5)  # (see studio_probe.STUDIO_CONTEXT)
     for page in (first, second):
         page.goto(studio_server.studio_url)
         page.wait_for_selector("canvas", timeout=30000)

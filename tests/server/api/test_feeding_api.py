@@ -48,7 +48,7 @@ def test_start_conflict_mouth_sse_and_stop(server) -> None:
 def test_estop_and_bad_requests(server) -> None:
     admin = server.admin()
     assert admin.post("/api/feeding/start", json={"bites": 2}).status_code == 201
-    poll_json(admin, "/api/feeding", lambda s: s["state"] == "scoop", 30)
+    assert poll_json(admin, "/api/feeding", lambda s: s["running"], 30)["running"]
     assert admin.post("/api/feeding/stop", json={"emergency": True}).json()["state"] == (
         "estopped")
     bad = admin.post("/api/feeding/start", json={"robot": "r2d2"})

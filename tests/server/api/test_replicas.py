@@ -35,7 +35,12 @@ def replicas(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveSer
     second = LiveServer(tmp_path_factory.mktemp("replica-b"), database_url=url)
     second.admin_token = first.admin_token  # one store, one set of tokens
     second.start()
-    worker = live_worker(url, tmp_path_factory.mktemp("worker") / "worker.log").start()
+    worker = live_worker(url, tmp_path_factory.mktemp("worker") / "worker.log")
+    # Its sweep comes every 5 s (half this), not every 30: a test of what the sweep
+    # does waits for one sweep, not for a clock. Its heartbeat, every 10/6 s, stays well
+    # inside the second worker's 6 s limit in the last test.
+    worker.env["FORKFUL_QUEUE_STALLED_S"] = "10"
+    worker.start()
     try:
         yield first, second
     finally:
@@ -260,7 +265,7 @@ def test_stop_on_one_replica_stops_a_run_on_the_other(replicas) -> None:
     a, b = replicas
     with a.admin() as c:
         assert c.post("/api/feeding/start", json={"bites": 3}).status_code == 201
-        assert poll_json(c, "/api/feeding", lambda s: s["state"] == "scoop", 60)["running"]
+        assert poll_json(c, "/api/feeding", lambda s: s["running"], 60)["running"]
     with b.admin() as c:  # B runs nothing itself: the run is A's
         assert c.post("/api/stop", json={"emergency": False}).status_code == 200
     status = poll_json(a.client(), "/api/feeding", lambda s: not s["running"], 30)
