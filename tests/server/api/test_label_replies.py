@@ -4,6 +4,7 @@ never change and are served with an ETag to cache; inline on request."""
 from __future__ import annotations
 
 import numpy as np
+import orjson
 from server_process import label
 
 
@@ -80,13 +81,19 @@ def test_inline_on_request_and_bad_modes_refused(server) -> None:
 
 
 def test_the_cache_answers_as_the_store_does() -> None:
-    from forkful.server.api.samples_cache import SamplesCache
+    from forkful.server.api.samples_cache import Samples, SamplesCache
 
-    cache = SamplesCache(max_bytes=10)
-    cache.put((1, 0, "a"), b"12345")
-    cache.put((1, 1, "b"), b"678")
-    assert cache.get((1, 0, "a")) == b"12345"  # now the most recently used
-    cache.put((1, 2, "c"), b"901")  # 11 bytes: (1, 1) goes, the least recently used
-    assert cache.get((1, 1, "b")) is None and cache.get((1, 0, "a")) == b"12345"
-    cache.put((2, 0, "d"), b"x" * 11)  # larger than the whole cache: not kept
+    def samples(count: int) -> Samples:  # ``count`` float64 samples in all, 8 bytes each
+        return Samples(["j"], np.arange(1.0), np.arange(count - 1.0).reshape(-1, 1))
+
+    cache = SamplesCache(max_bytes=80)
+    first = samples(5)
+    cache.put((1, 0, "a"), first)
+    cache.put((1, 1, "b"), samples(3))
+    assert cache.get((1, 0, "a")) is first  # now the most recently used
+    cache.put((1, 2, "c"), samples(3))  # 88 bytes: (1, 1) goes, the least recently used
+    assert cache.get((1, 1, "b")) is None and cache.get((1, 0, "a")) is first
+    cache.put((2, 0, "d"), samples(11))  # larger than the whole cache: not kept
     assert cache.get((2, 0, "d")) is None and len(cache) == 2
+    assert orjson.loads(first.json()) == {"joint_names": ["j"], "times": [0.0],
+                                          "positions": [[0.0], [1.0], [2.0], [3.0]]}

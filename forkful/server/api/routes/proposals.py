@@ -6,7 +6,6 @@ import hashlib
 from typing import Annotated, Literal
 
 import numpy as np
-import orjson
 from fastapi import APIRouter, Header, Query, Response
 
 from forkful.server.api.deps import (
@@ -19,6 +18,7 @@ from forkful.server.api.deps import (
     TokenDep,
     rendered,
 )
+from forkful.server.api.samples_cache import Samples
 from forkful.server.schemas.core import (
     DriverPublic,
     ExecuteRequest,
@@ -56,13 +56,9 @@ def samples_version(session_id: int, created_at: str, n: int, delta: float) -> s
     return hashlib.sha256(key).hexdigest()[:16]
 
 
-def _samples_json(p: ProposalPublic) -> bytes:
-    """The :class:`ProposalSamples` JSON of a proposal whose samples are numpy arrays,
-    rendered straight from them (ten times faster than from lists)."""
-    return orjson.dumps({"joint_names": p.joint_names,
-                         "times": np.ascontiguousarray(p.times, dtype=np.float64),
-                         "positions": np.ascontiguousarray(p.positions, dtype=np.float64)},
-                        option=orjson.OPT_SERIALIZE_NUMPY)
+def _samples(p: ProposalPublic) -> Samples:
+    """The samples of a proposal whose samples are numpy arrays."""
+    return Samples(p.joint_names, np.asarray(p.times), np.asarray(p.positions))
 
 
 def _with_lists(p: ProposalPublic) -> ProposalPublic:
@@ -71,7 +67,7 @@ def _with_lists(p: ProposalPublic) -> ProposalPublic:
                                 "positions": np.asarray(p.positions).tolist()})
 
 
-def _samples_reply(body: bytes | None, version: str, if_none_match: str | None,
+def _samples_reply(samples: Samples, version: str, if_none_match: str | None,
                    versioned: bool) -> Response:
     """The samples, or 304 when ``If-None-Match`` names them (RFC 9110's weak comparison:
     ``W/"tag"`` matches ``"tag"``, and ``*`` matches any). Cached for a year only under
@@ -82,7 +78,7 @@ def _samples_reply(body: bytes | None, version: str, if_none_match: str | None,
         tags = [t.strip().removeprefix("W/") for t in if_none_match.split(",")]
         if "*" in tags or etag in tags:
             return Response(status_code=304, headers=headers)
-    return Response(body, media_type="application/json", headers=headers)
+    return Response(samples.json(), media_type="application/json", headers=headers)
 
 
 Version = Annotated[str | None, Query(pattern="^[0-9a-f]{16}$", description=(
@@ -98,11 +94,11 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     """Proposal ``n``'s joint names, times [s] and positions [rad]. They never change:
     the reply carries an ETag and may be cached for a year (304 for a matching
     ``If-None-Match``). Just after a label they come from memory, rendered with it."""
-    if v is not None and (body := cache.get((session_id, n, v))) is not None:
-        return _samples_reply(body, v, if_none_match, versioned=True)
+    if v is not None and (kept := cache.get((session_id, n, v))) is not None:
+        return _samples_reply(kept, v, if_none_match, versioned=True)
     prop, created_at = service.samples(session_id, n)
     version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
-    return _samples_reply(_samples_json(prop), version, if_none_match, versioned=v == version)
+    return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
 
 
 @router.post("/{n}/label", response_model=LabelResult)
@@ -132,7 +128,7 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     if nxt is not None:
         version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
                                   nxt.delta)
-        cache.put((session_id, nxt.n, version), _samples_json(nxt))  # the client asks next
+        cache.put((session_id, nxt.n, version), _samples(nxt))  # the client asks next
         small["next_proposal"] = ProposalNext.model_construct(
             **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
             samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
