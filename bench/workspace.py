@@ -17,7 +17,8 @@ every rotation (:class:`~forkful.transfer.workspace_reference.ReferenceMap`).
 Reference check: on ``--reference-cells`` cells, Pinocchio's DLS from 64 random seeds;
 a cell it finds feasible must be feasible in our map.
 
-Goals: UR5 <= 20 s, every other arm <= 60 s.
+Goals (issue 33): the median run <= 15 s on the UR5 and <= 30 s on the MICO; every run
+of every arm <= 60 s; and no cell the reference finds feasible missed.
 """
 
 from __future__ import annotations
@@ -122,8 +123,9 @@ class NaivePyBullet:
         return best
 
 
-GOALS_S = {"ur5": 20.0}
-GOAL_OTHER_S = 60.0
+#: Issue 33's goals [s]: the median of the runs for these arms, and every run of every arm.
+GOALS_S = {"ur5": 15.0, "kinova_mico": 30.0}
+EVERY_ARM_S = 60.0
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "demonstrations"
 
 
@@ -189,7 +191,7 @@ def run(robot: str, resolution: float, baseline_cells: int, reference_cells: int
             missed.append(list(ref.xy))
     ours_per_cell = ours_s / cells
     stats = maps.stats()
-    goal = GOALS_S.get(robot, GOAL_OTHER_S)
+    goal = GOALS_S.get(robot, EVERY_ARM_S)
     ours_costs = maps.cost_with.flat[pick]
     return {
         "benchmark": "workspace", "robot": robot, "pickup": pickup, "extent_m": extent,
@@ -201,7 +203,8 @@ def run(robot: str, resolution: float, baseline_cells: int, reference_cells: int
         "baseline_ms_per_cell": naive_per_cell * 1e3,
         "baseline_full_grid_s_estimate": naive_per_cell * cells,
         "ratio": naive_per_cell / ours_per_cell, "goal_s": goal, "goal_ratio": ours_s / goal,
-        "met": bool(max(seconds) <= goal and not missed),
+        "every_run_goal_s": EVERY_ARM_S,
+        "met": bool(ours_s <= goal and max(seconds) <= EVERY_ARM_S and not missed),
         "feasible_cells_ours_on_sample": int(np.isfinite(ours_costs).sum()),
         "feasible_cells_baseline_on_sample": int(np.isfinite(naive_costs).sum()),
         "reference": {"cells": len(checked), "seeds": 64, "missed": missed},
@@ -241,8 +244,9 @@ def main(argv: list[str] | None = None) -> int:
     ref = r["reference"]
     print(f"reference (64 random seeds) on {ref['cells']} cells: "
           f"{len(ref['missed'])} feasible cells the map missed")
-    print(f"goal: both maps <= {r['goal_s']:g} s every run: {'met' if r['met'] else 'NOT met'} "
-          f"(median / goal {r['goal_ratio']:.2f})")
+    print(f"goal: both maps <= {r['goal_s']:g} s (median), every run <= "
+          f"{r['every_run_goal_s']:g} s, none the reference finds missed: "
+          f"{'met' if r['met'] else 'NOT met'} (median / goal {r['goal_ratio']:.2f})")
     return 0
 
 

@@ -20,8 +20,13 @@ from numba import njit
 from forkful.robots.kinematics.chain_ik import Chain, _solve, scratch
 from forkful.robots.kinematics.ur_ik import FOLLOW_JUMP, FOLLOW_OK, FOLLOW_UNREACHABLE
 
-#: Iterations allowed for a start from a far seed, and for a step along a path.
-START_ITERATIONS, STEP_ITERATIONS = 80, 25
+#: Iterations allowed for a start from a far seed, and for a step along a path. A seed
+#: that has not converged in 40 seldom gives a start the other seeds miss, and failing
+#: seeds were most of a map's time: at 80, the MICO's 6400-cell map (bench/workspace.py)
+#: took 30.2 s here, at 40 19.1 s, with the same feasible cells on the MICO, the Niryo One
+#: and Pepper, and costs apart in 7 of the MICO's 1079 cells, 6 of them lower with 40
+#: (by up to 0.025 rad) and one 1.4e-4 rad higher.
+START_ITERATIONS, STEP_ITERATIONS = 40, 25
 
 
 @njit(cache=True)
