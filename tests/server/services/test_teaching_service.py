@@ -34,3 +34,39 @@ def test_a_labels_session_is_the_stored_one(tmp_path: Path, search: str) -> None
         results.append(result)
     assert len(results) == 9 and results[-1].done and results[-1].session.state == "done"
     assert results[-1].session.best_proposal_id is not None  # a success was kept
+
+
+@pytest.mark.parametrize("same_answer", [True, False])
+def test_a_label_taken_meanwhile_by_another_process_is_replayed(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, same_answer: bool) -> None:
+    """Two services over one store, as two server processes: while the first computes
+    the next proposal, the second labels the same proposal. The first's write is rolled
+    back: the same answer is replayed (one label, one step), a different one is 409."""
+    from forkful.errors import ConflictError
+    from forkful.server.services import teaching_service
+
+    db = Database(f"sqlite:///{tmp_path / 'store.db'}")
+    db.create_all()
+    first, second = TeachingService(db), TeachingService(db)
+    demo = first.add_demonstration(kinesthetic_demo(n=300, robot="pepper_left_arm"))
+    session, _ = first.create_session(SessionCreate.model_validate(
+        {"demonstration_id": demo.id, "delta0": 0.02, "safety_check": "off"}))
+    propose = teaching_service.propose
+    calls = []
+
+    def meanwhile(*args, **kwargs):  # the first's next proposal; the second labels first
+        calls.append(1)
+        if len(calls) == 1:
+            second.label(session.id, 0, LabelCreate(success=True))
+        return propose(*args, **kwargs)
+
+    monkeypatch.setattr(teaching_service, "propose", meanwhile)
+    if same_answer:
+        result = first.label(session.id, 0, LabelCreate(success=True))
+        assert result.replayed and result.next_proposal is not None
+        assert result.next_proposal.n == 1
+    else:
+        with pytest.raises(ConflictError, match="already labelled success"):
+            first.label(session.id, 0, LabelCreate(success=False))
+    stored = first.get_session(session.id)
+    assert stored.iteration == 1 and [p.label for p in stored.history] == [True, None]
