@@ -17,10 +17,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from datetime import datetime
 from types import SimpleNamespace
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
-from sqlalchemy import Connection, and_, bindparam, insert, select, update
+from sqlalchemy import Connection, bindparam, insert, select, update
 from sqlalchemy.orm import Session
 
 from forkful.errors import ConflictError, NotFoundError
@@ -77,26 +77,6 @@ def _proposal_by_n(with_samples: bool) -> Any:
             .where(ProposalRow.session_id == bindparam("session_id"),
                    ProposalRow.n == bindparam("n")))
 
-
-
-class StoredSamples(NamedTuple):
-    """A proposal's samples as stored: joint names, times [s] (n,) and positions [rad]
-    (n, dof), with its δ [rad] and its session's creation time (what the samples'
-    version is made of)."""
-
-    joint_names: list[str]
-    times: np.ndarray
-    positions: np.ndarray
-    delta: float
-    session_created_at: datetime
-
-
-class _LabelledMeanwhile(Exception):
-    """Another process labelled the proposal while this one computed the next: the
-    write is rolled back, and that label's answer replayed."""
-
-    def __init__(self, success: bool) -> None:
-        self.success = success
 
 
 class TeachingService(SafetyRecords):
@@ -253,11 +233,8 @@ class TeachingService(SafetyRecords):
                   .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
                   .where(ProposalRow.session_id == bindparam("session_id"),
                          LabelRow.success.is_(True)).order_by(ProposalRow.n))
-    _SAMPLES = (select(SessionRow.demonstration_id, SessionRow.created_at, ProposalRow.delta,
-                       ProposalRow.positions)
-                .outerjoin(ProposalRow, and_(ProposalRow.session_id == SessionRow.id,
-                                             ProposalRow.n == bindparam("n")))
-                .where(SessionRow.id == bindparam("session_id")))
+    _LOCK_SESSION = (select(SessionRow.id).where(SessionRow.id == bindparam("session_id"))
+                     .with_for_update())
     _LABEL_OF = select(LabelRow.success).where(LabelRow.proposal_id == bindparam("proposal_id"))
     _INSERT_LABEL = insert(LabelRow)
     _INSERT_PROPOSAL = insert(ProposalRow)
@@ -450,19 +427,20 @@ class TeachingService(SafetyRecords):
                                          decode_array(prop.positions, (demo.n, demo.dof)),
                                          arrays)
 
-    def samples(self, session_id: int, n: int) -> StoredSamples:
-        """Proposal ``n``'s samples, in one query: the samples route, which a replica that
-        did not compute the proposal answers from the store."""
+    def samples(self, session_id: int, n: int) -> tuple[ProposalPublic, datetime]:
+        """Proposal ``n`` with its samples as arrays, and its session's creation time (what
+        its samples' version is made of), in two small queries: the samples route, which
+        a replica that did not compute the proposal answers from the store."""
         with self.db.read_connection() as s:
-            rec = s.execute(self._SAMPLES, {"session_id": session_id, "n": n}).one_or_none()
+            rec = s.execute(select(SessionRow.demonstration_id, SessionRow.created_at)
+                            .where(SessionRow.id == session_id)).one_or_none()
             if rec is None:
                 raise NotFoundError(f"no teaching session {session_id}")
-            if rec.positions is None:
-                self._proposal_record(s, session_id, n)  # raises, naming the valid numbers
             demo = self._demo_by_id(s, rec.demonstration_id)
-            return StoredSamples(list(demo.names), demo.times,
-                                 decode_array(rec.positions, (demo.n, demo.dof)), rec.delta,
-                                 aware(rec.created_at))
+            prop = self._proposal_record(s, session_id, n, with_samples=True)
+            return (self._proposal_public(prop, demo,
+                                          decode_array(prop.positions, (demo.n, demo.dof)),
+                                          arrays=True), aware(rec.created_at))
 
     def _demo_by_id(self, s: Session | Connection, demo_id: int) -> Trajectory:
         with self._demos_guard:
@@ -515,45 +493,41 @@ class TeachingService(SafetyRecords):
                 done = search.iteration >= rec.max_iterations or search.converged
                 nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
                                                 lam0=prop.lam)
-            changes = {"search": search.to_dict(), "updated_at": utcnow(),
-                       "state": "done" if done else "active"}
-            safety = _initial_safety(rec.safety_check)
-            # The session as it will stand, without reading its history back: the label's
-            # own proposal joins the successes, and the next one waits.
-            view = self._view(  # the search as stored (as every later read sees it)
-                SimpleNamespace(**{**rec._asdict(), **changes}),
-                search_from_dict(changes["search"]), [],
-                [*successes, prop] if body.success else successes,
-                None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
-                                                         safety=safety))
-            event = {"session": view.model_dump(mode="json", exclude={"history"}),
-                     "labelled": n, "success": body.success}
-            try:
-                with self.db.write_connection() as s:
-                    # The session's row is written first: its row lock orders the labellers
-                    # of one session across server processes (SQLite's writers are one at a
-                    # time already). The label is read by a statement of its own, after the
-                    # lock: one statement's snapshot is taken before it waits, and would
-                    # miss the label the lock's holder committed meanwhile.
-                    s.execute(self._ADVANCE, {"session_id": session_id,
-                                              **{f"new_{k}": v for k, v in changes.items()}})
-                    again = s.scalar(self._LABEL_OF, {"proposal_id": prop.id})
-                    if again is not None:  # another process labelled it meanwhile
-                        raise _LabelledMeanwhile(again)
-                    s.execute(self._INSERT_LABEL, {
-                        "proposal_id": prop.id, "success": body.success,
-                        "failure_intervals": intervals, "note": body.note or "",
-                        "reason": reason, "token_id": token_id, "created_at": utcnow(),
-                        "grams": grams})
-                    if nxt is not None:
-                        s.execute(self._INSERT_PROPOSAL,
-                                  self._proposal_values(session_id, nxt, safety))
-                    # Heard with the commit (on every replica, in commit order).
-                    self.broker.publish(session_id, "label", event, conn=s)
-            except _LabelledMeanwhile as meanwhile:  # rolled back: answer as that label did
-                with self.db.read_connection() as s:
+            with self.db.write_connection() as s:
+                if not self.db.is_sqlite:  # SQLite's writers are already one at a time
+                    # FOR UPDATE orders labellers of one session across server processes.
+                    # The label is read by a statement of its own, after the lock: one
+                    # statement's snapshot is taken before it waits, and would miss the
+                    # label the lock's holder committed meanwhile.
+                    s.execute(self._LOCK_SESSION, {"session_id": session_id})
+                again = s.scalar(self._LABEL_OF, {"proposal_id": prop.id})
+                if again is not None:  # another process labelled it meanwhile
                     return self._replay(s, self._session_record(s, session_id), demo, n,
-                                        meanwhile.success, body)
+                                        again, body)
+                s.execute(self._INSERT_LABEL, {
+                    "proposal_id": prop.id, "success": body.success,
+                    "failure_intervals": intervals, "note": body.note or "", "reason": reason,
+                    "token_id": token_id, "created_at": utcnow(), "grams": grams})
+                changes = {"search": search.to_dict(), "updated_at": utcnow(),
+                           "state": "done" if done else "active"}
+                s.execute(self._ADVANCE, {"session_id": session_id,
+                                          **{f"new_{k}": v for k, v in changes.items()}})
+                safety = _initial_safety(rec.safety_check)
+                if nxt is not None:
+                    s.execute(self._INSERT_PROPOSAL,
+                              self._proposal_values(session_id, nxt, safety))
+                # The session as it now stands, without reading its history back: the
+                # label's own proposal joins the successes, and the next one waits.
+                view = self._view(  # the search as stored (and as every later read sees it)
+                    SimpleNamespace(**{**rec._asdict(), **changes}),
+                    search_from_dict(changes["search"]), [],
+                    [*successes, prop] if body.success else successes,
+                    None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
+                                                             safety=safety))
+                # Heard with the commit (on every replica, in commit order).
+                self.broker.publish(session_id, "label", {
+                    "session": view.model_dump(mode="json", exclude={"history"}),
+                    "labelled": n, "success": body.success}, conn=s)
         if nxt is not None:
             self._announce(session_id, nxt.n, safety)
         # The next proposal's samples stay arrays: the label route renders them.

@@ -96,11 +96,9 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     ``If-None-Match``). Just after a label they come from memory, rendered with it."""
     if v is not None and (kept := cache.get((session_id, n, v))) is not None:
         return _samples_reply(kept, v, if_none_match, versioned=True)
-    stored = service.samples(session_id, n)
-    version = samples_version(session_id, stored.session_created_at.isoformat(), n,
-                              stored.delta)
-    return _samples_reply(Samples(stored.joint_names, stored.times, stored.positions), version,
-                          if_none_match, versioned=v == version)
+    prop, created_at = service.samples(session_id, n)
+    version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
+    return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
 
 
 @router.post("/{n}/label", response_model=LabelResult)
