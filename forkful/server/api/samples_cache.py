@@ -4,8 +4,8 @@ A label's reply names the next proposal's samples by URL. The tablet asks for th
 once, so the label route keeps the arrays it has here, and the samples route answers
 from here without reading the store. They are rendered to JSON only when asked for:
 behind a load balancer the request often reaches another replica, which reads the
-store instead, and rendering 10^4 floats for nobody cost a label a fifth of a
-millisecond. Samples never change, so an entry is never stale: it is keyed by the
+store instead, and rendering 10^4 floats for nobody cost a label 0.27 ms of its
+CPU here. Samples never change, so an entry is never stale: it is keyed by the
 proposal's version tag (see ``routes/proposals.samples_version``) and only evicted,
 least recently used first, past ``max_bytes`` of arrays.
 """
