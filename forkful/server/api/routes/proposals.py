@@ -93,7 +93,8 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
                 ) -> Response:
     """Proposal ``n``'s joint names, times [s] and positions [rad]. They never change:
     the reply carries an ETag and may be cached for a year (304 for a matching
-    ``If-None-Match``). Just after a label they come from memory, rendered with it."""
+    ``If-None-Match``). Just after a label, on the replica that took it, they come from
+    memory; either way they are rendered here, and a 304 renders nothing."""
     if v is not None and (kept := cache.get((session_id, n, v))) is not None:
         return _samples_reply(kept, v, if_none_match, versioned=True)
     prop, created_at = service.samples(session_id, n)
