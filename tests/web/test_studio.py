@@ -8,6 +8,7 @@ from pathlib import Path
 import httpx
 from page_helpers import wait_js
 from server_process import LiveServer, label
+from studio_probe import STUDIO_CONTEXT
 
 
 def signed_in(browser, server: LiveServer, token: str | None, **page_args):
@@ -43,7 +44,7 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     first = signed_in(browser, studio_server, studio_server.admin_token,
                       viewport={"width": 1200, "height": 800})
     second = signed_in(browser, studio_server, None, viewport={"width": 900, "height": 700},
-                       device_scale_factor=0.5)  # (see studio_probe.STUDIO_CONTEXT)
+                       device_scale_factor=STUDIO_CONTEXT["device_scale_factor"])
     for page in (first, second):
         page.goto(studio_server.studio_url)
         page.wait_for_selector("canvas", timeout=30000)
