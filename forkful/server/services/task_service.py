@@ -123,7 +123,10 @@ class TaskService:
         ``wait=False`` only tells the loop, for callers that must not block (STOP); then
         :meth:`wait_stopped` waits for it to end."""
         loop, thread = self.loop, self._thread
-        if loop is not None and thread is not None and thread.is_alive():
+        # A run whose thread is made but not yet started is going too: it halts at its
+        # first cycle (a STOP that arrives while a start is under way).
+        if loop is not None and thread is not None and (thread.is_alive()
+                                                        or thread.ident is None):
             loop.estop() if emergency else loop.stop()
             if wait:
                 self.wait_stopped()
@@ -134,7 +137,7 @@ class TaskService:
         """Wait (at most ``timeout_s``) for a stopped run's thread to end; its status.
         A run going on in another process is stopped there (``emergency`` as asked)."""
         thread = self._thread
-        if thread is not None:
+        if thread is not None and thread.ident is not None:  # (not yet started: it halts)
             thread.join(timeout=timeout_s)
         if (owner := self.elsewhere()) is not None:
             return self.board.call(self.channel, "stop", {"emergency": emergency}, owner)
