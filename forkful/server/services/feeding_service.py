@@ -26,10 +26,9 @@ CHANNEL = "feeding"
 CONTROL_RATE_HZ = 120.0  # [Hz] tracker cycles (two 240 Hz physics steps each)
 
 
-class FeedingService(TaskService):
+class FeedingService(TaskService[FeedingLoop]):
     channel = CHANNEL
     stop_route = "/api/feeding/stop"
-    loop: FeedingLoop | None
 
     def __init__(self, broker: EventBroker | None = None,
                  skills: SkillService | None = None, board: RunBoard | None = None) -> None:
@@ -58,6 +57,7 @@ class FeedingService(TaskService):
               scoop_version: int | None = None) -> dict[str, Any]:
         """Start feeding on a simulated ``robot`` with its scoop skill (at
         ``scoop_version``, default the current one); ConflictError if a run is going."""
+        mark = self._stop_mark()
         scoop, label = self.scoop(robot, scoop_version)
         if config.mouth is not None:  # refused before anything is made
             check_mouth(load_robot(robot), config.mouth)
@@ -66,7 +66,7 @@ class FeedingService(TaskService):
             sim = self._simulation(SimRobotConfig(
                 model=robot, control_period=1 / CONTROL_RATE_HZ, velocity_scale=1.0))
             self._launch(FeedingLoop(sim, config, on_event=self._publish, scoop=scoop,
-                                     scoop_label=label))
+                                     scoop_label=label), mark)
             return self.status()
 
     def set_mouth(self, position: list[float]) -> dict[str, Any]:

@@ -27,17 +27,16 @@ from forkful.skills.samples import sample_pickup
 from forkful.skills.skill_motion import SkillMotion
 
 if TYPE_CHECKING:
-    from forkful.plating.plating_loop import PlatingLoop
+    from forkful.plating.plating_loop import PlatingLoop  # noqa: F401 (the base class names it)
 
 CHANNEL = "plating"
 CONTROL_RATE_HZ = 125.0  # [Hz] the UR5's servo rate
 FRAME_REUSE_S = 1.0  # [s] a frame fetched from another process's run serves this long
 
 
-class PlatingService(TaskService):
+class PlatingService(TaskService["PlatingLoop"]):
     channel = CHANNEL
     stop_route = "/api/plating/stop"
-    loop: PlatingLoop | None
 
     def __init__(self, broker: EventBroker | None = None,
                  skills: SkillService | None = None, board: RunBoard | None = None) -> None:
@@ -62,6 +61,7 @@ class PlatingService(TaskService):
         from forkful.plating.pickup import PickupPlanner
         from forkful.plating.plating_loop import PlatingLoop
 
+        mark = self._stop_mark()
         pickup, label = self.pickup()
         with self._guard:
             self._check_idle()
@@ -72,7 +72,7 @@ class PlatingService(TaskService):
             sim = self._simulation(SimRobotConfig(
                 model="ur5", control_period=1 / CONTROL_RATE_HZ, with_scene=False))
             self._launch(PlatingLoop(sim, config, pickup=pickup, pickup_label=label,
-                                     on_event=self._publish))
+                                     on_event=self._publish), mark)
             return self.status()
 
     def annotated_frame(self) -> np.ndarray | None:

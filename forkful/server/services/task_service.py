@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, Generic, TypeVar, cast
 
 from forkful.errors import ConflictError
 from forkful.robots.robot import make_robot
@@ -31,10 +31,13 @@ if TYPE_CHECKING:  # PyBullet loads with the first run's simulation, not with th
 
 log = logging.getLogger(__name__)
 
+LoopT = TypeVar("LoopT", bound=ArmLoop)
 
-class TaskService:
-    """Subclasses set ``channel`` and ``stop_route``, write ``local_status`` and add
-    what their run answers to :meth:`_answer`."""
+
+class TaskService(Generic[LoopT]):
+    """Subclasses name their loop's kind (``TaskService[FeedingLoop]``), set ``channel``
+    and ``stop_route``, write ``local_status`` and add what their run answers to
+    :meth:`_answer`."""
 
     channel = "task"
     stop_route = "/api/.../stop"
@@ -50,9 +53,27 @@ class TaskService:
         self._reading = threading.Lock()  # the board's record, kept for BEAT_S
         self._record: RunRecord | None = None
         self._read_at: float | None = None  # [s] time.monotonic of that read
-        self.loop: ArmLoop | None = None
         self.robot: SimRobot | None = None
-        self._thread: threading.Thread | None = None
+        # the run's loop and its thread, published as one: a STOP sees both or neither
+        self._current: tuple[LoopT, threading.Thread] | None = None
+        self._stops = 0  # every stop() counts here, and every emergency one below too
+        self._emergencies = 0
+
+    @property
+    def loop(self) -> LoopT | None:
+        """The current (or last) run's loop."""
+        current = self._current
+        return None if current is None else current[0]
+
+    @property
+    def _thread(self) -> threading.Thread | None:
+        current = self._current
+        return None if current is None else current[1]
+
+    def _stop_mark(self) -> tuple[int, int]:
+        """Where the stops stand as a start begins: :meth:`_launch` halts its run if any
+        came since (a STOP pressed while the start was under way)."""
+        return self._stops, self._emergencies
 
     @property
     def running(self) -> bool:
@@ -77,21 +98,27 @@ class TaskService:
         self.robot = sim
         return sim
 
-    def _launch(self, loop: ArmLoop) -> None:
-        """Under ``_guard``: run ``loop`` in a thread."""
-        self.loop = loop
+    def _launch(self, loop: LoopT, mark: tuple[int, int]) -> None:
+        """Under ``_guard``: run ``loop`` in a thread; halted at its first cycle if a
+        stop came since ``mark`` (:meth:`_stop_mark`, taken as the start began)."""
         ended = threading.Event()
-        self._thread = threading.Thread(target=self._run, args=(ended,),
-                                        name=f"forkful-{self.channel}", daemon=True)
-        self._thread.start()
+        thread = threading.Thread(target=self._run, args=(loop, ended),
+                                  name=f"forkful-{self.channel}", daemon=True)
+        self._current = (loop, thread)
+        # read after publishing, as stop() counts before it reads: one of the two sees
+        # the other, so a STOP during the start always reaches this run
+        if self._emergencies != mark[1]:
+            loop.estop()
+        elif self._stops != mark[0]:
+            loop.stop()
+        thread.start()
         if self.board is not None:
             threading.Thread(target=self._beat, args=(ended,), daemon=True,
                              name=f"forkful-{self.channel}-beat").start()
 
-    def _run(self, ended: threading.Event) -> None:
-        assert self.loop is not None
+    def _run(self, loop: LoopT, ended: threading.Event) -> None:
         try:
-            self.loop.run()  # type: ignore[attr-defined]
+            loop.run()  # type: ignore[attr-defined]
         finally:
             status = self.local_status()
             with self._posting:  # the last word: no beat after it says "running"
@@ -121,8 +148,13 @@ class TaskService:
     def stop(self, emergency: bool = False, wait: bool = True) -> dict[str, Any]:
         """Stop the run (hold the arm); ``emergency`` holds it at once. Idempotent.
         ``wait=False`` only tells the loop, for callers that must not block (STOP); then
-        :meth:`wait_stopped` waits for it to end."""
-        loop, thread = self.loop, self._thread
+        :meth:`wait_stopped` waits for it to end. A start under way is halted too
+        (:meth:`_launch`)."""
+        self._stops += 1  # counted before the run is read (see _launch)
+        if emergency:
+            self._emergencies += 1
+        current = self._current
+        loop, thread = current if current is not None else (None, None)
         # A run whose thread is made but not yet started is going too: it halts at its
         # first cycle (a STOP that arrives while a start is under way).
         if loop is not None and thread is not None and (thread.is_alive()
