@@ -46,7 +46,7 @@ def test_a_stop_while_a_start_makes_its_simulation_halts_the_run_it_starts(
     make_simulation = feeding._simulation
     answers: list[dict] = []
 
-    def stopped_meanwhile(config):  # noqa: ANN001, ANN202
+    def stopped_meanwhile(config):
         answers.append(feeding.stop(emergency=emergency, wait=False))  # nothing runs yet
         return make_simulation(config)
 
