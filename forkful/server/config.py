@@ -80,6 +80,9 @@ class Settings(BaseSettings):
         "worker's safety checks and jobs are queued again (`forkful worker`)")
     worker_threads: int = Field(default=4, ge=1, le=64,
                                 description="threads serving blocking requests")
+    lean_routes: bool = Field(default=True, description=(
+        "answer plain label and samples requests without FastAPI's dependency solver "
+        "(forkful/server/api/lean_route.py); off: every request through it"))
     safety_velocity_scale: float = Field(
         default=1.0, gt=0, le=1, description="share of each joint's velocity limit allowed")
     safety_acceleration_scale: float = Field(

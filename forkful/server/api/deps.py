@@ -21,7 +21,8 @@ from forkful.server.services.plating_service import PlatingService
 from forkful.server.services.teaching_service import TeachingService
 
 log = logging.getLogger(__name__)
-_bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
+#: The bearer scheme: the credentials of a request's Authorization header, or None.
+bearer = HTTPBearer(auto_error=False, description="an admin or labeler token")
 
 # The look-ups below are async: they run on the event loop, so a route such as STOP
 # never waits for a worker thread just to find its services.
@@ -55,8 +56,10 @@ async def get_samples_cache(request: Request) -> SamplesCache:
     return request.app.state.samples
 
 
-def _authenticate(request: Request, credentials: HTTPAuthorizationCredentials | None,
-                  limited: bool) -> TokenInfo:
+def authenticate(request: Request, credentials: HTTPAuthorizationCredentials | None,
+                 limited: bool) -> TokenInfo:
+    """The token of ``credentials`` (as :data:`bearer` reads them), checked; ``limited``:
+    a failure counts against the client's address."""
     auth: Authenticator = request.app.state.auth
     header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
     return auth.authenticate(header, client_address(request, request.app.state.settings),
@@ -64,9 +67,9 @@ def _authenticate(request: Request, credentials: HTTPAuthorizationCredentials | 
 
 
 def get_token(request: Request,
-              credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+              credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)],
               ) -> TokenInfo:
-    return _authenticate(request, credentials, limited=True)
+    return authenticate(request, credentials, limited=True)
 
 
 #: The header a Forkful page sends with a STOP, with or without a token.
@@ -75,7 +78,7 @@ STOP_HEADER = "x-forkful-stop"
 
 async def get_stop_token(request: Request,
                          credentials: Annotated[HTTPAuthorizationCredentials | None,
-                                                Depends(_bearer)]) -> TokenInfo | None:
+                                                Depends(bearer)]) -> TokenInfo | None:
     """Who may stop: anyone on a Forkful page, since stopping is always safe.
 
     A valid token, never rate limited. Without one (or with an expired one), a request
@@ -86,7 +89,7 @@ async def get_stop_token(request: Request,
     async: the one indexed look-up runs on the event loop, not behind busy worker
     threads."""
     try:
-        return _authenticate(request, credentials, limited=False)
+        return authenticate(request, credentials, limited=False)
     except AuthenticationError:
         settings = request.app.state.settings
         if request.headers.get(STOP_HEADER) != "1" or not origin_allowed(request, settings):
@@ -118,7 +121,8 @@ AdminDep = Annotated[TokenInfo, Depends(get_admin)]
 MAX_ID = 2**53
 DemoId = Annotated[int, Path(ge=1, le=MAX_ID, description="demonstration id")]
 SessionId = Annotated[int, Path(ge=1, le=MAX_ID, description="teaching session id")]
-ProposalN = Annotated[int, Path(ge=0, le=10_000, description="proposal number, from 0")]
+MAX_PROPOSAL_N = 10_000
+ProposalN = Annotated[int, Path(ge=0, le=MAX_PROPOSAL_N, description="proposal number, from 0")]
 
 
 def rendered(model: BaseModel, status_code: int = 200) -> Response:

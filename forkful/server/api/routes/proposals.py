@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import re
 from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, Header, Query, Response
+from fastapi import APIRouter, Header, Query, Request, Response
+from pydantic import ValidationError
+from starlette.concurrency import run_in_threadpool
 
 from forkful.server.api.deps import (
+    MAX_ID,
+    MAX_PROPOSAL_N,
     AdminDep,
     DriversDep,
     ProposalN,
@@ -16,8 +22,11 @@ from forkful.server.api.deps import (
     ServiceDep,
     SessionId,
     TokenDep,
+    authenticate,
+    bearer,
     rendered,
 )
+from forkful.server.api.lean_route import lean_route, plain_int, plain_query
 from forkful.server.api.samples_cache import Samples
 from forkful.server.schemas.core import (
     DriverPublic,
@@ -81,15 +90,36 @@ def _samples_reply(samples: Samples, version: str, if_none_match: str | None,
     return Response(samples.json(), media_type="application/json", headers=headers)
 
 
-Version = Annotated[str | None, Query(pattern="^[0-9a-f]{16}$", description=(
+VERSION_PATTERN = "^[0-9a-f]{16}$"
+Version = Annotated[str | None, Query(pattern=VERSION_PATTERN, description=(
     "the version tag of samples_url: with it the reply may be cached for a year"))]
+MAX_IF_NONE_MATCH = 200  # [characters]
+_VERSION = re.compile(VERSION_PATTERN)
 
 
-@router.get("/{n}/samples", response_model=ProposalSamples,
-            responses={304: {"description": "the samples you have are current"}})
+def _ids(request: Request) -> tuple[int, int] | None:
+    """The session id and proposal number of a plain request (see lean_route)."""
+    session_id = plain_int(request.path_params["session_id"], 1, MAX_ID)
+    n = plain_int(request.path_params["n"], 0, MAX_PROPOSAL_N)
+    return None if session_id is None or n is None else (session_id, n)
+
+
+async def _plain_samples(request: Request) -> Response | None:
+    """GET samples without FastAPI's dependency solver, for a plain request."""
+    ids = _ids(request)
+    query = plain_query(request, {"v": lambda v: _VERSION.match(v) is not None})
+    tags = request.headers.getlist("if-none-match")
+    if ids is None or query is None or len(tags) > 1 or (tags and
+                                                          len(tags[0]) > MAX_IF_NONE_MATCH):
+        return None
+    state = request.app.state
+    return await run_in_threadpool(get_samples, *ids, state.service, state.samples,
+                                   query.get("v"), tags[0] if tags else None)
+
+
 def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
                 cache: SamplesCacheDep, v: Version = None,
-                if_none_match: Annotated[str | None, Header(max_length=200)] = None
+                if_none_match: Annotated[str | None, Header(max_length=MAX_IF_NONE_MATCH)] = None
                 ) -> Response:
     """Proposal ``n``'s joint names, times [s] and positions [rad]. They never change:
     the reply carries an ETag and may be cached for a year (304 for a matching
@@ -102,7 +132,38 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
 
 
-@router.post("/{n}/label", response_model=LabelResult)
+router.add_api_route("/{n}/samples", get_samples, methods=["GET"], response_model=ProposalSamples,
+                     responses={304: {"description": "the samples you have are current"}},
+                     route_class_override=lean_route(_plain_samples))
+
+
+async def _plain_label(request: Request) -> Response | None:
+    """POST a label without FastAPI's dependency solver, for a plain request: the token
+    is checked first, as the dependency does, and a body that is not a valid label is
+    left to FastAPI (which checks the token again, and names what is wrong)."""
+    ids = _ids(request)
+    query = plain_query(request, {"samples": lambda v: v in ("url", "inline")})
+    if ids is None or query is None or request.headers.get("content-type") != "application/json":
+        return None
+    try:
+        data = json.loads(await request.body())  # as FastAPI reads it
+    except ValueError:
+        return None
+    credentials = await bearer(request)
+    state = request.app.state
+
+    def label() -> Response | None:
+        token = authenticate(request, credentials, limited=True)
+        try:
+            body = LabelCreate.model_validate(data)
+        except ValidationError:
+            return None
+        return label_proposal(*ids, body, state.service, token, state.samples,
+                              query.get("samples", "url"))  # type: ignore[arg-type]
+
+    return await run_in_threadpool(label)
+
+
 def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
                    token: TokenDep, cache: SamplesCacheDep,
                    samples: Annotated[SamplesMode, Query(description=(
@@ -134,6 +195,10 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
             **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
             samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
     return rendered(result.model_copy(update=small))
+
+
+router.add_api_route("/{n}/label", label_proposal, methods=["POST"], response_model=LabelResult,
+                     route_class_override=lean_route(_plain_label))
 
 
 @router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
