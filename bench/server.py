@@ -457,6 +457,9 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
     if errors:
         raise SystemExit(f"{len(errors)} labels failed in the {name} pass, first: {errors[0]}")
     p99 = percentile(latencies, 0.99)
+    # The replicas, workers and PostgreSQL served the watched sessions' labels too (and
+    # their CPU is in the figures): a label's share counts every label of the pass.
+    served = len(latencies) + (len(watch.replied) if watch else 0)
     out = {
         "name": name, "replicas": replicas, "clients": clients, "think_s": list(think),
         "safety_check": safety_check, "labels": len(latencies),
@@ -466,15 +469,15 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
         "labels_per_s": len(latencies) / wall, "label_reply_bytes": max(reply_bytes),
         # CPU of the replicas (and the workers: safety checks) per label, and per second
         # of the pass: labels per second per core = 1000 / api_cpu_ms_per_label.
-        "api_cpu_ms_per_label": 1e3 * api_cpu / len(latencies),
-        "worker_cpu_ms_per_label": 1e3 * worker_cpu / len(latencies),
-        "postgres_cpu_ms_per_label": 1e3 * pg_cpu / len(latencies),
-        "client_cpu_ms_per_label": 1e3 * client_cpu / len(latencies),
+        "labels_served": served,
+        "api_cpu_ms_per_label": 1e3 * api_cpu / served,
+        "worker_cpu_ms_per_label": 1e3 * worker_cpu / served,
+        "postgres_cpu_ms_per_label": 1e3 * pg_cpu / served,
+        "client_cpu_ms_per_label": 1e3 * client_cpu / len(latencies),  # (these clients')
         "api_cpu_share": api_cpu / wall,
     }
     if before is not None and after is not None:  # a label is one write transaction
-        labelled = len(latencies) + (len(watch.replied) if watch else 0)
-        out["wal_bytes_per_label"] = (after - before) / labelled
+        out["wal_bytes_per_label"] = (after - before) / served
     if watch is not None:
         delays = watch.delays_ms()
         out["events"] = {"heard": len(delays), "sent": len(watch.replied),
