@@ -68,6 +68,9 @@ from forkful.server.storage.database import Database
 from forkful.server.web_files import TABLET_DIR
 
 STATIC_DIR = TABLET_DIR
+#: The order of the API's resources in /docs (whatever order their routes match in).
+DOCS_ORDER = ("health", "robots", "demonstrations", "sessions", "proposals", "perception",
+              "feeding", "plating", "stop", "jobs", "skills", "datasets", "studio")
 
 _STATUS: list[tuple[type[ForkfulError], int]] = [
     (NotFoundError, 404), (ConflictError, 409), (MotionError, 409), (AuthenticationError, 401),
@@ -142,7 +145,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         db.dispose()
 
     app = FastAPI(title="Forkful", version=__version__, lifespan=lifespan, docs_url=None,
-                  redoc_url=None,
+                  redoc_url=None, openapi_tags=[{"name": tag} for tag in DOCS_ORDER],
                   description="Teach feeding robots by demonstration; improve them with PSPS.")
     app.state.settings = settings
     app.state.relay = relay
@@ -158,7 +161,8 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.samples = SamplesCache()  # the samples a label's reply names, rendered
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
-    for module in (health, robots, demonstrations, sessions, proposals, perception, feeding,
+    # Routes are matched in turn: the label and its samples, the hot routes, come first.
+    for module in (proposals, health, robots, demonstrations, sessions, perception, feeding,
                    plating, stop, jobs_routes):
         api.include_router(module.router)
     api.include_router(skills.router)
