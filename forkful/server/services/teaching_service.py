@@ -3,10 +3,10 @@
 Every state change is one database transaction. A label, the δ search state it
 advances and the next proposal it causes are committed together, so a process killed
 at any instant resumes at exactly the iteration it had reached. Labels for one
-session are serialised (an in-process lock, plus ``BEGIN IMMEDIATE`` on SQLite or
-``FOR UPDATE`` on PostgreSQL), so of many clients labelling the same proposal exactly
-one label is recorded; the same answer again is a harmless replay, a different one a
-conflict.
+session are serialised (an in-process lock, plus ``BEGIN IMMEDIATE`` on SQLite, and a
+proposal's one label, a unique key, across processes), so of many clients labelling the
+same proposal exactly one label is recorded; the same answer again is a harmless
+replay, a different one a conflict.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import Connection, bindparam, insert, select, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from forkful.errors import ConflictError, NotFoundError
@@ -66,16 +67,41 @@ def _initial_safety(mode: str) -> str:
     return "skipped" if mode == "off" else "checking"
 
 
+def _proposal_columns(with_samples: bool) -> list[Any]:
+    """A proposal's columns and its label's."""
+    return [ProposalRow.id, ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
+            ProposalRow.distance, ProposalRow.lam, ProposalRow.safety,
+            ProposalRow.safety_reason, LabelRow.success, LabelRow.failure_intervals,
+            LabelRow.note, LabelRow.reason, LabelRow.created_at.label("labelled_at"),
+            LabelRow.grams, *([ProposalRow.positions] if with_samples else [])]
+
+
 def _proposal_by_n(with_samples: bool) -> Any:
     """A proposal of a session by its number (``session_id``, ``n``), with its label."""
-    columns = [ProposalRow.id, ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
-               ProposalRow.distance, ProposalRow.lam, ProposalRow.safety,
-               ProposalRow.safety_reason, LabelRow.success, LabelRow.failure_intervals,
-               LabelRow.note, LabelRow.reason, LabelRow.created_at.label("labelled_at"),
-               LabelRow.grams, *([ProposalRow.positions] if with_samples else [])]
-    return (select(*columns).outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+    return (select(*_proposal_columns(with_samples))
+            .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
             .where(ProposalRow.session_id == bindparam("session_id"),
                    ProposalRow.n == bindparam("n")))
+
+
+def _with_proposal(session: Any, with_samples: bool) -> Any:
+    """``session`` (a select of SessionRow's columns) joined to its proposal ``n`` and that
+    proposal's label, which are NULL when it has none: one round trip for both. The
+    proposal's columns are named ``p_<name>``."""
+    columns = [c.label(f"p_{c.key}") for c in _proposal_columns(with_samples)]
+    return (session.add_columns(*columns)
+            .outerjoin(ProposalRow, (ProposalRow.session_id == SessionRow.id)
+                       & (ProposalRow.n == bindparam("n")))
+            .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+            .where(SessionRow.id == bindparam("session_id")))
+
+
+def _proposal_part(row: Any) -> Any:
+    """The proposal of a :func:`_with_proposal` row (None when the session has none by that
+    number), with the names :func:`_proposal_by_n` gives."""
+    if row.p_id is None:
+        return None
+    return SimpleNamespace(**{k[2:]: v for k, v in row._mapping.items() if k.startswith("p_")})
 
 
 
@@ -228,19 +254,33 @@ class TeachingService(SafetyRecords):
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
     # A label's statements, built once (building one costs more than running it).
     _SESSION_BY_ID = _SESSION.where(SessionRow.id == bindparam("session_id"))
+    _SESSION_AND_PROPOSAL = _with_proposal(_SESSION, with_samples=False)  # (session_id, n)
+    _SAMPLES = _with_proposal(select(SessionRow.demonstration_id,  # (session_id, n)
+                                     SessionRow.created_at.label("session_created_at")),
+                              with_samples=True)
     _PROPOSAL_BY_N = (_proposal_by_n(False), _proposal_by_n(True))  # by with_samples
     _SUCCESSES = (select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness)
                   .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
                   .where(ProposalRow.session_id == bindparam("session_id"),
                          LabelRow.success.is_(True)).order_by(ProposalRow.n))
-    _LOCK_SESSION = (select(SessionRow.id).where(SessionRow.id == bindparam("session_id"))
-                     .with_for_update())
     _LABEL_OF = select(LabelRow.success).where(LabelRow.proposal_id == bindparam("proposal_id"))
-    _INSERT_LABEL = insert(LabelRow)
-    _INSERT_PROPOSAL = insert(ProposalRow)
-    _ADVANCE = (update(SessionRow).where(SessionRow.id == bindparam("session_id"))
-                .values(search=bindparam("new_search"), updated_at=bindparam("new_updated_at"),
-                        state=bindparam("new_state")))
+    # A label's writes: its label, the session's search, the next proposal. Each value
+    # is a parameter named for its statement (label_*, advance_*, proposal_*).
+    _INSERT_LABEL = insert(LabelRow).values(**{c: bindparam(f"label_{c}") for c in (
+        "proposal_id", "success", "failure_intervals", "note", "reason", "token_id",
+        "created_at", "grams")})
+    _ADVANCE = (update(SessionRow).where(SessionRow.id == bindparam("advance_id"))
+                .values(**{c: bindparam(f"advance_{c}") for c in ("search", "updated_at",
+                                                                   "state")}))
+    _INSERT_PROPOSAL = insert(ProposalRow).values(**{c: bindparam(f"proposal_{c}") for c in (
+        "session_id", "n", "delta", "roughness", "distance", "lam", "positions",
+        "created_at", "safety", "safety_reason")})
+    # On PostgreSQL the three are one statement (one round trip), by data-modifying CTEs;
+    # by whether there is a next proposal.
+    _WRITE_LABEL = (
+        _ADVANCE.add_cte(_INSERT_LABEL.returning(LabelRow.id).cte("new_label")),
+        _INSERT_PROPOSAL.add_cte(_INSERT_LABEL.returning(LabelRow.id).cte("new_label"),
+                                 _ADVANCE.returning(SessionRow.id).cte("advanced")))
 
     def create_session(self, body: SessionCreate) -> tuple[SessionPublic, ProposalPublic]:
         """A new session on a demonstration, with its first proposal (δ0) computed."""
@@ -384,11 +424,15 @@ class TeachingService(SafetyRecords):
         rec = s.execute(self._PROPOSAL_BY_N[int(with_samples)],
                         {"session_id": session_id, "n": n}).one_or_none()
         if rec is None:
-            last = s.scalar(select(ProposalRow.n).where(ProposalRow.session_id == session_id)
-                            .order_by(ProposalRow.n.desc()).limit(1))
-            raise NotFoundError(f"session {session_id} has no proposal {n}; proposals are "
-                                f"numbered 0..{last}")
+            raise self._no_proposal(s, session_id, n)
         return rec
+
+    @staticmethod
+    def _no_proposal(s: Session | Connection, session_id: int, n: int) -> NotFoundError:
+        last = s.scalar(select(ProposalRow.n).where(ProposalRow.session_id == session_id)
+                        .order_by(ProposalRow.n.desc()).limit(1))
+        return NotFoundError(f"session {session_id} has no proposal {n}; proposals are "
+                             f"numbered 0..{last}")
 
     @staticmethod
     def _proposal_public(rec: Any, demo: Trajectory, positions: np.ndarray,
@@ -429,18 +473,19 @@ class TeachingService(SafetyRecords):
 
     def samples(self, session_id: int, n: int) -> tuple[ProposalPublic, datetime]:
         """Proposal ``n`` with its samples as arrays, and its session's creation time (what
-        its samples' version is made of), in two small queries: the samples route, which
-        a replica that did not compute the proposal answers from the store."""
+        its samples' version is made of), in one query: the samples route, which a replica
+        that did not compute the proposal answers from the store."""
         with self.db.read_connection() as s:
-            rec = s.execute(select(SessionRow.demonstration_id, SessionRow.created_at)
-                            .where(SessionRow.id == session_id)).one_or_none()
+            rec = s.execute(self._SAMPLES, {"session_id": session_id, "n": n}).one_or_none()
             if rec is None:
                 raise NotFoundError(f"no teaching session {session_id}")
+            prop = _proposal_part(rec)
+            if prop is None:
+                raise self._no_proposal(s, session_id, n)
             demo = self._demo_by_id(s, rec.demonstration_id)
-            prop = self._proposal_record(s, session_id, n, with_samples=True)
             return (self._proposal_public(prop, demo,
                                           decode_array(prop.positions, (demo.n, demo.dof)),
-                                          arrays=True), aware(rec.created_at))
+                                          arrays=True), aware(rec.session_created_at))
 
     def _demo_by_id(self, s: Session | Connection, demo_id: int) -> Trajectory:
         with self._demos_guard:
@@ -467,15 +512,16 @@ class TeachingService(SafetyRecords):
         intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
         with self._lock(session_id):
             with self.db.read_connection() as s:
-                rec = self._session_record(s, session_id)
-                try:
-                    prop = self._proposal_record(s, session_id, n)
-                except NotFoundError:
+                rec = s.execute(self._SESSION_AND_PROPOSAL,
+                                {"session_id": session_id, "n": n}).one_or_none()
+                if rec is None:
+                    raise NotFoundError(f"no teaching session {session_id}")
+                prop = _proposal_part(rec)
+                if prop is None:
                     if rec.state == "done":
                         raise ConflictError(f"session {session_id} is done: every label it "
-                                            "asked for is in, so there is nothing to answer"
-                                            ) from None
-                    raise
+                                            "asked for is in, so there is nothing to answer")
+                    raise self._no_proposal(s, session_id, n)
                 demo = self._demo_by_id(s, rec.demonstration_id)
                 if prop.success is not None:
                     return self._replay(s, rec, demo, n, prop.success, body)
@@ -493,41 +539,50 @@ class TeachingService(SafetyRecords):
                 done = search.iteration >= rec.max_iterations or search.converged
                 nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
                                                 lam0=prop.lam)
-            with self.db.write_connection() as s:
-                if not self.db.is_sqlite:  # SQLite's writers are already one at a time
-                    # FOR UPDATE orders labellers of one session across server processes.
-                    # The label is read by a statement of its own, after the lock: one
-                    # statement's snapshot is taken before it waits, and would miss the
-                    # label the lock's holder committed meanwhile.
-                    s.execute(self._LOCK_SESSION, {"session_id": session_id})
-                again = s.scalar(self._LABEL_OF, {"proposal_id": prop.id})
-                if again is not None:  # another process labelled it meanwhile
+            changes = {"search": search.to_dict(), "updated_at": utcnow(),
+                       "state": "done" if done else "active"}
+            safety = _initial_safety(rec.safety_check)
+            writes = [  # (statement, its parameters)
+                (self._INSERT_LABEL, {
+                    "label_proposal_id": prop.id, "label_success": body.success,
+                    "label_failure_intervals": intervals, "label_note": body.note or "",
+                    "label_reason": reason, "label_token_id": token_id,
+                    "label_created_at": utcnow(), "label_grams": grams}),
+                (self._ADVANCE, {"advance_id": session_id,
+                                 **{f"advance_{k}": v for k, v in changes.items()}})]
+            if nxt is not None:
+                writes.append((self._INSERT_PROPOSAL, {
+                    f"proposal_{k}": v
+                    for k, v in self._proposal_values(session_id, nxt, safety).items()}))
+            # The session as it now stands, without reading its history back: the label's
+            # own proposal joins the successes, and the next one waits.
+            view = self._view(  # the search as stored (and as every later read sees it)
+                SimpleNamespace(**{**rec._asdict(), **changes}),
+                search_from_dict(changes["search"]), [],
+                [*successes, prop] if body.success else successes,
+                None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
+                                                         safety=safety))
+            try:
+                with self.db.write_connection() as s:
+                    if self.db.is_sqlite:  # (no data-modifying CTEs)
+                        for statement, values in writes:
+                            s.execute(statement, values)
+                    else:
+                        s.execute(self._WRITE_LABEL[nxt is not None],
+                                  {k: v for _, values in writes for k, v in values.items()})
+                    # Heard with the commit (on every replica, in commit order).
+                    self.broker.publish(session_id, "label", {
+                        "session": view.model_dump(mode="json", exclude={"history"}),
+                        "labelled": n, "success": body.success}, conn=s)
+            except IntegrityError:
+                # The proposal's one label is taken: another process labelled it since it
+                # was read (its insert waited for that one's commit). Answered as a replay.
+                with self.db.read_connection() as s:
+                    again = s.scalar(self._LABEL_OF, {"proposal_id": prop.id})
+                    if again is None:
+                        raise
                     return self._replay(s, self._session_record(s, session_id), demo, n,
                                         again, body)
-                s.execute(self._INSERT_LABEL, {
-                    "proposal_id": prop.id, "success": body.success,
-                    "failure_intervals": intervals, "note": body.note or "", "reason": reason,
-                    "token_id": token_id, "created_at": utcnow(), "grams": grams})
-                changes = {"search": search.to_dict(), "updated_at": utcnow(),
-                           "state": "done" if done else "active"}
-                s.execute(self._ADVANCE, {"session_id": session_id,
-                                          **{f"new_{k}": v for k, v in changes.items()}})
-                safety = _initial_safety(rec.safety_check)
-                if nxt is not None:
-                    s.execute(self._INSERT_PROPOSAL,
-                              self._proposal_values(session_id, nxt, safety))
-                # The session as it now stands, without reading its history back: the
-                # label's own proposal joins the successes, and the next one waits.
-                view = self._view(  # the search as stored (and as every later read sees it)
-                    SimpleNamespace(**{**rec._asdict(), **changes}),
-                    search_from_dict(changes["search"]), [],
-                    [*successes, prop] if body.success else successes,
-                    None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
-                                                             safety=safety))
-                # Heard with the commit (on every replica, in commit order).
-                self.broker.publish(session_id, "label", {
-                    "session": view.model_dump(mode="json", exclude={"history"}),
-                    "labelled": n, "success": body.success}, conn=s)
         if nxt is not None:
             self._announce(session_id, nxt.n, safety)
         # The next proposal's samples stay arrays: the label route renders them.

@@ -3,7 +3,7 @@
 SQLite runs in WAL mode with ``synchronous=FULL``, so a label is on disk when the
 request that gave it returns, even if the process is killed right after. Write
 transactions on SQLite start with ``BEGIN IMMEDIATE`` so two writers never deadlock
-on a lock upgrade; on PostgreSQL the session row is locked ``FOR UPDATE``.
+on a lock upgrade; on PostgreSQL a label's unique key orders racing labellers.
 """
 
 from __future__ import annotations

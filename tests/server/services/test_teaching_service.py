@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from postgres_fixture import postgres_server
 
 from forkful.server.schemas.core import LabelCreate, SessionCreate
 from forkful.server.services.teaching_service import TeachingService
@@ -12,14 +14,27 @@ from forkful.server.storage.database import Database
 from forkful.teaching.worlds.synthetic import kinesthetic_demo
 
 
+@pytest.fixture(params=["sqlite", "postgresql"])
+def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Database]:
+    """A fresh store of each kind (on PostgreSQL the label's writes are one statement)."""
+    if request.param == "sqlite":
+        db = Database(f"sqlite:///{tmp_path / 'store.db'}")
+        db.create_all()
+        yield db
+        return
+    with postgres_server() as url:
+        db = Database(url)
+        db.create_all()
+        yield db
+        db.dispose()
+
+
 @pytest.mark.parametrize("search", ["algorithm1", "robust"])
-def test_a_labels_session_is_the_stored_one(tmp_path: Path, search: str) -> None:
+def test_a_labels_session_is_the_stored_one(store: Database, search: str) -> None:
     """Two paths to one result: the session a label answers with is built without reading
     the history back (issue 33), and must equal what ``get_session`` then reads, history
     apart: iteration, bounds, best proposal, current proposal, state."""
-    db = Database(f"sqlite:///{tmp_path / 'store.db'}")
-    db.create_all()
-    service = TeachingService(db)
+    service = TeachingService(store)
     demo = service.add_demonstration(kinesthetic_demo(n=300, robot="pepper_left_arm"))
     session, _ = service.create_session(SessionCreate.model_validate(
         {"demonstration_id": demo.id, "delta0": 0.02, "max_iterations": 9,
@@ -38,15 +53,15 @@ def test_a_labels_session_is_the_stored_one(tmp_path: Path, search: str) -> None
 
 @pytest.mark.parametrize("same_answer", [True, False])
 def test_a_label_taken_meanwhile_by_another_process_is_replayed(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, same_answer: bool) -> None:
+        store: Database, monkeypatch: pytest.MonkeyPatch, same_answer: bool) -> None:
     """Two services over one store, as two server processes: while the first computes
-    the next proposal, the second labels the same proposal. The first's write is rolled
-    back: the same answer is replayed (one label, one step), a different one is 409."""
+    the next proposal, the second labels the same proposal. The first's write fails on
+    the proposal's one label: the same answer is replayed (one label, one step), a
+    different one is 409."""
     from forkful.errors import ConflictError
     from forkful.server.services import teaching_service
 
-    db = Database(f"sqlite:///{tmp_path / 'store.db'}")
-    db.create_all()
+    db = store
     first, second = TeachingService(db), TeachingService(db)
     demo = first.add_demonstration(kinesthetic_demo(n=300, robot="pepper_left_arm"))
     session, _ = first.create_session(SessionCreate.model_validate(
