@@ -27,6 +27,10 @@ class Relay(Protocol):
     def send(self, channel: Hashable, message: str, conn: Connection | None = None) -> None:
         """Send ``message`` to every process; inside ``conn``'s transaction if given."""
 
+    def notice(self, channel: Hashable, message: str) -> tuple[str, str] | None:
+        """``message`` as a notification (its PostgreSQL channel and payload) for a
+        writer that sends it in its own statement; None when it does not fit in one."""
+
 
 class EventBroker:
     """Per-channel fan-out of JSON events to SSE subscribers (a session id, or a name
@@ -64,13 +68,23 @@ class EventBroker:
         with a relay, as part of the commit, so events of one session are heard on every
         replica in the order their changes committed.
         """
-        message = f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"
+        message = _format(event, data)
         if self.relay is not None:
             self.relay.send(session_id, message, conn)
         elif conn is not None and "after_commit" in conn.info:
             conn.info["after_commit"].append(lambda: self.deliver(session_id, message))
         else:
             self.deliver(session_id, message)
+
+    def notice(self, session_id: Hashable, event: str, data: dict[str, Any]
+               ) -> tuple[str, str] | None:
+        """``event`` as a notification ``(channel, payload)`` that a write statement sends
+        itself (``pg_notify(channel, payload)``, heard with its commit as a published
+        event is); None without a relay, or when it is too big for one (then
+        :meth:`publish` it with the write's connection)."""
+        if self.relay is None:
+            return None
+        return self.relay.notice(session_id, _format(event, data))
 
     def watch(self, channel: Hashable, callback: Callable[[str, dict[str, Any]], None]) -> None:
         """Call ``callback(event, data)`` for every event of ``channel`` this process
@@ -98,3 +112,8 @@ class EventBroker:
         if queue.full():  # a stalled client loses its oldest event, never blocks others
             queue.get_nowait()
         queue.put_nowait(message)
+
+
+def _format(event: str, data: dict[str, Any]) -> str:
+    """An event as Server-Sent Events' text."""
+    return f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"

@@ -67,6 +67,12 @@ class PostgresRelay:
         with self.db.write_connection() as own:
             self._notify(own, channel, message)
 
+    def notice(self, channel: Hashable, message: str) -> tuple[str, str] | None:
+        """The notification of ``message`` (``CHANNEL`` and its payload) when it fits in
+        one; None when it must be stored (:meth:`send` does)."""
+        payload = json.dumps({"c": channel, "m": message})
+        return (CHANNEL, payload) if len(payload.encode()) <= INLINE_BYTES else None
+
     def _notify(self, conn: Connection, channel: Hashable, message: str) -> None:
         payload = json.dumps({"c": channel, "m": message})
         if len(payload.encode()) > INLINE_BYTES:

@@ -20,7 +20,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Connection, bindparam, insert, select, update
+from sqlalchemy import Connection, bindparam, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -103,6 +103,27 @@ def _proposal_part(row: Any) -> Any:
         return None
     return SimpleNamespace(**{k[2:]: v for k, v in row._mapping.items() if k.startswith("p_")})
 
+
+
+_PROPOSAL_COLUMNS = ("session_id", "n", "delta", "roughness", "distance", "lam", "positions",
+                     "created_at", "safety", "safety_reason")
+
+
+def _write_and_notify(insert_label: Any, advance: Any, with_proposal: bool) -> Any:
+    """A label's writes and its event as one statement, on PostgreSQL in autocommit: the
+    label and the session's search in data-modifying CTEs, then ``pg_notify`` (sent at
+    that statement's commit) and, ``with_proposal``, the next proposal's insert."""
+    label = insert_label.returning(LabelRow.id).cte("new_label")
+    advanced = advance.returning(SessionRow.id).cte("advanced")
+    notify = func.pg_notify(bindparam("notify_channel"), bindparam("notify_payload"))
+    if not with_proposal:
+        return select(notify).select_from(advanced).add_cte(label)
+    notified = select(notify.label("sent")).select_from(advanced).cte("notified")
+    table = ProposalRow.__table__
+    values = select(*[bindparam(f"proposal_{c}", type_=table.c[c].type)
+                      for c in _PROPOSAL_COLUMNS]).select_from(notified)
+    return (insert(ProposalRow).from_select(list(_PROPOSAL_COLUMNS), values)
+            .add_cte(label, advanced, notified))
 
 
 class TeachingService(SafetyRecords):
@@ -272,15 +293,17 @@ class TeachingService(SafetyRecords):
     _ADVANCE = (update(SessionRow).where(SessionRow.id == bindparam("advance_id"))
                 .values(**{c: bindparam(f"advance_{c}") for c in ("search", "updated_at",
                                                                    "state")}))
-    _INSERT_PROPOSAL = insert(ProposalRow).values(**{c: bindparam(f"proposal_{c}") for c in (
-        "session_id", "n", "delta", "roughness", "distance", "lam", "positions",
-        "created_at", "safety", "safety_reason")})
-    # On PostgreSQL the three are one statement (one round trip), by data-modifying CTEs;
-    # by whether there is a next proposal.
+    _INSERT_PROPOSAL = insert(ProposalRow).values(
+        **{c: bindparam(f"proposal_{c}") for c in _PROPOSAL_COLUMNS})
+    # On PostgreSQL the three are one statement (one round trip), by data-modifying CTEs,
+    # and so is the label's event when it fits in a notification; by whether there is a
+    # next proposal.
     _WRITE_LABEL = (
         _ADVANCE.add_cte(_INSERT_LABEL.returning(LabelRow.id).cte("new_label")),
         _INSERT_PROPOSAL.add_cte(_INSERT_LABEL.returning(LabelRow.id).cte("new_label"),
                                  _ADVANCE.returning(SessionRow.id).cte("advanced")))
+    _WRITE_AND_NOTIFY = (_write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=False),
+                         _write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=True))
 
     def create_session(self, body: SessionCreate) -> tuple[SessionPublic, ProposalPublic]:
         """A new session on a demonstration, with its first proposal (δ0) computed."""
@@ -562,18 +585,25 @@ class TeachingService(SafetyRecords):
                 [*successes, prop] if body.success else successes,
                 None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
                                                          safety=safety))
+            # Heard with the commit (on every replica, in commit order).
+            event = {"session": view.model_dump(mode="json", exclude={"history"}),
+                     "labelled": n, "success": body.success}
+            params = {k: v for _, values in writes for k, v in values.items()}
+            notice = None if self.db.is_sqlite else self.broker.notice(session_id, "label",
+                                                                         event)
             try:
-                with self.db.write_connection() as s:
-                    if self.db.is_sqlite:  # (no data-modifying CTEs)
-                        for statement, values in writes:
-                            s.execute(statement, values)
-                    else:
-                        s.execute(self._WRITE_LABEL[nxt is not None],
-                                  {k: v for _, values in writes for k, v in values.items()})
-                    # Heard with the commit (on every replica, in commit order).
-                    self.broker.publish(session_id, "label", {
-                        "session": view.model_dump(mode="json", exclude={"history"}),
-                        "labelled": n, "success": body.success}, conn=s)
+                if notice is not None:  # one statement, its own transaction
+                    with self.db.statement_connection() as s:
+                        s.execute(self._WRITE_AND_NOTIFY[nxt is not None], {
+                            **params, "notify_channel": notice[0], "notify_payload": notice[1]})
+                else:
+                    with self.db.write_connection() as s:
+                        if self.db.is_sqlite:  # (no data-modifying CTEs)
+                            for statement, values in writes:
+                                s.execute(statement, values)
+                        else:
+                            s.execute(self._WRITE_LABEL[nxt is not None], params)
+                        self.broker.publish(session_id, "label", event, conn=s)
             except IntegrityError:
                 # The proposal's one label is taken: another process labelled it since it
                 # was read (its insert waited for that one's commit). Answered as a replay.

@@ -154,6 +154,17 @@ class Database:
             yield conn
 
     @contextmanager
+    def statement_connection(self) -> Iterator[Connection]:
+        """A Core connection on PostgreSQL in autocommit: each statement commits on its
+        own, so a write made of one statement (its parts in data-modifying CTEs) costs
+        no BEGIN and no COMMIT round trip. SQLite's writes take :meth:`write_connection`."""
+        if self.is_sqlite:
+            raise ForkfulError("statement_connection is for PostgreSQL; SQLite writes take "
+                               "write_connection")
+        with self._reader.connect() as conn:
+            yield conn
+
+    @contextmanager
     def write_connection(self) -> Iterator[Connection]:
         """A Core write transaction: committed on success, rolled back on any error.
 
