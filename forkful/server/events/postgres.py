@@ -43,6 +43,16 @@ def libpq_url(url: str) -> str:
     return make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
 
 
+def _payload(channel: Hashable, message: str) -> str:
+    """A notification's payload: the broker's channel and the formatted event."""
+    return json.dumps({"c": channel, "m": message})
+
+
+def _fits(payload: str) -> bool:
+    """Whether ``payload`` goes inline in a notification (else it is stored)."""
+    return len(payload.encode()) <= INLINE_BYTES
+
+
 class PostgresRelay:
     """Sends a broker's events to every replica and delivers theirs to it."""
 
@@ -70,12 +80,12 @@ class PostgresRelay:
     def notice(self, channel: Hashable, message: str) -> tuple[str, str] | None:
         """The notification of ``message`` (``CHANNEL`` and its payload) when it fits in
         one; None when it must be stored (:meth:`send` does)."""
-        payload = json.dumps({"c": channel, "m": message})
-        return (CHANNEL, payload) if len(payload.encode()) <= INLINE_BYTES else None
+        payload = _payload(channel, message)
+        return (CHANNEL, payload) if _fits(payload) else None
 
     def _notify(self, conn: Connection, channel: Hashable, message: str) -> None:
-        payload = json.dumps({"c": channel, "m": message})
-        if len(payload.encode()) > INLINE_BYTES:
+        payload = _payload(channel, message)
+        if not _fits(payload):
             row = conn.execute(insert(EventPayloadRow).values(body=payload, created_at=utcnow())
                                .returning(EventPayloadRow.id)).scalar_one()
             payload = json.dumps({"ref": row})
