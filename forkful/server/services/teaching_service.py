@@ -295,13 +295,8 @@ class TeachingService(SafetyRecords):
                                                                    "state")}))
     _INSERT_PROPOSAL = insert(ProposalRow).values(
         **{c: bindparam(f"proposal_{c}") for c in _PROPOSAL_COLUMNS})
-    # On PostgreSQL the three are one statement (one round trip), by data-modifying CTEs,
-    # and so is the label's event when it fits in a notification; by whether there is a
-    # next proposal.
-    _WRITE_LABEL = (
-        _ADVANCE.add_cte(_INSERT_LABEL.returning(LabelRow.id).cte("new_label")),
-        _INSERT_PROPOSAL.add_cte(_INSERT_LABEL.returning(LabelRow.id).cte("new_label"),
-                                 _ADVANCE.returning(SessionRow.id).cte("advanced")))
+    # With replicas on PostgreSQL the three and the label's event are one statement (one
+    # round trip), by data-modifying CTEs; by whether there is a next proposal.
     _WRITE_AND_NOTIFY = (_write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=False),
                          _write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=True))
 
@@ -588,21 +583,18 @@ class TeachingService(SafetyRecords):
             # Heard with the commit (on every replica, in commit order).
             event = {"session": view.model_dump(mode="json", exclude={"history"}),
                      "labelled": n, "success": body.success}
-            params = {k: v for _, values in writes for k, v in values.items()}
             notice = None if self.db.is_sqlite else self.broker.notice(session_id, "label",
                                                                          event)
             try:
                 if notice is not None:  # one statement, its own transaction
                     with self.db.statement_connection() as s:
                         s.execute(self._WRITE_AND_NOTIFY[nxt is not None], {
-                            **params, "notify_channel": notice[0], "notify_payload": notice[1]})
-                else:
+                            k: v for _, values in writes for k, v in values.items()} | {
+                            "notify_channel": notice[0], "notify_payload": notice[1]})
+                else:  # SQLite (no data-modifying CTEs), or an event too big to notify
                     with self.db.write_connection() as s:
-                        if self.db.is_sqlite:  # (no data-modifying CTEs)
-                            for statement, values in writes:
-                                s.execute(statement, values)
-                        else:
-                            s.execute(self._WRITE_LABEL[nxt is not None], params)
+                        for statement, values in writes:
+                            s.execute(statement, values)
                         self.broker.publish(session_id, "label", event, conn=s)
             except IntegrityError:
                 # The proposal's one label is taken: another process labelled it since it

@@ -20,9 +20,10 @@ Services = Callable[[], TeachingService]
 
 @pytest.fixture(params=["sqlite", "postgresql", "postgresql-relay"])
 def store(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Services]:
-    """Services over a fresh store of each kind. On PostgreSQL a label's writes are one
-    statement in a transaction that also sends its event; with a relay (as replicas
-    have, listening here), the event is in that one statement too, in autocommit."""
+    """Services over a fresh store of each kind. Without a relay a label's writes are
+    statements of one transaction that also sends its event; with a relay (as replicas
+    on PostgreSQL have, listening here) they and the event are one statement, in
+    autocommit."""
     if request.param == "sqlite":
         db = Database(f"sqlite:///{tmp_path / 'store.db'}")
         db.create_all()
