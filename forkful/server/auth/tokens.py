@@ -28,6 +28,7 @@ from forkful.errors import (
     RateLimitedError,
 )
 from forkful.server.storage.database import Database
+from forkful.server.storage.driver_statement import DriverStatement
 from forkful.server.storage.models import TokenRow, aware, utcnow
 
 ROLES = ("admin", "labeler")
@@ -138,8 +139,9 @@ class Authenticator:
     """Checks ``Authorization: Bearer`` headers against the token table: one indexed
     look-up a request (nothing cached, so a revoked token stops at once)."""
 
-    #: Built once: building the statement cost more than running it.
-    _BY_HASH = select(TokenRow.__table__).where(TokenRow.token_hash == bindparam("token_hash"))
+    #: Built once (building it cost more than running it), and run on the driver.
+    _BY_HASH = DriverStatement(
+        select(TokenRow.__table__).where(TokenRow.token_hash == bindparam("token_hash")))
 
     def __init__(self, db: Database, failures_per_minute: int) -> None:
         self.db = db
@@ -166,7 +168,7 @@ class Authenticator:
         if scheme.lower() != "bearer" or not token.strip():
             raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
         with self.db.read_connection() as conn:
-            row = conn.execute(self._BY_HASH, {"token_hash": hash_token(token.strip())}).first()
+            row = self._BY_HASH.first(conn, {"token_hash": hash_token(token.strip())})
         return token_info(row)
 
 

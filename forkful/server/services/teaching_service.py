@@ -41,6 +41,7 @@ from forkful.server.schemas.core import (
 )
 from forkful.server.services.safety_records import SafetyRecords
 from forkful.server.storage.database import Database
+from forkful.server.storage.driver_statement import DriverStatement
 from forkful.server.storage.models import (
     DemonstrationRow,
     LabelRow,
@@ -101,7 +102,7 @@ def _proposal_part(row: Any) -> Any:
     number), with the names :func:`_proposal_by_n` gives."""
     if row.p_id is None:
         return None
-    return SimpleNamespace(**{k[2:]: v for k, v in row._mapping.items() if k.startswith("p_")})
+    return SimpleNamespace(**{k[2:]: v for k, v in row._asdict().items() if k.startswith("p_")})
 
 
 
@@ -275,15 +276,19 @@ class TeachingService(SafetyRecords):
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
     # A label's statements, built once (building one costs more than running it).
     _SESSION_BY_ID = _SESSION.where(SessionRow.id == bindparam("session_id"))
-    _SESSION_AND_PROPOSAL = _with_proposal(_SESSION, with_samples=False)  # (session_id, n)
-    _SAMPLES = _with_proposal(select(SessionRow.demonstration_id,  # (session_id, n)
-                                     SessionRow.created_at.label("session_created_at")),
-                              with_samples=True)
+    # The statements of a label and of its samples' read run on the driver (see
+    # storage/driver_statement.py).
+    _SESSION_AND_PROPOSAL = DriverStatement(  # (session_id, n)
+        _with_proposal(_SESSION, with_samples=False))
+    _SAMPLES = DriverStatement(_with_proposal(  # (session_id, n); 80 kB: binary rows
+        select(SessionRow.demonstration_id, SessionRow.created_at.label("session_created_at")),
+        with_samples=True), binary=True)
     _PROPOSAL_BY_N = (_proposal_by_n(False), _proposal_by_n(True))  # by with_samples
-    _SUCCESSES = (select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness)
-                  .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
-                  .where(ProposalRow.session_id == bindparam("session_id"),
-                         LabelRow.success.is_(True)).order_by(ProposalRow.n))
+    _SUCCESSES = DriverStatement(
+        select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness)
+        .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+        .where(ProposalRow.session_id == bindparam("session_id"), LabelRow.success.is_(True))
+        .order_by(ProposalRow.n))
     _LABEL_OF = select(LabelRow.success).where(LabelRow.proposal_id == bindparam("proposal_id"))
     # A label's writes: its label, the session's search, the next proposal. Each value
     # is a parameter named for its statement (label_*, advance_*, proposal_*).
@@ -297,8 +302,9 @@ class TeachingService(SafetyRecords):
         **{c: bindparam(f"proposal_{c}") for c in _PROPOSAL_COLUMNS})
     # With replicas on PostgreSQL the three and the label's event are one statement (one
     # round trip), by data-modifying CTEs; by whether there is a next proposal.
-    _WRITE_AND_NOTIFY = (_write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=False),
-                         _write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=True))
+    _WRITE_AND_NOTIFY = (  # by with_proposal
+        DriverStatement(_write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=False)),
+        DriverStatement(_write_and_notify(_INSERT_LABEL, _ADVANCE, with_proposal=True)))
 
     def create_session(self, body: SessionCreate) -> tuple[SessionPublic, ProposalPublic]:
         """A new session on a demonstration, with its first proposal (δ0) computed."""
@@ -494,7 +500,7 @@ class TeachingService(SafetyRecords):
         its samples' version is made of), in one query: the samples route, which a replica
         that did not compute the proposal answers from the store."""
         with self.db.read_connection() as s:
-            rec = s.execute(self._SAMPLES, {"session_id": session_id, "n": n}).one_or_none()
+            rec = self._SAMPLES.one_or_none(s, {"session_id": session_id, "n": n})
             if rec is None:
                 raise NotFoundError(f"no teaching session {session_id}")
             prop = _proposal_part(rec)
@@ -530,8 +536,8 @@ class TeachingService(SafetyRecords):
         intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
         with self._lock(session_id):
             with self.db.read_connection() as s:
-                rec = s.execute(self._SESSION_AND_PROPOSAL,
-                                {"session_id": session_id, "n": n}).one_or_none()
+                rec = self._SESSION_AND_PROPOSAL.one_or_none(
+                    s, {"session_id": session_id, "n": n})
                 if rec is None:
                     raise NotFoundError(f"no teaching session {session_id}")
                 prop = _proposal_part(rec)
@@ -543,7 +549,7 @@ class TeachingService(SafetyRecords):
                 demo = self._demo_by_id(s, rec.demonstration_id)
                 if prop.success is not None:
                     return self._replay(s, rec, demo, n, prop.success, body)
-                successes = s.execute(self._SUCCESSES, {"session_id": session_id}).all()
+                successes = self._SUCCESSES.all(s, {"session_id": session_id})
                 if (reason == "teacher" and rec.safety_check == "auto"
                         and prop.safety == "checking"):
                     raise ConflictError(
@@ -588,7 +594,7 @@ class TeachingService(SafetyRecords):
             try:
                 if notice is not None:  # one statement, its own transaction
                     with self.db.statement_connection() as s:
-                        s.execute(self._WRITE_AND_NOTIFY[nxt is not None], {
+                        self._WRITE_AND_NOTIFY[nxt is not None].all(s, {
                             k: v for _, values in writes for k, v in values.items()} | {
                             "notify_channel": notice[0], "notify_payload": notice[1]})
                 else:  # SQLite (no data-modifying CTEs), or an event too big to notify

@@ -1,0 +1,102 @@
+"""A hot statement, compiled once and run straight on PostgreSQL's driver.
+
+SQLAlchemy's execution of a compiled, cached statement still builds an execution
+context and a result for every call, and asks psycopg for the cursor's description,
+which makes a column object for every column of every row set: 35 µs a statement
+here, three times psycopg's own 12 µs for the round trip. A label runs five such
+statements (its token, its session and proposal, the session's successes, its write,
+and the samples the client fetches next), so that was 0.2 ms of a label's CPU for no
+work (issue 33).
+
+:class:`DriverStatement` keeps the statement a SQLAlchemy Core construct, so it is
+defined, typed and checked as every other, and compiles it once per dialect. On
+PostgreSQL it runs the compiled SQL on the connection's own psycopg cursor, with
+SQLAlchemy's bind processors for the values that have one (JSON) and psycopg's types
+for the rows (the same as SQLAlchemy returns there: its PostgreSQL types leave result
+values to psycopg). A driver error is raised as SQLAlchemy's own exception
+(:class:`~sqlalchemy.exc.IntegrityError` for a taken unique key), and a lost
+connection is invalidated, as SQLAlchemy's execution does. On SQLite it is
+SQLAlchemy's ``Connection.execute``.
+
+``binary=True`` asks PostgreSQL for the rows in its binary format. For a row with a
+proposal's 80 kB of positions that spares the server their hex encoding and the client
+its decoding: 0.43 → 0.13 ms of wall time a read, 0.30 → 0.08 ms of the server's CPU and
+0.18 → 0.06 ms of the client's (measured alone with psycopg).
+
+Rows answer by attribute and ``_asdict()`` on both stores; the tests compare them with
+SQLAlchemy's rows for every hot statement.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping
+from typing import Any, cast
+
+from psycopg.rows import namedtuple_row
+from sqlalchemy import Connection
+from sqlalchemy.engine import Dialect
+from sqlalchemy.exc import DBAPIError
+from sqlalchemy.sql import ClauseElement, Executable
+from sqlalchemy.sql.compiler import SQLCompiler
+
+#: The SQL, and each parameter's name with its bind processor (or None).
+_Compiled = tuple[str, tuple[tuple[str, Any], ...]]
+
+
+class DriverStatement:
+    """``statement`` (a Core construct with named ``bindparam`` s), run on the driver's
+    cursor on PostgreSQL (its rows in the binary format with ``binary``) and by
+    SQLAlchemy elsewhere."""
+
+    def __init__(self, statement: Executable, binary: bool = False) -> None:
+        self.statement = statement
+        self.binary = binary
+        self._compiled: dict[str, _Compiled] = {}  # by dialect name
+        self._lock = threading.Lock()
+
+    def _compile(self, dialect: Dialect) -> _Compiled:
+        compiled = self._compiled.get(dialect.name)
+        if compiled is None:
+            with self._lock:
+                sql = cast(SQLCompiler, cast(ClauseElement, self.statement).compile(
+                    dialect=dialect))
+                processors = sql._bind_processors  # SQLAlchemy's own, by parameter name
+                compiled = (sql.string, tuple((name, processors.get(name))
+                                              for name in sql.bind_names.values()))
+                self._compiled[dialect.name] = compiled
+        return compiled
+
+    def all(self, conn: Connection, params: Mapping[str, Any]) -> list[Any]:
+        """Every row (an empty list for a statement that returns none)."""
+        if conn.dialect.name != "postgresql":
+            result = conn.execute(self.statement, dict(params))
+            return list(result.all()) if result.returns_rows else []
+        sql, binds = self._compile(conn.dialect)
+        values = {name: params[name] if proc is None else proc(params[name])
+                  for name, proc in binds}
+        fairy = conn.connection  # the pooled connection SQLAlchemy checked out
+        driver = fairy.driver_connection
+        assert driver is not None
+        error_class = conn.dialect.loaded_dbapi.Error
+        try:
+            with driver.cursor(row_factory=namedtuple_row) as cursor:
+                cursor.execute(sql, values, binary=self.binary)
+                return cursor.fetchall() if cursor.description is not None else []
+        except error_class as error:
+            if conn.dialect.is_disconnect(error, fairy.dbapi_connection, None):
+                conn.invalidate(error)
+            raise DBAPIError.instance(sql, values, error, error_class,
+                                      dialect=conn.dialect) from error
+
+    def first(self, conn: Connection, params: Mapping[str, Any]) -> Any:
+        """The first row, or None."""
+        rows = self.all(conn, params)
+        return rows[0] if rows else None
+
+    def one_or_none(self, conn: Connection, params: Mapping[str, Any]) -> Any:
+        """The one row, or None; more than one is an error (as SQLAlchemy's)."""
+        rows = self.all(conn, params)
+        if len(rows) > 1:
+            raise LookupError(f"{len(rows)} rows where one at most was expected")
+        return rows[0] if rows else None
