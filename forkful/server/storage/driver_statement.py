@@ -33,6 +33,7 @@ import threading
 from collections.abc import Mapping
 from typing import Any, cast
 
+from psycopg import pq
 from psycopg.rows import namedtuple_row
 from sqlalchemy import Connection
 from sqlalchemy.engine import Dialect
@@ -82,7 +83,9 @@ class DriverStatement:
         try:
             with driver.cursor(row_factory=namedtuple_row) as cursor:
                 cursor.execute(sql, values, binary=self.binary)
-                return cursor.fetchall() if cursor.description is not None else []
+                result = cursor.pgresult  # (its description would make an object a column)
+                returns_rows = result is not None and result.status == pq.ExecStatus.TUPLES_OK
+                return cursor.fetchall() if returns_rows else []
         except error_class as error:
             if conn.dialect.is_disconnect(error, fairy.dbapi_connection, None):
                 conn.invalidate(error)
