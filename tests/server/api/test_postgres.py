@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
 
 import pytest
 from postgres_fixture import postgres_server
@@ -104,3 +106,51 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
     assert db.create_all() == [2, 3, 4, 5, 6]
     assert current_version(db.engine) == 6
     db.dispose()
+
+
+SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "demonstrations"
+
+
+def _taught(live: LiveServer, file: str, answers: list[dict[str, Any]]) -> list[Any]:
+    """A real recording taught by ``answers``: each label's reply (its times left out)
+    and the next proposal's samples, fetched as a tablet does."""
+    admin = live.admin()
+    demo = admin.post("/api/demonstrations", files={"file": (
+        Path(file).name, (SHARED / file).read_bytes())},
+        data={"format": "text", "robot": "niryo_one", "source": "kinesthetic"}).json()
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo["id"], "delta0": 0.05,
+                                            "max_iterations": len(answers),
+                                            "safety_check": "off"}).json()["id"]
+    out: list[Any] = []
+    for n, answer in enumerate(answers):
+        reply = admin.post(f"/api/sessions/{sid}/proposals/{n}/label", json=answer)
+        assert reply.status_code == 200, reply.text
+        body = reply.json()
+        nxt = body["next_proposal"]
+        out.append((body["done"], body["session"]["iteration"], body["session"]["state"],
+                    None if nxt is None else {k: nxt[k] for k in ("n", "delta", "roughness",
+                                                                 "distance", "safety")}))
+        if nxt is not None:
+            samples = live.client().get(nxt["samples_url"])
+            assert samples.status_code == 200
+            out.append(samples.json())
+    return out
+
+
+def test_a_real_recording_is_taught_alike_on_postgres_and_sqlite(
+        pg_server: LiveServer, server: LiveServer) -> None:
+    """Two paths to one result, on a recording the Niryo One made: the same answers give
+    the same proposals and the same samples on PostgreSQL (whose label statements run on
+    the driver, the samples as binary rows) as on SQLite (through SQLAlchemy)."""
+    file = "niryo_one/scoop_yogurt.txt"
+    if not (SHARED / file).is_file():
+        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
+    answers: list[dict[str, Any]] = [
+        {"success": True}, {"success": True},
+        {"success": False, "failure_intervals": [[1.0, 2.5]], "note": "spilled"},
+        {"success": True}, {"success": False}]
+    on_postgres = _taught(pg_server, file, answers)
+    assert on_postgres == _taught(server, file, answers)
+    samples = on_postgres[1]
+    assert len(samples["times"]) == len(samples["positions"]) > 100
+    assert len(samples["joint_names"]) == 6 and on_postgres[-1][0] is True
