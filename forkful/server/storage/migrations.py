@@ -5,9 +5,10 @@ change to a table is a numbered migration here. A store records its version in t
 ``schema_version`` table; a store from before that table existed is version 1.
 A new store is created at the latest version directly.
 
-Each migration only adds columns (with server defaults), which SQLite and PostgreSQL
-both do in place, and each step is skipped if its column is already there, so a
-migration interrupted half-way is simply run again.
+Each migration adds columns (with server defaults), which SQLite and PostgreSQL both do
+in place, or changes how PostgreSQL stores a column. Each step is skipped if it is
+already done or repeats harmlessly, so a migration interrupted half-way is simply run
+again.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 from sqlalchemy import Engine, delete, insert, inspect, select, text
 
 from forkful.errors import ForkfulError
-from forkful.server.storage.models import Base, SchemaVersionRow
+from forkful.server.storage.models import ARRAY_COLUMNS, Base, SchemaVersionRow
 
 
 @dataclass(frozen=True)
@@ -27,8 +28,23 @@ class AddColumn:
     ddl: str  # the column's type and default, in SQL both databases accept
 
 
+@dataclass(frozen=True)
+class StoreUncompressed:
+    """On PostgreSQL, keep a column's values out of line and uncompressed (``STORAGE
+    EXTERNAL``); rows written from then on are stored so. SQLite has no such setting."""
+
+    table: str
+    column: str
+
+    def apply(self, engine: Engine) -> None:
+        if engine.dialect.name == "postgresql":
+            with engine.begin() as conn:
+                conn.execute(text(f"ALTER TABLE {self.table} ALTER COLUMN {self.column} "
+                                  "SET STORAGE EXTERNAL"))
+
+
 #: version -> the steps that bring version - 1 to it.
-MIGRATIONS: dict[int, list[AddColumn]] = {
+MIGRATIONS: dict[int, list[AddColumn | StoreUncompressed]] = {
     2: [  # simulation safety check of every proposal (issue 4)
         AddColumn("teaching_sessions", "safety_check", "VARCHAR(8) NOT NULL DEFAULT 'auto'"),
         AddColumn("proposals", "safety", "VARCHAR(16) NOT NULL DEFAULT 'skipped'"),
@@ -48,6 +64,7 @@ MIGRATIONS: dict[int, list[AddColumn]] = {
     6: [  # a teacher that judges the task (issue 30): the grams each proposal kept
         AddColumn("labels", "grams", "FLOAT"),
     ],
+    7: [StoreUncompressed(table, column) for table, column in ARRAY_COLUMNS],  # issue 33
 }
 LATEST = max(MIGRATIONS)
 
@@ -75,6 +92,10 @@ def migrate(engine: Engine) -> list[int]:
     version = current_version(engine)
     Base.metadata.create_all(engine)  # any missing tables, schema_version included
     if version is None:
+        for steps in MIGRATIONS.values():  # a new store's tables as the latest version has them
+            for step in steps:
+                if isinstance(step, StoreUncompressed):
+                    step.apply(engine)
         _stamp(engine, LATEST)
         return []
     if version > LATEST:
@@ -83,6 +104,9 @@ def migrate(engine: Engine) -> list[int]:
     applied = []
     for target in range(version + 1, LATEST + 1):
         for step in MIGRATIONS[target]:
+            if isinstance(step, StoreUncompressed):
+                step.apply(engine)
+                continue
             have = {c["name"] for c in inspect(engine).get_columns(step.table)}
             if step.column not in have:
                 with engine.begin() as conn:

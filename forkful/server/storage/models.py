@@ -36,6 +36,15 @@ def aware(dt: datetime) -> datetime:
     return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
 
 
+#: The columns that hold float64 arrays (:func:`encode_array`). PostgreSQL stores them
+#: out of line and uncompressed (migration 7): its default compression finds nothing to
+#: take out of an 80 kB proposal, and spent 0.9 ms of the server's CPU trying, of the
+#: 1.2 ms its insert cost (issue 33).
+ARRAY_COLUMNS = (("demonstrations", "times"), ("demonstrations", "positions"),
+                 ("proposals", "positions"), ("skill_versions", "times"),
+                 ("skill_versions", "positions"))
+
+
 def encode_array(a: np.ndarray) -> bytes:
     """float64 little-endian bytes of ``a`` (shape is kept in the row's own columns)."""
     return np.ascontiguousarray(a, dtype="<f8").tobytes()

@@ -11,6 +11,8 @@ import pytest
 from postgres_fixture import postgres_server
 from server_process import LiveServer, label
 
+from forkful.server.storage.models import ARRAY_COLUMNS
+
 
 @pytest.fixture(scope="module")
 def pg_url() -> Iterator[str]:
@@ -102,10 +104,41 @@ def test_a_version_1_store_migrates_on_postgres(pg_url: str) -> None:
         conn.execute(text("DROP TABLE skill_roles"))
         conn.execute(text("DROP TABLE skill_versions"))
         conn.execute(text("DROP TABLE skills"))
+    old = [(table, column) for table, column in ARRAY_COLUMNS if not table.startswith("skill")]
+    with db.engine.begin() as conn:  # as version 1 stored its arrays: compressible
+        for table, column in old:
+            conn.execute(text(f"ALTER TABLE {table} ALTER COLUMN {column} SET STORAGE EXTENDED"))
+    assert _array_storage(db, old) == {"x"}
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3, 4, 5, 6]
-    assert current_version(db.engine) == 6
+    assert db.create_all() == [2, 3, 4, 5, 6, 7]
+    assert current_version(db.engine) == 7
+    assert _array_storage(db) == {"e"}  # out of line, never compressed
     db.dispose()
+
+
+def _array_storage(db: Any, columns: Any = ARRAY_COLUMNS) -> set[str]:
+    """How PostgreSQL stores the float64 array columns (pg_attribute.attstorage: ``e``
+    external and uncompressed, ``x`` extended, compressed when it can be)."""
+    from sqlalchemy import text
+
+    with db.engine.connect() as conn:
+        return {conn.execute(text(
+            "SELECT attstorage FROM pg_attribute WHERE attrelid = CAST(:t AS regclass) "
+            "AND attname = :c"), {"t": table, "c": column}).scalar_one()
+            for table, column in columns}
+
+
+def test_a_new_store_keeps_its_arrays_uncompressed_on_postgres(pg_server: LiveServer) -> None:
+    """The server's own store, made new at the latest version, stores a proposal's and a
+    demonstration's arrays out of line and uncompressed."""
+    from forkful.server.storage.database import Database
+
+    assert pg_server.database_url is not None
+    db = Database(pg_server.database_url)
+    try:
+        assert _array_storage(db) == {"e"}
+    finally:
+        db.dispose()
 
 
 SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "demonstrations"

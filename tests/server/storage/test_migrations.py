@@ -5,13 +5,20 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from sqlalchemy import inspect, text
+from sqlalchemy import LargeBinary, inspect, text
 
 from forkful.errors import ForkfulError
 from forkful.server.schemas.core import LabelCreate, SessionCreate
 from forkful.server.services.teaching_service import TeachingService
 from forkful.server.storage.database import Database
-from forkful.server.storage.migrations import LATEST, current_version, migrate
+from forkful.server.storage.migrations import (
+    LATEST,
+    MIGRATIONS,
+    StoreUncompressed,
+    current_version,
+    migrate,
+)
+from forkful.server.storage.models import ARRAY_COLUMNS, Base
 from forkful.teaching.worlds.synthetic import kinesthetic_demo
 
 
@@ -55,7 +62,7 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
 
     db = Database(f"sqlite:///{tmp_path / 'old.db'}")
     assert current_version(db.engine) == 1
-    assert db.create_all() == [2, 3, 4, 5, 6]
+    assert db.create_all() == [2, 3, 4, 5, 6, 7]
     columns = {c["name"] for c in inspect(db.engine).get_columns("proposals")}
     assert {"safety", "safety_reason"} <= columns
     s = TeachingService(db).get_session(session.id)
@@ -66,6 +73,16 @@ def test_a_version_1_store_is_migrated_with_its_sessions_and_labels(tmp_path: Pa
     assert s.history[0].grams is None  # a person answered: no teacher's grams
     assert {"skills", "skill_versions"} <= set(inspect(db.engine).get_table_names())
     assert migrate(db.engine) == []
+
+
+def test_every_array_column_is_stored_uncompressed_on_postgresql() -> None:
+    """A float64 array column (LargeBinary) added to a table is in ARRAY_COLUMNS, which
+    migration 7 and a new store's tables keep uncompressed on PostgreSQL."""
+    arrays = {(table.name, column.name) for table in Base.metadata.tables.values()
+              for column in table.columns if isinstance(column.type, LargeBinary)}
+    assert arrays == set(ARRAY_COLUMNS)
+    assert {(s.table, s.column) for s in MIGRATIONS[7]
+            if isinstance(s, StoreUncompressed)} == arrays
 
 
 def test_a_store_from_a_newer_forkful_is_refused(tmp_path: Path) -> None:
