@@ -54,11 +54,15 @@ class EventBroker:
 
     def unsubscribe(self, session_id: Hashable, queue: asyncio.Queue[str]) -> None:
         with self._lock:
-            self._subscribers[session_id].discard(queue)
+            queues = self._subscribers.get(session_id)
+            if queues is not None:
+                queues.discard(queue)
+                if not queues:  # a channel nobody watches keeps no entry
+                    del self._subscribers[session_id]
 
     def subscriber_count(self, session_id: Hashable) -> int:
         with self._lock:
-            return len(self._subscribers[session_id])
+            return len(self._subscribers.get(session_id, ()))
 
     def publish(self, session_id: Hashable, event: str, data: dict[str, Any],
                 conn: Connection | None = None) -> None:
@@ -95,7 +99,7 @@ class EventBroker:
     def deliver(self, session_id: Hashable, message: str) -> None:
         """Hand a formatted event to this process's subscribers of the channel."""
         with self._lock:
-            queues = list(self._subscribers[session_id])
+            queues = list(self._subscribers.get(session_id, ()))  # (adds no entry)
             watchers = list(self._watchers.get(session_id, ()))
         if watchers:
             head, _, body = message.partition("\ndata: ")
