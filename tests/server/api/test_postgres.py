@@ -145,8 +145,8 @@ SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "demon
 
 
 def _taught(live: LiveServer, file: str, answers: list[dict[str, Any]]) -> list[Any]:
-    """A real recording taught by ``answers``: each label's reply (its times left out)
-    and the next proposal's samples, fetched as a tablet does."""
+    """A real recording taught by ``answers``: each label's reply (the parts without a
+    timestamp) and the next proposal's samples, fetched as a tablet does."""
     admin = live.admin()
     demo = admin.post("/api/demonstrations", files={"file": (
         Path(file).name, (SHARED / file).read_bytes())},
