@@ -105,7 +105,6 @@ def _proposal_part(row: Any) -> Any:
     return SimpleNamespace(**{k[2:]: v for k, v in row._asdict().items() if k.startswith("p_")})
 
 
-
 _PROPOSAL_COLUMNS = ("session_id", "n", "delta", "roughness", "distance", "lam", "positions",
                      "created_at", "safety", "safety_reason")
 

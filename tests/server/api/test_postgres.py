@@ -141,16 +141,14 @@ def test_a_new_store_keeps_its_arrays_uncompressed_on_postgres(pg_server: LiveSe
         db.dispose()
 
 
-SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "demonstrations"
-
-
-def _taught(live: LiveServer, file: str, answers: list[dict[str, Any]]) -> list[Any]:
+def _taught(live: LiveServer, file: Path, answers: list[dict[str, Any]]) -> list[Any]:
     """A real recording taught by ``answers``: each label's reply (the parts without a
     timestamp) and the next proposal's samples, fetched as a tablet does."""
     admin = live.admin()
-    demo = admin.post("/api/demonstrations", files={"file": (
-        Path(file).name, (SHARED / file).read_bytes())},
-        data={"format": "text", "robot": "niryo_one", "source": "kinesthetic"}).json()
+    demo = admin.post("/api/demonstrations",
+                      files={"file": (file.name, file.read_bytes())},
+                      data={"format": "text", "robot": "niryo_one",
+                            "source": "kinesthetic"}).json()
     sid = admin.post("/api/sessions", json={"demonstration_id": demo["id"], "delta0": 0.05,
                                             "max_iterations": len(answers),
                                             "safety_check": "off"}).json()["id"]
@@ -171,13 +169,11 @@ def _taught(live: LiveServer, file: str, answers: list[dict[str, Any]]) -> list[
 
 
 def test_a_real_recording_is_taught_alike_on_postgres_and_sqlite(
-        pg_server: LiveServer, server: LiveServer) -> None:
+        pg_server: LiveServer, server: LiveServer, shared_data: Path) -> None:
     """Two paths to one result, on a recording the Niryo One made: the same answers give
     the same proposals and the same samples on PostgreSQL (whose label statements run on
     the driver, the samples as binary rows) as on SQLite (through SQLAlchemy)."""
-    file = "niryo_one/scoop_yogurt.txt"
-    if not (SHARED / file).is_file():
-        pytest.skip(f"shared data not present at {SHARED} (a fresh clone has none)")
+    file = shared_data / "demonstrations" / "niryo_one" / "scoop_yogurt.txt"
     answers: list[dict[str, Any]] = [
         {"success": True}, {"success": True},
         {"success": False, "failure_intervals": [[1.0, 2.5]], "note": "spilled"},
