@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from typing import Annotated, Literal
+from typing import Annotated, Literal, cast
 
 import numpy as np
 from fastapi import APIRouter, Header, Query, Request, Response
@@ -158,8 +158,8 @@ async def _plain_label(request: Request) -> Response | None:
             body = LabelCreate.model_validate(data)
         except ValidationError:
             return None
-        return label_proposal(*ids, body, state.service, token, state.samples,
-                              query.get("samples", "url"))  # type: ignore[arg-type]
+        mode = cast(SamplesMode, query.get("samples", "url"))  # checked by plain_query
+        return label_proposal(*ids, body, state.service, token, state.samples, mode)
 
     return await run_in_threadpool(label)
 
