@@ -4,8 +4,9 @@ LAPACK's general banded routines (``dpbtrf`` / ``dpbtrs``) spend most of their t
 on per-call and per-column overhead at bandwidth 2: about 100-150 µs each for
 n = 2000. These loops do the same arithmetic in a few microseconds. A matrix is its
 three diagonals: ``a0`` (m), ``a1`` (m-1, A[i+1, i]) and ``a2`` (m-2, A[i+2, i]).
-Right-hand sides are rows of a (k, m) array. ``tests/server/teaching/test_banded.py``
-checks every kernel against LAPACK.
+Right-hand sides are rows of a (k, m) array. ``tests/teaching/test_banded.py``
+checks every kernel against LAPACK (SciPy's ``solveh_banded``). They release the GIL:
+a replica's other requests go on while one computes its next proposal.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from numba import njit
 from forkful.errors import SmoothingError
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cholesky(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray,
               l0: np.ndarray, l1: np.ndarray, l2: np.ndarray) -> bool:
     """A = L Lᵀ with L lower triangular, bandwidth 2; False if A is not positive definite."""
@@ -42,7 +43,7 @@ def _cholesky(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray,
 # recurrence is latency-bound, and interleaving k independent ones keeps the pipeline
 # full. Reciprocals of the diagonal turn every division into a multiplication.
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _forward(inv0: np.ndarray, l1: np.ndarray, l2: np.ndarray, b: np.ndarray,
              out: np.ndarray) -> None:
     """out = L⁻¹ b for the rows of b (k, m)."""
@@ -57,7 +58,7 @@ def _forward(inv0: np.ndarray, l1: np.ndarray, l2: np.ndarray, b: np.ndarray,
             out[r, i] = s * inv0[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _backward(inv0: np.ndarray, l1: np.ndarray, l2: np.ndarray, y: np.ndarray,
               out: np.ndarray) -> None:
     """out = L⁻ᵀ y for the rows of y (k, m)."""
@@ -72,7 +73,7 @@ def _backward(inv0: np.ndarray, l1: np.ndarray, l2: np.ndarray, y: np.ndarray,
             out[r, i] = s * inv0[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def second_differences(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray,
                        y: np.ndarray) -> np.ndarray:
     """Qᵀ y for the rows of y (k, n): (k, n-2), Q's columns being (q0, q1, q2) at rows
@@ -85,7 +86,7 @@ def second_differences(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def spread(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Q γ for the rows of γ (k, n-2): (k, n)."""
     k, m = g.shape
@@ -97,6 +98,42 @@ def spread(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, g: np.ndarray) -> np.
             out[r, j + 1] += q1[j] * v
             out[r, j + 2] += q2[j] * v
     return out
+
+
+@njit(cache=True, nogil=True)
+def spline_residual(r0: np.ndarray, r1: np.ndarray, m0: np.ndarray, m1: np.ndarray,
+                    m2: np.ndarray, d: np.ndarray, q0: np.ndarray, q1: np.ndarray,
+                    q2: np.ndarray, lam: float, b: np.ndarray, gamma: np.ndarray
+                    ) -> tuple[bool, float, float]:
+    """One λ of the smoothing step in one call: γ = (R + λM)⁻¹ b into ``gamma`` (k, m),
+    then γᵀMγ = ‖W^(-1/2) Q γ‖² and ‖L⁻¹ M γ‖² (L Lᵀ = R + λM). False (and zeros) if
+    R + λM is not positive definite. The same arithmetic as :class:`PentaCholesky` and
+    the kernels above called one by one, only the two sums run in order (numpy's are
+    pairwise): a step's Python and array overhead was three quarters of its time."""
+    m = r0.size
+    l0, inv0 = np.empty(m), np.empty(m)
+    l1, l2 = np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))
+    if not _cholesky(r0 + lam * m0, r1 + lam * m1, lam * m2, l0, l1, l2):
+        return False, 0.0, 0.0
+    for i in range(m):
+        inv0[i] = 1.0 / l0[i]
+    y = np.empty_like(b)
+    _forward(inv0, l1, l2, b, y)
+    _backward(inv0, l1, l2, y, gamma)
+    qg = spread(q0, q1, q2, gamma)
+    k, n = qg.shape
+    gmg = 0.0
+    for r in range(k):
+        for i in range(n):
+            v = qg[r, i]
+            gmg += d[i] * (v * v)  # γᵀMγ = Σ dᵢ (Qγ)ᵢ², dᵢ = 1/wᵢ
+            qg[r, i] = d[i] * v  # W⁻¹ Q γ, for M γ = Qᵀ W⁻¹ Q γ
+    _forward(inv0, l1, l2, second_differences(q0, q1, q2, qg), y)
+    zz = 0.0
+    for r in range(k):
+        for i in range(m):
+            zz += y[r, i] * y[r, i]
+    return True, gmg, zz
 
 
 class PentaCholesky:

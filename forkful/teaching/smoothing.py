@@ -28,9 +28,16 @@ from typing import Literal
 import numpy as np
 
 from forkful.errors import SmoothingError
-from forkful.teaching.banded import PentaCholesky, second_differences, spread
+from forkful.teaching.banded import (
+    PentaCholesky,
+    second_differences,
+    spline_residual,
+    spread,
+)
 
 Status = Literal["demonstration", "exact", "line"]
+MAX_STEP = 1e4  # the λ search's largest step, as a factor
+LOG_MAX_STEP = float(np.log(MAX_STEP))
 
 
 @dataclass(frozen=True)
@@ -101,16 +108,18 @@ class SplineSystem:
         """F(λ) = Σ wᵢ‖rᵢ‖², dF/dλ and γ, for b = Qᵀ y.
 
         With A = R + λM = L Lᵀ, F = λ² γᵀMγ and dF/dλ = 2λ γᵀMγ − 2λ² ‖L⁻¹ Mγ‖²: one
-        factorisation, one solve and one triangular half-solve.
+        factorisation, one solve and one triangular half-solve, in one compiled call.
         """
-        chol = self.factor(lam)
-        gamma = chol.solve(b)
-        qg = self.q(gamma)
-        gmg = float(np.sum(self.d * qg**2))  # γᵀ M γ as a sum of squares
+        b = np.ascontiguousarray(b, dtype=float)
+        gamma = np.empty_like(b)
+        positive, gmg, zz = spline_residual(self.r0, self.r1, self.m0, self.m1, self.m2,
+                                            self.d, self.q0, self.q1, self.q2, float(lam),
+                                            b, gamma)
+        if not positive:
+            raise SmoothingError("the spline system is not positive definite (bad weights?)")
         if lam == 0.0:
             return 0.0, 0.0, gamma
-        z = chol.half_solve(self.qt(self.d * qg))
-        return lam**2 * gmg, 2 * lam * gmg - 2 * lam**2 * float(np.sum(z * z)), gamma
+        return lam**2 * gmg, 2 * lam * gmg - 2 * lam**2 * zz, gamma
 
     def values(self, lam: float, y: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         """Knot values g = y − λ W⁻¹ Q γ from a solved γ (all (k, ·))."""
@@ -203,34 +212,40 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         lam = float(np.sqrt(target / float(np.sum(system.d * system.q(gamma0) ** 2))))
     lo, hi = 0.0, float("inf")
     f_lo, f_hi = 0.0, float("inf")  # F as computed at lo and hi
+    noise = 0.0  # how far computed values of F have been seen out of their order, relative
     best: tuple[float, float, np.ndarray | None] = (float("inf"), lam, None)
     for iteration in range(1, max_iterations + 1):
         f, df, gamma = system.residual(lam, b)
         if abs(f - target) < best[0]:
             best = (abs(f - target), lam, gamma)
-        # F rises with λ; computed values that do not (F below the bracket's lower end
-        # above it, or above its upper end below it) are rounding: R + λM is
-        # ill-conditioned at large λ, and no λ can be told from its neighbours any more.
-        rounding = not f_lo <= f <= f_hi
+        # F rises with λ; a computed value that does not (below the bracket's lower end
+        # or above its upper end) is rounding: R + λM is ill-conditioned at large λ. By
+        # how much, relative to F, tells how closely F can be computed.
+        off = max(f_lo - f, f - f_hi, 0.0)
+        noise = max(noise, off / max(f, f_lo)) if off > 0 else noise
         if f < target:
             lo, f_lo = lam, f
         else:
             hi, f_hi = lam, f
-        # Done when δ is met, or when the bracket is as tight as F's rounding allows.
-        if (abs(f - target) <= rtol * target or rounding
-                or (np.isfinite(hi) and hi - lo <= 1e-11 * hi)):
+        # Done when δ is met, as closely as F can be computed, or the bracket is tight.
+        # Rounding alone is not enough: seen near the line's plateau, far from δ, it
+        # once ended the search at a quarter of δ.
+        if best[0] <= max(rtol, noise) * target or (np.isfinite(hi) and hi - lo <= 1e-11 * hi):
             _, lam, best_gamma = best
             assert best_gamma is not None
             return result(system.values(lam, y, best_gamma), lam, iteration, "exact")
-        # Newton on log F against log λ, kept inside the bracket (else bisect in log λ).
+        # Newton on log F against log λ, at most a factor MAX_STEP a step (over a plateau
+        # of F it would leap by 10^25) and inside the bracket; after rounding, or outside
+        # the bracket, bisect in log λ.
         slope = lam * df / f if f > 0 else 0.0
-        step = lam * float(np.exp(-np.log(f / target) / slope)) if slope > 0 else np.nan
+        log_step = -float(np.log(f / target)) / slope if slope > 0 and off == 0.0 else np.nan
+        step = lam * float(np.exp(min(max(log_step, -LOG_MAX_STEP), LOG_MAX_STEP)))
         if np.isfinite(step) and lo < step < hi:
             lam = step
         elif np.isfinite(hi):
-            lam = float(np.sqrt(lo * hi)) if lo > 0 else hi / 100.0
+            lam = float(np.sqrt(lo * hi)) if lo > 0 else hi / MAX_STEP
         else:
-            lam = lam * 100.0
+            lam = lam * MAX_STEP
     raise SmoothingError(
         f"the λ search did not reach δ = {delta} within {max_iterations} iterations"
     )

@@ -69,6 +69,24 @@ def test_distance_hits_delta(label: str, t: np.ndarray, y: np.ndarray, fraction:
                                atol=1e-9 * max(1.0, float(np.abs(y).max())))
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_delta_is_reached_across_the_noise_plateau(seed: int) -> None:
+    """A noisy kinesthetic demonstration's F(λ) climbs to the noise's level, stays flat
+    over decades of λ, then climbs to the line's: Newton from the plateau leaps far past
+    the root. Whatever δ, cold or from the previous δ's λ, the step reaches δ (it used
+    to stop at the noise's distance, a quarter of δ, or above δ, and call it exact)."""
+    demo = kinesthetic_demo(n=2000, robot="pepper_left_arm", rate_hz=100.0, seed=seed)
+    t, y = demo.times, np.asarray(demo.positions)
+    w = default_weights(t.size)
+    line_distance = weighted_rms_distance(least_squares_line(t, y, w), y, w)
+    for delta in np.geomspace(1e-3, 0.99 * line_distance, 12):
+        for lam0 in (None, smooth_to_distance(t, y, w, delta / 2).lam):
+            result = smooth_to_distance(t, y, w, delta, lam0=lam0)
+            assert result.status == "exact"
+            assert abs(result.distance - delta) <= 1e-5 * delta, (delta, lam0)
+            assert result.iterations <= 30
+
+
 def test_larger_delta_is_never_rougher() -> None:
     t, y = _data(200, 2, seed=4)
     w = default_weights(t.size)
