@@ -101,6 +101,30 @@ def spread(q0: np.ndarray, q1: np.ndarray, q2: np.ndarray, g: np.ndarray) -> np.
 
 
 @njit(cache=True, nogil=True)
+def spline_matrices(h: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The diagonals of Q (q0, q1, q2: column j at rows j, j+1, j+2), of R (r0, r1) and
+    of M = Qᵀ W⁻¹ Q (m0, m1, m2), from the time steps ``h`` (n-1) [s] and W⁻¹'s
+    diagonal ``d`` (n): the same arithmetic as the numpy expressions in their comments."""
+    m = h.size - 1
+    q0, q1, q2, r0, m0 = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    r1, m1, m2 = np.empty(max(m - 1, 0)), np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))
+    for j in range(m):
+        q0[j] = 1.0 / h[j]  # 1 / h[:-1]
+        q2[j] = 1.0 / h[j + 1]  # 1 / h[1:]
+        q1[j] = -q0[j] - q2[j]
+        r0[j] = (h[j] + h[j + 1]) / 3.0  # (h[:-1] + h[1:]) / 3
+        # d[:-2] q0² + d[1:-1] q1² + d[2:] q2²
+        m0[j] = d[j] * (q0[j] * q0[j]) + d[j + 1] * (q1[j] * q1[j]) + d[j + 2] * (q2[j] * q2[j])
+    for j in range(m - 1):
+        r1[j] = h[j + 1] / 6.0  # h[1:-1] / 6
+        # d[1:-2] q1[:-1] q0[1:] + d[2:-1] q2[:-1] q1[1:]
+        m1[j] = d[j + 1] * q1[j] * q0[j + 1] + d[j + 2] * q2[j] * q1[j + 1]
+    for j in range(m - 2):
+        m2[j] = d[j + 2] * q2[j] * q0[j + 2]  # d[2:-2] q2[:-2] q0[2:]
+    return q0, q1, q2, r0, r1, m0, m1, m2
+
+
+@njit(cache=True, nogil=True)
 def spline_residual(r0: np.ndarray, r1: np.ndarray, m0: np.ndarray, m1: np.ndarray,
                     m2: np.ndarray, d: np.ndarray, q0: np.ndarray, q1: np.ndarray,
                     q2: np.ndarray, lam: float, b: np.ndarray, gamma: np.ndarray

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
+from numba import njit
 
 from forkful.errors import TrajectoryError
 
@@ -44,9 +45,28 @@ def roughness(times: np.ndarray, values: np.ndarray) -> float:
     t = np.asarray(times, dtype=float)
     if t.size < 3:
         raise TrajectoryError("roughness needs at least 3 samples")
-    acc = second_derivatives(t, values)
-    span = (t[2:] - t[:-2]) / 2.0
-    return float(np.sum(np.sum(acc**2, axis=1) * span))
+    y = _as_2d(values)
+    if y.shape[0] != t.size:
+        raise TrajectoryError(f"{y.shape[0]} rows of values for {t.size} times")
+    return _roughness(t, y)
+
+
+@njit(cache=True, nogil=True)
+def _roughness(t: np.ndarray, y: np.ndarray) -> float:
+    """:func:`roughness` of y (n, dof) at t (n), with :func:`second_derivatives`'s y''
+    (compiled: a proposal's roughness is taken at every label)."""
+    n, dof = y.shape
+    total = 0.0
+    for i in range(n - 2):
+        h0, h1 = t[i + 1] - t[i], t[i + 2] - t[i + 1]
+        row = 0.0
+        for j in range(dof):
+            slope0 = (y[i + 1, j] - y[i, j]) / h0
+            slope1 = (y[i + 2, j] - y[i + 1, j]) / h1
+            acc = 2.0 * (slope1 - slope0) / (h0 + h1)
+            row += acc * acc
+        total += row * ((t[i + 2] - t[i]) / 2.0)
+    return total
 
 
 def path_length(values: np.ndarray) -> float:

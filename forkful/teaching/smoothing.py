@@ -26,11 +26,13 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from forkful.errors import SmoothingError
 from forkful.teaching.banded import (
     PentaCholesky,
     second_differences,
+    spline_matrices,
     spline_residual,
     spread,
 )
@@ -61,28 +63,21 @@ class SplineSystem:
         if t.ndim != 1 or t.size < 4:
             raise SmoothingError(f"the smoothing step needs at least 4 samples, got {t.size}")
         h = np.diff(t)
-        if not np.all(np.isfinite(h)) or np.any(h <= 0):
+        if not (h.min() > 0 and h.max() < np.inf):  # (False for a NaN)
             i = int(np.flatnonzero(~(h > 0))[0])
             raise SmoothingError(
                 f"times must be strictly increasing (repeated or decreasing at index {i + 1})"
             )
         w = np.ones(t.size) if weights is None else np.asarray(weights, dtype=float)
-        if w.shape != t.shape or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        if w.shape != t.shape or not (w.min() > 0 and w.max() < np.inf):
             raise SmoothingError("weights must be one positive finite number per sample")
         self.times, self.weights, self.n = t, w, t.size
         self.d = 1.0 / w  # W⁻¹
-        # Q's three non-zero diagonals: column j has entries at rows j, j+1, j+2.
-        self.q0 = 1.0 / h[:-1]
-        self.q2 = 1.0 / h[1:]
-        self.q1 = -self.q0 - self.q2
-        # R: tridiagonal, (h_j + h_{j+1}) / 3 on the diagonal, h_{j+1} / 6 beside it.
-        self.r0 = (h[:-1] + h[1:]) / 3.0
-        self.r1 = h[1:-1] / 6.0
-        # M = Qᵀ W⁻¹ Q: pentadiagonal.
-        d, q0, q1, q2 = self.d, self.q0, self.q1, self.q2
-        self.m0 = d[:-2] * q0**2 + d[1:-1] * q1**2 + d[2:] * q2**2
-        self.m1 = d[1:-2] * q1[:-1] * q0[1:] + d[2:-1] * q2[:-1] * q1[1:]
-        self.m2 = d[2:-2] * q2[:-2] * q0[2:]
+        # Q's three non-zero diagonals (column j has entries at rows j, j+1, j+2); R,
+        # tridiagonal, (h_j + h_{j+1}) / 3 on the diagonal and h_{j+1} / 6 beside it; and
+        # M = Qᵀ W⁻¹ Q, pentadiagonal.
+        (self.q0, self.q1, self.q2, self.r0, self.r1,
+         self.m0, self.m1, self.m2) = spline_matrices(h, self.d)
 
     # Internally columns are rows: arrays are (k, n) C-contiguous, so every column's
     # recurrences in the banded solves run over contiguous memory.
@@ -154,6 +149,35 @@ def least_squares_line(times: np.ndarray, values: np.ndarray,
     return (ym + dt * slope).T.reshape(np.shape(values))
 
 
+@njit(cache=True, nogil=True)
+def _line_residual(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
+    """Σ wᵢ ‖yᵢ − ℓᵢ‖² of the weighted least-squares line ℓ through the rows of y (k, n),
+    as :func:`least_squares_line` computes it."""
+    k, n = y.shape
+    sw = tw = 0.0
+    for i in range(n):
+        sw += w[i]
+        tw += w[i] * t[i]
+    tm = tw / sw
+    sdd = 0.0
+    for i in range(n):
+        sdd += w[i] * (t[i] - tm) ** 2
+    f = 0.0
+    for r in range(k):
+        yw = 0.0
+        for i in range(n):
+            yw += w[i] * y[r, i]
+        ym = yw / sw
+        sdy = 0.0
+        for i in range(n):
+            sdy += w[i] * (t[i] - tm) * (y[r, i] - ym)
+        slope = sdy / sdd
+        for i in range(n):
+            e = y[r, i] - (ym + (t[i] - tm) * slope)
+            f += w[i] * e * e
+    return f
+
+
 def spline_energy(times: np.ndarray, values: np.ndarray) -> float:
     """∫‖g''‖² dt of the natural cubic spline interpolating ``values`` at ``times``.
 
@@ -176,8 +200,9 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     ``delta`` to ``rtol`` (relative, on the squared distance), or as closely as F can be
     computed where that is coarser: at large λ, R + λM is ill-conditioned, and on a
     2000-sample, 100 Hz demonstration F is good to about 2·10⁻⁵ (checked against
-    extended precision). The search stops once F's computed values stop rising with λ,
-    instead of bisecting their rounding (it took up to 30 solves where 7 do). ``lam0``
+    extended precision). The search stops once the best λ's F is within the rounding
+    seen in F's computed values (where they fall out of order) of the target, instead of
+    bisecting that rounding (it took up to 30 solves where 7 do). ``lam0``
     is an optional first guess of λ (the previous proposal's): the answer is the same,
     only sooner.
     """
@@ -197,10 +222,10 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     if delta <= 0:
         return result(y.copy(), 0.0, 0, "demonstration")
     target = n * delta**2
-    line = _columns(least_squares_line(system.times, y.T, system.weights))
-    f_line = float(np.sum(system.weights * (y - line) ** 2))
+    f_line = _line_residual(system.times, y, system.weights)
     if f_line <= target:
         status: Status = "line" if f_line > 0 else "demonstration"
+        line = _columns(least_squares_line(system.times, y.T, system.weights))
         return result(line if f_line > 0 else y.copy(), float("inf"), 0, status)
 
     b = system.qt(y)

@@ -34,6 +34,20 @@ def test_roughness_approximates_the_integral() -> None:
     assert roughness(t, 5 * t + 1) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_roughness_is_the_sum_over_second_derivatives() -> None:
+    """The compiled sum equals the definition written with :func:`second_derivatives`,
+    on uneven times, for a table, a transposed view and one column."""
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.005, 0.05, 500))
+    y = rng.normal(size=(500, 5)).cumsum(axis=0)
+    span = (t[2:] - t[:-2]) / 2.0
+    for values in (y, np.ascontiguousarray(y.T).T, y[:, 2]):
+        expected = float(np.sum(np.sum(second_derivatives(t, values) ** 2, axis=1) * span))
+        assert roughness(t, values) == pytest.approx(expected, rel=1e-12)
+    with pytest.raises(TrajectoryError, match="rows"):
+        roughness(t, y[:-1])
+
+
 def test_path_length() -> None:
     assert path_length(np.array([[0, 0], [3, 4], [3, 5]])) == pytest.approx(6.0)
 
