@@ -6,6 +6,12 @@ use, and answers a small JSON object, on uvicorn as a replica runs. Nothing else
 tokens, no session state, no PSPS step. ``bench/server.py`` starts it beside the
 replicas and divides a label's replica CPU by this POST's (``ratio_to_floor``).
 
+``GET /floor/samples`` is a label's other request laid bare: one row of 2000 times and
+2000 x 5 positions (float64, 96 kB, stored uncompressed) read by its key as a binary
+row, and rendered as JSON from the arrays with orjson, the fastest way there is.
+``bench/server.py`` adds the two to the PSPS step to show a label's own bare parts
+beside the floor.
+
     FLOOR_DATABASE_URL=postgresql+psycopg://... uvicorn --app-dir bench \\
         floor_app:app_from_environment --factory
 """
@@ -14,9 +20,13 @@ from __future__ import annotations
 
 import os
 
-from fastapi import FastAPI
+import numpy as np
+import orjson
+from fastapi import FastAPI, Response
 from pydantic import BaseModel
-from sqlalchemy import create_engine, text
+from sqlalchemy import LargeBinary, bindparam, create_engine, text
+
+SAMPLES, JOINTS = 2000, 5
 
 
 class FloorBody(BaseModel):
@@ -25,12 +35,29 @@ class FloorBody(BaseModel):
 
 def create(url: str) -> FastAPI:
     engine = create_engine(url, pool_size=8, max_overflow=8)
+    sqlite = url.startswith("sqlite")
+    key = "INTEGER PRIMARY KEY " + ("AUTOINCREMENT" if sqlite else "GENERATED ALWAYS AS IDENTITY")
+    blob = "BLOB" if sqlite else "BYTEA"
+    rng = np.random.default_rng(0)
+    times = np.arange(SAMPLES) * 0.01
+    positions = rng.normal(size=(SAMPLES, JOINTS)).cumsum(axis=0) * 0.01
     with engine.begin() as c:
-        c.execute(text("CREATE TABLE IF NOT EXISTS bench_floor (id INTEGER PRIMARY KEY "
-                       + ("AUTOINCREMENT" if url.startswith("sqlite") else
-                          "GENERATED ALWAYS AS IDENTITY")
-                       + ", success BOOLEAN NOT NULL)"))
+        c.execute(text(f"CREATE TABLE IF NOT EXISTS bench_floor (id {key}, "
+                       "success BOOLEAN NOT NULL)"))
+        c.execute(text(f"CREATE TABLE IF NOT EXISTS bench_floor_samples (id {key}, "
+                       f"times {blob} NOT NULL, positions {blob} NOT NULL)"))
+        if not sqlite:  # stored as Forkful stores its arrays: out of line, uncompressed
+            for column in ("times", "positions"):
+                c.execute(text(f"ALTER TABLE bench_floor_samples ALTER COLUMN {column} "
+                               "SET STORAGE EXTERNAL"))
+        samples_id = int(c.execute(
+            text("INSERT INTO bench_floor_samples (times, positions) VALUES (:t, :p) "
+                 "RETURNING id").bindparams(bindparam("t", type_=LargeBinary),
+                                            bindparam("p", type_=LargeBinary)),
+            {"t": times.tobytes(), "p": positions.tobytes()}).scalar_one())
     insert = text("INSERT INTO bench_floor (success) VALUES (:success) RETURNING id")
+    read = text("SELECT times, positions FROM bench_floor_samples WHERE id = :id")
+    names = [f"q{j}" for j in range(JOINTS)]
     app = FastAPI()
 
     @app.get("/health")
@@ -41,6 +68,21 @@ def create(url: str) -> FastAPI:
     def floor(body: FloorBody) -> dict[str, int]:
         with engine.begin() as c:
             return {"id": int(c.execute(insert, {"success": body.success}).scalar_one())}
+
+    @app.get("/floor/samples")
+    def samples() -> Response:
+        with engine.connect() as c:
+            if sqlite:
+                t, p = c.execute(read, {"id": samples_id}).one()
+            else:  # a binary row, as the replicas read theirs: no hex to decode
+                cursor = c.connection.driver_connection.cursor(binary=True)  # type: ignore[union-attr]
+                cursor.execute("SELECT times, positions FROM bench_floor_samples WHERE id = %s",
+                               (samples_id,))
+                t, p = cursor.fetchone()
+        return Response(orjson.dumps(
+            {"joint_names": names, "times": np.frombuffer(t),
+             "positions": np.frombuffer(p).reshape(SAMPLES, JOINTS)},
+            option=orjson.OPT_SERIALIZE_NUMPY), media_type="application/json")
 
     return app
 

@@ -29,7 +29,10 @@ Passes, in one run:
   store, closed loop. A label's replica CPU in the teaching pass is judged against
   <= 4 ms, and against <= 4x the floor's (``ratio_to_floor``); ``--json`` gives
   ``cpu_ms_per_label`` (replica, postgres, clients, workers), ``floor_ms_per_label`` and
-  ``capacity``, the labels/s per core projected to 4-, 8- and 16-core machines.
+  ``capacity``, the labels/s per core projected to 4-, 8- and 16-core machines. The same
+  app's bare samples GET (one 80 kB row read, its 10^4 floats rendered) is measured too:
+  with the POST and the PSPS step it gives a label's own bare parts (``label_floor_ms``,
+  ``label_floor_to_floor``, ``ratio_to_label_floor``), reported, not judged.
 - **the PSPS step alone**: the next proposal computed in this process on the same
   demonstration and δ sequence (``psps_step_ms``): the part of a label no server can cut.
 """
@@ -528,8 +531,9 @@ def fanout_pass(deployment: Deployment, streams: int, labels: int = 10) -> dict:
 
 def floor_pass(url: str, root: Path, clients: int, requests: int) -> dict:
     """The floor (``bench/floor_app.py``): a bare FastAPI POST writing one row to the same
-    store, on uvicorn, closed loop from ``clients`` threads of ``requests`` POSTs each.
-    CPU a request of its server process and of PostgreSQL."""
+    store, on uvicorn, closed loop from ``clients`` threads of ``requests`` POSTs each,
+    then as many bare samples GETs (``samples_get``). CPU a request of its server process
+    and of PostgreSQL."""
     port = free_port()
     log = root / "floor.log"
     with log.open("wb") as out:
@@ -551,35 +555,43 @@ def floor_pass(url: str, root: Path, clients: int, requests: int) -> dict:
         errors: list[str] = []
         body = json.dumps({"success": True}).encode()
 
-        def client() -> None:
+        def client(method: str, path: str) -> None:
             c = LeanClient(base, "none")
             try:
                 for _ in range(requests):
-                    status, _, reply = c.request("POST", "/floor", body)
+                    status, _, reply = c.request(method, path, body if method == "POST" else None)
                     if status != 200:
                         errors.append(f"{status} {reply[:200]!r}")
+                    elif method == "GET":
+                        assert len(parse_json(reply)["positions"]) == 2000
             finally:
                 c.close()
 
-        for _ in range(2):  # warm: connections, statement caches, the first insert
-            client()
-        cpu, pg = cpu_seconds([proc.pid]), cpu_seconds(postgres_pids())
-        t0 = time.monotonic()
-        threads = [threading.Thread(target=client) for _ in range(clients)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        wall = time.monotonic() - t0
-        cpu, pg = cpu_seconds([proc.pid]) - cpu, cpu_seconds(postgres_pids()) - pg
+        def closed_loop(method: str, path: str) -> dict[str, float]:
+            for _ in range(2):  # warm: connections, statement caches, the first insert
+                client(method, path)
+            cpu, pg = cpu_seconds([proc.pid]), cpu_seconds(postgres_pids())
+            t0 = time.monotonic()
+            threads = [threading.Thread(target=client, args=(method, path))
+                       for _ in range(clients)]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join()
+            wall = time.monotonic() - t0
+            cpu, pg = cpu_seconds([proc.pid]) - cpu, cpu_seconds(postgres_pids()) - pg
+            n = clients * requests
+            return {"requests": n, "requests_per_s": n / wall, "cpu_ms_per_request": 1e3 * cpu / n,
+                    "postgres_cpu_ms_per_request": 1e3 * pg / n}
+
+        post = closed_loop("POST", "/floor")
+        samples = closed_loop("GET", "/floor/samples")
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     if errors:
-        raise SystemExit(f"{len(errors)} floor POSTs failed, first: {errors[0]}")
-    n = clients * requests
-    return {"requests": n, "requests_per_s": n / wall, "cpu_ms_per_request": 1e3 * cpu / n,
-            "postgres_cpu_ms_per_request": 1e3 * pg / n}
+        raise SystemExit(f"{len(errors)} floor requests failed, first: {errors[0]}")
+    return {**post, "samples_get": samples}
 
 
 @contextlib.contextmanager
@@ -624,6 +636,10 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
               "workers": teaching["worker_cpu_ms_per_label"]}
     floor_ms = floor["cpu_ms_per_request"]
     ratio = cpu_ms["replica"] / floor_ms
+    # A label's own bare parts, not a goal: the bare POST, the bare samples GET (one 80 kB
+    # row read, 10^4 floats rendered) and the PSPS step, each measured in this run.
+    label_floor_ms = floor_ms + floor["samples_get"]["cpu_ms_per_request"] + \
+        step["cpu_ms_per_step"]
     goals = {
         "teaching_p99": {"goal_ms": GOAL_P99_MS, "value_ms": teaching["p99_ms"],
                          "ratio": teaching["p99_ms"] / GOAL_P99_MS,
@@ -647,6 +663,8 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             "saturation_scaling": scaling, "goals": goals, "fanout": fanout,
             "cpu_ms_per_label": cpu_ms, "floor_ms_per_label": floor_ms,
             "ratio_to_floor": ratio, "floor": floor, "capacity": capacity(cpu_ms),
+            "label_floor_ms": label_floor_ms, "label_floor_to_floor": label_floor_ms / floor_ms,
+            "ratio_to_label_floor": cpu_ms["replica"] / label_floor_ms,
             "psps_step_ms": step["cpu_ms_per_step"], "psps_step": step,
             "cpus": os.cpu_count()}
 
@@ -721,6 +739,11 @@ def main(argv: list[str] | None = None) -> int:
           f"floor (a bare FastAPI POST writing one row, {fl['requests']} in this run): "
           f"{out['floor_ms_per_label']:.2f} ms server, {fl['postgres_cpu_ms_per_request']:.2f} "
           f"ms PostgreSQL; replica / floor = {out['ratio_to_floor']:.2f}")
+    print(f"a label's bare parts: the POST {out['floor_ms_per_label']:.2f} + a bare samples GET "
+          f"{fl['samples_get']['cpu_ms_per_request']:.2f} + the PSPS step "
+          f"{out['psps_step_ms']:.2f} = {out['label_floor_ms']:.2f} ms, "
+          f"{out['label_floor_to_floor']:.2f}x the floor; replica / them = "
+          f"{out['ratio_to_label_floor']:.2f}")
     print(f"the PSPS step alone (the next proposal, in one process): "
           f"{out['psps_step_ms']:.2f} ms a label; the replica's label beyond it: "
           f"{c['replica'] - out['psps_step_ms']:.2f} ms")

@@ -132,8 +132,8 @@ def spline_residual(r0: np.ndarray, r1: np.ndarray, m0: np.ndarray, m1: np.ndarr
     """One λ of the smoothing step in one call: γ = (R + λM)⁻¹ b into ``gamma`` (k, m),
     then γᵀMγ = ‖W^(-1/2) Q γ‖² and ‖L⁻¹ M γ‖² (L Lᵀ = R + λM). False (and zeros) if
     R + λM is not positive definite. The same arithmetic as :class:`PentaCholesky` and
-    the kernels above called one by one, only the two sums run in order (numpy's are
-    pairwise): a step's Python and array overhead was three quarters of its time."""
+    the kernels above called one by one (seven calls, and the arrays between them), only
+    the two sums run in order where numpy's are pairwise."""
     m = r0.size
     l0, inv0 = np.empty(m), np.empty(m)
     l1, l2 = np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))

@@ -33,6 +33,23 @@ def test_the_floor_writes_one_row_a_post(tmp_path: Path) -> None:
     assert client.post("/floor", json={"success": "maybe"}).status_code == 422
 
 
+def test_the_bare_samples_get_renders_one_stored_row(tmp_path: Path) -> None:
+    """The floor's samples GET answers the 2000 x 5 samples it stored, as JSON, on SQLite
+    and (the bench's store) PostgreSQL."""
+    import numpy as np
+    from postgres_fixture import postgres_server
+
+    floor = _module("floor_app")
+    with postgres_server() as url:
+        for store in (url, f"sqlite:///{tmp_path / 'floor.db'}"):
+            client = TestClient(floor.create(store))
+            body = client.get("/floor/samples").json()
+            positions = np.asarray(body["positions"])
+            assert positions.shape == (2000, 5) and len(body["times"]) == 2000
+            assert body["times"][:2] == [0.0, 0.01] and np.all(np.isfinite(positions))
+            assert body["joint_names"] == ["q0", "q1", "q2", "q3", "q4"]
+
+
 def test_the_capacity_model_shares_the_cores_as_a_label_does() -> None:
     server = _module("server")
     cap = server.capacity({"replica": 15.0, "postgres": 5.0, "clients": 3.0, "workers": 0.1})
