@@ -197,6 +197,8 @@ class RobustDeltaSearch(DeltaSearch):
         return cls(delta0=float(data["delta0"]),
                    history=[(float(d), bool(ok)) for d, ok in data.get("history", [])],
                    failure_intervals=_intervals(data.get("failure_intervals")),
+                   delta_min=float(data.get("delta_min", 0.0)),  # the belief interval's ends
+                   delta_max=None if data.get("delta_max") is None else float(data["delta_max"]),
                    label_error=(None if data.get("label_error", 0.1) is None
                                 else float(data.get("label_error", 0.1))),
                    tolerance=float(data.get("tolerance", 1.1)))

@@ -79,6 +79,10 @@ def test_psps_keeps_the_confirmed_success_and_the_state_survives_a_restart() -> 
     assert isinstance(again, RobustDeltaSearch)
     assert again.next_delta() == run.search.next_delta()
     assert np.allclose(again.interval(), run.search.interval())
+    # The interval a session shows (delta_min, delta_max) comes back too: it was 0 and
+    # None after every read of a stored session.
+    assert (again.delta_min, again.delta_max) == (run.search.delta_min, run.search.delta_max)
+    assert again.delta_max is not None and 0 < again.delta_min < again.delta_max
     assert type(search_from_dict(DeltaSearch(5.0).to_dict())) is DeltaSearch
     with pytest.raises(TrajectoryError, match="label_error"):
         RobustDeltaSearch(1.0, label_error=0.6)
