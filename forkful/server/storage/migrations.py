@@ -14,6 +14,7 @@ again.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from sqlalchemy import Engine, delete, insert, inspect, select, text
 
@@ -23,9 +24,18 @@ from forkful.server.storage.models import ARRAY_COLUMNS, Base, SchemaVersionRow
 
 @dataclass(frozen=True)
 class AddColumn:
+    """Add a column unless the table has it. A new store's tables have it already."""
+
     table: str
     column: str
     ddl: str  # the column's type and default, in SQL both databases accept
+    on_new_store: ClassVar[bool] = False  # create_all made the column
+
+    def apply(self, engine: Engine) -> None:
+        if self.column not in {c["name"] for c in inspect(engine).get_columns(self.table)}:
+            with engine.begin() as conn:
+                conn.execute(text(f"ALTER TABLE {self.table} ADD COLUMN "
+                                  f"{self.column} {self.ddl}"))
 
 
 @dataclass(frozen=True)
@@ -35,6 +45,7 @@ class StoreUncompressed:
 
     table: str
     column: str
+    on_new_store: ClassVar[bool] = True  # create_all cannot say how a column is stored
 
     def apply(self, engine: Engine) -> None:
         if engine.dialect.name == "postgresql":
@@ -94,7 +105,7 @@ def migrate(engine: Engine) -> list[int]:
     if version is None:
         for steps in MIGRATIONS.values():  # a new store's tables as the latest version has them
             for step in steps:
-                if isinstance(step, StoreUncompressed):
+                if step.on_new_store:
                     step.apply(engine)
         _stamp(engine, LATEST)
         return []
@@ -104,14 +115,7 @@ def migrate(engine: Engine) -> list[int]:
     applied = []
     for target in range(version + 1, LATEST + 1):
         for step in MIGRATIONS[target]:
-            if isinstance(step, StoreUncompressed):
-                step.apply(engine)
-                continue
-            have = {c["name"] for c in inspect(engine).get_columns(step.table)}
-            if step.column not in have:
-                with engine.begin() as conn:
-                    conn.execute(text(f"ALTER TABLE {step.table} ADD COLUMN "
-                                      f"{step.column} {step.ddl}"))
+            step.apply(engine)
         _stamp(engine, target)
         applied.append(target)
     return applied
