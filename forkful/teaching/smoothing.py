@@ -140,19 +140,14 @@ def least_squares_line(times: np.ndarray, values: np.ndarray,
                        weights: np.ndarray | None = None) -> np.ndarray:
     """The weighted least-squares straight line through (t, y), column by column."""
     t = np.asarray(times, dtype=float)
-    y = _columns(values)
     w = np.ones(t.size) if weights is None else np.asarray(weights, dtype=float)
-    tm = np.sum(w * t) / np.sum(w)
-    ym = np.sum(w * y, axis=1, keepdims=True) / np.sum(w)
-    dt = t - tm
-    slope = np.sum(w * dt * (y - ym), axis=1, keepdims=True) / np.sum(w * dt**2)
-    return (ym + dt * slope).T.reshape(np.shape(values))
+    return _line_fit(t, _columns(values), w)[0].T.reshape(np.shape(values))
 
 
 @njit(cache=True, nogil=True)
-def _line_residual(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
-    """Σ wᵢ ‖yᵢ − ℓᵢ‖² of the weighted least-squares line ℓ through the rows of y (k, n),
-    as :func:`least_squares_line` computes it."""
+def _line_fit(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:
+    """The weighted least-squares line ℓ through each row of y (k, n) at times t, and
+    its weighted residual Σ wᵢ ‖yᵢ − ℓᵢ‖²."""
     k, n = y.shape
     sw = tw = 0.0
     for i in range(n):
@@ -162,6 +157,7 @@ def _line_residual(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
     sdd = 0.0
     for i in range(n):
         sdd += w[i] * (t[i] - tm) ** 2
+    line = np.empty((k, n))
     f = 0.0
     for r in range(k):
         yw = 0.0
@@ -173,9 +169,10 @@ def _line_residual(t: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
             sdy += w[i] * (t[i] - tm) * (y[r, i] - ym)
         slope = sdy / sdd
         for i in range(n):
-            e = y[r, i] - (ym + (t[i] - tm) * slope)
+            line[r, i] = ym + (t[i] - tm) * slope
+            e = y[r, i] - line[r, i]
             f += w[i] * e * e
-    return f
+    return line, f
 
 
 def spline_energy(times: np.ndarray, values: np.ndarray) -> float:
@@ -222,10 +219,9 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     if delta <= 0:
         return result(y.copy(), 0.0, 0, "demonstration")
     target = n * delta**2
-    f_line = _line_residual(system.times, y, system.weights)
+    line, f_line = _line_fit(system.times, y, system.weights)
     if f_line <= target:
         status: Status = "line" if f_line > 0 else "demonstration"
-        line = _columns(least_squares_line(system.times, y.T, system.weights))
         return result(line if f_line > 0 else y.copy(), float("inf"), 0, status)
 
     b = system.qt(y)
