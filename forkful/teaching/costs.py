@@ -33,38 +33,50 @@ def _as_2d(values: np.ndarray) -> np.ndarray:
 
 def second_derivatives(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Finite-difference y'' at the interior samples, (n-2, dof) [u/s²] (non-uniform times)."""
-    t = np.asarray(times, dtype=float)
-    y = _as_2d(values)
-    h = np.diff(t)[:, None]
-    slopes = np.diff(y, axis=0) / h
-    return 2.0 * np.diff(slopes, axis=0) / (h[:-1] + h[1:])
+    t, y = _checked(times, values)
+    return _second_derivatives(t, y)
 
 
 def roughness(times: np.ndarray, values: np.ndarray) -> float:
     """Σ over interior samples of ‖y''ᵢ‖² · Δtᵢ, with Δtᵢ = (tᵢ₊₁ − tᵢ₋₁)/2 [u²/s³]."""
-    t = np.asarray(times, dtype=float)
+    t, y = _checked(times, values)
     if t.size < 3:
         raise TrajectoryError("roughness needs at least 3 samples")
-    y = _as_2d(values)
-    if y.shape[0] != t.size:
-        raise TrajectoryError(f"{y.shape[0]} rows of values for {t.size} times")
     return _roughness(t, y)
+
+
+def _checked(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Times (n,) and values (n, dof) as float arrays, one row of values a time."""
+    t, y = np.asarray(times, dtype=float), _as_2d(values)
+    if t.ndim != 1 or y.shape[0] != t.size:
+        raise TrajectoryError(f"{y.shape[0]} rows of values for {t.size} times")
+    return t, y
+
+
+@njit(cache=True, nogil=True)
+def _second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """y'' (n-2, dof) of y (n, dof) at t (n): 2 (s₁ − s₀) / (h₀ + h₁) with the slopes
+    s on either side (compiled: a proposal's roughness is taken at every label)."""
+    n, dof = y.shape
+    out = np.empty((max(n - 2, 0), dof))
+    for i in range(n - 2):
+        h0, h1 = t[i + 1] - t[i], t[i + 2] - t[i + 1]
+        for j in range(dof):
+            slope0 = (y[i + 1, j] - y[i, j]) / h0
+            slope1 = (y[i + 2, j] - y[i + 1, j]) / h1
+            out[i, j] = 2.0 * (slope1 - slope0) / (h0 + h1)
+    return out
 
 
 @njit(cache=True, nogil=True)
 def _roughness(t: np.ndarray, y: np.ndarray) -> float:
-    """:func:`roughness` of y (n, dof) at t (n), with :func:`second_derivatives`'s y''
-    (compiled: a proposal's roughness is taken at every label)."""
-    n, dof = y.shape
+    """:func:`roughness` of y (n, dof) at t (n)."""
+    acc = _second_derivatives(t, y)
     total = 0.0
-    for i in range(n - 2):
-        h0, h1 = t[i + 1] - t[i], t[i + 2] - t[i + 1]
+    for i in range(acc.shape[0]):
         row = 0.0
-        for j in range(dof):
-            slope0 = (y[i + 1, j] - y[i, j]) / h0
-            slope1 = (y[i + 2, j] - y[i + 1, j]) / h1
-            acc = 2.0 * (slope1 - slope0) / (h0 + h1)
-            row += acc * acc
+        for j in range(acc.shape[1]):
+            row += acc[i, j] * acc[i, j]
         total += row * ((t[i + 2] - t[i]) / 2.0)
     return total
 
