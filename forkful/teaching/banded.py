@@ -39,6 +39,17 @@ def _cholesky(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray,
     return True
 
 
+@njit(cache=True, nogil=True)
+def _factor(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray
+            ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """L's diagonals (l0, l1, l2) and 1 / l0, and whether A was positive definite."""
+    m = a0.size
+    l0, l1, l2 = np.empty(m), np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))
+    if not _cholesky(a0, a1, a2, l0, l1, l2):
+        return False, l0, l1, l2, l0  # (L unfinished: nothing to invert)
+    return True, l0, l1, l2, 1.0 / l0
+
+
 # The solves walk i outermost and the k right-hand sides innermost: each column's
 # recurrence is latency-bound, and interleaving k independent ones keeps the pipeline
 # full. Reciprocals of the diagonal turn every division into a multiplication.
@@ -134,13 +145,10 @@ def spline_residual(r0: np.ndarray, r1: np.ndarray, m0: np.ndarray, m1: np.ndarr
     R + λM is not positive definite. The same arithmetic as :class:`PentaCholesky` and
     the kernels above called one by one (seven calls, and the arrays between them), only
     the two sums run in order where numpy's are pairwise."""
-    m = r0.size
-    l0, inv0 = np.empty(m), np.empty(m)
-    l1, l2 = np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))
-    if not _cholesky(r0 + lam * m0, r1 + lam * m1, lam * m2, l0, l1, l2):
+    positive, _, l1, l2, inv0 = _factor(r0 + lam * m0, r1 + lam * m1, lam * m2)
+    if not positive:
         return False, 0.0, 0.0
-    for i in range(m):
-        inv0[i] = 1.0 / l0[i]
+    m = r0.size
     y = np.empty_like(b)
     _forward(inv0, l1, l2, b, y)
     _backward(inv0, l1, l2, y, gamma)
@@ -164,13 +172,10 @@ class PentaCholesky:
     """The Cholesky factor of a symmetric positive definite pentadiagonal matrix."""
 
     def __init__(self, a0: np.ndarray, a1: np.ndarray, a2: np.ndarray) -> None:
-        m = a0.size
-        self.l0, self.l1, self.l2 = np.empty(m), np.empty(max(m - 1, 0)), np.empty(max(m - 2, 0))
-        if not _cholesky(np.ascontiguousarray(a0, dtype=float),
-                         np.ascontiguousarray(a1, dtype=float),
-                         np.ascontiguousarray(a2, dtype=float), self.l0, self.l1, self.l2):
+        positive, self.l0, self.l1, self.l2, self.inv0 = _factor(
+            *(np.ascontiguousarray(a, dtype=float) for a in (a0, a1, a2)))
+        if not positive:
             raise SmoothingError("the spline system is not positive definite (bad weights?)")
-        self.inv0 = 1.0 / self.l0
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """A⁻¹ b for right-hand sides in the rows of b (k, m)."""
