@@ -58,20 +58,20 @@ def validate_times(times: Any) -> np.ndarray:
         raise TrajectoryError(f"times must be a 1-D list, got shape {t.shape}")
     if t.size < MIN_SAMPLES:
         raise TrajectoryError(f"a trajectory needs at least {MIN_SAMPLES} samples, got {t.size}")
-    bad = np.flatnonzero(~np.isfinite(t)) if not np.isfinite(t).all() else t[:0]
-    if bad.size:
-        raise TrajectoryError(f"times[{bad[0]}] is {t[bad[0]]}: every time must be finite")
+    # Each check looks for the first bad entry only once it knows there is one.
+    if not np.isfinite(t).all():
+        i = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise TrajectoryError(f"times[{i}] is {t[i]}: every time must be finite")
     steps = np.diff(t)
-    bad = np.flatnonzero(steps <= 0) if steps.size and steps.min() <= 0 else steps[:0]
-    if bad.size:
-        i = int(bad[0])
+    if steps.min() <= 0:
+        i = int(np.flatnonzero(steps <= 0)[0])
         raise TrajectoryError(
             f"times must be strictly increasing: times[{i + 1}] = {float(t[i + 1]):.10g} "
             f"follows times[{i}] = {float(t[i]):.10g}"
         )
-    big = np.flatnonzero(np.abs(t) > MAX_TIME) if max(-t[0], t[-1]) > MAX_TIME else t[:0]
-    if big.size:
-        raise TrajectoryError(f"times[{big[0]}] is {float(t[big[0]]):.6g} s: times must lie "
+    if max(-t[0], t[-1]) > MAX_TIME:  # (t is increasing: its ends are its extremes)
+        i = int(np.flatnonzero(np.abs(t) > MAX_TIME)[0])
+        raise TrajectoryError(f"times[{i}] is {float(t[i]):.6g} s: times must lie "
                               f"within ±{MAX_TIME:.0e} s")
     t.flags.writeable = False
     return t
@@ -92,14 +92,11 @@ def validate_values(values: Any, n: int, what: str = "positions") -> np.ndarray:
         raise TrajectoryError(f"{what} has {v.shape[0]} rows but there are {n} times")
     if v.shape[1] < 1:
         raise TrajectoryError(f"{what} needs at least one column")
-    # Each check looks for the first bad entry only once it knows there is one.
-    bad = np.argwhere(~np.isfinite(v)) if not np.isfinite(v).all() else v[:0]
-    if bad.size:
-        i, j = (int(x) for x in bad[0])
+    if not np.isfinite(v).all():
+        i, j = (int(x) for x in np.argwhere(~np.isfinite(v))[0])
         raise TrajectoryError(f"{what}[{i}][{j}] is {v[i, j]}: every value must be finite")
-    big = np.argwhere(np.abs(v) > MAX_VALUE) if max(-v.min(), v.max()) > MAX_VALUE else v[:0]
-    if big.size:
-        i, j = (int(x) for x in big[0])
+    if max(-v.min(), v.max()) > MAX_VALUE:
+        i, j = (int(x) for x in np.argwhere(np.abs(v) > MAX_VALUE)[0])
         raise TrajectoryError(f"{what}[{i}][{j}] is {float(v[i, j]):.6g}: values must lie "
                               f"within ±{MAX_VALUE:.0e} (rad, m or px)")
     v.flags.writeable = False
