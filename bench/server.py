@@ -32,7 +32,11 @@ Passes, in one run:
   ``capacity``, the labels/s per core projected to 4-, 8- and 16-core machines. The same
   app's bare samples GET (one 80 kB row read, its 10^4 floats rendered) is measured too:
   with the POST and the PSPS step it gives a label's own bare parts (``label_floor_ms``,
-  ``label_floor_to_floor``, ``ratio_to_label_floor``), reported, not judged.
+  ``label_floor_to_floor``, ``ratio_to_label_floor``), reported, not judged. Last, the
+  same POST at the teaching pass's pace (``floor.paced``: as many clients, the same
+  pauses, so about as many requests a second as each replica takes): a lone request
+  costs more than one in a closed loop, so ``ratio_to_paced_floor`` sets the teaching
+  pass's label against a floor under the same load, beside ``ratio_to_floor``.
 - **the PSPS step alone**: the next proposal computed in this process on the same
   demonstration and δ sequence (``psps_step_ms``): the part of a label no server can cut.
 """
@@ -529,11 +533,14 @@ def fanout_pass(deployment: Deployment, streams: int, labels: int = 10) -> dict:
             "replica_cpu_s": cpu}
 
 
-def floor_pass(url: str, root: Path, clients: int, requests: int) -> dict:
+def floor_pass(url: str, root: Path, clients: int, requests: int, paced_clients: int,
+               think: tuple[float, float], paced_requests: int) -> dict:
     """The floor (``bench/floor_app.py``): a bare FastAPI POST writing one row to the same
     store, on uvicorn, closed loop from ``clients`` threads of ``requests`` POSTs each,
-    then as many bare samples GETs (``samples_get``). CPU a request of its server process
-    and of PostgreSQL."""
+    then as many bare samples GETs (``samples_get``), then the POST again at the teaching
+    pass's pace (``paced``): ``paced_clients`` clients of ``paced_requests`` POSTs each,
+    thinking ``think`` [s] between them, as the teaching pass's clients do. CPU a request
+    of its server process and of PostgreSQL."""
     port = free_port()
     log = root / "floor.log"
     with log.open("wb") as out:
@@ -555,43 +562,50 @@ def floor_pass(url: str, root: Path, clients: int, requests: int) -> dict:
         errors: list[str] = []
         body = json.dumps({"success": True}).encode()
 
-        def client(method: str, path: str) -> None:
+        def client(method: str, path: str, count: int, pause: tuple[float, float],
+                   seed: int) -> None:
+            rng = random.Random(seed)
             c = LeanClient(base, "none")
             try:
-                for _ in range(requests):
+                time.sleep(rng.uniform(0, pause[1]))  # spread over a pause, as the teachers
+                for _ in range(count):
                     status, _, reply = c.request(method, path, body if method == "POST" else None)
                     if status != 200:
                         errors.append(f"{status} {reply[:200]!r}")
                     elif method == "GET":
                         assert len(parse_json(reply)["positions"]) == 2000
+                    time.sleep(rng.uniform(*pause))
             finally:
                 c.close()
 
-        def closed_loop(method: str, path: str) -> dict[str, float]:
+        def measured(method: str, path: str, threads_: int, count: int,
+                     pause: tuple[float, float] = (0.0, 0.0)) -> dict[str, float]:
             for _ in range(2):  # warm: connections, statement caches, the first insert
-                client(method, path)
+                client(method, path, requests, (0.0, 0.0), 0)
             cpu, pg = cpu_seconds([proc.pid]), cpu_seconds(postgres_pids())
             t0 = time.monotonic()
-            threads = [threading.Thread(target=client, args=(method, path))
-                       for _ in range(clients)]
+            threads = [threading.Thread(target=client, args=(method, path, count, pause, k))
+                       for k in range(threads_)]
             for t in threads:
                 t.start()
             for t in threads:
                 t.join()
             wall = time.monotonic() - t0
             cpu, pg = cpu_seconds([proc.pid]) - cpu, cpu_seconds(postgres_pids()) - pg
-            n = clients * requests
+            n = threads_ * count
             return {"requests": n, "requests_per_s": n / wall, "cpu_ms_per_request": 1e3 * cpu / n,
                     "postgres_cpu_ms_per_request": 1e3 * pg / n}
 
-        post = closed_loop("POST", "/floor")
-        samples = closed_loop("GET", "/floor/samples")
+        post = measured("POST", "/floor", clients, requests)
+        samples = measured("GET", "/floor/samples", clients, requests)
+        paced = {"clients": paced_clients, "think_s": list(think),
+                 **measured("POST", "/floor", paced_clients, paced_requests, think)}
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     if errors:
         raise SystemExit(f"{len(errors)} floor requests failed, first: {errors[0]}")
-    return {**post, "samples_get": samples}
+    return {**post, "samples_get": samples, "paced": paced}
 
 
 @contextlib.contextmanager
@@ -620,7 +634,8 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
                 passes.append(run_pass("saturation", deployment, n, saturation_clients,
                                        labels, (0.0, 0.0), safety_check))
             fanout = fanout_pass(deployment, fanout_streams) if fanout_streams else None
-            floor = floor_pass(url, Path(tmp), FLOOR_CLIENTS, FLOOR_REQUESTS)
+            floor = floor_pass(url, Path(tmp), FLOOR_CLIENTS, FLOOR_REQUESTS, clients, think,
+                               labels)
         finally:
             deployment.close()
     step = psps_step(labels)  # with nothing else running
@@ -636,6 +651,9 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
               "workers": teaching["worker_cpu_ms_per_label"]}
     floor_ms = floor["cpu_ms_per_request"]
     ratio = cpu_ms["replica"] / floor_ms
+    # The same POST at the teaching pass's pace: a request that arrives alone wakes the
+    # server, its thread and PostgreSQL by itself, which a closed loop shares out.
+    paced_ratio = cpu_ms["replica"] / floor["paced"]["cpu_ms_per_request"]
     # A label's own bare parts, not a goal: the bare POST, the bare samples GET (one 80 kB
     # row read, 10^4 floats rendered) and the PSPS step, each measured in this run.
     label_floor_ms = floor_ms + floor["samples_get"]["cpu_ms_per_request"] + \
@@ -650,6 +668,9 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
         "ratio_to_floor": {"goal": GOAL_RATIO_TO_FLOOR, "value": ratio,
                            "ratio": ratio / GOAL_RATIO_TO_FLOOR,
                            "met": ratio <= GOAL_RATIO_TO_FLOOR},
+        "ratio_to_paced_floor": {"goal": GOAL_RATIO_TO_FLOOR, "value": paced_ratio,
+                                 "ratio": paced_ratio / GOAL_RATIO_TO_FLOOR,
+                                 "met": paced_ratio <= GOAL_RATIO_TO_FLOOR},
         "cross_replica_event_p99": {
             "goal_ms": GOAL_EVENT_P99_MS, "value_ms": event_p99,
             "ratio": None if event_p99 is None else event_p99 / GOAL_EVENT_P99_MS,
@@ -662,7 +683,9 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             "cross_replica_event_p99_ms": event_p99, "label_reply_bytes": reply,
             "saturation_scaling": scaling, "goals": goals, "fanout": fanout,
             "cpu_ms_per_label": cpu_ms, "floor_ms_per_label": floor_ms,
-            "ratio_to_floor": ratio, "floor": floor, "capacity": capacity(cpu_ms),
+            "ratio_to_floor": ratio, "floor": floor,
+            "floor_paced_ms_per_label": floor["paced"]["cpu_ms_per_request"],
+            "ratio_to_paced_floor": paced_ratio, "capacity": capacity(cpu_ms),
             "label_floor_ms": label_floor_ms, "label_floor_to_floor": label_floor_ms / floor_ms,
             "ratio_to_label_floor": cpu_ms["replica"] / label_floor_ms,
             "psps_step_ms": step["cpu_ms_per_step"], "psps_step": step,
@@ -739,6 +762,12 @@ def main(argv: list[str] | None = None) -> int:
           f"floor (a bare FastAPI POST writing one row, {fl['requests']} in this run): "
           f"{out['floor_ms_per_label']:.2f} ms server, {fl['postgres_cpu_ms_per_request']:.2f} "
           f"ms PostgreSQL; replica / floor = {out['ratio_to_floor']:.2f}")
+    pf = fl["paced"]
+    print(f"the floor at the teaching pace ({pf['clients']} clients thinking "
+          f"{pf['think_s'][0]:g}-{pf['think_s'][1]:g} s, {pf['requests_per_s']:.0f} POSTs/s): "
+          f"{out['floor_paced_ms_per_label']:.2f} ms server, "
+          f"{out['floor_paced_ms_per_label'] / out['floor_ms_per_label']:.2f}x the closed "
+          f"loop's; replica / paced floor = {out['ratio_to_paced_floor']:.2f}")
     print(f"a label's bare parts: the POST {out['floor_ms_per_label']:.2f} + a bare samples GET "
           f"{fl['samples_get']['cpu_ms_per_request']:.2f} + the PSPS step "
           f"{out['psps_step_ms']:.2f} = {out['label_floor_ms']:.2f} ms, "

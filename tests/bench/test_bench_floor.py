@@ -64,3 +64,19 @@ def test_the_psps_step_is_timed_alone_on_the_bench_demonstration() -> None:
     server = _module("server")
     step = server.psps_step(3, repeats=1)
     assert step["steps"] == 3 and 0 < step["cpu_ms_per_step"] < 1000
+
+
+def test_the_floor_pass_measures_the_post_closed_loop_and_at_the_teaching_pace(
+        tmp_path: Path) -> None:
+    """floor_pass runs the floor app on uvicorn and counts every request of each loop:
+    the closed-loop POSTs, the samples GETs and the paced POSTs (clients pausing between
+    requests, as the teaching pass's do), each with its CPU a request."""
+    server = _module("server")
+    floor = server.floor_pass(f"sqlite:///{tmp_path / 'floor.db'}", tmp_path, clients=2,
+                              requests=3, paced_clients=3, think=(0.01, 0.02),
+                              paced_requests=2)
+    assert floor["requests"] == 6 and floor["samples_get"]["requests"] == 6
+    paced = floor["paced"]
+    assert (paced["requests"], paced["clients"], paced["think_s"]) == (6, 3, [0.01, 0.02])
+    for figures in (floor, floor["samples_get"], paced):
+        assert figures["cpu_ms_per_request"] >= 0 and figures["requests_per_s"] > 0
