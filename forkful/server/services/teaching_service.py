@@ -20,7 +20,8 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-from sqlalchemy import Connection, bindparam, func, insert, select, update
+from sqlalchemy import Connection, bindparam, func, insert, select, true, update
+from sqlalchemy.dialects.postgresql import aggregate_order_by
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -103,6 +104,29 @@ def _proposal_part(row: Any) -> Any:
     if row.p_id is None:
         return None
     return SimpleNamespace(**{k[2:]: v for k, v in row._asdict().items() if k.startswith("p_")})
+
+
+def _with_successes(statement: Any) -> Any:
+    """PostgreSQL: ``statement`` (a :func:`_with_proposal` select) with the session's
+    successes too, as three arrays in proposal order (``s_n``, ``s_delta``,
+    ``s_roughness``; NULL when there are none): one round trip instead of two."""
+    won, label = ProposalRow.__table__.alias("won"), LabelRow.__table__.alias("won_label")
+    by_n = won.c.n
+    arrays = (select(*[func.array_agg(aggregate_order_by(column, by_n)).label(f"s_{column.key}")
+                       for column in (won.c.n, won.c.delta, won.c.roughness)])
+              .join_from(won, label, label.c.proposal_id == won.c.id)
+              .where(won.c.session_id == SessionRow.id, label.c.success.is_(True))
+              .lateral("successes"))
+    return statement.add_columns(*arrays.c).join(arrays, true())
+
+
+def _successes_part(row: Any) -> list[SimpleNamespace]:
+    """The successes of a :func:`_with_successes` row (``n``, ``delta``, ``roughness``),
+    in proposal order."""
+    if row.s_n is None:
+        return []
+    return [SimpleNamespace(n=n, delta=delta, roughness=rough)
+            for n, delta, rough in zip(row.s_n, row.s_delta, row.s_roughness, strict=True)]
 
 
 _PROPOSAL_COLUMNS = ("session_id", "n", "delta", "roughness", "distance", "lam", "positions",
@@ -279,6 +303,10 @@ class TeachingService(SafetyRecords):
     # storage/driver_statement.py).
     _SESSION_AND_PROPOSAL = DriverStatement(  # (session_id, n)
         _with_proposal(_SESSION, with_samples=False))
+    # On PostgreSQL a label reads the session's successes with them (an in-process
+    # SQLite store has no round trip to save, and no arrays).
+    _SESSION_PROPOSAL_AND_SUCCESSES = DriverStatement(  # (session_id, n)
+        _with_successes(_with_proposal(_SESSION, with_samples=False)))
     _SAMPLES = DriverStatement(_with_proposal(  # (session_id, n); 80 kB: binary rows
         select(SessionRow.demonstration_id, SessionRow.created_at.label("session_created_at")),
         with_samples=True), binary=True)
@@ -535,7 +563,8 @@ class TeachingService(SafetyRecords):
         intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
         with self._lock(session_id):
             with self.db.read_connection() as s:
-                rec = self._SESSION_AND_PROPOSAL.one_or_none(
+                rec = (self._SESSION_AND_PROPOSAL if self.db.is_sqlite else
+                       self._SESSION_PROPOSAL_AND_SUCCESSES).one_or_none(
                     s, {"session_id": session_id, "n": n})
                 if rec is None:
                     raise NotFoundError(f"no teaching session {session_id}")
@@ -548,7 +577,8 @@ class TeachingService(SafetyRecords):
                 demo = self._demo_by_id(s, rec.demonstration_id)
                 if prop.success is not None:
                     return self._replay(s, rec, demo, n, prop.success, body)
-                successes = self._SUCCESSES.all(s, {"session_id": session_id})
+                successes = (self._SUCCESSES.all(s, {"session_id": session_id})
+                             if self.db.is_sqlite else _successes_part(rec))
                 if (reason == "teacher" and rec.safety_check == "auto"
                         and prop.safety == "checking"):
                     raise ConflictError(

@@ -13,7 +13,7 @@ from sqlalchemy.exc import DBAPIError, IntegrityError
 
 from forkful.server.auth.tokens import Authenticator, create_token, hash_token
 from forkful.server.schemas.core import LabelCreate, SessionCreate
-from forkful.server.services.teaching_service import TeachingService
+from forkful.server.services.teaching_service import TeachingService, _successes_part
 from forkful.server.storage.database import Database
 from forkful.server.storage.driver_statement import DriverStatement
 from forkful.server.storage.models import utcnow
@@ -71,6 +71,9 @@ def test_each_hot_read_answers_as_sqlalchemy_does(
               (TeachingService._SUCCESSES, {"session_id": sid}),
               (Authenticator._BY_HASH, {"token_hash": hash_token(token)}),
               (Authenticator._BY_HASH, {"token_hash": hash_token("fk_unknown")})]
+    if not db.is_sqlite:  # (arrays: PostgreSQL's label reads its successes with them)
+        cases += [(TeachingService._SESSION_PROPOSAL_AND_SUCCESSES, {"session_id": s, "n": n})
+                  for s, n in ((sid, 0), (sid, 2), (sid, 9), (sid + 100, 0))]
     for statement, params in cases:
         expected = _by_sqlalchemy(db, statement, params)
         for binary in (False, True):
@@ -82,6 +85,32 @@ def test_each_hot_read_answers_as_sqlalchemy_does(
     samples = _by_driver(db, TeachingService._SAMPLES, {"session_id": sid, "n": 2})
     assert isinstance(samples[0]["p_positions"], bytes) and samples[0]["p_success"] is None
     assert len(_by_driver(db, TeachingService._SUCCESSES, {"session_id": sid})) == 1
+
+
+@pytest.mark.parametrize("taught", ["postgresql"], indirect=True)
+def test_the_successes_read_with_the_session_are_the_successes_read_alone(
+        taught: tuple[TeachingService, int, str]) -> None:
+    """Two paths to one result: on PostgreSQL a label reads the session's successes in
+    its session's row (three arrays); they are the rows the separate read gives, in
+    order, with the same floats (and none for a session without one)."""
+    service, sid, _ = taught
+    db = service.db
+    demo = service.add_demonstration(kinesthetic_demo(n=300, robot="pepper_left_arm"))
+    other, _ = service.create_session(SessionCreate.model_validate(
+        {"demonstration_id": demo.id, "delta0": 0.02, "max_iterations": 9,
+         "safety_check": "off"}))
+    for n, success in enumerate([True, False, True, True]):
+        service.label(other.id, n, LabelCreate(success=success))
+    fresh, _ = service.create_session(SessionCreate.model_validate(
+        {"demonstration_id": demo.id, "delta0": 0.02, "safety_check": "off"}))
+    for session_id, wins in ((other.id, [0, 2, 3]), (sid, [0]), (fresh.id, [])):
+        with db.read_connection() as conn:
+            row = TeachingService._SESSION_PROPOSAL_AND_SUCCESSES.first(
+                conn, {"session_id": session_id, "n": 0})
+            alone = TeachingService._SUCCESSES.all(conn, {"session_id": session_id})
+        folded = [(p.n, p.delta, p.roughness) for p in _successes_part(row)]
+        assert folded == [(p.n, p.delta, p.roughness) for p in alone]
+        assert [n for n, _, _ in folded] == wins
 
 
 def test_a_taken_unique_key_is_sqlalchemys_integrity_error(
@@ -100,7 +129,9 @@ def test_a_taken_unique_key_is_sqlalchemys_integrity_error(
     with pytest.raises(IntegrityError), db.write_connection() as conn:
         insert.all(conn, values)
     with db.read_connection() as conn:
-        assert conn.execute(text("SELECT count(*) FROM labels")).scalar() == 2
+        assert conn.execute(text(  # (other tests label other sessions of this store)
+            "SELECT count(*) FROM labels JOIN proposals ON proposals.id = labels.proposal_id "
+            "WHERE proposals.session_id = :sid"), {"sid": sid}).scalar() == 2
 
 
 @pytest.mark.parametrize("taught", ["postgresql"], indirect=True)  # a server to drop it
