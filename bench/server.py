@@ -578,21 +578,21 @@ def floor_pass(url: str, root: Path, clients: int, requests: int, paced_clients:
             finally:
                 c.close()
 
-        def measured(method: str, path: str, threads_: int, count: int,
+        def measured(method: str, path: str, n_clients: int, count: int,
                      pause: tuple[float, float] = (0.0, 0.0)) -> dict[str, float]:
             for _ in range(2):  # warm: connections, statement caches, the first insert
                 client(method, path, requests, (0.0, 0.0), 0)
             cpu, pg = cpu_seconds([proc.pid]), cpu_seconds(postgres_pids())
             t0 = time.monotonic()
             threads = [threading.Thread(target=client, args=(method, path, count, pause, k))
-                       for k in range(threads_)]
+                       for k in range(n_clients)]
             for t in threads:
                 t.start()
             for t in threads:
                 t.join()
             wall = time.monotonic() - t0
             cpu, pg = cpu_seconds([proc.pid]) - cpu, cpu_seconds(postgres_pids()) - pg
-            n = threads_ * count
+            n = n_clients * count
             return {"requests": n, "requests_per_s": n / wall, "cpu_ms_per_request": 1e3 * cpu / n,
                     "postgres_cpu_ms_per_request": 1e3 * pg / n}
 
