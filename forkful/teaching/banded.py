@@ -186,9 +186,3 @@ class PentaCholesky:
         _backward(self.inv0, self.l1, self.l2, y, x)
         return x
 
-    def half_solve(self, b: np.ndarray) -> np.ndarray:
-        """L⁻¹ b, so that ‖L⁻¹ b‖² = bᵀ A⁻¹ b."""
-        b = np.ascontiguousarray(b, dtype=float)
-        y = np.empty_like(b)
-        _forward(self.inv0, self.l1, self.l2, b, y)
-        return y

@@ -7,7 +7,13 @@ import pytest
 from scipy.linalg import cholesky_banded, solve_triangular, solveh_banded
 
 from forkful.errors import SmoothingError
-from forkful.teaching.banded import PentaCholesky, second_differences, spline_residual, spread
+from forkful.teaching.banded import (
+    PentaCholesky,
+    _forward,
+    second_differences,
+    spline_residual,
+    spread,
+)
 from forkful.teaching.smoothing import SplineSystem
 
 
@@ -41,7 +47,9 @@ def test_solves_agree_with_lapack(m: int) -> None:
     factor = cholesky_banded(lower, lower=True)  # L's diagonals, as LAPACK's dpbtrf
     np.testing.assert_allclose(chol.l0, factor[0], rtol=1e-13)
     l_dense = np.diag(factor[0]) + np.diag(factor[1, :-1], -1) + np.diag(factor[2, :-2], -2)
-    np.testing.assert_allclose(chol.half_solve(b), solve_triangular(l_dense, b.T, lower=True).T,
+    half = np.empty_like(b)  # L⁻¹ b, the forward half the fused residual runs
+    _forward(chol.inv0, chol.l1, chol.l2, b, half)
+    np.testing.assert_allclose(half, solve_triangular(l_dense, b.T, lower=True).T,
                                rtol=1e-12, atol=1e-14)
 
 
