@@ -562,9 +562,10 @@ class TeachingService(SafetyRecords):
         """
         intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
         with self._lock(session_id):
+            folded = not self.db.is_sqlite  # the successes come in the session's row
             with self.db.read_connection() as s:
-                rec = (self._SESSION_AND_PROPOSAL if self.db.is_sqlite else
-                       self._SESSION_PROPOSAL_AND_SUCCESSES).one_or_none(
+                rec = (self._SESSION_PROPOSAL_AND_SUCCESSES if folded else
+                       self._SESSION_AND_PROPOSAL).one_or_none(
                     s, {"session_id": session_id, "n": n})
                 if rec is None:
                     raise NotFoundError(f"no teaching session {session_id}")
@@ -577,8 +578,8 @@ class TeachingService(SafetyRecords):
                 demo = self._demo_by_id(s, rec.demonstration_id)
                 if prop.success is not None:
                     return self._replay(s, rec, demo, n, prop.success, body)
-                successes = (self._SUCCESSES.all(s, {"session_id": session_id})
-                             if self.db.is_sqlite else _successes_part(rec))
+                successes = (_successes_part(rec) if folded else
+                             self._SUCCESSES.all(s, {"session_id": session_id}))
                 if (reason == "teacher" and rec.safety_check == "auto"
                         and prop.safety == "checking"):
                     raise ConflictError(
