@@ -161,7 +161,9 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.samples = SamplesCache()  # the samples a label's reply names, rendered
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
-    # Routes are matched in turn: the label and its samples, the hot routes, come first.
+    # Routes are matched in turn: the label and its samples, the hot routes, come first,
+    # on the app itself (see add_hot_routes), then the rest of their router.
+    proposals.add_hot_routes(app, api.prefix)
     for module in (proposals, health, robots, demonstrations, sessions, perception, feeding,
                    plating, stop, jobs_routes):
         api.include_router(module.router)

@@ -8,7 +8,7 @@ import re
 from typing import Annotated, Literal, cast
 
 import numpy as np
-from fastapi import APIRouter, Header, Query, Request, Response
+from fastapi import APIRouter, FastAPI, Header, Query, Request, Response
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
@@ -132,9 +132,6 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
 
 
-router.add_api_route("/{n}/samples", get_samples, methods=["GET"], response_model=ProposalSamples,
-                     responses={304: {"description": "the samples you have are current"}},
-                     route_class_override=lean_route(_plain_samples))
 
 
 async def _plain_label(request: Request) -> Response | None:
@@ -197,8 +194,21 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     return rendered(result.model_copy(update=small))
 
 
-router.add_api_route("/{n}/label", label_proposal, methods=["POST"], response_model=LabelResult,
-                     route_class_override=lean_route(_plain_label))
+
+
+def add_hot_routes(app: FastAPI, prefix: str) -> None:
+    """Add the samples and the label, the two hot routes (issue 33), to ``app`` itself at
+    ``prefix`` + this router's prefix, tagged as its routes are. Call it before the app
+    includes its routers: FastAPI then finds them with one pattern match each, ahead of
+    the included routers, whose tree it walks for every request that reaches one (about
+    25-35 µs a request, measured in process)."""
+    base, tags, add = prefix + router.prefix, list(router.tags), app.router.add_api_route
+    add(base + "/{n}/samples", get_samples, methods=["GET"], tags=tags,
+        response_model=ProposalSamples,
+        responses={304: {"description": "the samples you have are current"}},
+        route_class_override=lean_route(_plain_samples))
+    add(base + "/{n}/label", label_proposal, methods=["POST"], tags=tags,
+        response_model=LabelResult, route_class_override=lean_route(_plain_label))
 
 
 @router.post("/{n}/execute", response_model=DriverPublic, status_code=202)
