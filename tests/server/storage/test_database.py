@@ -1,5 +1,5 @@
-"""Reads and writes on a real PostgreSQL: reads in autocommit, writes still transactions,
-on the same pooled connections."""
+"""Reads and writes on a real PostgreSQL: reads in autocommit on a pool of their own, writes
+still transactions on theirs."""
 
 from __future__ import annotations
 
@@ -44,8 +44,7 @@ def test_a_read_opens_no_transaction_and_a_write_does(db: Database) -> None:
 
 
 def test_a_connection_back_from_a_read_still_rolls_a_failed_write_back(db: Database) -> None:
-    """The pool hands the same connections to reads and writes: autocommit must not
-    follow a connection from a read into a write."""
+    """Autocommit never follows a connection from a read into a write."""
     for _ in range(3):  # every pooled connection has served a read
         with db.read_connection() as conn:
             conn.execute(select(EventPayloadRow.id)).all()
@@ -61,6 +60,26 @@ def test_a_connection_back_from_a_read_still_rolls_a_failed_write_back(db: Datab
     assert "never kept" not in kept and "never kept either" not in kept
 
 
+def test_a_read_sets_no_isolation_level_at_checkout(db: Database, monkeypatch) -> None:
+    """The read pool's connections are in autocommit from the start, so a read does not
+    switch a connection's mode when it takes it and back when it returns it (as one pool
+    shared with the writes did: 12 µs of CPU a read)."""
+    dialect = type(db.engine.dialect)
+    switched: list[object] = []
+    setter = dialect.set_isolation_level
+    monkeypatch.setattr(dialect, "set_isolation_level",
+                        lambda self, c, level: (switched.append(level), setter(self, c, level))[1])
+    reset = dialect.reset_isolation_level
+    monkeypatch.setattr(dialect, "reset_isolation_level",
+                        lambda self, c: (switched.append("reset"), reset(self, c))[1])
+    for _ in range(3):
+        with db.read_connection() as conn:
+            assert conn.execute(text("SELECT 7")).scalar() == 7
+        with db.read() as s:
+            assert s.execute(text("SELECT 8")).scalar() == 8
+    assert switched == []
+
+
 def test_a_connection_is_pinged_only_after_idling(db: Database, monkeypatch) -> None:
     """Issue 33: no ``SELECT 1`` before each use of a connection that was in use a moment
     ago (``pool_pre_ping`` sent one at every checkout, several a label), and one that
@@ -68,8 +87,9 @@ def test_a_connection_is_pinged_only_after_idling(db: Database, monkeypatch) -> 
     from forkful.server.storage import database
 
     pings: list[int] = []
-    ping = db.engine.dialect.do_ping
-    monkeypatch.setattr(db.engine.dialect, "do_ping", lambda c: (pings.append(1), ping(c))[1])
+    dialect = type(db.engine.dialect)  # (the read and write pools' dialects alike)
+    ping = dialect.do_ping
+    monkeypatch.setattr(dialect, "do_ping", lambda self, c: (pings.append(1), ping(self, c))[1])
     monkeypatch.setattr(database, "PING_AFTER_S", 1e9)  # never idle long enough
     for _ in range(5):
         with db.read_connection() as conn:
