@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import http.client
 import json
 import multiprocessing
@@ -248,11 +249,44 @@ class LeanClient:
         self.conn.close()
 
 
+class CollectorPauses:
+    """The longest pause of this process's garbage collector [ms] since it was made
+    (``gc.callbacks``; every thread of the process waits while the collector runs)."""
+
+    def __init__(self) -> None:
+        self.longest_ms = 0.0
+        self._start = 0.0
+        gc.callbacks.append(self._heard)
+
+    def _heard(self, phase: str, _info: dict) -> None:
+        if phase == "start":
+            self._start = time.perf_counter()
+        else:
+            self.longest_ms = max(self.longest_ms, (time.perf_counter() - self._start) * 1e3)
+
+    def close(self) -> None:
+        gc.callbacks.remove(self._heard)
+
+
+def freeze_heap() -> int:
+    """Leave what this process holds now (its imports) out of the collector's passes from
+    here on; returns how many objects that is. A client process holds about 84 000 once
+    it has imported this module, and each full collection scanned them all: 50-110 ms
+    with its 25 client threads stopped, which set the teaching pass's p99 (a tablet has
+    its own browser, and no 25 others waiting on its collector)."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
+
+
 def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                  think: tuple[float, float], start_at: float,
-                 ) -> tuple[list[float], list[float], list[str], list[int], float]:
+                 ) -> tuple[list[float], list[float], list[str], list[int], float, float]:
     """One client process: a thread per session, each labelling ``labels`` proposals,
-    every request to the next replica in turn. Also its CPU time [s]."""
+    every request to the next replica in turn. Also its CPU time [s] and its collector's
+    longest pause [ms]."""
+    freeze_heap()
+    pauses = CollectorPauses()
     cpu0 = time.process_time()
     latencies: list[float] = []
     server_ms: list[float] = []
@@ -311,7 +345,9 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
         t.start()
     for t in threads:
         t.join()
-    return latencies, server_ms, errors, reply_bytes, time.process_time() - cpu0
+    pauses.close()
+    return latencies, server_ms, errors, reply_bytes, time.process_time() - cpu0, \
+        pauses.longest_ms
 
 
 def hear_labels(base: str, sid: int, last: int, ready: threading.Semaphore,
@@ -481,6 +517,8 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
         "worker_cpu_ms_per_label": 1e3 * worker_cpu / served,
         "postgres_cpu_ms_per_label": 1e3 * pg_cpu / served,
         "client_cpu_ms_per_label": 1e3 * client_cpu / len(latencies),  # (these clients')
+        # Of the harness, not the server: a pause here delays every client of a process.
+        "client_gc_pause_max_ms": max(r[5] for r in results),
         "api_cpu_share": api_cpu / wall,
     }
     if before is not None and after is not None:  # a label is one write transaction
@@ -754,7 +792,8 @@ def main(argv: list[str] | None = None) -> int:
               f" ms ({1e3 / r['api_cpu_ms_per_label']:.0f} labels/s a core), PostgreSQL "
               f"{r['postgres_cpu_ms_per_label']:.1f}, workers {r['worker_cpu_ms_per_label']:.1f}, "
               f"clients {r['client_cpu_ms_per_label']:.1f} ms"
-              + ("" if wal is None else f"; {wal / 1e3:.1f} kB of WAL a label"))
+              + ("" if wal is None else f"; {wal / 1e3:.1f} kB of WAL a label")
+              + f"; the clients' longest collector pause {r['client_gc_pause_max_ms']:.1f} ms")
     fl = out["floor"]
     c = out["cpu_ms_per_label"]
     print(f"teaching pass, CPU a label: replica {c['replica']:.2f} ms, PostgreSQL "

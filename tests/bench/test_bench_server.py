@@ -72,3 +72,30 @@ def test_a_sigterm_stops_its_postgres_and_its_servers() -> None:
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def test_a_client_process_leaves_its_imports_out_of_the_collector(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The clients' heap from their imports is frozen before they label, and the pass
+    reports the collector's longest pause: a full collection of it had stopped every
+    client of a process for 50-110 ms, and set the teaching pass's p99."""
+    import gc
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_server_gc", BENCH)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    monkeypatch.syspath_prepend(str(BENCH.parents[1] / "tests"))
+    spec.loader.exec_module(bench)
+    try:
+        frozen = bench.freeze_heap()
+        assert frozen == gc.get_freeze_count() > 1000  # the imports, at least
+        pauses = bench.CollectorPauses()
+        gc.collect()
+        pauses.close()
+        assert pauses.longest_ms > 0.0
+        callbacks = len(gc.callbacks)
+        gc.collect()  # closed: it hears no more
+        assert len(gc.callbacks) == callbacks and pauses._heard not in gc.callbacks
+    finally:
+        gc.unfreeze()
