@@ -17,7 +17,9 @@ label reply.
 
 Passes, in one run:
 - **teaching** on all replicas: each client thinks 0.5-1.5 s between labels, as a fast
-  person on a tablet does. Judged against p99 <= 50 ms.
+  person on a tablet does. Judged against p99 <= 50 ms. The client processes freeze
+  their imports' heap first, so that the harness's garbage collector does not stall 25
+  clients at once (``client_gc_pause_max_ms`` reports its longest pause).
 - **saturation** on one replica, then on all: no pause at all, closed loop. The ratio
   of their throughputs is reported, not judged: on a 2-core machine the replicas,
   PostgreSQL and the clients share the cores (issue 33 dropped that goal).
