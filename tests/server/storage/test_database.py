@@ -45,7 +45,7 @@ def test_a_read_opens_no_transaction_and_a_write_does(db: Database) -> None:
 
 def test_a_connection_back_from_a_read_still_rolls_a_failed_write_back(db: Database) -> None:
     """Autocommit never follows a connection from a read into a write."""
-    for _ in range(3):  # every pooled connection has served a read
+    for _ in range(3):  # reads first
         with db.read_connection() as conn:
             conn.execute(select(EventPayloadRow.id)).all()
     with pytest.raises(RuntimeError, match="the write fails"), db.write_connection() as conn:

@@ -132,8 +132,6 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
 
 
-
-
 async def _plain_label(request: Request) -> Response | None:
     """POST a label without FastAPI's dependency solver, for a plain request: the token
     is checked first, as the dependency does, and a body that is not a valid label is
@@ -192,8 +190,6 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
             **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
             samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
     return rendered(result.model_copy(update=small))
-
-
 
 
 def add_hot_routes(app: FastAPI, prefix: str) -> None:
