@@ -185,4 +185,3 @@ class PentaCholesky:
         x = np.empty_like(b)
         _backward(self.inv0, self.l1, self.l2, y, x)
         return x
-
