@@ -49,27 +49,26 @@ class Database:
             self.engine = create_engine(url, connect_args={"check_same_thread": False,
                                                            "timeout": 30})
             self._sqlite_pragmas(self.engine)
+            self._reader = self.engine
         else:
             if parsed.drivername == "postgresql":  # use psycopg 3, which Forkful depends on
                 url = parsed.set(drivername="postgresql+psycopg").render_as_string(False)
             self.engine = create_engine(url, pool_size=WRITE_POOL[0], max_overflow=WRITE_POOL[1])
-            self._ping_when_idle(self.engine)
+            # Reads run in autocommit. At READ COMMITTED each statement is its own
+            # snapshot, in a transaction or not, so this changes nothing a read sees. It
+            # drops a BEGIN and a ROLLBACK round trip from every read (a request's token,
+            # its session). Writes are transactions as before. The reads have a pool of
+            # their own, whose connections are in autocommit from the start: one pool for
+            # both would switch a connection's mode at every checkout and back at every
+            # return, 12 µs of CPU a read (21 µs a checkout against 9).
+            self._reader = create_engine(url, isolation_level="AUTOCOMMIT",
+                                         pool_size=READ_POOL[0], max_overflow=READ_POOL[1])
+            for engine in (self.engine, self._reader):
+                self._ping_when_idle(engine)
         # SQLite has one writer at a time; queueing writers here, rather than in SQLite's
         # sleeping busy handler, keeps the wait short and fair under many clients.
         self._write_lock = threading.Lock() if self.is_sqlite else None
         self._held = threading.local()  # the advisory locks this thread holds
-        # Reads on PostgreSQL run in autocommit. At READ COMMITTED each statement is its
-        # own snapshot, in a transaction or not, so this changes nothing a read sees. It
-        # drops a BEGIN and a ROLLBACK round trip from every read (a request's token,
-        # its session). Writes are transactions as before. The reads have a pool of their
-        # own, whose connections are in autocommit from the start: one pool for both
-        # would switch a connection's mode at every checkout and back at every return,
-        # 12 µs of CPU a read (21 µs a checkout against 9).
-        self._reader = self.engine if self.is_sqlite else create_engine(
-            url, isolation_level="AUTOCOMMIT", pool_size=READ_POOL[0],
-            max_overflow=READ_POOL[1])
-        if not self.is_sqlite:
-            self._ping_when_idle(self._reader)
         self._read = sessionmaker(self._reader, expire_on_commit=False)
         self._write = sessionmaker(self.engine.execution_options(forkful_write=True),
                                    expire_on_commit=False)
