@@ -66,6 +66,7 @@ from forkful.server.services.stop_everywhere import ORIGIN, obey
 from forkful.server.services.teaching_service import TeachingService
 from forkful.server.storage.database import Database
 from forkful.server.web_files import TABLET_DIR
+from forkful.teaching.kernels import load_psps_kernels
 
 STATIC_DIR = TABLET_DIR
 #: The order of the API's resources in /docs (whatever order their routes match in).
@@ -127,6 +128,9 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         # A few worker threads, not 40: requests are CPU-bound under one GIL, and more
         # threads only take turns more often.
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.worker_threads
+        # Before the first request: its label would load them (0.3 s), every other
+        # label waiting behind numba's lock (forkful.teaching.kernels).
+        await anyio.to_thread.run_sync(load_psps_kernels)
         gc.collect()
         gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
         if relay is not None:
