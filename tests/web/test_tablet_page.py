@@ -75,6 +75,59 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     assert (artifacts / "tablet-session.png").stat().st_size > 30_000
 
 
+#: Counts, in a page, the events each EventSource hears (its listener comes before the
+#: page's own, so once a count is up the page has handled that event too).
+COUNT_EVENTS = """(() => {
+  const Native = window.EventSource;
+  window.heardEvents = {};
+  window.EventSource = class extends Native {
+    constructor(...args) {
+      super(...args);
+      for (const kind of ["label", "state", "safety", "session"]) {
+        this.addEventListener(kind, () => {
+          window.heardEvents[kind] = (window.heardEvents[kind] || 0) + 1; });
+      }
+    }
+  };
+})();"""
+
+
+def test_a_label_on_the_tablet_is_one_request(server, browser) -> None:
+    """Issue 33: the label's reply (samples=inline) is the session, its history and the
+    next proposal's samples, so the tablet draws them without asking for the session
+    and the proposal again (which cost the server twice the label), and its own label's
+    event, heard once the reply is in, fetches nothing either."""
+    admin = server.admin()
+    demo = admin.get("/api/demonstrations").json()[0]["id"]
+    sid = admin.post("/api/sessions", json={"demonstration_id": demo, "delta0": 0.1,
+                                            "max_iterations": 6, "safety_check": "off",
+                                            "name": "one request"}).json()["id"]
+    link = admin.post(f"/api/sessions/{sid}/share").json()["url"]
+    tablet = browser.new_page(viewport={"width": 1280, "height": 800}, has_touch=True)
+    tablet.add_init_script(COUNT_EVENTS)
+    tablet.goto(link)
+    wait_js(tablet, "document.querySelector('#legend').children.length === 5")
+    tablet.wait_for_selector("#live.on", timeout=15000)
+    asked: list[str] = []
+    tablet.on("request", lambda r: asked.append(f"{r.method} {r.url.split('/api', 1)[-1]}")
+              if f"/api/sessions/{sid}" in r.url else None)
+    for n, (button, label) in enumerate([("Failure", "failure"), ("Success", "success")]):
+        tablet.get_by_role("button", name=button).click()
+        wait_js(tablet, f"document.querySelector('#message').textContent.includes('{label}')")
+        wait_js(tablet, f"document.querySelectorAll('#history li').length === {n + 2}")
+        wait_js(tablet, f"(window.heardEvents.label || 0) === {n + 1}")
+    tablet.evaluate("1")  # a round trip after the last event: its requests are in
+    assert asked == [f"POST /sessions/{sid}/proposals/{n}/label?samples=inline"
+                     for n in range(2)], asked
+    state = admin.get(f"/api/sessions/{sid}").json()
+    assert [p["label"] for p in state["history"]] == [False, True, None]
+    assert tablet.locator("#s-iter").inner_text().startswith("3 of")
+    assert tablet.locator("#s-delta").inner_text() == "0.075"
+    drawn = tablet.evaluate("document.querySelector('#history').innerText")
+    assert drawn.count("failure") >= 1 and drawn.count("success") >= 1, drawn
+    tablet.close()
+
+
 def test_session_list_links_to_sessions(server, browser, artifacts: Path) -> None:
     page = browser.new_page(viewport={"width": 1024, "height": 768})
     page.goto(server.base_url + "/")

@@ -15,6 +15,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import orjson
@@ -32,14 +33,17 @@ class Samples:
     def nbytes(self) -> int:
         return int(self.times.nbytes + self.positions.nbytes)
 
+    def fields(self) -> dict[str, Any]:
+        """The :class:`~forkful.server.schemas.core.ProposalSamples` fields, the arrays
+        float64 and C-contiguous, as orjson renders them (``OPT_SERIALIZE_NUMPY``)."""
+        return {"joint_names": self.joint_names,
+                "times": np.ascontiguousarray(self.times, dtype=np.float64),
+                "positions": np.ascontiguousarray(self.positions, dtype=np.float64)}
+
     def json(self) -> bytes:
-        """The :class:`~forkful.server.schemas.core.ProposalSamples` JSON, rendered
-        straight from the arrays (ten times faster than from lists)."""
-        return orjson.dumps({"joint_names": self.joint_names,
-                             "times": np.ascontiguousarray(self.times, dtype=np.float64),
-                             "positions": np.ascontiguousarray(self.positions,
-                                                               dtype=np.float64)},
-                            option=orjson.OPT_SERIALIZE_NUMPY)
+        """Their JSON, rendered straight from the arrays (ten times faster than from
+        lists)."""
+        return orjson.dumps(self.fields(), option=orjson.OPT_SERIALIZE_NUMPY)
 
 
 class SamplesCache:

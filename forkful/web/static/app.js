@@ -17,7 +17,7 @@
   const params = new URLSearchParams(location.search);
   const sessionId = params.get("session");
   const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false,
-                  announced: "", alerted: "" };
+                  announced: "", alerted: "", heard: -1 };
 
   // A share link carries its token in the fragment (#token=...), which never reaches servers.
   const fragment = new URLSearchParams(location.hash.slice(1));
@@ -407,21 +407,27 @@
     render();
     const body = { success };
     if (!success && state.interval) body.failure_intervals = [state.interval];
+    let drawn = false;
+    state.heard = -1;
     try {
-      const res = await api(`/sessions/${sessionId}/proposals/${cur.n}/label`, { method: "POST", body: JSON.stringify(body) });
+      // One request: with samples=inline the reply is the session as it now stands, its
+      // history in, and the next proposal with its samples, so nothing is fetched again
+      // to draw them (the session and the proposal again cost the server twice the label).
+      const res = await api(`/sessions/${sessionId}/proposals/${cur.n}/label?samples=inline`, { method: "POST", body: JSON.stringify(body) });
       $("message").textContent = `Recorded ${success ? "success" : "failure"} for δ = ${fmt(cur.delta)}.` +
         (res.next_proposal ? ` Next: δ = ${fmt(res.next_proposal.delta)}.` : " Session done.");
       state.interval = null; showInterval();
-      // The reply names the next proposal; its samples come once from samples_url
-      // (they never change, so the browser caches them) when refresh() draws it.
-      if (res.next_proposal) state.proposal = null;
+      state.session = res.session;
+      state.proposal = res.next_proposal;  // null once done: refresh() shows the best
+      drawn = res.next_proposal !== null;
     } catch (err) {
       $("message").textContent = err.status === 401 || err.status === 403
         ? `Not allowed: ${err.message}` : `Could not record the label: ${err.message}`;
       if (err.status === 401) sessionStorage.removeItem("forkful-token");
     } finally {
       state.busy = false;
-      await refresh().catch(() => {});
+      if (drawn && state.heard <= state.session.iteration) render();
+      else await refresh().catch(() => {});
     }
   }
 
@@ -473,10 +479,19 @@
     source.onopen = () => live(true);
     source.onerror = () => live(false);
     const update = () => refresh().catch((e) => { $("message").textContent = e.message; });
-    source.addEventListener("label", update);
-    source.addEventListener("state", update);
-    source.addEventListener("safety", update);
-    source.addEventListener("session", update);
+    // While this page's label is on its way, what is heard waits for its reply, which
+    // label() draws; it refreshes after that only for news the reply cannot have had
+    // (state.heard: the newest session iteration heard, Infinity for any other event).
+    // A label's event is news only past the iteration the page shows: its own is not.
+    const news = (iteration) => {
+      if (state.busy) state.heard = Math.max(state.heard, iteration);
+      else if (!state.session || iteration > state.session.iteration) update();
+    };
+    source.addEventListener("label", (event) => {
+      const heard = JSON.parse(event.data).session;
+      news(heard ? heard.iteration : Infinity);
+    });
+    for (const kind of ["state", "safety", "session"]) source.addEventListener(kind, () => news(Infinity));
   }
 
   async function showSession() {

@@ -72,6 +72,10 @@ def test_inline_on_request_and_bad_modes_refused(server) -> None:
     assert inline.status_code == 200, inline.text
     nxt = inline.json()["next_proposal"]
     assert len(nxt["positions"]) == 200 and len(inline.json()["session"]["history"]) == 2
+    # Rendered from the arrays; the same as the proposal and the session read back
+    # (safety off: neither changes after the label).
+    assert nxt == admin.get(f"/api/sessions/{sid}/proposals/1").json()
+    assert inline.json()["session"] == admin.get(f"/api/sessions/{sid}").json()
     bad = admin.post(f"/api/sessions/{sid}/proposals/1/label", params={"samples": "all"},
                      json={"success": True})
     assert bad.status_code == 422 and "inline" in bad.text

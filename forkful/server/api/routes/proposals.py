@@ -8,6 +8,7 @@ import re
 from typing import Annotated, Literal, cast
 
 import numpy as np
+import orjson
 from fastapi import APIRouter, FastAPI, Header, Query, Request, Response
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
@@ -68,12 +69,6 @@ def samples_version(session_id: int, created_at: str, n: int, delta: float) -> s
 def _samples(p: ProposalPublic) -> Samples:
     """The samples of a proposal whose samples are numpy arrays."""
     return Samples(p.joint_names, np.asarray(p.times), np.asarray(p.positions))
-
-
-def _with_lists(p: ProposalPublic) -> ProposalPublic:
-    """``p`` with its samples as lists, for pydantic to render."""
-    return p.model_copy(update={"times": np.asarray(p.times).tolist(),
-                                "positions": np.asarray(p.positions).tolist()})
 
 
 def _samples_reply(samples: Samples, version: str, if_none_match: str | None,
@@ -159,6 +154,22 @@ async def _plain_label(request: Request) -> Response | None:
     return await run_in_threadpool(label)
 
 
+def _inline_reply(result: LabelResult, history: list[ProposalSummary]) -> Response:
+    """A label's reply with the session's ``history`` and the next proposal's samples,
+    which are rendered from their arrays as the samples route renders them (pydantic
+    took 1 ms more for their 10^4 floats as lists, the tablet's label asks for them)."""
+    session = result.session.model_copy(update={"history": history})
+    reply = result.model_copy(update={"session": session, "next_proposal": None}
+                              ).model_dump(mode="json")
+    nxt = result.next_proposal
+    if nxt is not None:
+        summary = ProposalSummary.model_construct(
+            **{k: getattr(nxt, k) for k in ProposalSummary.model_fields})
+        reply["next_proposal"] = summary.model_dump(mode="json") | _samples(nxt).fields()
+    return Response(orjson.dumps(reply, option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
 def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
                    token: TokenDep, cache: SamplesCacheDep,
                    samples: Annotated[SamplesMode, Query(description=(
@@ -175,11 +186,7 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
     if samples == "inline":  # with the session's history, which the label leaves out
-        update: dict = {"session": result.session.model_copy(
-            update={"history": service.list_proposals(session_id)})}
-        if result.next_proposal is not None:
-            update["next_proposal"] = _with_lists(result.next_proposal)
-        return rendered(result.model_copy(update=update))
+        return _inline_reply(result, service.list_proposals(session_id))
     small = {"session": result.session.model_copy(update={"history": []})}
     nxt = result.next_proposal
     if nxt is not None:
