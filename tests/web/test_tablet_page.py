@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from page_helpers import wait_js
 from server_process import ur5_wave_session
 
@@ -92,15 +93,17 @@ COUNT_EVENTS = """(() => {
 })();"""
 
 
-def test_a_label_on_the_tablet_is_one_request(server, browser) -> None:
+@pytest.mark.parametrize("safety_check", ["off", "auto"])
+def test_a_label_on_the_tablet_is_one_request(server, browser, safety_check: str) -> None:
     """Issue 33: the label's reply (samples=inline) is the session, its history and the
     next proposal's samples, so the tablet draws them without asking for the session
     and the proposal again (which cost the server twice the label), and its own label's
-    event, heard once the reply is in, fetches nothing either."""
+    event fetches nothing. A check's outcome (auto) fetches the session alone: the
+    proposal's samples never change, and the rest of it is in the session's history."""
     admin = server.admin()
     demo = admin.get("/api/demonstrations").json()[0]["id"]
     sid = admin.post("/api/sessions", json={"demonstration_id": demo, "delta0": 0.1,
-                                            "max_iterations": 6, "safety_check": "off",
+                                            "max_iterations": 6, "safety_check": safety_check,
                                             "name": "one request"}).json()["id"]
     link = admin.post(f"/api/sessions/{sid}/share").json()["url"]
     tablet = browser.new_page(viewport={"width": 1280, "height": 800}, has_touch=True)
@@ -108,17 +111,25 @@ def test_a_label_on_the_tablet_is_one_request(server, browser) -> None:
     tablet.goto(link)
     wait_js(tablet, "document.querySelector('#legend').children.length === 5")
     tablet.wait_for_selector("#live.on", timeout=15000)
+    ready = "#safety.safe" if safety_check == "auto" else "#btn-success:not([disabled])"
+    tablet.wait_for_selector(ready, timeout=30000)
     asked: list[str] = []
     tablet.on("request", lambda r: asked.append(f"{r.method} {r.url.split('/api', 1)[-1]}")
               if f"/api/sessions/{sid}" in r.url else None)
+    checks = tablet.evaluate("window.heardEvents.safety || 0")
     for n, (button, label) in enumerate([("Failure", "failure"), ("Success", "success")]):
         tablet.get_by_role("button", name=button).click()
         wait_js(tablet, f"document.querySelector('#message').textContent.includes('{label}')")
         wait_js(tablet, f"document.querySelectorAll('#history li').length === {n + 2}")
         wait_js(tablet, f"(window.heardEvents.label || 0) === {n + 1}")
+        tablet.wait_for_selector(ready, timeout=30000)  # (auto: the next one is checked)
+    checks = tablet.evaluate("window.heardEvents.safety || 0") - checks
     tablet.evaluate("1")  # a round trip after the last event: its requests are in
-    assert asked == [f"POST /sessions/{sid}/proposals/{n}/label?samples=inline"
-                     for n in range(2)], asked
+    labels = [f"POST /sessions/{sid}/proposals/{n}/label?samples=inline" for n in range(2)]
+    assert [a for a in asked if a.startswith("POST")] == labels, asked
+    assert asked.count(f"GET /sessions/{sid}") == checks, asked  # (none when off)
+    assert len(asked) == len(labels) + checks, asked  # and no proposal fetched again
+    assert checks == (2 if safety_check == "auto" else 0)
     state = admin.get(f"/api/sessions/{sid}").json()
     assert [p["label"] for p in state["history"]] == [False, True, None]
     assert tablet.locator("#s-iter").inner_text().startswith("3 of")

@@ -389,9 +389,14 @@
     }
     const cur = state.session.current_proposal;
     const n = cur ? cur.n : state.session.best_proposal_id;
+    // A proposal's samples never change, and the rest of it (a check's outcome, its
+    // label) comes in the session's history: only another proposal is fetched.
+    const summary = (state.session.history || []).find((p) => p.n === n);
     if (n === null || n === undefined) state.proposal = null;
-    else if (!state.proposal || state.proposal.n !== n || state.proposal.safety !== (cur ? cur.safety : state.proposal.safety)) {
+    else if (!state.proposal || state.proposal.n !== n || !summary) {
       state.proposal = await api(`/sessions/${sessionId}/proposals/${n}`);
+    } else {
+      state.proposal = { ...state.proposal, ...summary };
     }
     render();
   }
