@@ -316,6 +316,14 @@ class TeachingService(SafetyRecords):
         .join(LabelRow, LabelRow.proposal_id == ProposalRow.id)
         .where(ProposalRow.session_id == bindparam("session_id"), LabelRow.success.is_(True))
         .order_by(ProposalRow.n))
+    # A session's history: read for the session, its proposals, and the tablet's labels.
+    _HISTORY = DriverStatement(
+        select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
+               ProposalRow.distance, ProposalRow.safety, ProposalRow.safety_reason,
+               LabelRow.success, LabelRow.failure_intervals,
+               LabelRow.note, LabelRow.reason, LabelRow.created_at, LabelRow.grams)
+        .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
+        .where(ProposalRow.session_id == bindparam("session_id")).order_by(ProposalRow.n))
     _LABEL_OF = select(LabelRow.success).where(LabelRow.proposal_id == bindparam("proposal_id"))
     # A label's writes: its label, the session's search, the next proposal. Each value
     # is a parameter named for its statement (label_*, advance_*, proposal_*).
@@ -411,13 +419,8 @@ class TeachingService(SafetyRecords):
         return rec
 
     def _summaries(self, s: Session | Connection, session_id: int) -> list[ProposalSummary]:
-        rows = s.execute(
-            select(ProposalRow.n, ProposalRow.delta, ProposalRow.roughness,
-                   ProposalRow.distance, ProposalRow.safety, ProposalRow.safety_reason,
-                   LabelRow.success, LabelRow.failure_intervals,
-                   LabelRow.note, LabelRow.reason, LabelRow.created_at, LabelRow.grams)
-            .outerjoin(LabelRow, LabelRow.proposal_id == ProposalRow.id)
-            .where(ProposalRow.session_id == session_id).order_by(ProposalRow.n)).all()
+        rows = self._HISTORY.all(s.connection() if isinstance(s, Session) else s,
+                                 {"session_id": session_id})
         return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
@@ -468,6 +471,11 @@ class TeachingService(SafetyRecords):
     def list_proposals(self, session_id: int) -> list[ProposalSummary]:
         with self.db.read() as s:
             self._session_record(s, session_id)
+            return self._summaries(s, session_id)
+
+    def history(self, session_id: int) -> list[ProposalSummary]:
+        """The proposals of a session known to exist (a label's), in order: one read."""
+        with self.db.read_connection() as s:
             return self._summaries(s, session_id)
 
     def _proposal_record(self, s: Session | Connection, session_id: int, n: int,

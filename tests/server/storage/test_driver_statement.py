@@ -69,6 +69,8 @@ def test_each_hot_read_answers_as_sqlalchemy_does(
     cases += [(TeachingService._SAMPLES, {"session_id": sid, "n": n}) for n in (1, 2, 9)]
     cases += [(TeachingService._SESSION_AND_PROPOSAL, {"session_id": sid + 100, "n": 0}),
               (TeachingService._SUCCESSES, {"session_id": sid}),
+              (TeachingService._HISTORY, {"session_id": sid}),
+              (TeachingService._HISTORY, {"session_id": sid + 100}),
               (Authenticator._BY_HASH, {"token_hash": hash_token(token)}),
               (Authenticator._BY_HASH, {"token_hash": hash_token("fk_unknown")})]
     if not db.is_sqlite:  # (arrays: PostgreSQL's label reads its successes with them)

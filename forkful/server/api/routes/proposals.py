@@ -186,7 +186,7 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
     if samples == "inline":  # with the session's history, which the label leaves out
-        return _inline_reply(result, service.list_proposals(session_id))
+        return _inline_reply(result, service.history(session_id))
     small = {"session": result.session.model_copy(update={"history": []})}
     nxt = result.next_proposal
     if nxt is not None:
