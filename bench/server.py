@@ -20,6 +20,10 @@ Passes, in one run:
   person on a tablet does. Judged against p99 <= 50 ms. The client processes freeze
   their imports' heap first, so that the harness's garbage collector does not stall 25
   clients at once (``client_gc_pause_max_ms`` reports its longest pause).
+- **tablet** on all replicas, paced as the teaching pass: each client labels as the
+  tablet page does, one POST whose reply (``samples=inline``) brings the session's
+  history and the next proposal's samples. Its CPU a label is reported beside the
+  teaching pass's (``tablet_cpu_ms_per_label``, ``tablet_to_teaching``), not judged.
 - **saturation** on one replica, then on all: no pause at all, closed loop. The ratio
   of their throughputs is reported, not judged: on a 2-core machine the replicas,
   PostgreSQL and the clients share the cores (issue 33 dropped that goal).
@@ -282,11 +286,12 @@ def freeze_heap() -> int:
 
 
 def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
-                 think: tuple[float, float], start_at: float,
+                 think: tuple[float, float], start_at: float, tablet: bool = False,
                  ) -> tuple[list[float], list[float], list[str], list[int], float, float]:
     """One client process: a thread per session, each labelling ``labels`` proposals,
-    every request to the next replica in turn. Also its CPU time [s] and its collector's
-    longest pause [ms]."""
+    every request to the next replica in turn; with ``tablet``, as the tablet page does
+    (``samples=inline``: the reply brings the session's history and the next samples, no
+    GET). Also its CPU time [s] and its collector's longest pause [ms]."""
     freeze_heap()
     pauses = CollectorPauses()
     cpu0 = time.process_time()
@@ -320,14 +325,16 @@ def client_group(bases: list[str], token: str, sessions: list[int], labels: int,
                     b'{"success": false}'
                 t0 = time.perf_counter()
                 status, headers, content = next_client().request(
-                    "POST", f"/api/sessions/{sid}/proposals/{current['n']}/label", answer)
+                    "POST", f"/api/sessions/{sid}/proposals/{current['n']}/label"
+                    + ("?samples=inline" if tablet else ""), answer)
                 body = parse_json(content)
                 if status != 200 or body["next_proposal"] is None:
                     with lock:
                         errors.append(f"{status}: {content[:200]!r}")
                     return
-                # The small reply names the samples; the client fetches them (cacheable).
-                samples = parse_json(next_client().request(
+                # The small reply names the samples; the client fetches them (cacheable),
+                # or, as the tablet, has them in the reply.
+                samples = body["next_proposal"] if tablet else parse_json(next_client().request(
                     "GET", body["next_proposal"]["samples_url"])[2])
                 elapsed = time.perf_counter() - t0
                 assert len(samples["positions"]) == 2000
@@ -464,9 +471,10 @@ def _sessions(base: str, token: str, count: int, labels: int, safety_check: str)
 
 
 def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, labels: int,
-             think: tuple[float, float], safety_check: str, watch_events: bool = False
-             ) -> dict:
-    """One pass on the first ``replicas`` replicas of the deployment."""
+             think: tuple[float, float], safety_check: str, watch_events: bool = False,
+             tablet: bool = False) -> dict:
+    """One pass on the first ``replicas`` replicas of the deployment (``tablet``: its
+    clients label as the tablet page does, see ``client_group``)."""
     bases = deployment.bases[:replicas]
     sessions = _sessions(bases[0], deployment.token, clients, labels, safety_check)
     watch = None
@@ -486,7 +494,7 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
     groups = [sessions[i::CLIENT_PROCESSES] for i in range(CLIENT_PROCESSES)]
     with multiprocessing.get_context("spawn").Pool(CLIENT_PROCESSES) as pool:
         results = pool.starmap(client_group, [(bases, deployment.token, g, labels, think,
-                                               start_at) for g in groups if g])
+                                               start_at, tablet) for g in groups if g])
     wall = time.time() - start_at  # from the moment every client may start
     for t in threads:
         t.join(60)
@@ -669,7 +677,9 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
         deployment = Deployment(Path(tmp), url, replicas)
         try:
             passes = [run_pass("teaching", deployment, replicas, clients, labels, think,
-                               safety_check, watch_events=True)]
+                               safety_check, watch_events=True),
+                      run_pass("tablet", deployment, replicas, clients, labels, think,
+                               safety_check, tablet=True)]
             for n in sorted({1, replicas}):
                 passes.append(run_pass("saturation", deployment, n, saturation_clients,
                                        labels, (0.0, 0.0), safety_check))
@@ -683,7 +693,10 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
     saturation = {p["replicas"]: p["labels_per_s"] for p in passes if p["name"] == "saturation"}
     scaling = saturation[replicas] / saturation[1] if replicas > 1 else None
     event_p99 = teaching.get("events", {}).get("p99_ms")
-    reply = max(p["label_reply_bytes"] for p in passes)
+    reply = max(p["label_reply_bytes"] for p in passes if p["name"] != "tablet")
+    tablet = passes[1]  # the tablet's label: one request, its reply the samples too
+    tablet_ms = {"replica": tablet["api_cpu_ms_per_label"],
+                 "postgres": tablet["postgres_cpu_ms_per_label"]}
     # What a label costs, per part, in the teaching pass; against the bare POST's floor.
     cpu_ms = {"replica": teaching["api_cpu_ms_per_label"],
               "postgres": teaching["postgres_cpu_ms_per_label"],
@@ -729,6 +742,8 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             "label_floor_ms": label_floor_ms, "label_floor_to_floor": label_floor_ms / floor_ms,
             "ratio_to_label_floor": cpu_ms["replica"] / label_floor_ms,
             "psps_step_ms": step["cpu_ms_per_step"], "psps_step": step,
+            "tablet_cpu_ms_per_label": tablet_ms,
+            "tablet_to_teaching": tablet_ms["replica"] / cpu_ms["replica"],
             "cpus": os.cpu_count()}
 
 
@@ -814,6 +829,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{out['psps_step_ms']:.2f} = {out['label_floor_ms']:.2f} ms, "
           f"{out['label_floor_to_floor']:.2f}x the floor; replica / them = "
           f"{out['ratio_to_label_floor']:.2f}")
+    t = out["tablet_cpu_ms_per_label"]
+    print(f"the tablet's label (one POST, samples=inline): replica {t['replica']:.2f} ms, "
+          f"PostgreSQL {t['postgres']:.2f}; {out['tablet_to_teaching']:.2f}x the teaching "
+          f"pass's label (a POST and a samples GET)")
     print(f"the PSPS step alone (the next proposal, in one process): "
           f"{out['psps_step_ms']:.2f} ms a label; the replica's label beyond it: "
           f"{c['replica'] - out['psps_step_ms']:.2f} ms")
