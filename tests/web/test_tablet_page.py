@@ -98,8 +98,9 @@ def test_a_label_on_the_tablet_is_one_request(server, browser, safety_check: str
     """Issue 33: the label's reply (samples=inline) is the session, its history and the
     next proposal's samples, so the tablet draws them without asking for the session
     and the proposal again (which cost the server twice the label), and its own label's
-    event fetches nothing. A check's outcome (auto) fetches the session alone: the
-    proposal's samples never change, and the rest of it is in the session's history."""
+    event fetches nothing. A check's outcome (auto) fetches the session alone (the
+    proposal's samples never change, and the rest of it is in the session's history),
+    and the robot's driver, once: a safe proposal may run on it."""
     admin = server.admin()
     demo = admin.get("/api/demonstrations").json()[0]["id"]
     sid = admin.post("/api/sessions", json={"demonstration_id": demo, "delta0": 0.1,
@@ -115,7 +116,7 @@ def test_a_label_on_the_tablet_is_one_request(server, browser, safety_check: str
     tablet.wait_for_selector(ready, timeout=30000)
     asked: list[str] = []
     tablet.on("request", lambda r: asked.append(f"{r.method} {r.url.split('/api', 1)[-1]}")
-              if f"/api/sessions/{sid}" in r.url else None)
+              if f"/api/sessions/{sid}" in r.url or "/api/robots" in r.url else None)
     checks = tablet.evaluate("window.heardEvents.safety || 0")
     for n, (button, label) in enumerate([("Failure", "failure"), ("Success", "success")]):
         tablet.get_by_role("button", name=button).click()
@@ -128,7 +129,10 @@ def test_a_label_on_the_tablet_is_one_request(server, browser, safety_check: str
     labels = [f"POST /sessions/{sid}/proposals/{n}/label?samples=inline" for n in range(2)]
     assert [a for a in asked if a.startswith("POST")] == labels, asked
     assert asked.count(f"GET /sessions/{sid}") == checks, asked  # (none when off)
-    assert len(asked) == len(labels) + checks, asked  # and no proposal fetched again
+    # The robot's driver (may the proposal run?) once a safe proposal, not every redraw.
+    robot = admin.get(f"/api/sessions/{sid}").json()["robot"]
+    assert asked.count(f"GET /robots/{robot}") == checks, asked
+    assert len(asked) == len(labels) + 2 * checks, asked  # and no proposal fetched again
     assert checks == (2 if safety_check == "auto" else 0)
     state = admin.get(f"/api/sessions/{sid}").json()
     assert [p["label"] for p in state["history"]] == [False, True, None]

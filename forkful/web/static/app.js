@@ -17,7 +17,8 @@
   const params = new URLSearchParams(location.search);
   const sessionId = params.get("session");
   const state = { session: null, demo: null, proposal: null, interval: null, busy: false, running: false,
-                  announced: "", alerted: "", heard: -1 };
+                  announced: "", alerted: "", heard: -1,
+                  driver: null, driverFor: "" };
 
   // A share link carries its token in the fragment (#token=...), which never reaches servers.
   const fragment = new URLSearchParams(location.hash.slice(1));
@@ -439,10 +440,17 @@
   // ---------- run the proposal on a connected robot (hold to run) ----------
   async function updateRunBox() {
     const s = state.session, cur = s && s.current_proposal;
-    let driver = null;
-    try { driver = s && s.robot ? (await api(`/robots/${s.robot}`)).driver : null; } catch (_) { driver = null; }
-    const show = !!driver && !!token() && s.state === "active" && !!cur && cur.safety === "safe";
-    $("run-box").hidden = !show;
+    // Only a safe proposal of an active session, on a page with a token, may run; the
+    // robot's driver is asked for only then, once a proposal (or after a run), not at
+    // every redraw: a label redraws twice, and each answer cost the server 0.9 ms.
+    const may = !!token() && !!s && !!s.robot && s.state === "active" && !!cur && cur.safety === "safe";
+    if (!may) { $("run-box").hidden = true; return; }
+    const asked = `${s.robot} ${cur.n}`;
+    if (state.driverFor !== asked) {
+      state.driverFor = asked;
+      try { state.driver = (await api(`/robots/${s.robot}`)).driver; } catch (_) { state.driver = null; }
+    }
+    $("run-box").hidden = !state.driver;
     $("btn-run").disabled = state.running;
   }
 
@@ -463,6 +471,7 @@
       } catch (err) {
         clearInterval(beat); state.running = false; $("btn-run").disabled = false;
         const done = await api(`/robots/${s.robot}`).catch(() => null);
+        state.driver = done && done.driver;
         const m = done && done.driver && done.driver.motion;
         $("run-text").textContent = m ? `Finished: ${m.state}${m.reason ? ` (${m.reason})` : ""}. Now answer below.` : `${err.message}`;
       }
