@@ -154,17 +154,22 @@ async def _plain_label(request: Request) -> Response | None:
     return await run_in_threadpool(label)
 
 
+def _summary(p: ProposalPublic) -> dict:
+    """The fields of ``p`` that are its :class:`ProposalSummary`'s."""
+    return {k: getattr(p, k) for k in ProposalSummary.model_fields}
+
+
 def _inline_reply(result: LabelResult, history: list[ProposalSummary]) -> Response:
-    """A label's reply with the session's ``history`` and the next proposal's samples,
-    which are rendered from their arrays as the samples route renders them (pydantic
-    took 1 ms more for their 10^4 floats as lists, the tablet's label asks for them)."""
+    """A label's reply with the session's ``history`` and the next proposal's samples.
+    The samples are rendered from their arrays, as the samples route renders them: as
+    lists through pydantic they took 1 ms more, and the tablet asks for them at every
+    label."""
     session = result.session.model_copy(update={"history": history})
     reply = result.model_copy(update={"session": session, "next_proposal": None}
                               ).model_dump(mode="json")
     nxt = result.next_proposal
     if nxt is not None:
-        summary = ProposalSummary.model_construct(
-            **{k: getattr(nxt, k) for k in ProposalSummary.model_fields})
+        summary = ProposalSummary.model_construct(**_summary(nxt))
         reply["next_proposal"] = summary.model_dump(mode="json") | _samples(nxt).fields()
     return Response(orjson.dumps(reply, option=orjson.OPT_SERIALIZE_NUMPY),
                     media_type="application/json")
@@ -194,7 +199,7 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
                                   nxt.delta)
         cache.put((session_id, nxt.n, version), _samples(nxt))  # the client asks next
         small["next_proposal"] = ProposalNext.model_construct(
-            **{k: getattr(nxt, k) for k in ProposalSummary.model_fields},
+            **_summary(nxt),
             samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")
     return rendered(result.model_copy(update=small))
 
