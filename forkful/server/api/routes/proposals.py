@@ -51,7 +51,7 @@ def list_proposals(session_id: SessionId, service: ServiceDep) -> list[ProposalS
 @router.get("/{n}", response_model=ProposalPublic)
 def get_proposal(session_id: SessionId, n: ProposalN, service: ServiceDep) -> Response:
     """One proposal with its trajectory, δ, roughness and distance."""
-    return rendered(service.get_proposal(session_id, n))
+    return _proposal_json(service.get_proposal(session_id, n, arrays=True))
 
 
 #: Samples never change once a proposal exists: cache them for a year.
@@ -159,18 +159,28 @@ def _summary(p: ProposalPublic) -> dict:
     return {k: getattr(p, k) for k in ProposalSummary.model_fields}
 
 
+def _proposal_fields(p: ProposalPublic) -> dict:
+    """``p``, its samples numpy arrays, as the fields of its JSON: the samples for orjson
+    to render from their arrays, as the samples route does (as lists through pydantic
+    they took 1 ms more)."""
+    summary = ProposalSummary.model_construct(**_summary(p))
+    return summary.model_dump(mode="json") | _samples(p).fields()
+
+
+def _proposal_json(p: ProposalPublic) -> Response:
+    """``p``, its samples numpy arrays, as :class:`ProposalPublic`'s JSON."""
+    return Response(orjson.dumps(_proposal_fields(p), option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
 def _inline_reply(result: LabelResult, history: list[ProposalSummary]) -> Response:
-    """A label's reply with the session's ``history`` and the next proposal's samples.
-    The samples are rendered from their arrays, as the samples route renders them: as
-    lists through pydantic they took 1 ms more, and the tablet asks for them at every
-    label."""
+    """A label's reply with the session's ``history`` and the next proposal's samples
+    (the tablet asks for them at every label)."""
     session = result.session.model_copy(update={"history": history})
     reply = result.model_copy(update={"session": session, "next_proposal": None}
                               ).model_dump(mode="json")
-    nxt = result.next_proposal
-    if nxt is not None:
-        summary = ProposalSummary.model_construct(**_summary(nxt))
-        reply["next_proposal"] = summary.model_dump(mode="json") | _samples(nxt).fields()
+    if result.next_proposal is not None:
+        reply["next_proposal"] = _proposal_fields(result.next_proposal)
     return Response(orjson.dumps(reply, option=orjson.OPT_SERIALIZE_NUMPY),
                     media_type="application/json")
 
