@@ -299,6 +299,7 @@ class TeachingService(SafetyRecords):
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
     # A label's statements, built once (building one costs more than running it).
     _SESSION_BY_ID = _SESSION.where(SessionRow.id == bindparam("session_id"))
+    _SESSION_ROW = DriverStatement(_SESSION_BY_ID)  # (session_id)
     # The statements of a label and of its samples' read run on the driver (see
     # storage/driver_statement.py).
     _SESSION_AND_PROPOSAL = DriverStatement(  # (session_id, n)
@@ -464,8 +465,11 @@ class TeachingService(SafetyRecords):
             return [self._session_view(s, r) for r in recs]
 
     def get_session(self, session_id: int) -> SessionPublic:
-        with self.db.read() as s:
-            return self._session_view(s, self._session_record(s, session_id))
+        with self.db.read_connection() as s:  # (a page reads it at every event)
+            rec = self._SESSION_ROW.one_or_none(s, {"session_id": session_id})
+            if rec is None:
+                raise NotFoundError(f"no teaching session {session_id}")
+            return self._session_view(s, rec)
 
     # -- proposals --------------------------------------------------------------
     def list_proposals(self, session_id: int) -> list[ProposalSummary]:

@@ -44,9 +44,9 @@ def list_sessions(service: ServiceDep) -> list[SessionPublic]:
 
 
 @router.get("/{session_id}", response_model=SessionPublic)
-def get_session(session_id: SessionId, service: ServiceDep) -> SessionPublic:
+def get_session(session_id: SessionId, service: ServiceDep) -> Response:
     """State, iteration, δ bounds, the best proposal and the current one."""
-    return service.get_session(session_id)
+    return rendered(service.get_session(session_id))  # (a page reads it at every event)
 
 
 @router.patch("/{session_id}", response_model=SessionPublic)
