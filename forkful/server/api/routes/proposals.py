@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from typing import Annotated, Literal, cast
+from typing import Annotated, Any, Literal, cast
 
 import numpy as np
 import orjson
@@ -173,14 +173,15 @@ def _proposal_json(p: ProposalPublic) -> Response:
                     media_type="application/json")
 
 
-def _inline_reply(result: LabelResult, history: list[ProposalSummary]) -> Response:
+def _inline_reply(result: LabelResult, nxt: ProposalPublic | None,
+                  history: list[ProposalSummary]) -> Response:
     """A label's reply with the session's ``history`` and the next proposal's samples
     (the tablet asks for them at every label)."""
     session = result.session.model_copy(update={"history": history})
     reply = result.model_copy(update={"session": session, "next_proposal": None}
                               ).model_dump(mode="json")
-    if result.next_proposal is not None:
-        reply["next_proposal"] = _proposal_fields(result.next_proposal)
+    if nxt is not None:
+        reply["next_proposal"] = _proposal_fields(nxt)
     return Response(orjson.dumps(reply, option=orjson.OPT_SERIALIZE_NUMPY),
                     media_type="application/json")
 
@@ -200,10 +201,11 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     """
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
+    # The service's next proposal is a ProposalPublic, its samples numpy arrays.
+    nxt = cast(ProposalPublic | None, result.next_proposal)
     if samples == "inline":  # with the session's history, which the label leaves out
-        return _inline_reply(result, service.history(session_id))
-    small = {"session": result.session.model_copy(update={"history": []})}
-    nxt = result.next_proposal
+        return _inline_reply(result, nxt, service.history(session_id))
+    small: dict[str, Any] = {"session": result.session.model_copy(update={"history": []})}
     if nxt is not None:
         version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
                                   nxt.delta)
