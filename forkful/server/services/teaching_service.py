@@ -150,6 +150,13 @@ def _write_and_notify(insert_label: Any, advance: Any, with_proposal: bool) -> A
             .add_cte(label, advanced, notified))
 
 
+
+def _connection(s: Session | Connection) -> Connection:
+    """The Core connection of ``s``, an ORM session's or itself (a hot statement runs on
+    its driver connection, in its transaction)."""
+    return s.connection() if isinstance(s, Session) else s
+
+
 class TeachingService(SafetyRecords):
     """The server's one way in and out of the store for teaching data."""
 
@@ -298,8 +305,8 @@ class TeachingService(SafetyRecords):
                DemonstrationRow.robot, DemonstrationRow.roughness.label("demo_roughness"))
         .join(DemonstrationRow, DemonstrationRow.id == SessionRow.demonstration_id))
     # A label's statements, built once (building one costs more than running it).
-    _SESSION_BY_ID = _SESSION.where(SessionRow.id == bindparam("session_id"))
-    _SESSION_ROW = DriverStatement(_SESSION_BY_ID)  # (session_id)
+    _SESSION_BY_ID = DriverStatement(  # (session_id)
+        _SESSION.where(SessionRow.id == bindparam("session_id")))
     # The statements of a label and of its samples' read run on the driver (see
     # storage/driver_statement.py).
     _SESSION_AND_PROPOSAL = DriverStatement(  # (session_id, n)
@@ -414,14 +421,13 @@ class TeachingService(SafetyRecords):
             self.on_proposal(session_id, n)
 
     def _session_record(self, s: Session | Connection, session_id: int) -> Any:
-        rec = s.execute(self._SESSION_BY_ID, {"session_id": session_id}).one_or_none()
+        rec = self._SESSION_BY_ID.one_or_none(_connection(s), {"session_id": session_id})
         if rec is None:
             raise NotFoundError(f"no teaching session {session_id}")
         return rec
 
     def _summaries(self, s: Session | Connection, session_id: int) -> list[ProposalSummary]:
-        rows = self._HISTORY.all(s.connection() if isinstance(s, Session) else s,
-                                 {"session_id": session_id})
+        rows = self._HISTORY.all(_connection(s), {"session_id": session_id})
         return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
@@ -466,10 +472,7 @@ class TeachingService(SafetyRecords):
 
     def get_session(self, session_id: int) -> SessionPublic:
         with self.db.read_connection() as s:  # (a page reads it at every event)
-            rec = self._SESSION_ROW.one_or_none(s, {"session_id": session_id})
-            if rec is None:
-                raise NotFoundError(f"no teaching session {session_id}")
-            return self._session_view(s, rec)
+            return self._session_view(s, self._session_record(s, session_id))
 
     # -- proposals --------------------------------------------------------------
     def list_proposals(self, session_id: int) -> list[ProposalSummary]:

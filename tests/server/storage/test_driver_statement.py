@@ -70,8 +70,8 @@ def test_each_hot_read_answers_as_sqlalchemy_does(
     cases += [(TeachingService._SESSION_AND_PROPOSAL, {"session_id": sid + 100, "n": 0}),
               (TeachingService._SUCCESSES, {"session_id": sid}),
               (TeachingService._HISTORY, {"session_id": sid}),
-              (TeachingService._SESSION_ROW, {"session_id": sid}),
-              (TeachingService._SESSION_ROW, {"session_id": sid + 100}),
+              (TeachingService._SESSION_BY_ID, {"session_id": sid}),
+              (TeachingService._SESSION_BY_ID, {"session_id": sid + 100}),
               (TeachingService._HISTORY, {"session_id": sid + 100}),
               (Authenticator._BY_HASH, {"token_hash": hash_token(token)}),
               (Authenticator._BY_HASH, {"token_hash": hash_token("fk_unknown")})]
