@@ -167,10 +167,15 @@ def _proposal_fields(p: ProposalPublic) -> dict:
     return summary.model_dump(mode="json") | _samples(p).fields()
 
 
+def _numpy_json(content: dict) -> Response:
+    """``content``, its numpy arrays among its values, as a JSON reply (orjson)."""
+    return Response(orjson.dumps(content, option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
 def _proposal_json(p: ProposalPublic) -> Response:
     """``p``, its samples numpy arrays, as :class:`ProposalPublic`'s JSON."""
-    return Response(orjson.dumps(_proposal_fields(p), option=orjson.OPT_SERIALIZE_NUMPY),
-                    media_type="application/json")
+    return _numpy_json(_proposal_fields(p))
 
 
 def _inline_reply(result: LabelResult, nxt: ProposalPublic | None,
@@ -182,8 +187,7 @@ def _inline_reply(result: LabelResult, nxt: ProposalPublic | None,
                               ).model_dump(mode="json")
     if nxt is not None:
         reply["next_proposal"] = _proposal_fields(nxt)
-    return Response(orjson.dumps(reply, option=orjson.OPT_SERIALIZE_NUMPY),
-                    media_type="application/json")
+    return _numpy_json(reply)
 
 
 def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, service: ServiceDep,
