@@ -65,6 +65,7 @@ from forkful.server.services.skill_service import SkillService
 from forkful.server.services.stop_everywhere import ORIGIN, obey
 from forkful.server.services.teaching_service import TeachingService
 from forkful.server.storage.database import Database
+from forkful.server.storage.loop_connections import LoopConnections
 from forkful.server.web_files import TABLET_DIR
 from forkful.teaching.kernels import load_psps_kernels
 
@@ -135,9 +136,14 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         gc.freeze()  # start-up objects never need scanning again: shorter GC pauses
         if relay is not None:
             relay.start()  # listening before the first request: no event is missed
+        if not db.is_sqlite and settings.loop_statements:  # this loop's own connections
+            _app.state.loop_connections = LoopConnections(db)
         if jobs.runner == "in-process":  # (queue workers re-queue them themselves)
             safety.resume()  # proposals an earlier run left unchecked
         yield
+        if _app.state.loop_connections is not None:
+            await _app.state.loop_connections.close()
+            _app.state.loop_connections = None
         jobs.close()
         if relay is not None:
             relay.close()
@@ -163,6 +169,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.auth = Authenticator(db, settings.auth_failures_per_minute)
     app.state.heavy = HeavyWork(memory_mb=settings.worker_memory_mb)
     app.state.samples = SamplesCache()  # the samples a label's reply names, rendered
+    app.state.loop_connections = None  # PostgreSQL: the event loop's, from its start
     app.state.streams = StreamSlots(settings.sse_per_address, settings.sse_total)
     api = APIRouter(prefix="/api")
     # Routes are matched in turn: the label and its samples, the hot routes, come first,

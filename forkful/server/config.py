@@ -83,6 +83,9 @@ class Settings(BaseSettings):
     lean_routes: bool = Field(default=True, description=(
         "answer plain label and samples requests without FastAPI's dependency solver "
         "(forkful/server/api/lean_route.py); off: every request through it"))
+    loop_statements: bool = Field(default=True, description=(
+        "PostgreSQL: run a plain label's and samples' statements on the event loop "
+        "(forkful/server/services/loop_teaching.py); off: in worker threads"))
     safety_velocity_scale: float = Field(
         default=1.0, gt=0, le=1, description="share of each joint's velocity limit allowed")
     safety_acceleration_scale: float = Field(

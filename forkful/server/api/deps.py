@@ -19,6 +19,7 @@ from forkful.server.services.driver_service import DriverService
 from forkful.server.services.feeding_service import FeedingService
 from forkful.server.services.plating_service import PlatingService
 from forkful.server.services.teaching_service import TeachingService
+from forkful.server.storage.loop_connections import LoopConnections
 
 log = logging.getLogger(__name__)
 #: The bearer scheme: the credentials of a request's Authorization header, or None.
@@ -64,6 +65,17 @@ def authenticate(request: Request, credentials: HTTPAuthorizationCredentials | N
     header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
     return auth.authenticate(header, client_address(request, request.app.state.settings),
                              limited)
+
+
+async def authenticate_on_loop(request: Request,
+                               credentials: HTTPAuthorizationCredentials | None,
+                               conns: LoopConnections) -> TokenInfo:
+    """:func:`authenticate` (``limited``), its look-up awaited on the event loop's
+    connections (the lean label route, on PostgreSQL)."""
+    auth: Authenticator = request.app.state.auth
+    header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
+    return await auth.authenticate_on_loop(
+        header, client_address(request, request.app.state.settings), conns)
 
 
 def get_token(request: Request,

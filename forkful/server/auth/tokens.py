@@ -29,6 +29,7 @@ from forkful.errors import (
 )
 from forkful.server.storage.database import Database
 from forkful.server.storage.driver_statement import DriverStatement
+from forkful.server.storage.loop_connections import LoopConnections
 from forkful.server.storage.models import TokenRow, aware, utcnow
 
 ROLES = ("admin", "labeler")
@@ -154,22 +155,41 @@ class Authenticator:
         address and, past the limit, is answered 429 instead of 401. ``limited=False``
         (STOP, the feeding stop) never answers 429."""
         try:
-            return self._lookup(header)
+            token_hash = self._hash_of(header)
+            with self.db.read_connection() as conn:
+                return token_info(self._BY_HASH.first(conn, {"token_hash": token_hash}))
         except AuthenticationError:
-            if limited:
-                self.limiter.check(client)
-                self.limiter.fail(client)
+            self._failed(client, limited)
             raise
 
-    def _lookup(self, header: str | None) -> TokenInfo:
+    async def authenticate_on_loop(self, header: str | None, client: str,
+                                   loop_connections: LoopConnections) -> TokenInfo:
+        """:meth:`authenticate` (``limited``), its look-up awaited on one of the event
+        loop's connections: the same answers and the same counting."""
+        try:
+            token_hash = self._hash_of(header)
+            async with loop_connections.connection() as conn:
+                rows = await self._BY_HASH.all_async(conn, loop_connections.dialect,
+                                                     {"token_hash": token_hash})
+            return token_info(rows[0] if rows else None)
+        except AuthenticationError:
+            self._failed(client, limited=True)
+            raise
+
+    def _failed(self, client: str, limited: bool) -> None:
+        if limited:
+            self.limiter.check(client)
+            self.limiter.fail(client)
+
+    @staticmethod
+    def _hash_of(header: str | None) -> str:
+        """The hash of the bearer token in ``header`` (AuthenticationError if none)."""
         if not header:
             raise AuthenticationError("this needs a token: send 'Authorization: Bearer <token>'")
         scheme, _, token = header.partition(" ")
         if scheme.lower() != "bearer" or not token.strip():
             raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
-        with self.db.read_connection() as conn:
-            row = self._BY_HASH.first(conn, {"token_hash": hash_token(token.strip())})
-        return token_info(row)
+        return hash_token(token.strip())
 
 
 def token_by_id(db: Database, token_id: int) -> TokenInfo:

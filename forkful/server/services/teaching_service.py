@@ -14,7 +14,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from datetime import datetime
 from types import SimpleNamespace
 from typing import Any
@@ -67,6 +67,28 @@ from forkful.teaching.worlds.scoop_teacher import REQUIRED_SHARE, ScoopTeacher
 
 def _initial_safety(mode: str) -> str:
     return "skipped" if mode == "off" else "checking"
+
+
+@dataclass(frozen=True)
+class LabelPlan:
+    """A label computed and not yet written: its writes (each a statement and its
+    parameters, named for it), the session it leaves, its event (and that event as a
+    notification, when it fits in one), and the next proposal (None when done)."""
+
+    session_id: int
+    writes: list[tuple[Any, dict[str, Any]]]
+    view: SessionPublic
+    event: dict[str, Any]
+    notice: tuple[str, str] | None
+    nxt: Proposal | None
+    safety: str
+
+    def parameters(self) -> dict[str, Any]:
+        """The parameters of the writes and of the notification, for the one statement
+        that makes them all on PostgreSQL (``_WRITE_AND_NOTIFY``)."""
+        assert self.notice is not None
+        return {k: v for _, values in self.writes for k, v in values.items()} | {
+            "notify_channel": self.notice[0], "notify_payload": self.notice[1]}
 
 
 def _proposal_columns(with_samples: bool) -> list[Any]:
@@ -427,7 +449,11 @@ class TeachingService(SafetyRecords):
         return rec
 
     def _summaries(self, s: Session | Connection, session_id: int) -> list[ProposalSummary]:
-        rows = self._HISTORY.all(_connection(s), {"session_id": session_id})
+        return self.summaries_of(self._HISTORY.all(_connection(s), {"session_id": session_id}))
+
+    @staticmethod
+    def summaries_of(rows: Sequence[Any]) -> list[ProposalSummary]:
+        """A session's history from its ``_HISTORY`` rows."""
         return [ProposalSummary.model_construct(
             n=r.n, delta=r.delta, roughness=r.roughness, distance=r.distance, label=r.success,
             failure_intervals=r.failure_intervals or [], note=r.note or "",
@@ -548,14 +574,22 @@ class TeachingService(SafetyRecords):
             prop = _proposal_part(rec)
             if prop is None:
                 raise self._no_proposal(s, session_id, n)
-            demo = self._demo_by_id(s, rec.demonstration_id)
-            return (self._proposal_public(prop, demo,
-                                          decode_array(prop.positions, (demo.n, demo.dof)),
-                                          arrays=True), aware(rec.session_created_at))
+            return self.samples_of(rec, prop, self._demo_by_id(s, rec.demonstration_id))
+
+    def samples_of(self, rec: Any, prop: Any, demo: Trajectory
+                   ) -> tuple[ProposalPublic, datetime]:
+        """:meth:`samples` from its ``_SAMPLES`` row ``rec``, its proposal and its demo."""
+        return (self._proposal_public(prop, demo,
+                                      decode_array(prop.positions, (demo.n, demo.dof)),
+                                      arrays=True), aware(rec.session_created_at))
+
+    def cached_demo(self, demo_id: int) -> Trajectory | None:
+        """Demonstration ``demo_id`` if this process has it in memory, else None."""
+        with self._demos_guard:
+            return self._demos.get(demo_id)
 
     def _demo_by_id(self, s: Session | Connection, demo_id: int) -> Trajectory:
-        with self._demos_guard:
-            cached = self._demos.get(demo_id)
+        cached = self.cached_demo(demo_id)
         if cached is not None:
             return cached
         with self.db.read() as orm:  # a cache miss: load it once through the ORM
@@ -575,7 +609,6 @@ class TeachingService(SafetyRecords):
         The next proposal is computed before the write transaction (under the session's
         own lock), so the store is held only for the inserts and the commit.
         """
-        intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
         with self._lock(session_id):
             folded = not self.db.is_sqlite  # the successes come in the session's row
             with self.db.read_connection() as s:
@@ -595,58 +628,22 @@ class TeachingService(SafetyRecords):
                     return self._replay(s, rec, demo, n, prop.success, body)
                 successes = (_successes_part(rec) if folded else
                              self._SUCCESSES.all(s, {"session_id": session_id}))
-                if (reason == "teacher" and rec.safety_check == "auto"
-                        and prop.safety == "checking"):
+                if self._still_checking(rec, prop, reason):
                     raise ConflictError(
                         f"proposal {n} is still being checked in simulation (safety: "
                         "checking); in the auto safety mode it can be answered once the "
                         "check is done")
-                search = search_from_dict(rec.search)
-                run = PSPS(demo, rec.delta0, rec.endpoint_weight, rec.failure_weight, search,
-                           demo_cost=rec.demo_roughness)
-                search.report(body.success, intervals)
-                done = search.iteration >= rec.max_iterations or search.converged
-                nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
-                                                lam0=prop.lam)
-            changes = {"search": search.to_dict(), "updated_at": utcnow(),
-                       "state": "done" if done else "active"}
-            safety = _initial_safety(rec.safety_check)
-            writes = [  # (statement, its parameters)
-                (self._INSERT_LABEL, {
-                    "label_proposal_id": prop.id, "label_success": body.success,
-                    "label_failure_intervals": intervals, "label_note": body.note or "",
-                    "label_reason": reason, "label_token_id": token_id,
-                    "label_created_at": utcnow(), "label_grams": grams}),
-                (self._ADVANCE, {"advance_id": session_id,
-                                 **{f"advance_{k}": v for k, v in changes.items()}})]
-            if nxt is not None:
-                writes.append((self._INSERT_PROPOSAL, {
-                    f"proposal_{k}": v
-                    for k, v in self._proposal_values(session_id, nxt, safety).items()}))
-            # The session as it now stands, without reading its history back: the label's
-            # own proposal joins the successes, and the next one waits.
-            view = self._view(  # the search as stored (and as every later read sees it)
-                SimpleNamespace(**{**rec._asdict(), **changes}),
-                search_from_dict(changes["search"]), [],
-                [*successes, prop] if body.success else successes,
-                None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
-                                                         safety=safety))
-            # Heard with the commit (on every replica, in commit order).
-            event = {"session": view.model_dump(mode="json", exclude={"history"}),
-                     "labelled": n, "success": body.success}
-            notice = None if self.db.is_sqlite else self.broker.notice(session_id, "label",
-                                                                         event)
+                plan = self._label_plan(rec, prop, demo, successes, body, token_id, reason,
+                                        grams)
             try:
-                if notice is not None:  # one statement, its own transaction
+                if plan.notice is not None:  # one statement, its own transaction
                     with self.db.statement_connection() as s:
-                        self._WRITE_AND_NOTIFY[nxt is not None].all(s, {
-                            k: v for _, values in writes for k, v in values.items()} | {
-                            "notify_channel": notice[0], "notify_payload": notice[1]})
+                        self._WRITE_AND_NOTIFY[plan.nxt is not None].all(s, plan.parameters())
                 else:  # SQLite (no data-modifying CTEs), or an event too big to notify
                     with self.db.write_connection() as s:
-                        for statement, values in writes:
+                        for statement, values in plan.writes:
                             s.execute(statement, values)
-                        self.broker.publish(session_id, "label", event, conn=s)
+                        self.broker.publish(session_id, "label", plan.event, conn=s)
             except IntegrityError:
                 # The proposal's one label is taken: another process labelled it since it
                 # was read (its insert waited for that one's commit). Answered as a replay.
@@ -656,12 +653,67 @@ class TeachingService(SafetyRecords):
                         raise
                     return self._replay(s, self._session_record(s, session_id), demo, n,
                                         again, body)
+        return self._labelled(plan, demo)
+
+    @staticmethod
+    def _still_checking(rec: Any, prop: Any, reason: str) -> bool:
+        """Whether the teacher answers a proposal the auto safety mode still checks."""
+        return (reason == "teacher" and rec.safety_check == "auto"
+                and prop.safety == "checking")
+
+    def _label_plan(self, rec: Any, prop: Any, demo: Trajectory, successes: Sequence[Any],
+                    body: LabelCreate, token_id: int | None, reason: str,
+                    grams: float | None) -> LabelPlan:
+        """What a label of the unlabelled proposal ``prop`` of session ``rec`` writes and
+        answers: its PSPS step (the next proposal), the rows, the session and its event."""
+        session_id, n = rec.id, prop.n
+        intervals = [list(i) for i in body.failure_intervals or []] if not body.success else []
+        search = search_from_dict(rec.search)
+        run = PSPS(demo, rec.delta0, rec.endpoint_weight, rec.failure_weight, search,
+                   demo_cost=rec.demo_roughness)
+        search.report(body.success, intervals)
+        done = search.iteration >= rec.max_iterations or search.converged
+        nxt = None if done else propose(demo, search.next_delta(), run.weights(), n + 1,
+                                        lam0=prop.lam)
+        changes = {"search": search.to_dict(), "updated_at": utcnow(),
+                   "state": "done" if done else "active"}
+        safety = _initial_safety(rec.safety_check)
+        writes = [  # (statement, its parameters)
+            (self._INSERT_LABEL, {
+                "label_proposal_id": prop.id, "label_success": body.success,
+                "label_failure_intervals": intervals, "label_note": body.note or "",
+                "label_reason": reason, "label_token_id": token_id,
+                "label_created_at": utcnow(), "label_grams": grams}),
+            (self._ADVANCE, {"advance_id": session_id,
+                             **{f"advance_{k}": v for k, v in changes.items()}})]
         if nxt is not None:
-            self._announce(session_id, nxt.n, safety)
-        # The next proposal's samples stay arrays: the label route renders them.
+            writes.append((self._INSERT_PROPOSAL, {
+                f"proposal_{k}": v
+                for k, v in self._proposal_values(session_id, nxt, safety).items()}))
+        # The session as it now stands, without reading its history back: the label's
+        # own proposal joins the successes, and the next one waits.
+        view = self._view(  # the search as stored (and as every later read sees it)
+            SimpleNamespace(**{**rec._asdict(), **changes}),
+            search_from_dict(changes["search"]), [],
+            [*successes, prop] if body.success else successes,
+            None if nxt is None else SimpleNamespace(n=nxt.n, delta=nxt.delta,
+                                                     safety=safety))
+        # Heard with the commit (on every replica, in commit order).
+        event = {"session": view.model_dump(mode="json", exclude={"history"}),
+                 "labelled": n, "success": body.success}
+        notice = None if self.db.is_sqlite else self.broker.notice(session_id, "label",
+                                                                     event)
+        return LabelPlan(session_id, writes, view, event, notice, nxt, safety)
+
+    def _labelled(self, plan: LabelPlan, demo: Trajectory) -> LabelResult:
+        """A written label's answer: the session, and the next proposal (its samples
+        arrays: the label route renders them), handed to the safety check first."""
+        nxt = plan.nxt
+        if nxt is not None:
+            self._announce(plan.session_id, nxt.n, plan.safety)
         return LabelResult.model_construct(
-            done=nxt is None, session=view, replayed=False,
-            next_proposal=None if nxt is None else self._proposal_from(nxt, demo, safety,
+            done=nxt is None, session=plan.view, replayed=False,
+            next_proposal=None if nxt is None else self._proposal_from(nxt, demo, plan.safety,
                                                                        arrays=True))
 
     def _replay(self, s: Session | Connection, rec: Any, demo: Trajectory, n: int, recorded: bool,

@@ -26,7 +26,8 @@ STARTUP_LOCK = 7_311_001  # advisory lock key: creating tables and first-start s
 PING_AFTER_S = 5.0  # [s] a pooled PostgreSQL connection idle this long is pinged before use
 #: A replica's PostgreSQL connections, (pooled, overflow): 30 at most in all, with the
 #: reads (a request's token and session, a label's one-statement write, the samples) in
-#: autocommit, and the write transactions.
+#: autocommit, and the write transactions; and 6 more of its event loop's
+#: (``loop_connections``), for the plain labels and samples.
 READ_POOL = (6, 14)
 WRITE_POOL = (4, 6)
 

@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Mapping
-from typing import Any, cast
+from typing import Any, LiteralString, cast
 
-from psycopg import pq
+import psycopg
+from psycopg import AsyncConnection, pq
 from psycopg.rows import namedtuple_row
 from sqlalchemy import Connection
 from sqlalchemy.engine import Dialect
@@ -68,14 +69,25 @@ class DriverStatement:
                 self._compiled[dialect.name] = compiled
         return compiled
 
+    def _values(self, dialect: Dialect, params: Mapping[str, Any]) -> tuple[str, dict]:
+        """The compiled SQL and its parameters, bind-processed."""
+        sql, binds = self._compile(dialect)
+        return sql, {name: params[name] if proc is None else proc(params[name])
+                     for name, proc in binds}
+
+    @staticmethod
+    def _rows_of(cursor: Any) -> bool:
+        """Whether the cursor's statement returned rows (asked of its result: its
+        description would make an object a column)."""
+        result = cursor.pgresult
+        return result is not None and result.status == pq.ExecStatus.TUPLES_OK
+
     def all(self, conn: Connection, params: Mapping[str, Any]) -> list[Any]:
         """Every row (an empty list for a statement that returns none)."""
         if conn.dialect.name != "postgresql":
             result = conn.execute(self.statement, dict(params))
             return list(result.all()) if result.returns_rows else []
-        sql, binds = self._compile(conn.dialect)
-        values = {name: params[name] if proc is None else proc(params[name])
-                  for name, proc in binds}
+        sql, values = self._values(conn.dialect, params)
         fairy = conn.connection  # the pooled connection SQLAlchemy checked out
         driver = fairy.driver_connection
         assert driver is not None
@@ -83,14 +95,27 @@ class DriverStatement:
         try:
             with driver.cursor(row_factory=namedtuple_row) as cursor:
                 cursor.execute(sql, values, binary=self.binary)
-                result = cursor.pgresult  # (its description would make an object a column)
-                returns_rows = result is not None and result.status == pq.ExecStatus.TUPLES_OK
-                return cursor.fetchall() if returns_rows else []
+                return cursor.fetchall() if self._rows_of(cursor) else []
         except error_class as error:
             if conn.dialect.is_disconnect(error, fairy.dbapi_connection, None):
                 conn.invalidate(error)
             raise DBAPIError.instance(sql, values, error, error_class,
                                       dialect=conn.dialect) from error
+
+    async def all_async(self, conn: AsyncConnection, dialect: Dialect,
+                        params: Mapping[str, Any]) -> list[Any]:
+        """:meth:`all` on one of the event loop's own PostgreSQL connections
+        (:mod:`forkful.server.storage.loop_connections`), compiled for ``dialect`` (the
+        store's): the same SQL, values and rows, and the same errors as SQLAlchemy's."""
+        sql, values = self._values(dialect, params)
+        try:
+            async with conn.cursor(row_factory=namedtuple_row) as cursor:
+                # (SQLAlchemy's compiled SQL: no text from a request is in it)
+                await cursor.execute(cast(LiteralString, sql), values, binary=self.binary)
+                return await cursor.fetchall() if self._rows_of(cursor) else []
+        except psycopg.Error as error:
+            raise DBAPIError.instance(sql, values, error, psycopg.Error,
+                                      dialect=dialect) from error
 
     def first(self, conn: Connection, params: Mapping[str, Any]) -> Any:
         """The first row, or None."""

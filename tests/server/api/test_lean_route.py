@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -14,10 +15,12 @@ import numpy as np
 import pytest
 from fastapi import routing
 from fastapi.testclient import TestClient
+from postgres_fixture import postgres_server
 from server_process import LiveServer
 from starlette.requests import Request
 
 from forkful.server.api.lean_route import plain_int, plain_query
+from forkful.server.api.routes import proposals
 from forkful.server.app import create_app
 from forkful.server.auth.tokens import create_token
 from forkful.server.config import Settings
@@ -129,6 +132,79 @@ def test_the_lean_and_fastapi_handlers_answer_the_same_requests_alike(
     codes = [c for c, _, _ in lean]
     assert codes[:4] == [401, 401, 401, 403] and codes[4] == 401  # the token comes first
     assert 422 in codes and 200 in codes and 409 in codes and 304 in codes
+
+
+@pytest.fixture(scope="module")
+def pg_servers(tmp_path_factory: pytest.TempPathFactory) -> Iterator[list[LiveServer]]:
+    """Two servers on PostgreSQL, each on a store of its own: one labelling plain
+    requests on its event loop (services/loop_teaching.py), one in worker threads."""
+    with ExitStack() as stack:
+        try:
+            urls = [stack.enter_context(postgres_server()) for _ in range(2)]
+        except RuntimeError as exc:
+            pytest.skip(f"PostgreSQL could not be started here: {exc}")
+        live = [LiveServer(tmp_path_factory.mktemp(f"loop-{on}"), database_url=url,
+                           env={"FORKFUL_LOOP_STATEMENTS": on}).start()
+                for on, url in zip(("1", "0"), urls, strict=True)]
+        stack.callback(lambda: [s.stop() for s in live])
+        yield live
+
+
+def test_on_postgresql_the_loop_and_the_threads_answer_the_same_requests_alike(
+        pg_servers: list[LiveServer]) -> None:
+    """Two paths to one result: every reply of the script, odd and plain, refusals,
+    replays and labels, is the same whether the statements ran on the loop or not."""
+    on_loop, in_threads = (_script(s) for s in pg_servers)
+    for k, (a, b) in enumerate(zip(on_loop, in_threads, strict=True)):
+        assert a == b, (k, _requests(1, 2)[k][:2], a, b)
+
+
+def test_on_postgresql_plain_requests_run_on_the_loop(monkeypatch: pytest.MonkeyPatch,
+                                                      tmp_path: Path) -> None:
+    """A plain label (either reply) and its samples GET are answered on the event loop,
+    a replay by the service in a thread; with ``loop_statements`` off, none on the loop."""
+    taken: list[str] = []
+    for name in ("label_on_loop", "samples_on_loop"):
+        real = getattr(proposals, name)
+
+        async def spied(*args: Any, _real: Any = real, _name: str = name) -> Any:
+            result = await _real(*args)
+            taken.append(_name if result is not None else "thread")
+            return result
+
+        monkeypatch.setattr(proposals, name, spied)
+    try:
+        cm = postgres_server()
+        url = cm.__enter__()
+    except RuntimeError as exc:
+        pytest.skip(f"PostgreSQL could not be started here: {exc}")
+    try:
+        app = create_app(Settings(data_dir=tmp_path, database_url=url, seed=False))
+        token, _ = create_token(app.state.service.db, "admin")
+        with TestClient(app, headers={"Authorization": f"Bearer {token}"}) as client:
+            demo = client.post("/api/demonstrations", json=_demo()).json()["id"]
+            sid = client.post("/api/sessions", json={
+                "demonstration_id": demo, "delta0": 0.05, "max_iterations": 12,
+                "safety_check": "off"}).json()["id"]
+            base = f"/api/sessions/{sid}/proposals"
+            first = client.post(f"{base}/0/label", json={"success": True})
+            assert first.status_code == 200, first.text
+            # Without its version (or on another replica) they are read from the store.
+            assert client.get(f"{base}/1/samples").status_code == 200
+            inline = client.post(f"{base}/1/label?samples=inline", json={"success": False})
+            assert inline.status_code == 200 and inline.json()["next_proposal"]["positions"]
+            again = client.post(f"{base}/1/label", json={"success": False})
+            assert again.status_code == 200 and again.json()["replayed"]
+            assert taken == ["label_on_loop", "samples_on_loop", "label_on_loop", "thread"]
+        assert app.state.loop_connections is None  # closed with the app
+        off = create_app(Settings(data_dir=tmp_path / "off", database_url=url, seed=False,
+                                  loop_statements=False))
+        with TestClient(off, headers={"Authorization": f"Bearer {token}"}) as client:
+            assert off.state.loop_connections is None
+            assert client.post(f"{base}/2/label", json={"success": True}).status_code == 200
+        assert len(taken) == 4
+    finally:
+        cm.__exit__(None, None, None)
 
 
 def test_plain_requests_skip_the_dependency_solver_and_odd_ones_do_not(

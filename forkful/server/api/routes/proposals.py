@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+from datetime import datetime
 from typing import Annotated, Any, Literal, cast
 
 import numpy as np
@@ -24,11 +25,12 @@ from forkful.server.api.deps import (
     SessionId,
     TokenDep,
     authenticate,
+    authenticate_on_loop,
     bearer,
     rendered,
 )
 from forkful.server.api.lean_route import lean_route, plain_int, plain_query
-from forkful.server.api.samples_cache import Samples
+from forkful.server.api.samples_cache import Samples, SamplesCache
 from forkful.server.schemas.core import (
     DriverPublic,
     ExecuteRequest,
@@ -39,6 +41,13 @@ from forkful.server.schemas.core import (
     ProposalSamples,
     ProposalSummary,
 )
+from forkful.server.services.loop_teaching import (
+    LOOP_MAX_VALUES,
+    history_on_loop,
+    label_on_loop,
+    samples_on_loop,
+)
+from forkful.server.storage.loop_connections import LoopConnections
 
 router = APIRouter(prefix="/sessions/{session_id}/proposals", tags=["proposals"])
 
@@ -100,7 +109,9 @@ def _ids(request: Request) -> tuple[int, int] | None:
 
 
 async def _plain_samples(request: Request) -> Response | None:
-    """GET samples without FastAPI's dependency solver, for a plain request."""
+    """GET samples without FastAPI's dependency solver, for a plain request: on
+    PostgreSQL on the event loop when they are plain (services/loop_teaching.py), else
+    in a worker thread."""
     ids = _ids(request)
     query = plain_query(request, {"v": lambda v: _VERSION.match(v) is not None})
     tags = request.headers.getlist("if-none-match")
@@ -108,8 +119,28 @@ async def _plain_samples(request: Request) -> Response | None:
                                                           len(tags[0]) > MAX_IF_NONE_MATCH):
         return None
     state = request.app.state
+    version, tag = query.get("v"), tags[0] if tags else None
+    conns: LoopConnections | None = state.loop_connections
+    if conns is not None:
+        kept = _cached(state.samples, *ids, version)
+        if kept is not None and kept.positions.size <= LOOP_MAX_VALUES:
+            return _samples_reply(kept, cast(str, version), tag, versioned=True)
+        if kept is None and (found := await samples_on_loop(state.service, conns, *ids)):
+            return _stored_reply(*ids, *found, version, tag)
     return await run_in_threadpool(get_samples, *ids, state.service, state.samples,
-                                   query.get("v"), tags[0] if tags else None)
+                                   version, tag)
+
+
+def _cached(cache: SamplesCache, session_id: int, n: int, v: str | None) -> Samples | None:
+    """The samples the label route kept under version ``v``, if it did."""
+    return None if v is None else cache.get((session_id, n, v))
+
+
+def _stored_reply(session_id: int, n: int, prop: ProposalPublic, created_at: datetime,
+                  v: str | None, if_none_match: str | None) -> Response:
+    """The samples of ``prop`` as the store has them (``created_at``: its session's)."""
+    version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
+    return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
 
 
 def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
@@ -120,11 +151,9 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
     the reply carries an ETag and may be cached for a year (304 for a matching
     ``If-None-Match``). Just after a label, on the replica that took it, they come from
     memory; either way they are rendered here, and a 304 renders nothing."""
-    if v is not None and (kept := cache.get((session_id, n, v))) is not None:
-        return _samples_reply(kept, v, if_none_match, versioned=True)
-    prop, created_at = service.samples(session_id, n)
-    version = samples_version(session_id, created_at.isoformat(), n, prop.delta)
-    return _samples_reply(_samples(prop), version, if_none_match, versioned=v == version)
+    if (kept := _cached(cache, session_id, n, v)) is not None:
+        return _samples_reply(kept, cast(str, v), if_none_match, versioned=True)
+    return _stored_reply(session_id, n, *service.samples(session_id, n), v, if_none_match)
 
 
 async def _plain_label(request: Request) -> Response | None:
@@ -141,17 +170,37 @@ async def _plain_label(request: Request) -> Response | None:
         return None
     credentials = await bearer(request)
     state = request.app.state
+    mode = cast(SamplesMode, query.get("samples", "url"))  # checked by plain_query
+    conns: LoopConnections | None = state.loop_connections
+    if conns is not None:  # PostgreSQL: on the event loop, when the label is plain
+        token = await authenticate_on_loop(request, credentials, conns)
+        body = _label_body(data)
+        if body is None:
+            return None
+        token.require_session(ids[0])
+        result = await label_on_loop(state.service, conns, *ids, body, token.id)
+        if result is not None:
+            history = (await history_on_loop(state.service, conns, ids[0])
+                       if mode == "inline" else None)
+            return _label_reply(ids[0], result, state.samples, history)
 
     def label() -> Response | None:
         token = authenticate(request, credentials, limited=True)
-        try:
-            body = LabelCreate.model_validate(data)
-        except ValidationError:
+        body = _label_body(data)
+        if body is None:
             return None
-        mode = cast(SamplesMode, query.get("samples", "url"))  # checked by plain_query
         return label_proposal(*ids, body, state.service, token, state.samples, mode)
 
     return await run_in_threadpool(label)
+
+
+def _label_body(data: Any) -> LabelCreate | None:
+    """The label of a plain request's JSON, or None when it is not a valid one (FastAPI
+    then answers, naming what is wrong)."""
+    try:
+        return LabelCreate.model_validate(data)
+    except ValidationError:
+        return None
 
 
 def _summary(p: ProposalPublic) -> dict:
@@ -205,15 +254,24 @@ def label_proposal(session_id: SessionId, n: ProposalN, body: LabelCreate, servi
     """
     token.require_session(session_id)
     result = service.label(session_id, n, body, token_id=token.id)
+    return _label_reply(session_id, result, cache,
+                        service.history(session_id) if samples == "inline" else None)
+
+
+def _label_reply(session_id: int, result: LabelResult, cache: SamplesCache,
+                 history: list[ProposalSummary] | None) -> Response:
+    """A label's reply: small, naming the next proposal's samples by URL (kept in
+    ``cache``: the client asks next), or with the session's ``history`` and the samples
+    inline when it is given."""
     # The service's next proposal is a ProposalPublic, its samples numpy arrays.
     nxt = cast(ProposalPublic | None, result.next_proposal)
-    if samples == "inline":  # with the session's history, which the label leaves out
-        return _inline_reply(result, nxt, service.history(session_id))
+    if history is not None:
+        return _inline_reply(result, nxt, history)
     small: dict[str, Any] = {"session": result.session.model_copy(update={"history": []})}
     if nxt is not None:
         version = samples_version(session_id, result.session.created_at.isoformat(), nxt.n,
                                   nxt.delta)
-        cache.put((session_id, nxt.n, version), _samples(nxt))  # the client asks next
+        cache.put((session_id, nxt.n, version), _samples(nxt))
         small["next_proposal"] = ProposalNext.model_construct(
             **_summary(nxt),
             samples_url=f"/api/sessions/{session_id}/proposals/{nxt.n}/samples?v={version}")

@@ -1,0 +1,115 @@
+"""A plain label and its samples on the event loop, their statements awaited (issue 33).
+
+:meth:`TeachingService.label` runs in a worker thread, as every blocking request does.
+Its hop there cost a label more than its bookkeeping: the request's objects, made on
+the event loop's core, were worked on by a thread on the other core (1.0-1.3 ms of a
+5 ms label and its samples, measured in process; nothing once both were pinned to one
+core). On PostgreSQL the lean routes (``api/routes/proposals.py``) therefore try the
+loop first: the statements are the service's own, awaited on the loop's connections
+(:class:`~forkful.server.storage.loop_connections.LoopConnections`), and what is
+computed between them is the service's own code (:meth:`TeachingService._label_plan`,
+:meth:`TeachingService._labelled`, :meth:`TeachingService.samples_of`), so the two ways
+write the same rows and answer the same.
+
+The loop takes only the plain case, and says None for anything else, which the route
+then hands to the service in a worker thread, from the start:
+
+- a session, proposal or demonstration that is not there, a proposal already labelled
+  (a replay), or one the auto safety mode still checks: the service's answers, and its
+  errors, are made in one place;
+- a demonstration this process has not loaded yet (the thread's path loads it);
+- a demonstration of more than :data:`LOOP_MAX_VALUES` samples x joints, whose PSPS
+  step and rendering would hold the loop too long (the thread's numba kernels run
+  without the GIL);
+- an event too big for one notification;
+- the session's lock held by another label of it (the thread waits for it);
+- a label taken by another replica between the read and the write (its insert finds
+  the label's unique key taken): the thread's path answers it as a replay.
+
+Nothing is written before the loop's path knows it will finish, so handing over is
+always safe. A written label whose next proposal is to be checked in simulation is handed
+to the check in a worker thread (that may write to the job queue).
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+import anyio.to_thread
+from sqlalchemy.exc import IntegrityError
+
+from forkful.server.schemas.core import LabelCreate, LabelResult, ProposalPublic, ProposalSummary
+from forkful.server.services.teaching_service import (
+    TeachingService,
+    _proposal_part,
+    _successes_part,
+)
+from forkful.server.storage.loop_connections import LoopConnections
+from forkful.teaching.trajectory import Trajectory
+
+#: The largest demonstration (samples x joints) labelled on the loop: a 2000 x 5 one's
+#: PSPS step takes about 0.6 ms, its samples' JSON 0.3 ms.
+LOOP_MAX_VALUES = 20_000
+
+
+def _small(demo: Trajectory | None) -> bool:
+    return demo is not None and demo.n * demo.dof <= LOOP_MAX_VALUES
+
+
+async def label_on_loop(service: TeachingService, conns: LoopConnections, session_id: int,
+                        n: int, body: LabelCreate, token_id: int | None
+                        ) -> LabelResult | None:
+    """The teacher's label of proposal ``n``, as :meth:`TeachingService.label` answers
+    it, or None when it is not a plain one (see the module's docstring)."""
+    lock = service._lock(session_id)
+    if not lock.acquire(blocking=False):
+        return None
+    try:
+        async with conns.connection() as conn:
+            rows = await service._SESSION_PROPOSAL_AND_SUCCESSES.all_async(
+                conn, conns.dialect, {"session_id": session_id, "n": n})
+            rec = rows[0] if len(rows) == 1 else None
+            prop = None if rec is None else _proposal_part(rec)
+            demo = None if rec is None else service.cached_demo(rec.demonstration_id)
+            if (rec is None or prop is None or prop.success is not None or demo is None
+                    or not _small(demo) or service._still_checking(rec, prop, "teacher")):
+                return None
+            plan = service._label_plan(rec, prop, demo, _successes_part(rec), body,
+                                       token_id, "teacher", None)
+            if plan.notice is None:
+                return None
+            try:
+                await service._WRITE_AND_NOTIFY[plan.nxt is not None].all_async(
+                    conn, conns.dialect, plan.parameters())
+            except IntegrityError:
+                return None
+    finally:
+        lock.release()
+    if plan.nxt is not None and plan.safety == "checking":
+        # Handing the next proposal to its safety check may write to the job queue.
+        return await anyio.to_thread.run_sync(service._labelled, plan, demo)
+    return service._labelled(plan, demo)
+
+
+async def history_on_loop(service: TeachingService, conns: LoopConnections,
+                          session_id: int) -> list[ProposalSummary]:
+    """:meth:`TeachingService.history`, its one statement awaited."""
+    async with conns.connection() as conn:
+        rows = await service._HISTORY.all_async(conn, conns.dialect,
+                                                {"session_id": session_id})
+    return service.summaries_of(rows)
+
+
+async def samples_on_loop(service: TeachingService, conns: LoopConnections, session_id: int,
+                          n: int) -> tuple[ProposalPublic, datetime] | None:
+    """:meth:`TeachingService.samples`, or None when that is not plain (see the module's
+    docstring)."""
+    async with conns.connection() as conn:
+        rows = await service._SAMPLES.all_async(conn, conns.dialect,
+                                                {"session_id": session_id, "n": n})
+    rec = rows[0] if len(rows) == 1 else None
+    prop = None if rec is None else _proposal_part(rec)
+    demo = None if rec is None else service.cached_demo(rec.demonstration_id)
+    if rec is None or prop is None or demo is None or not _small(demo):
+        return None
+    return service.samples_of(rec, prop, demo)
