@@ -12,7 +12,8 @@ to a ``plain`` handler:
   ASCII digits and in range, known query parameters with allowed values, a JSON body).
   It resolves the same arguments the dependencies would (with the same functions:
   the bearer scheme, the token's look-up) and calls the same endpoint, in one
-  worker-thread hop;
+  worker-thread hop (on PostgreSQL, the label and its samples first try the event loop
+  itself, ``services/loop_teaching.py``);
 - for anything else it returns None, before or after the token check, and FastAPI's
   own handler answers from the start.
 

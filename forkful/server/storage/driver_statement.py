@@ -24,7 +24,8 @@ its decoding: 0.43 → 0.13 ms of wall time a read, 0.30 → 0.08 ms of the serv
 0.18 → 0.06 ms of the client's (measured alone with psycopg).
 
 Rows answer by attribute and ``_asdict()`` on both stores; the tests compare them with
-SQLAlchemy's rows for every hot statement.
+SQLAlchemy's rows for every hot statement. :meth:`DriverStatement.all_async` runs the
+same SQL on one of the event loop's own connections (``loop_connections``), awaited.
 """
 
 from __future__ import annotations

@@ -159,7 +159,9 @@ def get_samples(session_id: SessionId, n: ProposalN, service: ServiceDep,
 async def _plain_label(request: Request) -> Response | None:
     """POST a label without FastAPI's dependency solver, for a plain request: the token
     is checked first, as the dependency does, and a body that is not a valid label is
-    left to FastAPI (which checks the token again, and names what is wrong)."""
+    left to FastAPI (which checks the token again, and names what is wrong). On
+    PostgreSQL a plain label is taken on the event loop when it can be
+    (services/loop_teaching.py), else in a worker thread."""
     ids = _ids(request)
     query = plain_query(request, {"samples": lambda v: v in ("url", "inline")})
     if ids is None or query is None or request.headers.get("content-type") != "application/json":
