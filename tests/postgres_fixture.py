@@ -13,7 +13,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import pytest
 from server_process import free_port
+
+from forkful.server.storage.database import Database
 
 
 def _bin(name: str) -> str | None:
@@ -67,3 +70,21 @@ def postgres_server() -> Iterator[str]:
         yield f"postgresql://forkful@127.0.0.1:{port}/postgres"
     finally:
         stop()
+
+
+@contextmanager
+def postgres_store() -> Iterator[Database]:
+    """A store on a fresh PostgreSQL, its tables made; the test skips, saying why, when no
+    PostgreSQL can start here."""
+    try:
+        cm = postgres_server()
+        url = cm.__enter__()
+    except RuntimeError as exc:
+        pytest.skip(f"PostgreSQL could not be started here: {exc}")
+    db = Database(url)
+    try:
+        db.create_all()
+        yield db
+    finally:
+        db.dispose()
+        cm.__exit__(None, None, None)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from postgres_fixture import postgres_server
+from postgres_fixture import postgres_store
 from sqlalchemy import update
 
 from forkful.errors import AuthenticationError, RateLimitedError
@@ -27,7 +27,6 @@ from forkful.server.services.loop_teaching import (
     samples_on_loop,
 )
 from forkful.server.services.teaching_service import TeachingService
-from forkful.server.storage.database import Database
 from forkful.server.storage.loop_connections import LoopConnections
 from forkful.server.storage.models import ProposalRow, TokenRow, utcnow
 from forkful.teaching.worlds.synthetic import kinesthetic_demo
@@ -40,18 +39,10 @@ ANSWERS = [LabelCreate(success=True),
 
 @pytest.fixture(scope="module")
 def service() -> Iterator[TeachingService]:
-    try:
-        cm = postgres_server()
-        url = cm.__enter__()
-    except RuntimeError as exc:
-        pytest.skip(f"PostgreSQL could not be started here: {exc}")
-    db = Database(url)
-    db.create_all()
-    broker = EventBroker()
-    broker.relay = PostgresRelay(db, broker)  # (its notices; nothing listens here)
-    yield TeachingService(db, broker)
-    db.dispose()
-    cm.__exit__(None, None, None)
+    with postgres_store() as db:
+        broker = EventBroker()
+        broker.relay = PostgresRelay(db, broker)  # (its notices; nothing listens here)
+        yield TeachingService(db, broker)
 
 
 def _session(service: TeachingService, n: int = 300, safety: str = "off") -> int:

@@ -114,16 +114,9 @@ def test_a_flood_of_shared_calls_reaches_the_owner_once(boards) -> None:
 def test_first_claims_racing_on_postgresql_give_one_owner_and_no_error() -> None:
     """Two replicas starting the first run of a channel at once both find no row and
     insert one: the loser must get a conflict (409), never the insert's error (500)."""
-    from postgres_fixture import postgres_server
+    from postgres_fixture import postgres_store
 
-    try:
-        cm = postgres_server()
-        url = cm.__enter__()
-    except RuntimeError as exc:
-        pytest.skip(f"PostgreSQL could not be started here: {exc}")
-    db = Database(url)
-    try:
-        db.create_all()
+    with postgres_store() as db:
         broker = EventBroker()
         boards = [RunBoard(db, broker, f"process-{k}") for k in range(2)]
         for round_ in range(5):  # a fresh channel each round: the race is on the insert
@@ -144,9 +137,6 @@ def test_first_claims_racing_on_postgresql_give_one_owner_and_no_error() -> None
             winners = {o for o in outcomes if o != "conflict"}
             assert len(winners) == 1, outcomes
             assert boards[0].read(channel).owner in winners
-    finally:
-        db.dispose()
-        cm.__exit__(None, None, None)
 
 
 def test_a_service_reads_the_board_for_its_status_once_per_beat(boards, monkeypatch) -> None:

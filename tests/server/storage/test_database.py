@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from postgres_fixture import postgres_server
+from postgres_fixture import postgres_store
 from sqlalchemy import select, text
 
 from forkful.server.storage.database import Database
@@ -15,16 +15,8 @@ from forkful.server.storage.models import EventPayloadRow
 
 @pytest.fixture(scope="module")
 def db() -> Iterator[Database]:
-    try:
-        cm = postgres_server()
-        url = cm.__enter__()
-    except RuntimeError as exc:
-        pytest.skip(f"PostgreSQL could not be started here: {exc}")
-    database = Database(url)
-    database.create_all()
-    yield database
-    database.dispose()
-    cm.__exit__(None, None, None)
+    with postgres_store() as database:
+        yield database
 
 
 def _in_transaction(conn) -> bool:

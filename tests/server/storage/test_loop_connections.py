@@ -6,7 +6,7 @@ import asyncio
 from collections.abc import Iterator
 
 import pytest
-from postgres_fixture import postgres_server
+from postgres_fixture import postgres_store
 from sqlalchemy.exc import DBAPIError
 
 from forkful.server.services.teaching_service import TeachingService
@@ -16,16 +16,8 @@ from forkful.server.storage.loop_connections import LoopConnections, conninfo
 
 @pytest.fixture(scope="module")
 def db() -> Iterator[Database]:
-    try:
-        cm = postgres_server()
-        url = cm.__enter__()
-    except RuntimeError as exc:
-        pytest.skip(f"PostgreSQL could not be started here: {exc}")
-    store = Database(url)
-    store.create_all()
-    yield store
-    store.dispose()
-    cm.__exit__(None, None, None)
+    with postgres_store() as store:
+        yield store
 
 
 def test_the_connection_string_is_the_stores(db: Database) -> None:
