@@ -77,13 +77,15 @@ class LoopConnections:
                 # A statement may be half sent (a cancelled request): never lend it again.
                 await conn.close()
                 raise
-            if conn.closed or conn.info.transaction_status != psycopg.pq.TransactionStatus.IDLE:
+            if (self._closed or conn.closed
+                    or conn.info.transaction_status != psycopg.pq.TransactionStatus.IDLE):
                 await conn.close()
             else:
                 self._idle.append((conn, time.monotonic()))
 
     async def close(self) -> None:
-        """Close every idle connection; the pool lends no more."""
+        """Close every idle connection (and each lent one as it comes back); the pool
+        lends no more."""
         self._closed = True
         while self._idle:
             await self._idle.pop()[0].close()

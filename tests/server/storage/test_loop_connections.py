@@ -32,7 +32,7 @@ def test_the_connection_string_is_the_stores(db: Database) -> None:
 def test_a_connection_that_failed_is_never_lent_again(db: Database) -> None:
     """A statement's error on a loop connection is SQLAlchemy's error, as the driver's
     is in a thread; the connection goes back only when it is clean, and a closed pool
-    lends nothing."""
+    closes what comes back and lends nothing."""
     async def check(conns: LoopConnections) -> None:
         async with conns.connection() as conn:
             first = conn
@@ -46,7 +46,8 @@ def test_a_connection_that_failed_is_never_lent_again(db: Database) -> None:
         assert first.closed  # failed in its statement: closed, not lent again
         async with conns.connection() as conn:
             assert conn is not first and not conn.closed
-        await conns.close()
+            await conns.close()  # (a server shutting down while a request is in flight)
+        assert conn.closed  # closed as it came back
         with pytest.raises(RuntimeError, match="closed"):
             async with conns.connection():
                 pass
