@@ -33,6 +33,7 @@ to the check in a worker thread (that may write to the job queue).
 
 from __future__ import annotations
 
+import asyncio
 from datetime import datetime
 
 import anyio.to_thread
@@ -60,7 +61,14 @@ async def label_on_loop(service: TeachingService, conns: LoopConnections, sessio
                         n: int, body: LabelCreate, token_id: int | None
                         ) -> LabelResult | None:
     """The teacher's label of proposal ``n``, as :meth:`TeachingService.label` answers
-    it, or None when it is not a plain one (see the module's docstring)."""
+    it, or None when it is not a plain one (see the module's docstring). Once begun it
+    finishes, as a worker thread's label does, even if its request is cancelled: a
+    label written is always handed to its safety check."""
+    return await asyncio.shield(_label(service, conns, session_id, n, body, token_id))
+
+
+async def _label(service: TeachingService, conns: LoopConnections, session_id: int, n: int,
+                 body: LabelCreate, token_id: int | None) -> LabelResult | None:
     lock = service._lock(session_id)
     if not lock.acquire(blocking=False):
         return None

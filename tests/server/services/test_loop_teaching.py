@@ -228,3 +228,31 @@ def test_the_next_proposal_is_handed_to_its_check_off_the_loop(service: Teaching
         service, conns, sid, 0, LabelCreate(success=True), None))
     assert result is not None and result.next_proposal.safety == "checking"
     assert handed == [(sid, 1, False)]
+
+
+def test_a_label_begun_finishes_though_its_request_is_cancelled(
+        service: TeachingService, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A request cancelled while its label awaits the store (the server stopping, say):
+    the label is still written and its next proposal handed to the safety check, as a
+    worker thread's label would be."""
+    sid = _session(service, safety="auto")
+    with service.db.write() as s:
+        s.execute(update(ProposalRow).where(ProposalRow.session_id == sid, ProposalRow.n == 0)
+                  .values(safety="safe"))
+    handed: list[tuple[int, int]] = []
+    monkeypatch.setattr(service, "on_proposal", lambda session_id, n: handed.append(
+        (session_id, n)))
+
+    async def cancelled(conns: LoopConnections) -> None:
+        request = asyncio.ensure_future(label_on_loop(
+            service, conns, sid, 0, LabelCreate(success=True), None))
+        await asyncio.sleep(0)  # it has begun: its first statement is on its way
+        request.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await request
+        others = asyncio.all_tasks() - {asyncio.current_task()}
+        await asyncio.gather(*others)  # the label itself, still running
+
+    _on_loop(service, cancelled)
+    assert [h["label"] for h in _history(service, sid)] == [True, None]
+    assert handed == [(sid, 1)]
