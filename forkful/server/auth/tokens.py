@@ -169,9 +169,9 @@ class Authenticator:
         try:
             token_hash = self._hash_of(header)
             async with loop_connections.connection() as conn:
-                rows = await self._BY_HASH.all_async(conn, loop_connections.dialect,
-                                                     {"token_hash": token_hash})
-            return token_info(rows[0] if rows else None)
+                row = await self._BY_HASH.first_async(conn, loop_connections.dialect,
+                                                      {"token_hash": token_hash})
+            return token_info(row)
         except AuthenticationError:
             self._failed(client, limited=True)
             raise

@@ -53,8 +53,8 @@ from forkful.teaching.trajectory import Trajectory
 LOOP_MAX_VALUES = 20_000
 
 
-def _small(demo: Trajectory | None) -> bool:
-    return demo is not None and demo.n * demo.dof <= LOOP_MAX_VALUES
+def _small(demo: Trajectory) -> bool:
+    return demo.n * demo.dof <= LOOP_MAX_VALUES
 
 
 async def label_on_loop(service: TeachingService, conns: LoopConnections, session_id: int,
@@ -74,9 +74,8 @@ async def _label(service: TeachingService, conns: LoopConnections, session_id: i
         return None
     try:
         async with conns.connection() as conn:
-            rows = await service._SESSION_PROPOSAL_AND_SUCCESSES.all_async(
+            rec = await service._SESSION_PROPOSAL_AND_SUCCESSES.one_or_none_async(
                 conn, conns.dialect, {"session_id": session_id, "n": n})
-            rec = rows[0] if len(rows) == 1 else None
             prop = None if rec is None else _proposal_part(rec)
             demo = None if rec is None else service.cached_demo(rec.demonstration_id)
             if (rec is None or prop is None or prop.success is not None or demo is None
@@ -113,9 +112,8 @@ async def samples_on_loop(service: TeachingService, conns: LoopConnections, sess
     """:meth:`TeachingService.samples`, or None when that is not plain (see the module's
     docstring)."""
     async with conns.connection() as conn:
-        rows = await service._SAMPLES.all_async(conn, conns.dialect,
-                                                {"session_id": session_id, "n": n})
-    rec = rows[0] if len(rows) == 1 else None
+        rec = await service._SAMPLES.one_or_none_async(conn, conns.dialect,
+                                                       {"session_id": session_id, "n": n})
     prop = None if rec is None else _proposal_part(rec)
     demo = None if rec is None else service.cached_demo(rec.demonstration_id)
     if rec is None or prop is None or demo is None or not _small(demo):

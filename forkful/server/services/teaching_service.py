@@ -172,7 +172,6 @@ def _write_and_notify(insert_label: Any, advance: Any, with_proposal: bool) -> A
             .add_cte(label, advanced, notified))
 
 
-
 def _connection(s: Session | Connection) -> Connection:
     """The Core connection of ``s``, an ORM session's or itself (a hot statement runs on
     its driver connection, in its transaction)."""

@@ -125,7 +125,21 @@ class DriverStatement:
 
     def one_or_none(self, conn: Connection, params: Mapping[str, Any]) -> Any:
         """The one row, or None; more than one is an error (as SQLAlchemy's)."""
-        rows = self.all(conn, params)
-        if len(rows) > 1:
-            raise LookupError(f"{len(rows)} rows where one at most was expected")
+        return _one_or_none(self.all(conn, params))
+
+    async def first_async(self, conn: AsyncConnection, dialect: Dialect,
+                          params: Mapping[str, Any]) -> Any:
+        """:meth:`first`, awaited (see :meth:`all_async`)."""
+        rows = await self.all_async(conn, dialect, params)
         return rows[0] if rows else None
+
+    async def one_or_none_async(self, conn: AsyncConnection, dialect: Dialect,
+                                params: Mapping[str, Any]) -> Any:
+        """:meth:`one_or_none`, awaited (see :meth:`all_async`)."""
+        return _one_or_none(await self.all_async(conn, dialect, params))
+
+
+def _one_or_none(rows: list[Any]) -> Any:
+    if len(rows) > 1:
+        raise LookupError(f"{len(rows)} rows where one at most was expected")
+    return rows[0] if rows else None

@@ -31,6 +31,7 @@ from forkful.server.api.deps import (
 )
 from forkful.server.api.lean_route import lean_route, plain_int, plain_query
 from forkful.server.api.samples_cache import Samples, SamplesCache
+from forkful.server.auth.tokens import TokenInfo
 from forkful.server.schemas.core import (
     DriverPublic,
     ExecuteRequest,
@@ -174,20 +175,21 @@ async def _plain_label(request: Request) -> Response | None:
     state = request.app.state
     mode = cast(SamplesMode, query.get("samples", "url"))  # checked by plain_query
     conns: LoopConnections | None = state.loop_connections
+    checked: TokenInfo | None = None  # the token, once checked on the loop
     if conns is not None:  # PostgreSQL: on the event loop, when the label is plain
-        token = await authenticate_on_loop(request, credentials, conns)
+        checked = await authenticate_on_loop(request, credentials, conns)
         body = _label_body(data)
         if body is None:
             return None
-        token.require_session(ids[0])
-        result = await label_on_loop(state.service, conns, *ids, body, token.id)
+        checked.require_session(ids[0])
+        result = await label_on_loop(state.service, conns, *ids, body, checked.id)
         if result is not None:
             history = (await history_on_loop(state.service, conns, ids[0])
                        if mode == "inline" else None)
             return _label_reply(ids[0], result, state.samples, history)
 
     def label() -> Response | None:
-        token = authenticate(request, credentials, limited=True)
+        token = checked or authenticate(request, credentials, limited=True)
         body = _label_body(data)
         if body is None:
             return None
