@@ -72,7 +72,8 @@ def test_an_idle_connection_the_server_dropped_costs_no_request(
             pid = conn.info.backend_pid
         async with await type(first).connect(loop_connections.conninfo(
                 db.engine.url.render_as_string(hide_password=False)), autocommit=True) as other:
-            await other.execute("SELECT pg_terminate_backend(%s)", (pid,))
+            # (with a timeout it returns once the backend is gone: no race with the ping)
+            await other.execute("SELECT pg_terminate_backend(%s, 30000)", (pid,))
         async with conns.connection() as conn:
             assert conn is not first and conn.info.backend_pid != pid
             assert await (await conn.execute("SELECT 41 + 1")).fetchone() == (42,)
