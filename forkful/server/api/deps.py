@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import logging
-from typing import Annotated
+from collections.abc import Callable
+from typing import Annotated, Any
 
 from fastapi import Depends, Path, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -57,14 +58,18 @@ async def get_samples_cache(request: Request) -> SamplesCache:
     return request.app.state.samples
 
 
+def _header(credentials: HTTPAuthorizationCredentials | None) -> str | None:
+    """The ``Authorization`` header as :data:`bearer` read it."""
+    return f"{credentials.scheme} {credentials.credentials}" if credentials else None
+
+
 def authenticate(request: Request, credentials: HTTPAuthorizationCredentials | None,
                  limited: bool) -> TokenInfo:
     """The token of ``credentials`` (as :data:`bearer` reads them), checked; ``limited``:
     a failure counts against the client's address."""
     auth: Authenticator = request.app.state.auth
-    header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
-    return auth.authenticate(header, client_address(request, request.app.state.settings),
-                             limited)
+    return auth.authenticate(_header(credentials),
+                             client_address(request, request.app.state.settings), limited)
 
 
 async def authenticate_on_loop(request: Request,
@@ -73,9 +78,28 @@ async def authenticate_on_loop(request: Request,
     """:func:`authenticate` (``limited``), its look-up awaited on the event loop's
     connections (the lean label route, on PostgreSQL)."""
     auth: Authenticator = request.app.state.auth
-    header = f"{credentials.scheme} {credentials.credentials}" if credentials else None
     return await auth.authenticate_on_loop(
-        header, client_address(request, request.app.state.settings), conns)
+        _header(credentials), client_address(request, request.app.state.settings), conns)
+
+
+def session_token_check(request: Request, credentials: HTTPAuthorizationCredentials | None,
+                        session_id: int) -> tuple[str, Callable[[Any], TokenInfo]]:
+    """:func:`authenticate` (``limited``) for a statement that looks the token up beside
+    what the request acts on (the lean label on the loop, one round trip for both): the
+    hash to look up (a missing or malformed header raises here, counted), and the check
+    of the token's row it found (:func:`~forkful.server.auth.tokens.token_part`): a good
+    token that may act on ``session_id``, or the request's error, counted as
+    :func:`authenticate` counts it."""
+    auth: Authenticator = request.app.state.auth
+    client = client_address(request, request.app.state.settings)
+    token_hash = auth.hash_checked(_header(credentials), client)
+
+    def check(row: Any) -> TokenInfo:
+        token = auth.checked(row, client)
+        token.require_session(session_id)
+        return token
+
+    return token_hash, check
 
 
 def get_token(request: Request,

@@ -17,9 +17,10 @@ from collections import defaultdict, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime, timedelta
+from types import SimpleNamespace
 from typing import Any
 
-from sqlalchemy import Row, bindparam, select
+from sqlalchemy import Row, Subquery, bindparam, select
 
 from forkful.errors import (
     AuthenticationError,
@@ -166,11 +167,27 @@ class Authenticator:
                                    loop_connections: LoopConnections) -> TokenInfo:
         """:meth:`authenticate` (``limited``), its look-up awaited on one of the event
         loop's connections: the same answers and the same counting."""
+        token_hash = self.hash_checked(header, client)
+        async with loop_connections.connection() as conn:
+            row = await self._BY_HASH.first_async(conn, loop_connections.dialect,
+                                                  {"token_hash": token_hash})
+        return self.checked(row, client)
+
+    # A look-up made inside another statement (the lean label's, one round trip for the
+    # token and the session it labels): the header's hash first, then the row it found.
+    def hash_checked(self, header: str | None, client: str) -> str:
+        """The hash of the bearer token in ``header``; a missing or malformed one counts
+        against ``client`` (``limited``) and raises, as :meth:`authenticate` does."""
         try:
-            token_hash = self._hash_of(header)
-            async with loop_connections.connection() as conn:
-                row = await self._BY_HASH.first_async(conn, loop_connections.dialect,
-                                                      {"token_hash": token_hash})
+            return self._hash_of(header)
+        except AuthenticationError:
+            self._failed(client, limited=True)
+            raise
+
+    def checked(self, row: Any, client: str) -> TokenInfo:
+        """:func:`token_info` of the token's row as looked up by its hash (None: none
+        has it), a bad one counted against ``client`` (``limited``)."""
+        try:
             return token_info(row)
         except AuthenticationError:
             self._failed(client, limited=True)
@@ -190,6 +207,28 @@ class Authenticator:
         if scheme.lower() != "bearer" or not token.strip():
             raise AuthenticationError("the Authorization header must be 'Bearer <token>'")
         return hash_token(token.strip())
+
+
+#: The columns :func:`token_info` reads, as ``t_<name>``.
+_INFO_COLUMNS = ("id", "role", "session_id", "expires_at", "revoked_at")
+
+
+def token_by_hash() -> Subquery:
+    """The token whose hash is the parameter ``token_hash``, as a subquery of at most one
+    row and the columns :func:`token_info` reads, named ``t_<name>``: a statement that
+    outer-joins it on true reads the token beside its own rows, in one round trip
+    (:func:`token_part` takes it back out)."""
+    table = TokenRow.__table__
+    return (select(*(table.c[name].label(f"t_{name}") for name in _INFO_COLUMNS))
+            .where(table.c.token_hash == bindparam("token_hash")).subquery("token"))
+
+
+def token_part(row: Any) -> SimpleNamespace | None:
+    """The token of a row joined to :func:`token_by_hash` (None when no token has the
+    hash), for :meth:`Authenticator.checked`."""
+    if row.t_id is None:
+        return None
+    return SimpleNamespace(**{name: getattr(row, f"t_{name}") for name in _INFO_COLUMNS})
 
 
 def token_by_id(db: Database, token_id: int) -> TokenInfo:

@@ -169,7 +169,8 @@ def test_on_postgresql_plain_requests_run_on_the_loop(monkeypatch: pytest.Monkey
 
         async def spied(*args: Any, _real: Any = real, _name: str = name) -> Any:
             result = await _real(*args)
-            taken.append(_name if result is not None else "thread")
+            answer = result[0] if _name == "label_on_loop" else result  # (and its token)
+            taken.append(_name if answer is not None else "thread")
             return result
 
         monkeypatch.setattr(proposals, name, spied)

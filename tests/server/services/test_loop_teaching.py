@@ -15,8 +15,8 @@ import pytest
 from postgres_fixture import postgres_store
 from sqlalchemy import update
 
-from forkful.errors import AuthenticationError, RateLimitedError
-from forkful.server.auth.tokens import Authenticator, create_token
+from forkful.errors import AuthenticationError, PermissionDeniedError, RateLimitedError
+from forkful.server.auth.tokens import Authenticator, TokenInfo, create_token, hash_token
 from forkful.server.events.broker import EventBroker
 from forkful.server.events.postgres import PostgresRelay
 from forkful.server.schemas.core import LabelCreate, SessionCreate
@@ -43,6 +43,26 @@ def service() -> Iterator[TeachingService]:
         broker = EventBroker()
         broker.relay = PostgresRelay(db, broker)  # (its notices; nothing listens here)
         yield TeachingService(db, broker)
+
+
+@pytest.fixture(scope="module")
+def admin(service: TeachingService) -> tuple[str, int]:
+    """An admin token, and its id."""
+    token, row = create_token(service.db, "admin")
+    return token, row.id
+
+
+def _label(service: TeachingService, conns: LoopConnections, session_id: int, n: int,
+           body: LabelCreate, token: str, auth: Authenticator | None = None) -> Any:
+    """:func:`label_on_loop` with ``token``, checked by ``auth`` as the route checks it."""
+    auth = auth or Authenticator(service.db, failures_per_minute=100)
+
+    def check(row: Any) -> TokenInfo:
+        info = auth.checked(row, "10.0.0.1")
+        info.require_session(session_id)
+        return info
+
+    return label_on_loop(service, conns, session_id, n, body, hash_token(token), check)
 
 
 def _session(service: TeachingService, n: int = 300, safety: str = "off") -> int:
@@ -82,22 +102,26 @@ def _history(service: TeachingService, session_id: int) -> list[dict]:
     return [h.model_dump(exclude={"labelled_at"}) for h in service.history(session_id)]
 
 
-def test_the_loop_labels_as_the_service_does(service: TeachingService) -> None:
+def test_the_loop_labels_as_the_service_does(service: TeachingService,
+                                             admin: tuple[str, int]) -> None:
     """Two paths to one result: the same answers to two sessions of the same
     demonstration, one labelled on the loop and one by the service, give the same
     replies (next proposals to the sample), the same history and the same samples."""
     on_loop, by_service = _session(service), _session(service)
+    token, token_id = admin
 
     async def label_all(conns: LoopConnections) -> list[Any]:
         results = []
         for n, body in enumerate(ANSWERS):
-            result = await label_on_loop(service, conns, on_loop, n, body, None)
+            result, checked = await _label(service, conns, on_loop, n, body, token)
             assert result is not None, f"label {n} was not taken on the loop"
+            assert checked is not None and checked.id == token_id
             results.append(result)
         return results
 
     loop_results = _on_loop(service, label_all)
-    thread_results = [service.label(by_service, n, body) for n, body in enumerate(ANSWERS)]
+    thread_results = [service.label(by_service, n, body, token_id=token_id)
+                      for n, body in enumerate(ANSWERS)]
     assert [_comparable(r) for r in loop_results] == [_comparable(r) for r in thread_results]
     assert _history(service, on_loop) == _history(service, by_service)
     n = len(ANSWERS)
@@ -115,42 +139,93 @@ def test_the_loop_labels_as_the_service_does(service: TeachingService) -> None:
 
 
 def test_what_is_not_plain_is_left_to_the_service_unwritten(service: TeachingService,
+                                                            admin: tuple[str, int],
                                                             monkeypatch: pytest.MonkeyPatch
                                                             ) -> None:
-    """None, and nothing written, for each case the service answers in a thread."""
+    """None, and nothing written, for each case the service answers in a thread; the
+    token comes back checked wherever the session was read, and None where it was not
+    (no such session, or its lock taken): the service then checks it."""
     sid = _session(service)
     service.label(sid, 0, LabelCreate(success=True))
     checking = _session(service, safety="auto")
     big = _session(service)
     cold = _session(service)
     before = {s: _history(service, s) for s in (sid, checking, big, cold)}
+    token, token_id = admin
 
     async def cases(conns: LoopConnections) -> list[Any]:
-        out = [await label_on_loop(service, conns, sid, 0, LabelCreate(success=True), None),
-               await label_on_loop(service, conns, sid, 0, LabelCreate(success=False), None),
-               await label_on_loop(service, conns, sid + 10_000, 0, ANSWERS[0], None),
-               await label_on_loop(service, conns, sid, 7, ANSWERS[0], None),
-               await label_on_loop(service, conns, checking, 0, ANSWERS[0], None),
-               await samples_on_loop(service, conns, sid + 10_000, 0),
-               await samples_on_loop(service, conns, sid, 7)]
+        out = [await _label(service, conns, sid, 0, LabelCreate(success=True), token),
+               await _label(service, conns, sid, 0, LabelCreate(success=False), token),
+               await _label(service, conns, sid + 10_000, 0, ANSWERS[0], token),
+               await _label(service, conns, sid, 7, ANSWERS[0], token),
+               await _label(service, conns, checking, 0, ANSWERS[0], token),
+               (await samples_on_loop(service, conns, sid + 10_000, 0), None),
+               (await samples_on_loop(service, conns, sid, 7), None)]
         with service._lock(sid):  # another label of the session holds it
-            out.append(await label_on_loop(service, conns, sid, 1, ANSWERS[0], None))
+            out.append(await _label(service, conns, sid, 1, ANSWERS[0], token))
         monkeypatch.setattr(loop_teaching, "LOOP_MAX_VALUES", 10)
-        out += [await label_on_loop(service, conns, big, 0, ANSWERS[0], None),
-                await samples_on_loop(service, conns, big, 0)]
+        out += [await _label(service, conns, big, 0, ANSWERS[0], token),
+                (await samples_on_loop(service, conns, big, 0), None)]
         monkeypatch.undo()
         service._demos.clear()  # a replica that has not loaded the demonstration yet
-        out += [await label_on_loop(service, conns, cold, 0, ANSWERS[0], None),
-                await samples_on_loop(service, conns, cold, 0)]
+        out += [await _label(service, conns, cold, 0, ANSWERS[0], token),
+                (await samples_on_loop(service, conns, cold, 0), None)]
         return out
 
-    assert _on_loop(service, cases) == [None] * 12
+    out = _on_loop(service, cases)
+    assert [result for result, _ in out] == [None] * 12
+    assert [None if t is None else t.id for _, t in out] == [
+        token_id, token_id, None, token_id, token_id, None, None, None, token_id, None,
+        token_id, None]
     assert {s: _history(service, s) for s in before} == before
     assert service._lock(sid).acquire(blocking=False)  # every lock given back
     service._lock(sid).release()
 
 
+def test_the_token_read_beside_the_session_is_checked_first(service: TeachingService) -> None:
+    """The token read in the label's one statement gets the answers a look-up of its own
+    gets (revoked, expired, unknown, a labeler of another session), each failure counted
+    against the address and past the limit answered 429; nothing is written, every lock
+    is given back, and a good token after them labels."""
+    db = service.db
+    sid, other = _session(service), _session(service)
+    revoked, row = create_token(db, "admin")
+    with db.write() as s:
+        s.get(TokenRow, row.id).revoked_at = utcnow()  # type: ignore[union-attr]
+    expired, _ = create_token(db, "admin", None, timedelta(seconds=-1))
+    labeler, _ = create_token(db, "labeler", other)
+    good, _ = create_token(db, "admin")
+    bad = [revoked, expired, "fk_unknown"]
+    thread = Authenticator(db, failures_per_minute=100)
+    expected = []
+    for token in bad:
+        with pytest.raises(AuthenticationError) as error:
+            thread.authenticate(f"Bearer {token}", "10.0.0.2")
+        expected.append(str(error.value))
+    on_loop = Authenticator(db, failures_per_minute=len(bad))
+
+    async def labels(conns: LoopConnections) -> list[Any]:
+        got = []
+        for token in bad:
+            with pytest.raises(AuthenticationError) as error:
+                await _label(service, conns, sid, 0, ANSWERS[0], token, on_loop)
+            got.append(str(error.value))
+        with pytest.raises(PermissionDeniedError, match=f"for session {other}, not {sid}"):
+            await _label(service, conns, sid, 0, ANSWERS[0], labeler, on_loop)
+        with pytest.raises(RateLimitedError):  # three failures so far: the limit
+            await _label(service, conns, sid, 0, ANSWERS[0], "fk_other", on_loop)
+        assert service._lock(sid).acquire(blocking=False)
+        service._lock(sid).release()
+        assert _history(service, sid)[0]["label"] is None  # nothing written
+        result, _ = await _label(service, conns, sid, 0, ANSWERS[0], good, on_loop)
+        return [*got, result]
+
+    got = _on_loop(service, labels)
+    assert got[:-1] == expected and got[-1] is not None
+
+
 def test_a_label_taken_meanwhile_is_left_to_the_service(service: TeachingService,
+                                                        admin: tuple[str, int],
                                                         monkeypatch: pytest.MonkeyPatch
                                                         ) -> None:
     """Another replica labels the proposal between the loop's read and its write: the
@@ -165,8 +240,9 @@ def test_a_label_taken_meanwhile_is_left_to_the_service(service: TeachingService
         return planned
 
     monkeypatch.setattr(service, "_label_plan", raced)
-    assert _on_loop(service, lambda conns: label_on_loop(
-        service, conns, sid, 0, LabelCreate(success=True), None)) is None
+    result, token = _on_loop(service, lambda conns: _label(
+        service, conns, sid, 0, LabelCreate(success=True), admin[0]))
+    assert result is None and token is not None
     monkeypatch.undo()
     assert service.label(sid, 0, LabelCreate(success=True)).replayed
     assert [h["label"] for h in _history(service, sid)] == [True, None]
@@ -212,6 +288,7 @@ def test_the_token_on_the_loop_is_the_token_in_a_thread(service: TeachingService
 
 
 def test_the_next_proposal_is_handed_to_its_check_off_the_loop(service: TeachingService,
+                                                               admin: tuple[str, int],
                                                                monkeypatch: pytest.MonkeyPatch
                                                                ) -> None:
     """In the auto safety mode, a checked proposal's label is taken on the loop, and the
@@ -224,14 +301,15 @@ def test_the_next_proposal_is_handed_to_its_check_off_the_loop(service: Teaching
     handed: list[tuple[int, int, bool]] = []
     monkeypatch.setattr(service, "on_proposal", lambda session_id, n: handed.append(
         (session_id, n, threading.current_thread() is threading.main_thread())))
-    result = _on_loop(service, lambda conns: label_on_loop(
-        service, conns, sid, 0, LabelCreate(success=True), None))
+    result, _ = _on_loop(service, lambda conns: _label(
+        service, conns, sid, 0, LabelCreate(success=True), admin[0]))
     assert result is not None and result.next_proposal.safety == "checking"
     assert handed == [(sid, 1, False)]
 
 
 def test_a_label_begun_finishes_though_its_request_is_cancelled(
-        service: TeachingService, monkeypatch: pytest.MonkeyPatch) -> None:
+        service: TeachingService, admin: tuple[str, int],
+        monkeypatch: pytest.MonkeyPatch) -> None:
     """A request cancelled while its label awaits the store (the server stopping, say):
     the label is still written and its next proposal handed to the safety check, as a
     worker thread's label would be."""
@@ -244,8 +322,8 @@ def test_a_label_begun_finishes_though_its_request_is_cancelled(
         (session_id, n)))
 
     async def cancelled(conns: LoopConnections) -> None:
-        request = asyncio.ensure_future(label_on_loop(
-            service, conns, sid, 0, LabelCreate(success=True), None))
+        request = asyncio.ensure_future(_label(
+            service, conns, sid, 0, LabelCreate(success=True), admin[0]))
         await asyncio.sleep(0)  # it has begun: its first statement is on its way
         request.cancel()
         with pytest.raises(asyncio.CancelledError):

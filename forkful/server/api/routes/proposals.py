@@ -28,6 +28,7 @@ from forkful.server.api.deps import (
     authenticate_on_loop,
     bearer,
     rendered,
+    session_token_check,
 )
 from forkful.server.api.lean_route import lean_route, plain_int, plain_query
 from forkful.server.api.samples_cache import Samples, SamplesCache
@@ -177,12 +178,13 @@ async def _plain_label(request: Request) -> Response | None:
     conns: LoopConnections | None = state.loop_connections
     checked: TokenInfo | None = None  # the token, once checked on the loop
     if conns is not None:  # PostgreSQL: on the event loop, when the label is plain
-        checked = await authenticate_on_loop(request, credentials, conns)
         body = _label_body(data)
-        if body is None:
+        if body is None:  # the token first, as FastAPI's answer would check it
+            await authenticate_on_loop(request, credentials, conns)
             return None
-        checked.require_session(ids[0])
-        result = await label_on_loop(state.service, conns, *ids, body, checked.id)
+        token_hash, check = session_token_check(request, credentials, ids[0])
+        result, checked = await label_on_loop(state.service, conns, *ids, body, token_hash,
+                                              check)
         if result is not None:
             history = (await history_on_loop(state.service, conns, ids[0])
                        if mode == "inline" else None)
