@@ -1,7 +1,14 @@
-"""A throwaway PostgreSQL server from Debian's packages, on loopback, for one test module."""
+"""A throwaway PostgreSQL server from Debian's packages, on loopback, for one test module.
+
+Each server is fresh, on a data folder of its own, copied from one ``initdb`` a process
+makes the first time it starts one (``initdb`` took 1-3 s a server, and the suite
+starts about fifteen); the copy is removed when the process exits.
+"""
 
 from __future__ import annotations
 
+import atexit
+import functools
 import glob
 import os
 import pwd
@@ -22,6 +29,23 @@ from forkful.server.storage.database import Database
 def _bin(name: str) -> str | None:
     found = sorted(glob.glob(f"/usr/lib/postgresql/*/bin/{name}"))
     return found[-1] if found else shutil.which(name)
+
+
+@functools.cache
+def _initialized(initdb: str, prefix: tuple[str, ...]) -> Path:
+    """A data folder fresh from ``initdb``, made once a process and removed at its exit:
+    each server starts on a copy of it."""
+    root = Path(tempfile.mkdtemp(prefix="forkful-initdb-"))
+    atexit.register(shutil.rmtree, root, ignore_errors=True)
+    if prefix:
+        user = pwd.getpwnam("postgres")
+        os.chown(root, user.pw_uid, user.pw_gid)
+    out = subprocess.run([*prefix, initdb, "-D", str(root / "data"), "-A", "trust", "-U",
+                          "forkful", "-E", "UTF8"], capture_output=True, text=True, timeout=120)
+    if out.returncode != 0:
+        _initialized.cache_clear()
+        raise RuntimeError(f"initdb failed: {out.stderr or out.stdout}")
+    return root / "data"
 
 
 @contextmanager
@@ -56,7 +80,8 @@ def postgres_server() -> Iterator[str]:
         shutil.rmtree(root, ignore_errors=True)
 
     try:
-        run(initdb, "-D", str(data), "-A", "trust", "-U", "forkful", "-E", "UTF8")
+        # (cp -a keeps the owner, PostgreSQL's user, and the folder's 0700)
+        run("cp", "-a", str(_initialized(initdb, tuple(prefix))), str(data))
         run(pg_ctl, "-D", str(data), "-l", str(root / "log"), "-w", "-t", "60", "-o",
             f"-p {port} -k {sock} -c listen_addresses=127.0.0.1 -c fsync=on", "start")
         time.sleep(0.2)
