@@ -36,6 +36,7 @@ from forkful.teaching.banded import (
     spline_residual,
     spread,
 )
+from forkful.teaching.step_cache import StepCache
 
 Status = Literal["demonstration", "exact", "line"]
 MAX_STEP = 1e4  # the λ search's largest step, as a factor
@@ -187,6 +188,35 @@ def spline_energy(times: np.ndarray, values: np.ndarray) -> float:
     return float(np.sum(gamma * b))  # γᵀ R γ with R γ = Qᵀ y
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """What a δ-step computes before its λ search: the spline system, the values as
+    columns ``y`` (k, n), b = Qᵀ y, and the least-squares line with its residual F."""
+
+    system: SplineSystem
+    y: np.ndarray
+    b: np.ndarray
+    line: np.ndarray
+    f_line: float
+
+
+def _prepare(times: np.ndarray, values: np.ndarray, weights: np.ndarray | None) -> _Prepared:
+    y = _columns(values)
+    system = SplineSystem(times, weights)
+    if y.shape[1] != system.n or not np.all(np.isfinite(y)):
+        raise SmoothingError(f"values must be finite with {system.n} rows, got shape "
+                             f"{np.shape(values)}")
+    line, f_line = _line_fit(system.times, y, system.weights)
+    b = system.qt(y)
+    for array in (y, b, line):  # shared by the steps that find them kept
+        array.flags.writeable = False
+    return _Prepared(system, y, b, line, f_line)
+
+
+#: The preparations of the last few demonstrations' steps (see step_cache.py).
+_PREPARED: StepCache[_Prepared] = StepCache()
+
+
 def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarray | None,
                        delta: float, rtol: float = 1e-8, max_iterations: int = 100,
                        lam0: float | None = None) -> SmoothingResult:
@@ -201,13 +231,13 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     seen in F's computed values (where they fall out of order) of the target, instead of
     bisecting that rounding (it took up to 30 solves where 7 do). ``lam0``
     is an optional first guess of λ (the previous proposal's): the answer is the same,
-    only sooner.
+    only sooner. What does not depend on δ (the spline system, the line) is kept for the
+    next step of the same read-only times and values under equal weights (a session's:
+    ``step_cache.py``).
     """
     shape = np.shape(values)
-    y = _columns(values)
-    system = SplineSystem(times, weights)
-    if y.shape[1] != system.n or not np.all(np.isfinite(y)):
-        raise SmoothingError(f"values must be finite with {system.n} rows, got shape {shape}")
+    prepared = _PREPARED.get(times, values, weights, _prepare)
+    system, y = prepared.system, prepared.y
     n = system.n
     if not np.isfinite(delta):
         raise SmoothingError(f"delta must be a finite number, got {delta}")
@@ -219,12 +249,12 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     if delta <= 0:
         return result(y.copy(), 0.0, 0, "demonstration")
     target = n * delta**2
-    line, f_line = _line_fit(system.times, y, system.weights)
+    f_line = prepared.f_line
     if f_line <= target:
         status: Status = "line" if f_line > 0 else "demonstration"
-        return result(line if f_line > 0 else y.copy(), float("inf"), 0, status)
+        return result((prepared.line if f_line > 0 else y).copy(), float("inf"), 0, status)
 
-    b = system.qt(y)
+    b = prepared.b
     if lam0 is not None and np.isfinite(lam0) and lam0 > 0:
         lam = float(lam0)
     else:
