@@ -31,8 +31,8 @@ A label reads its token in the same statement as its session, proposal and succe
 rest: a token that may not label the session is answered as in a thread (401, 403,
 429), and a session that is not there is left to the service, which checks the token
 first. Nothing is written before the loop's path knows it will finish, so handing over
-is always safe. A written label whose next proposal is to be checked in simulation is handed
-to the check in a worker thread (that may write to the job queue).
+is always safe. A written label whose next proposal is to be checked in simulation is
+handed to the check in a worker thread (that may write to the job queue).
 """
 
 from __future__ import annotations
