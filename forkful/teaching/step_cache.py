@@ -7,9 +7,10 @@ line are the same each time. Made again at every label they cost about 90 µs of
 0.9 ms step (2000 × 5 samples, measured alone). :class:`StepCache` keeps them for a few
 demonstrations, least recently used first out.
 
-Only read-only arrays are kept by: a :class:`~forkful.teaching.trajectory.Trajectory`'s
-times and positions cannot change in place, so an entry found for them, with equal
-weights, is theirs. Anything writeable is computed afresh.
+Only arrays nothing can change are kept by (read-only, and every array they are views
+of too): a :class:`~forkful.teaching.trajectory.Trajectory`'s times and positions cannot
+change in place, so an entry found for them, with equal weights, is theirs. Anything
+else is computed afresh.
 """
 
 from __future__ import annotations
@@ -25,7 +26,16 @@ T = TypeVar("T")
 
 
 def _frozen(a: object) -> bool:
-    return isinstance(a, np.ndarray) and not a.flags.writeable
+    """Whether ``a`` is an array nothing can change: read-only, and so is every array it
+    is a view of, down to memory of its own or an immutable ``bytes``."""
+    if not isinstance(a, np.ndarray):
+        return False
+    base: object = a
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return False
+        base = base.base
+    return base is None or isinstance(base, bytes)
 
 
 class StepCache(Generic[T]):

@@ -27,6 +27,9 @@ def test_kept_for_the_same_read_only_arrays_and_equal_weights_only() -> None:
     assert _made(cache, times, values.copy(), w) is not _made(cache, times, values.copy(), w)
     writeable = np.arange(5.0)
     assert _made(cache, writeable, values, w) is not _made(cache, writeable, values, w)
+    view = writeable.view()  # read-only, but its base can still change
+    view.flags.writeable = False
+    assert _made(cache, view, values, w) is not _made(cache, view, values, w)
     others = [np.arange(5.0) + k for k in range(2)]
     for t in others:
         t.flags.writeable = False
