@@ -92,14 +92,8 @@ def session_token_check(request: Request, credentials: HTTPAuthorizationCredenti
     :func:`authenticate` counts it."""
     auth: Authenticator = request.app.state.auth
     client = client_address(request, request.app.state.settings)
-    token_hash = auth.hash_checked(_header(credentials), client)
-
-    def check(row: Any) -> TokenInfo:
-        token = auth.checked(row, client)
-        token.require_session(session_id)
-        return token
-
-    return token_hash, check
+    return (auth.hash_checked(_header(credentials), client),
+            auth.session_check(client, session_id))
 
 
 def get_token(request: Request,

@@ -155,13 +155,10 @@ class Authenticator:
         the same address (a shared tablet, a NAT, a proxy). A bad one counts against its
         address and, past the limit, is answered 429 instead of 401. ``limited=False``
         (STOP, the feeding stop) never answers 429."""
-        try:
-            token_hash = self._hash_of(header)
-            with self.db.read_connection() as conn:
-                return token_info(self._BY_HASH.first(conn, {"token_hash": token_hash}))
-        except AuthenticationError:
-            self._failed(client, limited)
-            raise
+        token_hash = self.hash_checked(header, client, limited)
+        with self.db.read_connection() as conn:
+            row = self._BY_HASH.first(conn, {"token_hash": token_hash})
+        return self.checked(row, client, limited)
 
     async def authenticate_on_loop(self, header: str | None, client: str,
                                    loop_connections: LoopConnections) -> TokenInfo:
@@ -173,25 +170,35 @@ class Authenticator:
                                                   {"token_hash": token_hash})
         return self.checked(row, client)
 
-    # A look-up made inside another statement (the lean label's, one round trip for the
-    # token and the session it labels): the header's hash first, then the row it found.
-    def hash_checked(self, header: str | None, client: str) -> str:
+    # The two halves of every look-up, also for one made inside another statement (the
+    # lean label's, one round trip for the token and the session it labels).
+    def hash_checked(self, header: str | None, client: str, limited: bool = True) -> str:
         """The hash of the bearer token in ``header``; a missing or malformed one counts
-        against ``client`` (``limited``) and raises, as :meth:`authenticate` does."""
+        against ``client`` (see :meth:`authenticate` for ``limited``) and raises."""
         try:
             return self._hash_of(header)
         except AuthenticationError:
-            self._failed(client, limited=True)
+            self._failed(client, limited)
             raise
 
-    def checked(self, row: Any, client: str) -> TokenInfo:
+    def checked(self, row: Any, client: str, limited: bool = True) -> TokenInfo:
         """:func:`token_info` of the token's row as looked up by its hash (None: none
-        has it), a bad one counted against ``client`` (``limited``)."""
+        has it), a bad one counted against ``client`` (see :meth:`authenticate`)."""
         try:
             return token_info(row)
         except AuthenticationError:
-            self._failed(client, limited=True)
+            self._failed(client, limited)
             raise
+
+    def session_check(self, client: str, session_id: int) -> Callable[[Any], TokenInfo]:
+        """:meth:`checked` (``limited``) of a token's row, which must also be allowed to
+        act on ``session_id`` (:meth:`TokenInfo.require_session`)."""
+        def check(row: Any) -> TokenInfo:
+            token = self.checked(row, client)
+            token.require_session(session_id)
+            return token
+
+        return check
 
     def _failed(self, client: str, limited: bool) -> None:
         if limited:

@@ -16,7 +16,7 @@ from postgres_fixture import postgres_store
 from sqlalchemy import update
 
 from forkful.errors import AuthenticationError, PermissionDeniedError, RateLimitedError
-from forkful.server.auth.tokens import Authenticator, TokenInfo, create_token, hash_token
+from forkful.server.auth.tokens import Authenticator, create_token, hash_token
 from forkful.server.events.broker import EventBroker
 from forkful.server.events.postgres import PostgresRelay
 from forkful.server.schemas.core import LabelCreate, SessionCreate
@@ -56,13 +56,8 @@ def _label(service: TeachingService, conns: LoopConnections, session_id: int, n:
            body: LabelCreate, token: str, auth: Authenticator | None = None) -> Any:
     """:func:`label_on_loop` with ``token``, checked by ``auth`` as the route checks it."""
     auth = auth or Authenticator(service.db, failures_per_minute=100)
-
-    def check(row: Any) -> TokenInfo:
-        info = auth.checked(row, "10.0.0.1")
-        info.require_session(session_id)
-        return info
-
-    return label_on_loop(service, conns, session_id, n, body, hash_token(token), check)
+    return label_on_loop(service, conns, session_id, n, body, hash_token(token),
+                         auth.session_check("10.0.0.1", session_id))
 
 
 def _session(service: TeachingService, n: int = 300, safety: str = "off") -> int:
