@@ -89,7 +89,9 @@ def test_a_client_process_leaves_its_imports_out_of_the_collector(
     spec.loader.exec_module(bench)
     try:
         frozen = bench.freeze_heap()
-        assert frozen == gc.get_freeze_count() > 1000  # the imports, at least
+        # The imports, at least; frozen objects that die leave the count (another thread's,
+        # such as pytest-xdist's channel, may meanwhile), and nothing else joins it.
+        assert frozen > 1000 and frozen * 0.99 < gc.get_freeze_count() <= frozen
         pauses = bench.CollectorPauses()
         gc.collect()
         pauses.close()

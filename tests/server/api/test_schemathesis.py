@@ -36,7 +36,10 @@ def _fuzz(server) -> None:
         [exe, "run", f"{server.base_url}/openapi.json",
          "--checks", "not_a_server_error,ignored_auth",
          "--header", f"Authorization: Bearer {server.admin_token}",
-         "--max-examples", "30", "--seed", "1", "--request-timeout", "20", "--workers", "2",
+         "--max-examples", "30", "--seed", "1", "--request-timeout", "20",
+         # One worker: two threads' ast.parse (hypothesis describing its lambdas) race in
+         # CPython 3.11.7 ("SystemError: AST constructor recursion depth mismatch").
+         "--workers", "1",
          "--exclude-path-regex", ".*/events$",  # an endless stream; tested in test_api
          "--no-color"],
         capture_output=True, text=True, timeout=900)
