@@ -229,7 +229,11 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     2000-sample, 100 Hz demonstration F is good to about 2·10⁻⁵ (checked against
     extended precision). The search stops once the best λ's F is within the rounding
     seen in F's computed values (where they fall out of order) of the target, instead of
-    bisecting that rounding (it took up to 30 solves where 7 do). ``lam0``
+    bisecting that rounding (it took up to 30 solves where 7 do). It also stops after a
+    Newton step taken from within √(rtol/100) of the target, which would land within
+    rtol of it were F exact (Newton's error is quadratic, taken with a constant up to
+    100): what that step missed by is rounding too (on a session's steps of a 2000 x 5
+    demonstration, where F is good to about 10⁻⁷, 37 solves instead of 59). ``lam0``
     is an optional first guess of λ (the previous proposal's): the answer is the same,
     only sooner. What does not depend on δ (the spline system, the line) is kept for the
     next step of the same read-only times and values under equal weights (a session's:
@@ -265,6 +269,8 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     f_lo, f_hi = 0.0, float("inf")  # F as computed at lo and hi
     noise = 0.0  # how far computed values of F have been seen out of their order, relative
     best: tuple[float, float, np.ndarray | None] = (float("inf"), lam, None)
+    near = float(np.sqrt(rtol / 100))  # a Newton step from within this lands within rtol
+    newton_from_near = False  # whether this λ is a Newton step from within ``near``
     for iteration in range(1, max_iterations + 1):
         f, df, gamma = system.residual(lam, b)
         if abs(f - target) < best[0]:
@@ -281,7 +287,8 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         # Done when δ is met, as closely as F can be computed, or the bracket is tight.
         # Rounding alone is not enough: seen near the line's plateau, far from δ, it
         # once ended the search at a quarter of δ.
-        if best[0] <= max(rtol, noise) * target or (np.isfinite(hi) and hi - lo <= 1e-11 * hi):
+        if (best[0] <= max(rtol, noise) * target or newton_from_near
+                or (np.isfinite(hi) and hi - lo <= 1e-11 * hi)):
             _, lam, best_gamma = best
             assert best_gamma is not None
             return result(system.values(lam, y, best_gamma), lam, iteration, "exact")
@@ -291,7 +298,9 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         slope = lam * df / f if f > 0 else 0.0
         log_step = -float(np.log(f / target)) / slope if slope > 0 and off == 0.0 else np.nan
         step = lam * float(np.exp(min(max(log_step, -LOG_MAX_STEP), LOG_MAX_STEP)))
+        newton_from_near = False
         if np.isfinite(step) and lo < step < hi:
+            newton_from_near = abs(f - target) <= near * target
             lam = step
         elif np.isfinite(hi):
             lam = float(np.sqrt(lo * hi)) if lo > 0 else hi / MAX_STEP

@@ -87,6 +87,39 @@ def test_delta_is_reached_across_the_noise_plateau(seed: int) -> None:
             assert result.iterations <= 30
 
 
+@pytest.mark.parametrize(("label", "t", "y"), CASES[:2], ids=[c[0] for c in CASES[:2]])
+def test_where_f_is_exact_the_step_reaches_rtol(label: str, t: np.ndarray,
+                                                 y: np.ndarray) -> None:
+    """Stopping after a Newton step from near the target does not stop short where F is
+    computed exactly: the squared distance is n δ² to rtol (1e-8)."""
+    w = default_weights(t.size)
+    line_distance = weighted_rms_distance(least_squares_line(t, y, w), y, w)
+    for fraction in (1e-3, 0.1, 0.5, 0.9, 0.999):
+        delta = fraction * line_distance
+        result = smooth_to_distance(t, y, w, delta)
+        assert abs(result.distance**2 / delta**2 - 1) <= 1e-8, fraction
+
+
+def test_a_sessions_steps_stop_at_the_rounding() -> None:
+    """A session's steps on a 2000 x 5 demonstration, δ doubled until a failure and then
+    bisected, each from the last λ: F there is good to about 1e-7 to 1e-6, and a Newton
+    step from within √(rtol/100) ends the search. It used to bisect the rounding: 71
+    solves, 12 in one step, where 43 reach δ as closely."""
+    demo = kinesthetic_demo(n=2000, robot="pepper_left_arm", rate_hz=100.0, seed=1)
+    t, y = demo.times, np.asarray(demo.positions)
+    delta, lam, ok, failed = 0.05, None, None, None
+    solves = []
+    for success in (True, True, False, True, False, True, True, False, True, True):
+        result = smooth_to_distance(t, y, None, delta, lam0=lam)
+        assert result.status == "exact"
+        assert abs(result.distance - delta) <= 1e-6 * delta
+        solves.append(result.iterations)
+        lam = result.lam
+        ok, failed = (delta, failed) if success else (ok, delta)
+        delta = 2 * delta if failed is None else (ok + failed) / 2
+    assert max(solves[1:]) <= 6 and sum(solves) <= 50, solves
+
+
 def test_larger_delta_is_never_rougher() -> None:
     t, y = _data(200, 2, seed=4)
     w = default_weights(t.size)
