@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import Depends, Path, Request, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -14,7 +13,7 @@ from forkful.errors import AuthenticationError
 from forkful.server.api.client_address import client_address, origin_allowed
 from forkful.server.api.heavy_work import HeavyWork
 from forkful.server.api.samples_cache import SamplesCache
-from forkful.server.auth.tokens import Authenticator, TokenInfo
+from forkful.server.auth.tokens import Authenticator, TokenCheck, TokenInfo
 from forkful.server.config import Settings
 from forkful.server.services.driver_service import DriverService
 from forkful.server.services.feeding_service import FeedingService
@@ -83,7 +82,7 @@ async def authenticate_on_loop(request: Request,
 
 
 def session_token_check(request: Request, credentials: HTTPAuthorizationCredentials | None,
-                        session_id: int) -> tuple[str, Callable[[Any], TokenInfo]]:
+                        session_id: int) -> tuple[str, TokenCheck]:
     """:func:`authenticate` (``limited``) for a statement that looks the token up beside
     what the request acts on (the lean label on the loop, one round trip for both): the
     hash to look up (a missing or malformed header raises here, counted), and the check

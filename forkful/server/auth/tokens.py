@@ -137,6 +137,12 @@ class FailureLimiter:
             self._prune(key, self.clock()).append(self.clock())
 
 
+#: Checks a token's row found beside what a request acts on (the row of
+#: :func:`token_part`, None when no token has the hash): its info, or the error the
+#: request is answered with (:meth:`Authenticator.session_check` makes one).
+TokenCheck = Callable[[Any], TokenInfo]
+
+
 class Authenticator:
     """Checks ``Authorization: Bearer`` headers against the token table: one indexed
     look-up a request (nothing cached, so a revoked token stops at once)."""
@@ -190,7 +196,7 @@ class Authenticator:
             self._failed(client, limited)
             raise
 
-    def session_check(self, client: str, session_id: int) -> Callable[[Any], TokenInfo]:
+    def session_check(self, client: str, session_id: int) -> TokenCheck:
         """:meth:`checked` (``limited``) of a token's row, which must also be allowed to
         act on ``session_id`` (:meth:`TokenInfo.require_session`)."""
         def check(row: Any) -> TokenInfo:

@@ -38,15 +38,14 @@ handed to the check in a worker thread (that may write to the job queue).
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Callable
 from datetime import datetime
-from typing import Any, cast
+from typing import cast
 
 import anyio.to_thread
 from sqlalchemy import Select, true
 from sqlalchemy.exc import IntegrityError
 
-from forkful.server.auth.tokens import TokenInfo, token_by_hash, token_part
+from forkful.server.auth.tokens import TokenCheck, TokenInfo, token_by_hash, token_part
 from forkful.server.schemas.core import LabelCreate, LabelResult, ProposalPublic, ProposalSummary
 from forkful.server.services.teaching_service import (
     TeachingService,
@@ -74,10 +73,6 @@ _TOKEN = token_by_hash()
 _TOKEN_SESSION_PROPOSAL_AND_SUCCESSES = DriverStatement(
     cast(Select, TeachingService._SESSION_PROPOSAL_AND_SUCCESSES.statement)
     .add_columns(*_TOKEN.c).outerjoin(_TOKEN, true()))
-
-#: Checks the token of a label's read (the row of :func:`token_part`, None when no token
-#: has the hash): its info, or the error the request is answered with.
-TokenCheck = Callable[[Any], TokenInfo]
 
 
 async def label_on_loop(service: TeachingService, conns: LoopConnections, session_id: int,
