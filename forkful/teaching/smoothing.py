@@ -230,10 +230,11 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
     extended precision). The search stops once the best λ's F is within the rounding
     seen in F's computed values (where they fall out of order) of the target, instead of
     bisecting that rounding (it took up to 30 solves where 7 do). It also stops after a
-    Newton step taken from within √(rtol/100) of the target, which would land within
-    rtol of it were F exact (Newton's error is quadratic, taken with a constant up to
-    100): what that step missed by is rounding too (on a session's steps of a 2000 x 5
-    demonstration, where F is good to about 10⁻⁷, 37 solves instead of 59). ``lam0``
+    Newton step taken from within √(rtol/100) of the target that lands within that too:
+    were F exact, the step would have landed within rtol (Newton's error is quadratic,
+    taken with a constant up to 100), so what it missed by is rounding (ten steps of a
+    session on a 2000 x 5 demonstration, where F is good to about 10⁻⁷-10⁻⁶: 43 solves
+    instead of 71). ``lam0``
     is an optional first guess of λ (the previous proposal's): the answer is the same,
     only sooner. What does not depend on δ (the spline system, the line) is kept for the
     next step of the same read-only times and values under equal weights (a session's:
@@ -287,7 +288,8 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         # Done when δ is met, as closely as F can be computed, or the bracket is tight.
         # Rounding alone is not enough: seen near the line's plateau, far from δ, it
         # once ended the search at a quarter of δ.
-        if (best[0] <= max(rtol, noise) * target or newton_from_near
+        rounded = newton_from_near and abs(f - target) <= near * target
+        if (best[0] <= max(rtol, noise) * target or rounded
                 or (np.isfinite(hi) and hi - lo <= 1e-11 * hi)):
             _, lam, best_gamma = best
             assert best_gamma is not None
