@@ -288,8 +288,8 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         # Done when δ is met, as closely as F can be computed, or the bracket is tight.
         # Rounding alone is not enough: seen near the line's plateau, far from δ, it
         # once ended the search at a quarter of δ.
-        rounded = newton_from_near and abs(f - target) <= near * target
-        if (best[0] <= max(rtol, noise) * target or rounded
+        f_near = abs(f - target) <= near * target
+        if (best[0] <= max(rtol, noise) * target or (newton_from_near and f_near)
                 or (np.isfinite(hi) and hi - lo <= 1e-11 * hi)):
             _, lam, best_gamma = best
             assert best_gamma is not None
@@ -300,9 +300,9 @@ def smooth_to_distance(times: np.ndarray, values: np.ndarray, weights: np.ndarra
         slope = lam * df / f if f > 0 else 0.0
         log_step = -float(np.log(f / target)) / slope if slope > 0 and off == 0.0 else np.nan
         step = lam * float(np.exp(min(max(log_step, -LOG_MAX_STEP), LOG_MAX_STEP)))
-        newton_from_near = False
-        if np.isfinite(step) and lo < step < hi:
-            newton_from_near = abs(f - target) <= near * target
+        newton = bool(np.isfinite(step)) and lo < step < hi
+        newton_from_near = f_near and newton
+        if newton:
             lam = step
         elif np.isfinite(hi):
             lam = float(np.sqrt(lo * hi)) if lo > 0 else hi / MAX_STEP
