@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import threading
 from collections import Counter
-from collections.abc import AsyncIterator, Hashable
+from collections.abc import AsyncIterator, Awaitable, Callable, Hashable
 
 from fastapi import Request
 from fastapi.responses import StreamingResponse
@@ -21,6 +21,7 @@ from forkful.server.api.client_address import client_address
 from forkful.server.events.broker import EventBroker
 
 HEARTBEAT_S = 15.0  # [s] a comment line keeps proxies from closing an idle stream
+HEARD_WITHIN_S = 10.0  # [s] the longest a stream waits for the relay to hear its channel
 
 
 class StreamSlots:
@@ -53,17 +54,31 @@ class StreamSlots:
             return sum(self._open.values())
 
 
-def event_stream(broker: EventBroker, channel: Hashable, request: Request,
-                 first: str) -> StreamingResponse:
-    """``first`` (an already formatted event) at once, then every event of ``channel``."""
+async def event_stream(broker: EventBroker, channel: Hashable, request: Request,
+                       first: Callable[[], Awaitable[str]]) -> StreamingResponse:
+    """The event ``first()`` makes (formatted: the state the page shows) at once, then
+    every event of ``channel``. ``first`` is read once the channel is heard, so no event
+    after it is missed; 503 when the relay does not hear it in ``HEARD_WITHIN_S``."""
     slots: StreamSlots = request.app.state.streams
     address = client_address(request, request.app.state.settings)
     slots.take(address)
     queue = broker.subscribe(channel)
+    try:
+        try:
+            await asyncio.wait_for(asyncio.wrap_future(broker.heard(channel)),
+                                   HEARD_WITHIN_S)
+        except TimeoutError:
+            raise ServerBusyError("the server's event listener is reconnecting; try again "
+                                  "shortly", retry_after_s=2) from None
+        head = await first()
+    except BaseException:
+        broker.unsubscribe(channel, queue)
+        slots.give_back(address)
+        raise
 
     async def stream() -> AsyncIterator[str]:
         try:
-            yield first
+            yield head
             while not await request.is_disconnected():
                 try:
                     yield await asyncio.wait_for(queue.get(), timeout=HEARTBEAT_S)

@@ -5,8 +5,9 @@ asyncio queue on the server's event loop, fed thread-safely.
 
 One process (SQLite) delivers its own events. Replicas over PostgreSQL give the
 broker a relay (:class:`~forkful.server.events.postgres.PostgresRelay`): every event
-then goes out as a ``NOTIFY`` and comes back to every replica, this one included,
-in commit order, so all of them deliver the same events in the same order.
+then goes out as a ``NOTIFY`` and comes back, in commit order, to every replica that
+listens to its channel, this one included: one with a stream or a watcher of it. So
+all of them deliver the same events of a channel in the same order.
 """
 
 from __future__ import annotations
@@ -16,9 +17,12 @@ import json
 import threading
 from collections import defaultdict
 from collections.abc import Callable, Hashable
+from concurrent.futures import Future
 from typing import Any, Protocol
 
 from sqlalchemy import Connection
+
+WATCH_WAIT_S = 30.0  # [s] the longest :meth:`EventBroker.watch` waits for the relay
 
 
 class Relay(Protocol):
@@ -30,6 +34,21 @@ class Relay(Protocol):
     def notice(self, channel: Hashable, message: str) -> tuple[str, str] | None:
         """``message`` as a notification (its PostgreSQL channel and payload) for a
         writer that sends it in its own statement; None when it does not fit in one."""
+
+    def want(self, channel: Hashable) -> None:
+        """Hear ``channel`` from every process (until as many :meth:`drop`)."""
+
+    def drop(self, channel: Hashable) -> None:
+        """Give back one :meth:`want` of ``channel``."""
+
+    def listening_to(self, channel: Hashable) -> Future[None]:
+        """Done once ``channel``, wanted, is heard."""
+        ...
+
+    @property
+    def listening(self) -> bool:
+        """Whether the relay hears what it wants now (not starting, nor reconnecting)."""
+        ...
 
 
 class EventBroker:
@@ -45,20 +64,35 @@ class EventBroker:
         self.relay: Relay | None = None  # set when replicas share a PostgreSQL store
 
     def subscribe(self, session_id: Hashable) -> asyncio.Queue[str]:
-        """A queue that receives every event of ``session_id`` (call from the loop)."""
+        """A queue that receives every event of ``session_id`` (call from the loop),
+        once the relay hears the channel (:meth:`heard`)."""
         self.loop = asyncio.get_running_loop()
         queue: asyncio.Queue[str] = asyncio.Queue(maxsize=100)
         with self._lock:
-            self._subscribers[session_id].add(queue)
+            queues = self._subscribers[session_id]
+            if not queues and self.relay is not None:
+                self.relay.want(session_id)
+            queues.add(queue)
         return queue
 
     def unsubscribe(self, session_id: Hashable, queue: asyncio.Queue[str]) -> None:
         with self._lock:
             queues = self._subscribers.get(session_id)
-            if queues is not None:
+            if queues is not None and queue in queues:
                 queues.discard(queue)
                 if not queues:  # a channel nobody watches keeps no entry
                     del self._subscribers[session_id]
+                    if self.relay is not None:
+                        self.relay.drop(session_id)
+
+    def heard(self, channel: Hashable) -> Future[None]:
+        """Done once this process hears every event of ``channel``, subscribed or
+        watched: at once without a relay; with one, once it listens to the channel."""
+        if self.relay is None:
+            done = Future[None]()
+            done.set_result(None)
+            return done
+        return self.relay.listening_to(channel)
 
     def subscriber_count(self, session_id: Hashable) -> int:
         with self._lock:
@@ -92,9 +126,16 @@ class EventBroker:
 
     def watch(self, channel: Hashable, callback: Callable[[str, dict[str, Any]], None]) -> None:
         """Call ``callback(event, data)`` for every event of ``channel`` this process
-        hears (in the thread that delivers it: keep it short and never blocking)."""
+        hears (in the thread that delivers it: keep it short and never blocking), for
+        good. With a relay that listens already, return once it hears the channel (so
+        never call this on the event loop); one that has not started hears it from its
+        start."""
         with self._lock:
+            if not self._watchers[channel] and self.relay is not None:
+                self.relay.want(channel)
             self._watchers[channel].append(callback)
+        if self.relay is not None and self.relay.listening:
+            self.relay.listening_to(channel).result(timeout=WATCH_WAIT_S)
 
     def deliver(self, session_id: Hashable, message: str) -> None:
         """Hand a formatted event to this process's subscribers of the channel."""

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import asyncio
+from collections import Counter
+from collections.abc import Hashable
+from concurrent.futures import Future
 
 from forkful.server.events.broker import EventBroker
 
 
 def test_a_channel_nobody_watches_keeps_nothing_and_a_watched_one_hears() -> None:
-    """A replica hears every session's events through the relay. One that nobody
-    watches here must leave no entry behind (a long-running replica would otherwise
-    hold one for every session ever labelled anywhere), and an unsubscribed one neither;
-    a subscriber still gets its channel's events."""
+    """A channel delivered here that nobody watches here (a relay hears only what is
+    wanted, but a delivery may come after the last stream went) must leave no entry
+    behind (a long-running replica would otherwise hold one for every session ever
+    labelled), and an unsubscribed one neither; a subscriber still gets its events."""
     broker = EventBroker()
 
     async def run() -> list[str]:
@@ -29,3 +32,46 @@ def test_a_channel_nobody_watches_keeps_nothing_and_a_watched_one_hears() -> Non
     assert got == ['event: label\ndata: {"n": 7}\n\n']
     assert broker.subscriber_count(7) == 0
     assert dict(broker._subscribers) == {}
+
+
+class Wants:
+    """Stands in for a relay: counts what the broker wants it to hear."""
+
+    listening = False  # (not started: a watch does not wait)
+
+    def __init__(self) -> None:
+        self.wanted: Counter[Hashable] = Counter()
+
+    def want(self, channel: Hashable) -> None:
+        self.wanted[channel] += 1
+
+    def drop(self, channel: Hashable) -> None:
+        self.wanted[channel] -= 1
+
+    def listening_to(self, channel: Hashable) -> Future[None]:
+        heard = Future[None]()
+        if self.wanted[channel] > 0:
+            heard.set_result(None)
+        return heard
+
+
+def test_the_relay_is_asked_to_hear_a_channel_while_something_here_uses_it() -> None:
+    """The first stream of a channel wants it from the relay, the last one gone drops
+    it; a watcher wants its channel for good; ``heard`` is the relay's answer."""
+    broker, relay = EventBroker(), Wants()
+    broker.relay = relay  # type: ignore[assignment]
+
+    async def run() -> None:
+        a, b = broker.subscribe(7), broker.subscribe(7)
+        assert relay.wanted == {7: 1} and broker.heard(7).done()
+        broker.unsubscribe(7, a)
+        broker.unsubscribe(7, a)  # twice gives back nothing more
+        assert relay.wanted == {7: 1}
+        broker.unsubscribe(7, b)
+        assert relay.wanted == {7: 0} and not broker.heard(7).done()
+
+    asyncio.run(run())
+    broker.watch("stop", lambda event, data: None)
+    broker.watch("stop", lambda event, data: None)
+    assert relay.wanted["stop"] == 1 and broker.heard("stop").done()
+    assert EventBroker().heard(7).done()  # one process: it hears everything at once

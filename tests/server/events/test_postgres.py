@@ -1,9 +1,11 @@
-"""The LISTEN/NOTIFY relay on a real PostgreSQL: order, large events, transactions."""
+"""The LISTEN/NOTIFY relay on a real PostgreSQL: order, large events, transactions, and
+each replica hearing only the channels it listens to."""
 
 from __future__ import annotations
 
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -14,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from postgres_fixture import postgres_server
 
 from forkful.server.events.broker import EventBroker
-from forkful.server.events.postgres import INLINE_BYTES, PostgresRelay
+from forkful.server.events.postgres import INLINE_BYTES, PostgresRelay, pg_channel
 from forkful.server.storage.database import Database
 from forkful.server.storage.models import EventPayloadRow
 
@@ -44,10 +46,14 @@ def db() -> Iterator[Database]:
         pytest.skip(f"PostgreSQL could not be started here: {exc}")
 
 
-def _relays(db: Database, expect: int) -> tuple[list[PostgresRelay], list[Heard]]:
+def _relays(db: Database, expect: int, channels: tuple[object, ...] = (1, 3, 7, "feeding")
+            ) -> tuple[list[PostgresRelay], list[Heard]]:
+    """Two relays (as two replicas) that listen to ``channels`` from their start."""
     heard = [Heard(expect), Heard(expect)]
     relays = [PostgresRelay(db, h) for h in heard]  # type: ignore[arg-type]
     for relay in relays:
+        for channel in channels:
+            relay.want(channel)
         relay.start()
     return relays, heard
 
@@ -116,3 +122,94 @@ def test_without_a_relay_an_event_is_delivered_after_its_commit(tmp_path: Path) 
 def test_the_relay_refuses_sqlite(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="PostgreSQL"):
         PostgresRelay(Database(f"sqlite:///{tmp_path / 'y.db'}"), EventBroker())
+
+
+def test_a_replica_hears_only_the_channels_it_listens_to(db: Database) -> None:
+    """A channel is heard from the moment ``listening_to`` says so, and only where it is
+    wanted: a replica that wants nothing is woken by nothing, and a channel dropped as
+    often as it was wanted is heard no more."""
+    relays, heard = _relays(db, 3, channels=())
+    watcher, idle = relays
+    try:
+        watcher.want(7)
+        watcher.want(7)  # two streams of one session
+        watcher.listening_to(7).result(timeout=20)
+        relays[1].send(7, "event: e\ndata: 0\n\n")
+        relays[1].send(8, "event: e\ndata: unwatched\n\n")
+        watcher.drop(7)  # one stream left: still heard
+        watcher.listening_to(7).result(timeout=20)
+        relays[1].send(7, "event: e\ndata: 1\n\n")
+        watcher.drop(7)
+        watcher.want(9)  # (applied after the drop: its wait follows the UNLISTEN)
+        watcher.listening_to(9).result(timeout=20)
+        relays[1].send(7, "event: e\ndata: dropped\n\n")
+        relays[1].send(9, "event: e\ndata: 2\n\n")
+        assert heard[0].done.wait(20)
+        assert heard[0].events == [(7, "event: e\ndata: 0\n\n"), (7, "event: e\ndata: 1\n\n"),
+                                   (9, "event: e\ndata: 2\n\n")]
+        assert idle.received == 0 and heard[1].events == []
+        assert watcher.received == 3
+    finally:
+        for relay in relays:
+            relay.close()
+
+
+def test_a_listener_that_lost_its_connection_listens_again_to_what_it_wants(
+        db: Database) -> None:
+    relays, heard = _relays(db, 1, channels=(5,))
+    try:
+        with db.write_connection() as s:
+            killed = s.execute(text(
+                "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE query LIKE "
+                "'LISTEN %' AND pid <> pg_backend_pid()")).scalars().all()
+        assert len(killed) == 2 and all(killed)
+        deadline = time.monotonic() + 30
+        while not all(r.connects == 2 for r in relays):  # (each waits RECONNECT_S first)
+            assert time.monotonic() < deadline, [r.connects for r in relays]
+            time.sleep(0.05)
+        # Listening again: once it says so, an event sent is heard.
+        relays[0].listening_to(5).result(timeout=30)
+        relays[1].listening_to(5).result(timeout=30)
+        relays[0].send(5, "event: e\ndata: after\n\n")
+        assert heard[1].done.wait(20) and heard[0].done.wait(20)
+        assert heard[1].events == [(5, "event: e\ndata: after\n\n")]
+    finally:
+        for relay in relays:
+            relay.close()
+
+
+@pytest.mark.parametrize("channel", [12, "feeding", "run-calls", "Ünïcode name", "x" * 200])
+def test_every_channel_has_a_postgresql_name_it_can_be_heard_by(
+        db: Database, channel: object) -> None:
+    name = pg_channel(channel)
+    assert len(name.encode()) <= 63 and name.startswith("forkful:")
+    relays, heard = _relays(db, 1, channels=(channel,))
+    try:
+        relays[0].send(channel, "event: e\ndata: {}\n\n")
+        assert heard[1].done.wait(20)
+        assert heard[1].events == [(channel, "event: e\ndata: {}\n\n")]
+    finally:
+        for relay in relays:
+            relay.close()
+
+
+def test_a_delivery_that_fails_does_not_end_the_listening(db: Database) -> None:
+    """A watcher that raises (its own fault) is logged; the listener hears on, so a STOP
+    sent after it still gets through."""
+    relays, heard = _relays(db, 1, channels=("control",))
+    faulty = relays[1].broker
+
+    def deliver(channel: object, message: str) -> None:
+        faulty.deliver = Heard.deliver.__get__(heard[1])  # type: ignore[method-assign]
+        raise RuntimeError("a watcher's fault")
+
+    faulty.deliver = deliver  # type: ignore[method-assign]
+    try:
+        relays[0].send("control", "event: first\ndata: {}\n\n")
+        relays[0].send("control", "event: stop\ndata: {}\n\n")
+        assert heard[1].done.wait(20)
+        assert heard[1].events == [("control", "event: stop\ndata: {}\n\n")]
+        assert relays[1].listening
+    finally:
+        for relay in relays:
+            relay.close()

@@ -59,6 +59,7 @@ def move_mouth(body: MouthUpdate, feeding: FeedingDep, _admin: AdminDep) -> dict
             responses={200: {"content": {"text/event-stream": {}}}})
 async def feeding_events(request: Request, feeding: FeedingDep) -> StreamingResponse:
     """``status`` at once, then ``state`` per transition and ``tick`` at 10 Hz."""
-    first = await run_in_threadpool(feeding.status)
-    return event_stream(feeding.broker, CHANNEL, request,
-                        f"event: status\ndata: {json.dumps(first)}\n\n")
+    async def first() -> str:
+        return f"event: status\ndata: {json.dumps(await run_in_threadpool(feeding.status))}\n\n"
+
+    return await event_stream(feeding.broker, CHANNEL, request, first)

@@ -97,12 +97,14 @@ async def job_events(request: Request, jobs: JobsDep) -> StreamingResponse:
     """``jobs`` (the newest, with how many queue workers are live) at once, then
     ``queued``, ``running``, ``progress``, ``retrying``, ``done`` and ``failed`` as
     each job changes (results left out: GET the job for its result)."""
-    listed = await run_in_threadpool(jobs.store.list)
-    workers = await run_in_threadpool(jobs.workers)
-    first = {"jobs": [j.model_dump(mode="json", exclude={"result"}) for j in listed],
-             "runner": jobs.runner, "workers": workers}
-    return event_stream(jobs.store.broker, CHANNEL, request,
-                        f"event: jobs\ndata: {json.dumps(first)}\n\n")
+    async def first() -> str:
+        listed = await run_in_threadpool(jobs.store.list)
+        workers = await run_in_threadpool(jobs.workers)
+        state = {"jobs": [j.model_dump(mode="json", exclude={"result"}) for j in listed],
+                 "runner": jobs.runner, "workers": workers}
+        return f"event: jobs\ndata: {json.dumps(state)}\n\n"
+
+    return await event_stream(jobs.store.broker, CHANNEL, request, first)
 
 
 @router.get("/{job_id}", response_model=JobPublic)

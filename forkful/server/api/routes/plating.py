@@ -61,6 +61,7 @@ def plating_frame(plating: PlatingDep) -> Response:
 async def plating_events(request: Request, plating: PlatingDep) -> StreamingResponse:
     """``status`` at once, then ``state`` per transition, ``frame`` per camera frame and
     ``tick`` at 10 Hz."""
-    first = await run_in_threadpool(plating.status)
-    return event_stream(plating.broker, CHANNEL, request,
-                        f"event: status\ndata: {json.dumps(first)}\n\n")
+    async def first() -> str:
+        return f"event: status\ndata: {json.dumps(await run_in_threadpool(plating.status))}\n\n"
+
+    return await event_stream(plating.broker, CHANNEL, request, first)

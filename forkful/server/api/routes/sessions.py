@@ -101,7 +101,11 @@ def share_session(session_id: SessionId, service: ServiceDep, settings: Settings
 async def session_events(session_id: SessionId, request: Request,
                          service: ServiceDep) -> StreamingResponse:
     """Server-Sent Events: ``state`` at once, then ``label`` whenever anyone labels."""
-    first = await run_in_threadpool(service.get_session, session_id)
-    state = first.model_dump(mode="json", exclude={"history"})
-    return event_stream(service.broker, session_id, request,
-                        f"event: state\ndata: {json.dumps({'session': state})}\n\n")
+    await run_in_threadpool(service.get_session, session_id)  # 404 before anything is kept
+
+    async def first() -> str:  # read once the stream hears the session: nothing missed
+        session = await run_in_threadpool(service.get_session, session_id)
+        state = session.model_dump(mode="json", exclude={"history"})
+        return f"event: state\ndata: {json.dumps({'session': state})}\n\n"
+
+    return await event_stream(service.broker, session_id, request, first)
