@@ -202,6 +202,20 @@ def cpu_seconds(pids: list[int]) -> float:
     return total
 
 
+def loop_cpu_seconds(pids: list[int]) -> float:
+    """User + system CPU [s] so far of these processes' main threads (a replica's event
+    loop: what is not it is its listener, its worker threads and its children)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in pids:
+        try:
+            fields = Path(f"/proc/{pid}/task/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / tick
+    return total
+
+
 def postgres_pids() -> list[int]:
     """The PostgreSQL server processes on this machine (the bench's own, on a quiet one)."""
     pids = []
@@ -486,6 +500,7 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
     time.sleep(1.0)  # the statistics of the set-up are flushed
     before = wal_bytes(deployment.url)
     api_cpu = cpu_seconds(deployment.api_pids[:replicas])
+    loop_cpu = loop_cpu_seconds(deployment.api_pids[:replicas])
     worker_cpu = cpu_seconds(deployment.worker_pids)
     pg_cpu = cpu_seconds(postgres_pids())
     start_at = time.time() + 2.0
@@ -499,6 +514,7 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
     for t in threads:
         t.join(60)
     api_cpu = cpu_seconds(deployment.api_pids[:replicas]) - api_cpu
+    loop_cpu = loop_cpu_seconds(deployment.api_pids[:replicas]) - loop_cpu
     worker_cpu = cpu_seconds(deployment.worker_pids) - worker_cpu
     pg_cpu = cpu_seconds(postgres_pids()) - pg_cpu
     client_cpu = sum(r[4] for r in results)
@@ -524,6 +540,9 @@ def run_pass(name: str, deployment: Deployment, replicas: int, clients: int, lab
         # of the pass: labels per second per core = 1000 / api_cpu_ms_per_label.
         "labels_served": served,
         "api_cpu_ms_per_label": 1e3 * api_cpu / served,
+        # ... of which the replicas' event loops (their main threads); the rest is their
+        # event listeners, worker threads and children
+        "api_loop_cpu_ms_per_label": 1e3 * loop_cpu / served,
         "worker_cpu_ms_per_label": 1e3 * worker_cpu / served,
         "postgres_cpu_ms_per_label": 1e3 * pg_cpu / served,
         "client_cpu_ms_per_label": 1e3 * client_cpu / len(latencies),  # (these clients')
@@ -699,6 +718,7 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
                  "postgres": tablet["postgres_cpu_ms_per_label"]}
     # What a label costs, per part, in the teaching pass; against the bare POST's floor.
     cpu_ms = {"replica": teaching["api_cpu_ms_per_label"],
+              "replica_loop": teaching["api_loop_cpu_ms_per_label"],
               "postgres": teaching["postgres_cpu_ms_per_label"],
               "clients": teaching["client_cpu_ms_per_label"],
               "workers": teaching["worker_cpu_ms_per_label"]}
@@ -806,7 +826,8 @@ def main(argv: list[str] | None = None) -> int:
     for r in out["passes"]:
         wal = r.get("wal_bytes_per_label")
         print(f"{r['name']} x{r['replicas']}: CPU a label: replicas {r['api_cpu_ms_per_label']:.1f}"
-              f" ms ({1e3 / r['api_cpu_ms_per_label']:.0f} labels/s a core), PostgreSQL "
+              f" ms ({1e3 / r['api_cpu_ms_per_label']:.0f} labels/s a core; their event loops "
+              f"{r['api_loop_cpu_ms_per_label']:.1f}), PostgreSQL "
               f"{r['postgres_cpu_ms_per_label']:.1f}, workers {r['worker_cpu_ms_per_label']:.1f}, "
               f"clients {r['client_cpu_ms_per_label']:.1f} ms"
               + ("" if wal is None else f"; {wal / 1e3:.1f} kB of WAL a label")
