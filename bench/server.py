@@ -189,31 +189,30 @@ def _tree(pid: int) -> list[int]:
     return out
 
 
-def cpu_seconds(pids: list[int]) -> float:
-    """User + system CPU [s] of these processes and their descendants, so far."""
+def _stat_cpu(stats: list[Path]) -> float:
+    """User + system CPU [s] so far of the processes or threads of these ``stat`` files
+    (one that is gone counts nothing)."""
     tick = os.sysconf("SC_CLK_TCK")
     total = 0.0
-    for pid in {p for root in pids for p in _tree(root)}:
+    for stat in stats:
         try:
-            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            fields = stat.read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
         total += (int(fields[11]) + int(fields[12])) / tick
     return total
+
+
+def cpu_seconds(pids: list[int]) -> float:
+    """User + system CPU [s] of these processes and their descendants, so far."""
+    return _stat_cpu([Path(f"/proc/{pid}/stat")
+                      for pid in {p for root in pids for p in _tree(root)}])
 
 
 def loop_cpu_seconds(pids: list[int]) -> float:
     """User + system CPU [s] so far of these processes' main threads (a replica's event
     loop: what is not it is its listener, its worker threads and its children)."""
-    tick = os.sysconf("SC_CLK_TCK")
-    total = 0.0
-    for pid in pids:
-        try:
-            fields = Path(f"/proc/{pid}/task/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        total += (int(fields[11]) + int(fields[12])) / tick
-    return total
+    return _stat_cpu([Path(f"/proc/{pid}/task/{pid}/stat") for pid in pids])
 
 
 def postgres_pids() -> list[int]:
