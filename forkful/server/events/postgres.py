@@ -246,7 +246,8 @@ class PostgresRelay:
         with self._lock:
             self._listened, self._synced = wanted, asked
             waiting = self._waiters
-            self._waiters = [(n, f) for n, f in waiting if n not in wanted]
+            # (a waiter that gave up, its future cancelled, is forgotten)
+            self._waiters = [(n, f) for n, f in waiting if n not in wanted and not f.done()]
         for name, heard in waiting:
             if name in wanted and not heard.done():
                 heard.set_result(None)

@@ -213,3 +213,18 @@ def test_a_delivery_that_fails_does_not_end_the_listening(db: Database) -> None:
     finally:
         for relay in relays:
             relay.close()
+
+
+def test_a_wait_given_up_is_forgotten(db: Database) -> None:
+    """A stream that stopped waiting for an unwanted channel (its future cancelled)
+    leaves nothing in the relay once it syncs again."""
+    relays, _ = _relays(db, 1, channels=())
+    try:
+        gave_up = relays[0].listening_to(11)  # never wanted: would wait forever
+        assert gave_up.cancel()
+        relays[0].want(12)
+        relays[0].listening_to(12).result(timeout=20)
+        assert relays[0]._waiters == []
+    finally:
+        for relay in relays:
+            relay.close()
