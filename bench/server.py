@@ -58,6 +58,7 @@ import multiprocessing
 import os
 import random
 import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -100,6 +101,24 @@ def _forkful(*args: str) -> list[str]:
     return [str(FORKFUL) if FORKFUL.is_file() else "forkful", *args]
 
 
+#: In the environment of every process a deployment starts: a signal that lands while
+#: ``Popen`` returns leaves a process that ``procs`` does not hold, and ``close`` finds it.
+MARK = "FORKFUL_BENCH_DEPLOYMENT"
+
+
+def _marked(root: Path) -> list[int]:
+    """The processes whose environment names this deployment (``MARK``)."""
+    mark = f"{MARK}={root}".encode()
+    found = []
+    for environ in Path("/proc").glob("[0-9]*/environ"):
+        try:
+            if mark in environ.read_bytes().split(b"\0"):
+                found.append(int(environ.parent.name))
+        except OSError:
+            continue
+    return found
+
+
 class Deployment:
     """``replicas`` ``forkful serve`` processes (and as many workers) over one store."""
 
@@ -120,7 +139,7 @@ class Deployment:
         sqlite = database_url.startswith("sqlite")
         # Every client is on loopback: one address, so its stream cap is lifted.
         env = {**os.environ, "FORKFUL_SEED": "false", "FORKFUL_SSE_PER_ADDRESS": "5000",
-               "FORKFUL_SSE_TOTAL": "10000"}
+               "FORKFUL_SSE_TOTAL": "10000", MARK: str(root)}
         for i in range(replicas):
             port = free_port()
             log = root / f"api{i}.log"
@@ -163,6 +182,10 @@ class Deployment:
                 proc.wait(20)
             except subprocess.TimeoutExpired:
                 proc.kill()
+                proc.wait(20)
+        for pid in _marked(self.root):  # any that a signal kept out of ``procs``
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def percentile(values: list[float], q: float) -> float:

@@ -3,6 +3,7 @@ SIGTERM left its throwaway PostgreSQL running for over an hour)."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import signal
@@ -101,3 +102,29 @@ def test_a_client_process_leaves_its_imports_out_of_the_collector(
         assert len(gc.callbacks) == callbacks and pauses._heard not in gc.callbacks
     finally:
         gc.unfreeze()
+
+
+def test_a_process_a_signal_kept_out_of_the_deployment_is_stopped_with_it(
+        tmp_path: Path) -> None:
+    """A signal that lands while ``Popen`` returns raises before the process is in
+    ``procs`` (seen once in CI: a replica left running). Everything a deployment starts
+    carries its mark, and closing it stops those too."""
+    spec = importlib.util.spec_from_file_location("bench_server", BENCH)
+    assert spec is not None and spec.loader is not None
+    bench_server = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_server)
+
+    stray = subprocess.Popen(["sleep", "600"],
+                             env={**os.environ, bench_server.MARK: str(tmp_path)})
+    other = subprocess.Popen(["sleep", "600"],
+                             env={**os.environ, bench_server.MARK: str(tmp_path / "x")})
+    try:
+        deployment = bench_server.Deployment.__new__(bench_server.Deployment)
+        deployment.root, deployment.url, deployment.procs = tmp_path, "", []
+        deployment.close()
+        assert stray.wait(timeout=30) == -signal.SIGKILL
+        assert other.poll() is None  # another deployment's is left alone
+    finally:
+        for proc in (stray, other):
+            proc.kill()
+            proc.wait()
