@@ -362,14 +362,18 @@ class StudioView:
         self.replay = None
 
     def select_session(self, session: SessionPublic) -> None:
-        """Show ``session`` (e.g. one just started from a recording)."""
-        self._syncing = True
-        try:
-            self.picker.options = self._session_options(session.robot or "")
-            self.picker.value = self._option(session)
-        finally:
-            self._syncing = False
-        self.refresh(force=True)
+        """Show ``session`` (e.g. one just started from a recording). Under the view's
+        lock, as the pickers' callbacks: a robot pick handled meanwhile on viser's
+        threads could otherwise list the sessions before this one and show that list
+        after it."""
+        with self._lock:
+            self._syncing = True
+            try:
+                self.picker.options = self._session_options(session.robot or "")
+                self.picker.value = self._option(session)
+            finally:
+                self._syncing = False
+            self.refresh(force=True)
 
     # -- background loops ---------------------------------------------------------
     def _scrub(self, _event: object) -> None:
