@@ -222,7 +222,11 @@ class PostgresRelay:
                     self._sync(conn)
                     self._ready.set()
                     while not self._stop.is_set():
-                        selector.select(IDLE_S)
+                        ready = selector.select(IDLE_S)
+                        if any(key.fileobj is self._wake_r for key, _ in ready):
+                            with contextlib.suppress(BlockingIOError):  # (all read)
+                                while self._wake_r.recv(4096):
+                                    pass
                         self._sync(conn)
                         self._hear(conn)
             except psycopg.Error as exc:
@@ -233,9 +237,6 @@ class PostgresRelay:
     def _sync(self, conn: psycopg.Connection) -> None:
         """LISTEN to the channels newly wanted, UNLISTEN those no longer, and tell the
         waiters whose channels are listened to."""
-        with contextlib.suppress(BlockingIOError):
-            while self._wake_r.recv(4096):
-                pass
         with self._lock:
             if self._synced == self._asked:
                 return
