@@ -56,6 +56,15 @@ def studio_page(browser, server, token: str | None):
     return page
 
 
+def press(page, name: str) -> None:
+    """Click the studio button labelled ``name``, without Playwright's wait for navigations
+    after it: a studio control navigates nowhere, and that wait is a round trip to a
+    renderer that software WebGL drawing the replay at 40 Hz can hold up for over 30 s on
+    a loaded 2-core machine (a CI run: the click done, its wait timed out). What the
+    press did is asserted after it, on the page or through the API."""
+    page.get_by_role("button", name=name).click(no_wait_after=True)
+
+
 def pick_session(page, session_id: int) -> None:
     """Choose session ``session_id`` in a studio page's own session picker, and wait until
     the page shows it."""

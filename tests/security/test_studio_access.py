@@ -11,7 +11,7 @@ import httpx
 import pytest
 from server_process import LiveServer, poll_json
 from studio_probe import open_socket as _open
-from studio_probe import pick_session, studio_page
+from studio_probe import pick_session, press, studio_page
 from studio_probe import run as _run
 
 
@@ -47,9 +47,9 @@ def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, open
     page = open_page(None)
     page.get_by_text("view only").wait_for()
     page.wait_for_timeout(2000)  # software WebGL: let the panel settle
-    page.get_by_role("button", name="Success").click()
+    press(page, "Success")
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=15000)
-    page.get_by_role("button", name="STOP").click()  # anyone may stop: it is always safe
+    press(page, "STOP")  # anyone may stop: it is always safe
     page.get_by_text("STOPPED").first.wait_for(timeout=15000)
     session = studio_server.client().get(f"/api/sessions/{sid}").json()
     assert session["iteration"] == 0 and session["safety_check"] == "auto"
@@ -67,7 +67,7 @@ def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, open_
     # its view opens on its own session; it picks another one in its own picker
     assert page.get_by_label("Session", exact=True).input_value().startswith(f"{other}: ")
     pick_session(page, sid)
-    page.get_by_role("button", name="Success").click()
+    press(page, "Success")
     page.get_by_text(f"this labeler token is for session {other}, not {sid}").wait_for()
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 0
 
@@ -78,7 +78,7 @@ def test_an_admin_label_carries_its_token(studio_server: LiveServer, open_page) 
     page = open_page(studio_server.admin_token)
     page.get_by_text("signed in as admin").wait_for()
     pick_session(page, sid)  # a new view shows the newest session
-    page.get_by_role("button", name="Success").click()
+    press(page, "Success")
     page.get_by_text("Recorded success").wait_for(timeout=15000)
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 1
     ((_, token_id),) = _labels(studio_server)
@@ -104,7 +104,7 @@ def test_each_browser_picks_its_own_session(studio_server: LiveServer, open_page
     pick_session(viewer, other)
     viewer.get_by_text("viewer pick").first.wait_for()
     assert owner.get_by_label("Session", exact=True).input_value().startswith(f"{sid}: ")
-    owner.get_by_role("button", name="Success").click()
+    press(owner, "Success")
     owner.get_by_text("Recorded success").wait_for(timeout=15000)
     after = {s: admin.get(f"/api/sessions/{s}").json()["iteration"] for s in (sid, other)}
     assert after == {sid: before[sid] + 1, other: before[other]}, (before, after)

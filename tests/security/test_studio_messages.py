@@ -8,7 +8,7 @@ import asyncio
 
 import httpx
 from server_process import LiveServer, feeding_running, poll_json
-from studio_probe import STUDIO_CONTEXT, RawStudio
+from studio_probe import STUDIO_CONTEXT, RawStudio, press
 from studio_probe import run as _run
 
 
@@ -93,8 +93,8 @@ def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
     page = context.new_page()
     page.goto(studio_server.studio_url or "")
     page.get_by_text("signed in as admin").wait_for(timeout=60000)  # (it shows the run)
-    page.get_by_role("button", name="STOP").click()
-    page.get_by_text("STOPPED").first.wait_for(timeout=30000)
+    press(page, "STOP")
+    page.get_by_text("STOPPED").first.wait_for(timeout=60000)
     _estopped(studio_server)
     context.close()  # its view ends with it: no page left drawing for the next tests
 

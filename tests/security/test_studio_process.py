@@ -15,7 +15,7 @@ import pytest
 from postgres_fixture import postgres_server
 from server_process import LiveCommand, LiveServer, free_port, live_worker, poll_json
 from sqlalchemy import create_engine, text
-from studio_probe import open_socket, studio_page
+from studio_probe import open_socket, press, studio_page
 from studio_probe import run as _run
 
 
@@ -78,7 +78,7 @@ def test_without_a_token_the_studio_process_is_view_only(deployment, browser) ->
     page = studio_page(browser, api, None)
     page.get_by_text("view only").wait_for()
     page.wait_for_timeout(2000)  # software WebGL: let the panel settle
-    page.get_by_role("button", name="Success").click()
+    press(page, "Success")
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=15000)
     assert api.client().get(f"/api/sessions/{sid}").json()["iteration"] == 0
     assert _labels(url) == []
@@ -90,7 +90,7 @@ def test_an_admin_label_in_the_studio_process_carries_its_token(deployment, brow
     page = studio_page(browser, api, api.admin_token)
     page.get_by_text("signed in as admin").wait_for()
     page.wait_for_timeout(2000)
-    page.get_by_role("button", name="Success").click()
+    press(page, "Success")
     page.get_by_text("Recorded success").wait_for(timeout=15000)
     session = api.client().get(f"/api/sessions/{sid}").json()
     assert session["iteration"] == 1

@@ -8,7 +8,7 @@ from pathlib import Path
 import httpx
 from page_helpers import wait_js
 from server_process import LiveServer, label
-from studio_probe import STUDIO_CONTEXT
+from studio_probe import STUDIO_CONTEXT, press
 
 
 def signed_in(browser, server: LiveServer, token: str | None, **page_args):
@@ -50,7 +50,7 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
         page.wait_for_selector("canvas", timeout=30000)
         page.get_by_text("proposal 1 of").wait_for(timeout=30000)
     first.wait_for_timeout(3000)  # software WebGL draws a few frames a second
-    first.get_by_role("button", name="Success").click()
+    press(first, "Success")
     first.get_by_text("Recorded success").wait_for(timeout=15000)
 
     state = studio_server.client().get(f"/api/sessions/{sid}").json()
