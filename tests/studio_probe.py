@@ -69,8 +69,8 @@ def pick_session(page, session_id: int) -> None:
     """Choose session ``session_id`` in a studio page's own session picker, and wait until
     the page shows it."""
     picker = page.get_by_label("Session", exact=True)
-    picker.click()
-    page.get_by_role("option", name=f"{session_id}: ").first.click()
+    picker.click(no_wait_after=True)  # (as press: a studio control navigates nowhere)
+    page.get_by_role("option", name=f"{session_id}: ").first.click(no_wait_after=True)
     page.wait_for_function(
         "([el, id]) => el.value.startsWith(id + ': ')",
         arg=[picker.element_handle(), session_id], timeout=30000)
