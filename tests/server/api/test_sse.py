@@ -4,12 +4,10 @@ stream that cannot be heard gives back what it took."""
 from __future__ import annotations
 
 import asyncio
-from collections import Counter
-from collections.abc import Hashable
-from concurrent.futures import Future
 from types import SimpleNamespace
 
 import pytest
+from relay_stand_in import HeldRelay
 from starlette.requests import Request
 
 from forkful.errors import NotFoundError, ServerBusyError
@@ -17,25 +15,6 @@ from forkful.server.api import sse
 from forkful.server.api.sse import StreamSlots, event_stream
 from forkful.server.config import Settings
 from forkful.server.events.broker import EventBroker
-
-
-class HeldRelay:
-    """A relay whose listening the test releases by hand."""
-
-    listening = True
-
-    def __init__(self) -> None:
-        self.wanted: Counter[Hashable] = Counter()
-        self.heard: Future[None] = Future()
-
-    def want(self, channel: Hashable) -> None:
-        self.wanted[channel] += 1
-
-    def drop(self, channel: Hashable) -> None:
-        self.wanted[channel] -= 1
-
-    def listening_to(self, channel: Hashable) -> Future[None]:
-        return self.heard
 
 
 def _request(slots: StreamSlots) -> Request:

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import asyncio
-from collections import Counter
-from collections.abc import Hashable
-from concurrent.futures import Future
+
+from relay_stand_in import WantsRelay
 
 from forkful.server.events.broker import EventBroker
 
@@ -34,31 +33,10 @@ def test_a_channel_nobody_watches_keeps_nothing_and_a_watched_one_hears() -> Non
     assert dict(broker._subscribers) == {}
 
 
-class Wants:
-    """Stands in for a relay: counts what the broker wants it to hear."""
-
-    listening = False  # (not started: a watch does not wait)
-
-    def __init__(self) -> None:
-        self.wanted: Counter[Hashable] = Counter()
-
-    def want(self, channel: Hashable) -> None:
-        self.wanted[channel] += 1
-
-    def drop(self, channel: Hashable) -> None:
-        self.wanted[channel] -= 1
-
-    def listening_to(self, channel: Hashable) -> Future[None]:
-        heard = Future[None]()
-        if self.wanted[channel] > 0:
-            heard.set_result(None)
-        return heard
-
-
 def test_the_relay_is_asked_to_hear_a_channel_while_something_here_uses_it() -> None:
     """The first stream of a channel wants it from the relay, the last one gone drops
     it; a watcher wants its channel for good; ``heard`` is the relay's answer."""
-    broker, relay = EventBroker(), Wants()
+    broker, relay = EventBroker(), WantsRelay()
     broker.relay = relay  # type: ignore[assignment]
 
     async def run() -> None:
