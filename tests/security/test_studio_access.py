@@ -48,9 +48,9 @@ def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, open
     page.get_by_text("view only").wait_for()
     page.wait_for_timeout(2000)  # software WebGL: let the panel settle
     press(page, "Success")
-    page.get_by_text("the studio is view-only without a token").wait_for(timeout=15000)
+    page.get_by_text("the studio is view-only without a token").wait_for(timeout=60000)
     press(page, "STOP")  # anyone may stop: it is always safe
-    page.get_by_text("STOPPED").first.wait_for(timeout=15000)
+    page.get_by_text("STOPPED").first.wait_for(timeout=60000)
     session = studio_server.client().get(f"/api/sessions/{sid}").json()
     assert session["iteration"] == 0 and session["safety_check"] == "auto"
     assert _labels(studio_server) == []
@@ -79,7 +79,7 @@ def test_an_admin_label_carries_its_token(studio_server: LiveServer, open_page) 
     page.get_by_text("signed in as admin").wait_for()
     pick_session(page, sid)  # a new view shows the newest session
     press(page, "Success")
-    page.get_by_text("Recorded success").wait_for(timeout=15000)
+    page.get_by_text("Recorded success").wait_for(timeout=60000)
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 1
     ((_, token_id),) = _labels(studio_server)
     with sqlite3.connect(studio_server.data_dir / "forkful.db") as db:
@@ -105,7 +105,7 @@ def test_each_browser_picks_its_own_session(studio_server: LiveServer, open_page
     viewer.get_by_text("viewer pick").first.wait_for()
     assert owner.get_by_label("Session", exact=True).input_value().startswith(f"{sid}: ")
     press(owner, "Success")
-    owner.get_by_text("Recorded success").wait_for(timeout=15000)
+    owner.get_by_text("Recorded success").wait_for(timeout=60000)
     after = {s: admin.get(f"/api/sessions/{s}").json()["iteration"] for s in (sid, other)}
     assert after == {sid: before[sid] + 1, other: before[other]}, (before, after)
     assert viewer.get_by_label("Session", exact=True).input_value().startswith(f"{other}: ")

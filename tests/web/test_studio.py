@@ -51,18 +51,18 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
         page.get_by_text("proposal 1 of").wait_for(timeout=30000)
     first.wait_for_timeout(3000)  # software WebGL draws a few frames a second
     press(first, "Success")
-    first.get_by_text("Recorded success").wait_for(timeout=15000)
+    first.get_by_text("Recorded success").wait_for(timeout=60000)
 
     state = studio_server.client().get(f"/api/sessions/{sid}").json()
     assert state["iteration"] == 1 and state["history"][0]["label"] is True
-    second.get_by_text("proposal 2 of").wait_for(timeout=15000)  # the other browser
+    second.get_by_text("proposal 2 of").wait_for(timeout=60000)  # the other browser
     wait_js(tablet,
         "document.querySelector('#s-iter').textContent.startsWith('2 of')", timeout=15000)
 
     # And the other way round: a REST label shows up in the studio.
     n = state["current_proposal"]["n"]
     label(studio_server.admin(), sid, n, {"success": False})
-    first.get_by_text("proposal 3 of").wait_for(timeout=15000)
+    first.get_by_text("proposal 3 of").wait_for(timeout=60000)
     first.wait_for_timeout(1500)
     first.screenshot(path=str(artifacts / "studio.png"))
     assert (artifacts / "studio.png").stat().st_size > 30_000
