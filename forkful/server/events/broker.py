@@ -106,7 +106,7 @@ class EventBroker:
         with a relay, as part of the commit, so events of one session are heard on every
         replica in the order their changes committed.
         """
-        message = _format(event, data)
+        message = format_event(event, data)
         if self.relay is not None:
             self.relay.send(session_id, message, conn)
         elif conn is not None and "after_commit" in conn.info:
@@ -122,7 +122,7 @@ class EventBroker:
         :meth:`publish` it with the write's connection)."""
         if self.relay is None:
             return None
-        return self.relay.notice(session_id, _format(event, data))
+        return self.relay.notice(session_id, format_event(event, data))
 
     def watch(self, channel: Hashable, callback: Callable[[str, dict[str, Any]], None]) -> None:
         """Call ``callback(event, data)`` for every event of ``channel`` this process
@@ -159,6 +159,6 @@ class EventBroker:
         queue.put_nowait(message)
 
 
-def _format(event: str, data: dict[str, Any]) -> str:
+def format_event(event: str, data: dict[str, Any]) -> str:
     """An event as Server-Sent Events' text."""
     return f"event: {event}\ndata: {json.dumps(data, default=str)}\n\n"

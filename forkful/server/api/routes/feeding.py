@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import json
 
 from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
@@ -12,6 +11,7 @@ from starlette.concurrency import run_in_threadpool
 from forkful.feeding.feeding_loop import FeedingConfig
 from forkful.server.api.deps import AdminDep, FeedingDep, StopTokenDep
 from forkful.server.api.sse import event_stream
+from forkful.server.events.broker import format_event
 from forkful.server.schemas.core import FeedingPublic, FeedingStart, FeedingStop, MouthUpdate
 from forkful.server.services.feeding_service import CHANNEL
 
@@ -60,6 +60,6 @@ def move_mouth(body: MouthUpdate, feeding: FeedingDep, _admin: AdminDep) -> dict
 async def feeding_events(request: Request, feeding: FeedingDep) -> StreamingResponse:
     """``status`` at once, then ``state`` per transition and ``tick`` at 10 Hz."""
     async def first() -> str:
-        return f"event: status\ndata: {json.dumps(await run_in_threadpool(feeding.status))}\n\n"
+        return format_event("status", await run_in_threadpool(feeding.status))
 
     return await event_stream(feeding.broker, CHANNEL, request, first)

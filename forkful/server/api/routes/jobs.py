@@ -9,7 +9,6 @@ with SQLite; on the PostgreSQL queue, for ``forkful worker``, otherwise.
 
 from __future__ import annotations
 
-import json
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Path, Query, Request
@@ -20,6 +19,7 @@ from forkful.errors import ConflictError
 from forkful.robots.models.registry import robot_spec
 from forkful.server.api.deps import MAX_ID, AdminDep
 from forkful.server.api.sse import event_stream
+from forkful.server.events.broker import format_event
 from forkful.server.jobs.job_queue import JobQueue
 from forkful.server.jobs.job_store import CHANNEL
 from forkful.server.schemas.jobs import (
@@ -102,7 +102,7 @@ async def job_events(request: Request, jobs: JobsDep) -> StreamingResponse:
         workers = await run_in_threadpool(jobs.workers)
         state = {"jobs": [j.model_dump(mode="json", exclude={"result"}) for j in listed],
                  "runner": jobs.runner, "workers": workers}
-        return f"event: jobs\ndata: {json.dumps(state)}\n\n"
+        return format_event("jobs", state)
 
     return await event_stream(jobs.store.broker, CHANNEL, request, first)
 

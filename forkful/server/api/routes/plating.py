@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import json
 
 from fastapi import APIRouter, Request, Response
 from fastapi.responses import StreamingResponse
@@ -14,6 +13,7 @@ from forkful.plating.layout import Pattern
 from forkful.plating.plating_config import PlatingConfig
 from forkful.server.api.deps import AdminDep, PlatingDep, StopTokenDep
 from forkful.server.api.sse import event_stream
+from forkful.server.events.broker import format_event
 from forkful.server.schemas.plating import PlatingPublic, PlatingStart, PlatingStop
 from forkful.server.services.plating_service import CHANNEL
 
@@ -62,6 +62,6 @@ async def plating_events(request: Request, plating: PlatingDep) -> StreamingResp
     """``status`` at once, then ``state`` per transition, ``frame`` per camera frame and
     ``tick`` at 10 Hz."""
     async def first() -> str:
-        return f"event: status\ndata: {json.dumps(await run_in_threadpool(plating.status))}\n\n"
+        return format_event("status", await run_in_threadpool(plating.status))
 
     return await event_stream(plating.broker, CHANNEL, request, first)

@@ -12,6 +12,7 @@ from starlette.concurrency import run_in_threadpool
 from forkful.server.api.deps import AdminDep, ServiceDep, SessionId, SettingsDep, rendered
 from forkful.server.api.sse import event_stream
 from forkful.server.auth.tokens import share_link
+from forkful.server.events.broker import format_event
 from forkful.server.schemas.core import (
     ProposalPublic,
     SessionCreate,
@@ -106,6 +107,6 @@ async def session_events(session_id: SessionId, request: Request,
     async def first() -> str:  # read once the stream hears the session: nothing missed
         session = await run_in_threadpool(service.get_session, session_id)
         state = session.model_dump(mode="json", exclude={"history"})
-        return f"event: state\ndata: {json.dumps({'session': state})}\n\n"
+        return format_event("state", {"session": state})
 
     return await event_stream(service.broker, session_id, request, first)
