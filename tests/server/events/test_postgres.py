@@ -7,6 +7,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -46,21 +47,26 @@ def db() -> Iterator[Database]:
         pytest.skip(f"PostgreSQL could not be started here: {exc}")
 
 
+@contextmanager
 def _relays(db: Database, expect: int, channels: tuple[object, ...] = (1, 3, 7, "feeding")
-            ) -> tuple[list[PostgresRelay], list[Heard]]:
-    """Two relays (as two replicas) that listen to ``channels`` from their start."""
+            ) -> Iterator[tuple[list[PostgresRelay], list[Heard]]]:
+    """Two relays (as two replicas) that listen to ``channels`` from their start, closed
+    after the block."""
     heard = [Heard(expect), Heard(expect)]
     relays = [PostgresRelay(db, h) for h in heard]  # type: ignore[arg-type]
-    for relay in relays:
-        for channel in channels:
-            relay.want(channel)
-        relay.start()
-    return relays, heard
+    try:
+        for relay in relays:
+            for channel in channels:
+                relay.want(channel)
+            relay.start()
+        yield relays, heard
+    finally:
+        for relay in relays:
+            relay.close()
 
 
 def test_every_replica_hears_every_event_in_order(db: Database) -> None:
-    relays, heard = _relays(db, 40)
-    try:
+    with _relays(db, 40) as (relays, heard):
         for i in range(40):
             relays[i % 2].send(7 if i % 3 else "feeding", f"event: e\ndata: {i}\n\n")
         for h in heard:
@@ -68,28 +74,20 @@ def test_every_replica_hears_every_event_in_order(db: Database) -> None:
         assert heard[0].events == heard[1].events
         assert [m for _, m in heard[0].events] == [f"event: e\ndata: {i}\n\n" for i in range(40)]
         assert {c for c, _ in heard[0].events} == {7, "feeding"}  # channel types survive
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 def test_a_large_event_goes_through_the_table(db: Database) -> None:
-    relays, heard = _relays(db, 1)
-    big = "event: frame\ndata: " + "x" * (3 * INLINE_BYTES) + "\n\n"
-    try:
+    with _relays(db, 1) as (relays, heard):
+        big = "event: frame\ndata: " + "x" * (3 * INLINE_BYTES) + "\n\n"
         relays[0].send(3, big)
         assert heard[1].done.wait(20)
         assert heard[1].events == [(3, big)]
         with db.read_connection() as s:
             assert s.scalar(select(func.count()).select_from(EventPayloadRow)) >= 1
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 def test_an_event_in_a_rolled_back_transaction_is_never_heard(db: Database) -> None:
-    relays, heard = _relays(db, 1)
-    try:
+    with _relays(db, 1) as (relays, heard):
         with pytest.raises(RuntimeError), db.write_connection() as s:
             relays[0].send(1, "event: lost\ndata: {}\n\n", conn=s)
             raise RuntimeError("roll back")
@@ -98,9 +96,6 @@ def test_an_event_in_a_rolled_back_transaction_is_never_heard(db: Database) -> N
             s.execute(text("SELECT 1"))
         assert heard[1].done.wait(20)
         assert [m for _, m in heard[1].events] == ["event: kept\ndata: {}\n\n"]
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 def test_without_a_relay_an_event_is_delivered_after_its_commit(tmp_path: Path) -> None:
@@ -128,9 +123,8 @@ def test_a_replica_hears_only_the_channels_it_listens_to(db: Database) -> None:
     """A channel is heard from the moment ``listening_to`` says so, and only where it is
     wanted: a replica that wants nothing is woken by nothing, and a channel dropped as
     often as it was wanted is heard no more."""
-    relays, heard = _relays(db, 3, channels=())
-    watcher, idle = relays
-    try:
+    with _relays(db, 3, channels=()) as (relays, heard):
+        watcher, idle = relays
         watcher.want(7)
         watcher.want(7)  # two streams of one session
         watcher.listening_to(7).result(timeout=20)
@@ -149,15 +143,11 @@ def test_a_replica_hears_only_the_channels_it_listens_to(db: Database) -> None:
                                    (9, "event: e\ndata: 2\n\n")]
         assert idle.received == 0 and heard[1].events == []
         assert watcher.received == 3
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 def test_a_listener_that_lost_its_connection_listens_again_to_what_it_wants(
         db: Database) -> None:
-    relays, heard = _relays(db, 1, channels=(5,))
-    try:
+    with _relays(db, 1, channels=(5,)) as (relays, heard):
         with db.write_connection() as s:
             killed = s.execute(text(
                 "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE query LIKE "
@@ -173,9 +163,6 @@ def test_a_listener_that_lost_its_connection_listens_again_to_what_it_wants(
         relays[0].send(5, "event: e\ndata: after\n\n")
         assert heard[1].done.wait(20) and heard[0].done.wait(20)
         assert heard[1].events == [(5, "event: e\ndata: after\n\n")]
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 @pytest.mark.parametrize("channel", [12, "feeding", "run-calls", "Ünïcode name", "x" * 200])
@@ -183,48 +170,36 @@ def test_every_channel_has_a_postgresql_name_it_can_be_heard_by(
         db: Database, channel: object) -> None:
     name = pg_channel(channel)
     assert len(name.encode()) <= 63 and name.startswith("forkful:")
-    relays, heard = _relays(db, 1, channels=(channel,))
-    try:
+    with _relays(db, 1, channels=(channel,)) as (relays, heard):
         relays[0].send(channel, "event: e\ndata: {}\n\n")
         assert heard[1].done.wait(20)
         assert heard[1].events == [(channel, "event: e\ndata: {}\n\n")]
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 def test_a_delivery_that_fails_does_not_end_the_listening(db: Database) -> None:
     """A watcher that raises (its own fault) is logged; the listener hears on, so a STOP
     sent after it still gets through."""
-    relays, heard = _relays(db, 1, channels=("control",))
-    faulty = relays[1].broker
+    with _relays(db, 1, channels=("control",)) as (relays, heard):
+        faulty = relays[1].broker
 
-    def deliver(channel: object, message: str) -> None:
-        faulty.deliver = Heard.deliver.__get__(heard[1])  # type: ignore[method-assign]
-        raise RuntimeError("a watcher's fault")
+        def deliver(channel: object, message: str) -> None:
+            faulty.deliver = Heard.deliver.__get__(heard[1])  # type: ignore[method-assign]
+            raise RuntimeError("a watcher's fault")
 
-    faulty.deliver = deliver  # type: ignore[method-assign]
-    try:
+        faulty.deliver = deliver  # type: ignore[method-assign]
         relays[0].send("control", "event: first\ndata: {}\n\n")
         relays[0].send("control", "event: stop\ndata: {}\n\n")
         assert heard[1].done.wait(20)
         assert heard[1].events == [("control", "event: stop\ndata: {}\n\n")]
         assert relays[1].listening
-    finally:
-        for relay in relays:
-            relay.close()
 
 
 def test_a_wait_given_up_is_forgotten(db: Database) -> None:
     """A stream that stopped waiting for an unwanted channel (its future cancelled)
     leaves nothing in the relay once it syncs again."""
-    relays, _ = _relays(db, 1, channels=())
-    try:
+    with _relays(db, 1, channels=()) as (relays, _):
         gave_up = relays[0].listening_to(11)  # never wanted: would wait forever
         assert gave_up.cancel()
         relays[0].want(12)
         relays[0].listening_to(12).result(timeout=20)
         assert relays[0]._waiters == []
-    finally:
-        for relay in relays:
-            relay.close()
