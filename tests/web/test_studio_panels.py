@@ -288,3 +288,52 @@ def test_a_refused_safety_change_leaves_the_mode_as_it_was(studio) -> None:
                                  target=st.safety_mode))
     assert st.service.get_session(sid).safety_check == "warn"
     assert st.safety_mode.value == "warn"
+
+
+def test_a_change_made_while_the_panel_is_built_is_heard(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """A browser sees each control as soon as it is made, and viser calls only the
+    callbacks a control has when the browser's change arrives. A safety mode picked while
+    the rest of the view was still being made (its last panel, here) was set on the
+    dropdown and heard by nobody: the studio showed "warn", the session stayed "auto"
+    (a CI run of test_an_open_socket_does_not_outlive_its_token). Each of the view's own
+    controls has its callback from the start, and the change applies once the view is
+    made."""
+    import threading
+    from types import SimpleNamespace
+
+    from forkful.web.studio import studio_view
+
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    bootstrap(db, settings)
+    service = TeachingService(db)
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    heard: list[threading.Thread] = []
+    real = studio_view.WorkspacePanel
+
+    def built_last(target, view):  # what viser does with a browser's pick, meanwhile
+        counts = {name: len(getattr(view, name)._impl.update_cb)
+                  for name in ("robot_picker", "picker", "safety_mode", "timeline")}
+        assert all(counts.values()), counts
+        view.safety_mode._impl.value = "warn"
+        for callback in list(view.safety_mode._impl.update_cb):  # (in viser's threads)
+            heard.append(threading.Thread(target=callback, args=(SimpleNamespace(
+                client=None, client_id=None, target=view.safety_mode),)))
+            heard[-1].start()
+        return real(target, view)
+
+    monkeypatch.setattr(studio_view, "WorkspacePanel", built_last)
+    studio = Studio(server, service)
+    try:
+        view = studio.open_view(server)
+        for thread in heard:
+            thread.join(60)
+        assert heard and view.session is not None
+        assert service.get_session(view.session.id).safety_check == "warn"
+        assert view.safety_mode.value == "warn"
+    finally:
+        studio.close()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            server.stop()

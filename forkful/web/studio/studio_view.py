@@ -88,6 +88,13 @@ class StudioView:
         shown = self._option(first) if first is not None and first.robot == first_robot \
             else options[0]
         self.picker = gui.add_dropdown("Session", options=options, initial_value=shown)
+        # Each control's callback comes with it: a browser sees a control as soon as it
+        # is made, and viser calls only the callbacks a control has when its change
+        # arrives (one made later never hears it: a safety mode picked while the rest of
+        # the panel was made showed "warn" and stayed "auto"). The callbacks take the
+        # studio's lock, which the view's making holds, so they run once it is made.
+        self.picker.on_update(lambda _: self._picked(force=True))
+        self.robot_picker.on_update(lambda _: self._robot_picked())
         # The shown session's mode from the start: the first redraw then leaves the
         # dropdown alone, so a change its browser makes before that redraw is kept.
         drawn = first if first is not None and shown == self._option(first) else None
@@ -98,6 +105,8 @@ class StudioView:
                                             else "auto",
                                             hint="auto: unsafe proposals fail without "
                                                  "asking; warn: shown only; off: unchecked")
+        self.safety_mode.on_update(self.access.gated(
+            "admin", lambda _: self._safety_picked(), refused=self._put_back_safety))
         self.info = gui.add_markdown("")
         self.plot: viser.GuiUplotHandle | None = None  # joints against t, with a session
         self.labels = LabelPanel(target, self)
@@ -108,6 +117,7 @@ class StudioView:
                                         initial_value=0.2)
             self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01,
                                            initial_value=0.0)
+            self.timeline.on_update(self._scrub)
         self.recording = RecordingPanel(target, self)
         self.message = gui.add_markdown("")
         feeding, plating, skills = (studio.feeding_service, studio.plating_service,
@@ -119,11 +129,6 @@ class StudioView:
         self.skills = None if skills is None else SkillsPanel(
             target, skills, self)
         self.workspace = WorkspacePanel(target, self)
-        self.picker.on_update(lambda _: self._picked(force=True))
-        self.robot_picker.on_update(lambda _: self._robot_picked())
-        self.safety_mode.on_update(self.access.gated(
-            "admin", lambda _: self._safety_picked(), refused=self._put_back_safety))
-        self.timeline.on_update(self._scrub)
         self.refresh(force=True)
 
     @staticmethod
