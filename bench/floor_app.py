@@ -12,6 +12,13 @@ row, and rendered as JSON from the arrays with orjson, the fastest way there is.
 ``bench/server.py`` adds the two to the PSPS step to show a label's own bare parts
 beside the floor.
 
+``POST /loop`` and ``GET /loop/samples`` are the same two requests as a replica takes a
+plain label and its samples (PostgreSQL only): Starlette routes, as the replicas' lean
+routes are, whose one statement each is awaited on one of the event loop's own psycopg
+connections, with no worker thread. At the teaching pass's pace, the two and the PSPS
+step are the least a label can cost on this stack: two HTTP requests, their round trips
+to PostgreSQL, 10^4 floats rendered.
+
     FLOOR_DATABASE_URL=postgresql+psycopg://... uvicorn --app-dir bench \\
         floor_app:app_from_environment --factory
 """
@@ -19,12 +26,15 @@ beside the floor.
 from __future__ import annotations
 
 import os
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 
 import numpy as np
 import orjson
-from fastapi import FastAPI, Response
-from pydantic import BaseModel
-from sqlalchemy import LargeBinary, bindparam, create_engine, text
+import psycopg
+from fastapi import FastAPI, Request, Response
+from pydantic import BaseModel, ValidationError
+from sqlalchemy import LargeBinary, bindparam, create_engine, make_url, text
 
 SAMPLES, JOINTS = 2000, 5
 
@@ -58,7 +68,33 @@ def create(url: str) -> FastAPI:
     insert = text("INSERT INTO bench_floor (success) VALUES (:success) RETURNING id")
     read = text("SELECT times, positions FROM bench_floor_samples WHERE id = :id")
     names = [f"q{j}" for j in range(JOINTS)]
-    app = FastAPI()
+    idle: list[psycopg.AsyncConnection] = []  # the loop's own connections (PostgreSQL)
+    conninfo = make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        while idle:
+            await idle.pop().close()
+
+    @asynccontextmanager
+    async def loop_connection() -> AsyncIterator[psycopg.AsyncConnection]:
+        conn = idle.pop() if idle else await psycopg.AsyncConnection.connect(
+            conninfo, autocommit=True)
+        try:
+            yield conn
+        except BaseException:
+            await conn.close()  # it may be in the middle of a statement: never lent again
+            raise
+        idle.append(conn)
+
+    def rendered(t: bytes, p: bytes) -> Response:
+        return Response(orjson.dumps(
+            {"joint_names": names, "times": np.frombuffer(t),
+             "positions": np.frombuffer(p).reshape(SAMPLES, JOINTS)},
+            option=orjson.OPT_SERIALIZE_NUMPY), media_type="application/json")
+
+    app = FastAPI(lifespan=lifespan)
 
     @app.get("/health")
     def health() -> dict[str, str]:
@@ -79,10 +115,31 @@ def create(url: str) -> FastAPI:
                 cursor.execute("SELECT times, positions FROM bench_floor_samples WHERE id = %s",
                                (samples_id,))
                 t, p = cursor.fetchone()
-        return Response(orjson.dumps(
-            {"joint_names": names, "times": np.frombuffer(t),
-             "positions": np.frombuffer(p).reshape(SAMPLES, JOINTS)},
-            option=orjson.OPT_SERIALIZE_NUMPY), media_type="application/json")
+        return rendered(t, p)
+
+    if not sqlite:  # Starlette routes, as the replicas' lean routes take a plain request
+        async def loop_post(request: Request) -> Response:
+            try:
+                body = FloorBody.model_validate_json(await request.body())
+            except ValidationError as error:
+                return Response(error.json(), status_code=422, media_type="application/json")
+            async with loop_connection() as c:
+                cursor = await c.execute(
+                    "INSERT INTO bench_floor (success) VALUES (%s) RETURNING id", (body.success,))
+                row = await cursor.fetchone()
+            return Response(orjson.dumps({"id": row[0] if row else None}),
+                            media_type="application/json")
+
+        async def loop_samples(_: Request) -> Response:
+            async with loop_connection() as c:
+                cursor = await c.cursor(binary=True).execute(
+                    "SELECT times, positions FROM bench_floor_samples WHERE id = %s",
+                    (samples_id,))
+                t, p = await cursor.fetchone() or (b"", b"")
+            return rendered(t, p)
+
+        app.add_route("/loop", loop_post, methods=["POST"])
+        app.add_route("/loop/samples", loop_samples, methods=["GET"])
 
     return app
 

@@ -42,7 +42,11 @@ Passes, in one run:
   same POST at the teaching pass's pace (``floor.paced``: as many clients, the same
   pauses, so about as many requests a second as each replica takes): a lone request
   costs more than one in a closed loop, so ``ratio_to_paced_floor`` sets the teaching
-  pass's label against a floor under the same load, beside ``ratio_to_floor``.
+  pass's label against a floor under the same load, beside ``ratio_to_floor``. On
+  PostgreSQL, a label's two bare requests also run at that pace as a replica takes them
+  (Starlette routes, one statement each awaited on the event loop): with the PSPS step
+  they are the least a label costs on this machine at this pace
+  (``paced_label_floor_ms``, ``ratio_to_paced_label_floor``), reported, not judged.
 - **the PSPS step alone**: the next proposal computed in this process on the same
   demonstration and δ sequence (``psps_step_ms``): the part of a label no server can cut.
 """
@@ -212,9 +216,10 @@ def _tree(pid: int) -> list[int]:
     return out
 
 
-def _stat_cpu(stats: list[Path]) -> float:
+def _stat_cpu(stats: list[Path], reaped: bool = False) -> float:
     """User + system CPU [s] so far of the processes or threads of these ``stat`` files
-    (one that is gone counts nothing)."""
+    (one that is gone counts nothing), with ``reaped`` that of each process's children
+    that have ended and been waited for too (a thread's ``stat`` has its process's)."""
     tick = os.sysconf("SC_CLK_TCK")
     total = 0.0
     for stat in stats:
@@ -222,14 +227,17 @@ def _stat_cpu(stats: list[Path]) -> float:
             fields = stat.read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        total += (int(fields[11]) + int(fields[12])) / tick
+        total += sum(int(f) for f in fields[11:15 if reaped else 13]) / tick
     return total
 
 
 def cpu_seconds(pids: list[int]) -> float:
-    """User + system CPU [s] of these processes and their descendants, so far."""
+    """User + system CPU [s] of these processes and their descendants so far, those that
+    ended included: a PostgreSQL backend whose connection closed counts in its
+    postmaster's, where it counted nothing (a pass's PostgreSQL CPU could come out
+    negative, the backends of its first reading gone by its last)."""
     return _stat_cpu([Path(f"/proc/{pid}/stat")
-                      for pid in {p for root in pids for p in _tree(root)}])
+                      for pid in {p for root in pids for p in _tree(root)}], reaped=True)
 
 
 def loop_cpu_seconds(pids: list[int]) -> float:
@@ -628,8 +636,10 @@ def floor_pass(url: str, root: Path, clients: int, requests: int, paced_clients:
     store, on uvicorn, closed loop from ``clients`` threads of ``requests`` POSTs each,
     then as many bare samples GETs (``samples_get``), then the POST again at the teaching
     pass's pace (``paced``): ``paced_clients`` clients of ``paced_requests`` POSTs each,
-    thinking ``think`` [s] between them, as the teaching pass's clients do. CPU a request
-    of its server process and of PostgreSQL."""
+    thinking ``think`` [s] between them, as the teaching pass's clients do; last, on
+    PostgreSQL, a label's two requests as a replica takes them on its event loop, a POST
+    and a samples GET a round, at that pace (``paced_label``, None on SQLite). CPU a
+    request (a round) of its server process and of PostgreSQL."""
     port = free_port()
     log = root / "floor.log"
     with log.open("wb") as out:
@@ -651,29 +661,34 @@ def floor_pass(url: str, root: Path, clients: int, requests: int, paced_clients:
         errors: list[str] = []
         body = json.dumps({"success": True}).encode()
 
-        def client(method: str, path: str, count: int, pause: tuple[float, float],
+        def client(steps: list[tuple[str, str]], count: int, pause: tuple[float, float],
                    seed: int) -> None:
+            """``count`` times the requests of ``steps`` (method, path), then a pause."""
             rng = random.Random(seed)
             c = LeanClient(base, "none")
             try:
                 time.sleep(rng.uniform(0, pause[1]))  # spread over a pause, as the teachers
                 for _ in range(count):
-                    status, _, reply = c.request(method, path, body if method == "POST" else None)
-                    if status != 200:
-                        errors.append(f"{status} {reply[:200]!r}")
-                    elif method == "GET":
-                        assert len(parse_json(reply)["positions"]) == 2000
+                    for method, path in steps:
+                        status, _, reply = c.request(method, path,
+                                                     body if method == "POST" else None)
+                        if status != 200:
+                            errors.append(f"{status} {reply[:200]!r}")
+                        elif method == "GET":
+                            assert len(parse_json(reply)["positions"]) == 2000
                     time.sleep(rng.uniform(*pause))
             finally:
                 c.close()
 
-        def measured(method: str, path: str, n_clients: int, count: int,
+        def measured(steps: list[tuple[str, str]], n_clients: int, count: int,
                      pause: tuple[float, float] = (0.0, 0.0)) -> dict[str, float]:
+            """CPU a round of ``steps`` (``cpu_ms_per_request``: a round is one request
+            when ``steps`` is one)."""
             for _ in range(2):  # warm: connections, statement caches, the first insert
-                client(method, path, requests, (0.0, 0.0), 0)
+                client(steps, requests, (0.0, 0.0), 0)
             cpu, pg = cpu_seconds([proc.pid]), cpu_seconds(postgres_pids())
             t0 = time.monotonic()
-            threads = [threading.Thread(target=client, args=(method, path, count, pause, k))
+            threads = [threading.Thread(target=client, args=(steps, count, pause, k))
                        for k in range(n_clients)]
             for t in threads:
                 t.start()
@@ -685,16 +700,22 @@ def floor_pass(url: str, root: Path, clients: int, requests: int, paced_clients:
             return {"requests": n, "requests_per_s": n / wall, "cpu_ms_per_request": 1e3 * cpu / n,
                     "postgres_cpu_ms_per_request": 1e3 * pg / n}
 
-        post = measured("POST", "/floor", clients, requests)
-        samples = measured("GET", "/floor/samples", clients, requests)
+        post = measured([("POST", "/floor")], clients, requests)
+        samples = measured([("GET", "/floor/samples")], clients, requests)
         paced = {"clients": paced_clients, "think_s": list(think),
-                 **measured("POST", "/floor", paced_clients, paced_requests, think)}
+                 **measured([("POST", "/floor")], paced_clients, paced_requests, think)}
+        # A label's two requests laid bare, on the loop as a replica takes them, at the
+        # teaching pass's pace: a round is a POST and a samples GET.
+        paced_label = None if url.startswith("sqlite") else {
+            "clients": paced_clients, "think_s": list(think),
+            **measured([("POST", "/loop"), ("GET", "/loop/samples")], paced_clients,
+                       paced_requests, think)}
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     if errors:
         raise SystemExit(f"{len(errors)} floor requests failed, first: {errors[0]}")
-    return {**post, "samples_get": samples, "paced": paced}
+    return {**post, "samples_get": samples, "paced": paced, "paced_label": paced_label}
 
 
 @contextlib.contextmanager
@@ -753,6 +774,11 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
     # row read, 10^4 floats rendered) and the PSPS step, each measured in this run.
     label_floor_ms = floor_ms + floor["samples_get"]["cpu_ms_per_request"] + \
         step["cpu_ms_per_step"]
+    # The same bare parts at the teaching pace, the two requests on the loop as a
+    # replica takes them: the least a label costs here, whatever else it does.
+    paced_label = floor["paced_label"]
+    paced_label_floor_ms = None if paced_label is None else \
+        paced_label["cpu_ms_per_request"] + step["cpu_ms_per_step"]
     goals = {
         "teaching_p99": {"goal_ms": GOAL_P99_MS, "value_ms": teaching["p99_ms"],
                          "ratio": teaching["p99_ms"] / GOAL_P99_MS,
@@ -783,6 +809,9 @@ def run(replicas: int, clients: int, labels: int, database_url: str | None,
             "ratio_to_paced_floor": paced_ratio, "capacity": capacity(cpu_ms),
             "label_floor_ms": label_floor_ms, "label_floor_to_floor": label_floor_ms / floor_ms,
             "ratio_to_label_floor": cpu_ms["replica"] / label_floor_ms,
+            "paced_label_floor_ms": paced_label_floor_ms,
+            "ratio_to_paced_label_floor": None if paced_label_floor_ms is None
+            else cpu_ms["replica"] / paced_label_floor_ms,
             "psps_step_ms": step["cpu_ms_per_step"], "psps_step": step,
             "tablet_cpu_ms_per_label": tablet_ms,
             "tablet_to_teaching": tablet_ms["replica"] / cpu_ms["replica"],
@@ -872,6 +901,13 @@ def main(argv: list[str] | None = None) -> int:
           f"{out['psps_step_ms']:.2f} = {out['label_floor_ms']:.2f} ms, "
           f"{out['label_floor_to_floor']:.2f}x the floor; replica / them = "
           f"{out['ratio_to_label_floor']:.2f}")
+    if (pl := fl["paced_label"]) is not None:
+        print(f"the same bare parts at the teaching pace, the two requests on the loop as a "
+              f"replica takes them: {pl['cpu_ms_per_request']:.2f} + the PSPS step "
+              f"{out['psps_step_ms']:.2f} = {out['paced_label_floor_ms']:.2f} ms, the least "
+              f"a label costs here ({out['paced_label_floor_ms'] / GOAL_LABEL_CPU_MS:.2f}x "
+              f"the {GOAL_LABEL_CPU_MS:g} ms goal); replica / them = "
+              f"{out['ratio_to_paced_label_floor']:.2f}")
     t = out["tablet_cpu_ms_per_label"]
     print(f"the tablet's label (one POST, samples=inline): replica {t['replica']:.2f} ms, "
           f"PostgreSQL {t['postgres']:.2f}; {out['tablet_to_teaching']:.2f}x the teaching "

@@ -80,3 +80,54 @@ def test_the_floor_pass_measures_the_post_closed_loop_and_at_the_teaching_pace(
     assert (paced["requests"], paced["clients"], paced["think_s"]) == (6, 3, [0.01, 0.02])
     for figures in (floor, floor["samples_get"], paced):
         assert figures["cpu_ms_per_request"] >= 0 and figures["requests_per_s"] > 0
+
+
+def test_the_loop_routes_take_a_label_s_two_requests_as_the_thread_routes_do() -> None:
+    """On PostgreSQL the floor's loop routes (a label's two bare requests as a replica
+    takes them, on the event loop) write a row a POST and answer the same samples as the
+    samples GET of a worker thread."""
+    from postgres_fixture import postgres_server
+
+    floor = _module("floor_app")
+    with postgres_server() as url, TestClient(floor.create(url)) as client:
+        ids = [client.post("/loop", json={"success": True}).json()["id"] for _ in range(3)]
+        assert ids == sorted(set(ids)) and len(ids) == 3
+        assert client.post("/floor", json={"success": True}).json()["id"] == ids[-1] + 1
+        assert client.get("/loop/samples").json() == client.get("/floor/samples").json()
+        assert client.post("/loop", json={"success": "maybe"}).status_code == 422
+
+
+def test_the_floor_pass_on_postgresql_paces_a_label_s_two_requests_on_the_loop(
+        tmp_path: Path) -> None:
+    """On PostgreSQL the floor pass also runs the loop routes at the teaching pace, a
+    POST and a samples GET a round, each round counted, with its CPU and PostgreSQL's."""
+    from postgres_fixture import postgres_server
+
+    server = _module("server")
+    with postgres_server() as url:
+        floor = server.floor_pass(url, tmp_path, clients=2, requests=3, paced_clients=3,
+                                  think=(0.01, 0.02), paced_requests=2)
+    label = floor["paced_label"]
+    assert (label["requests"], label["clients"], label["think_s"]) == (6, 3, [0.01, 0.02])
+    assert label["cpu_ms_per_request"] > 0 and label["postgres_cpu_ms_per_request"] >= 0
+
+
+def test_a_process_s_cpu_counts_its_children_that_ended(tmp_path: Path) -> None:
+    """cpu_seconds counts what a process's ended children spent (as a PostgreSQL
+    backend's CPU is its postmaster's once its connection has closed), so a pass's
+    figure cannot drop when a process it read first has gone by its last reading."""
+    import subprocess
+
+    server = _module("server")
+    burn = ("import time\nt = time.process_time()\n"
+            "while time.process_time() - t < 0.3: pass")
+    with subprocess.Popen(
+            [sys.executable, "-c", "import subprocess, sys, time\n"
+             f"subprocess.run([sys.executable, '-c', {burn!r}], check=True)\n"
+             "print('done', flush=True)\ntime.sleep(60)"],
+            stdout=subprocess.PIPE, text=True) as parent:
+        try:
+            assert parent.stdout is not None and parent.stdout.readline().strip() == "done"
+            assert server.cpu_seconds([parent.pid]) >= 0.3
+        finally:
+            parent.kill()
