@@ -21,3 +21,13 @@ def wait_js(page: Any, expression: str, timeout: float = 30000) -> Any:
         if time.monotonic() > deadline:
             raise TimeoutError(f"still false after {timeout / 1000:g} s: {expression}")
         page.wait_for_timeout(50)
+
+
+def frames_drawn(page, frames: int = 10) -> None:
+    """Return once the page has drawn ``frames`` more animation frames: what it was last
+    sent is then on screen (a screenshot has it, a scroll has moved it). A count of
+    frames, not a time."""
+    page.evaluate("""n => new Promise(done => {
+        const step = () => (--n <= 0 ? done(true) : requestAnimationFrame(step));
+        requestAnimationFrame(step);
+    })""", frames)

@@ -43,7 +43,9 @@ async def open_socket(url: str, origin: str | None, hold_s: float = 5.0) -> str:
 
 def studio_page(browser, server, token: str | None):
     """A new browser signed in with ``token`` (None: none) on ``server``'s studio, once the
-    studio shows who it is and the first proposal (``server.studio_url``)."""
+    studio shows who it is and the first proposal (``server.studio_url``). Its controls
+    may be pressed at once: a view draws its proposal last, once every control of it and
+    its callback are made, and viser sends a browser what a view makes in order."""
     context = browser.new_context(**STUDIO_CONTEXT)
     if token is not None:
         r = context.request.post(f"{server.base_url}/api/studio/login",

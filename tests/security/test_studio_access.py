@@ -46,7 +46,6 @@ def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, open
               lambda s: s["current_proposal"]["safety"] != "checking")
     page = open_page(None)
     page.get_by_text("view only").wait_for()
-    page.wait_for_timeout(2000)  # software WebGL: let the panel settle
     press(page, "Success")
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=60000)
     press(page, "STOP")  # anyone may stop: it is always safe

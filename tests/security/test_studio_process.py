@@ -77,7 +77,6 @@ def test_without_a_token_the_studio_process_is_view_only(deployment, browser) ->
               lambda s: s["current_proposal"]["safety"] != "checking")
     page = studio_page(browser, api, None)
     page.get_by_text("view only").wait_for()
-    page.wait_for_timeout(2000)  # software WebGL: let the panel settle
     press(page, "Success")
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=60000)
     assert api.client().get(f"/api/sessions/{sid}").json()["iteration"] == 0
@@ -89,7 +88,6 @@ def test_an_admin_label_in_the_studio_process_carries_its_token(deployment, brow
     sid = min(s["id"] for s in api.client().get("/api/sessions").json())
     page = studio_page(browser, api, api.admin_token)
     page.get_by_text("signed in as admin").wait_for()
-    page.wait_for_timeout(2000)
     press(page, "Success")
     page.get_by_text("Recorded success").wait_for(timeout=60000)
     session = api.client().get(f"/api/sessions/{sid}").json()

@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 import httpx
-from page_helpers import wait_js
+from page_helpers import frames_drawn, wait_js
 from server_process import LiveServer, label
 from studio_probe import STUDIO_CONTEXT, press
 
@@ -48,8 +48,8 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     for page in (first, second):
         page.goto(studio_server.studio_url)
         page.wait_for_selector("canvas", timeout=30000)
+        # A view draws its proposal last, once its controls and their callbacks are made.
         page.get_by_text("proposal 1 of").wait_for(timeout=30000)
-    first.wait_for_timeout(3000)  # software WebGL draws a few frames a second
     press(first, "Success")
     first.get_by_text("Recorded success").wait_for(timeout=60000)
 
@@ -63,7 +63,7 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
     n = state["current_proposal"]["n"]
     label(studio_server.admin(), sid, n, {"success": False})
     first.get_by_text("proposal 3 of").wait_for(timeout=60000)
-    first.wait_for_timeout(1500)
+    frames_drawn(first)
     first.screenshot(path=str(artifacts / "studio.png"))
     assert (artifacts / "studio.png").stat().st_size > 30_000
     for page in (tablet, first, second):  # an open studio page keeps drawing

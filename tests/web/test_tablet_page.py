@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from page_helpers import wait_js
+from page_helpers import frames_drawn, wait_js
 from server_process import ur5_wave_session
 
 
@@ -71,7 +71,7 @@ def test_share_link_label_and_live_update(server, browser, artifacts: Path) -> N
     wait_js(watcher, "document.querySelector('#s-iter').textContent.startsWith('3 of')",
                               timeout=15000)
     assert watcher.locator("#s-bounds").inner_text() == "[0.05, 0.1]"
-    tablet.wait_for_timeout(500)
+    frames_drawn(tablet)
     tablet.screenshot(path=str(artifacts / "tablet-session.png"), full_page=True)
     assert (artifacts / "tablet-session.png").stat().st_size > 30_000
 
@@ -273,7 +273,8 @@ def test_stop_and_the_answers_stay_on_screen(server, browser, artifacts: Path) -
         for button in ("#btn-success", "#btn-failure"):  # without scrolling
             assert _inside(page.locator(button).bounding_box(), width, height), (width, button)
         page.mouse.wheel(0, 3000)  # and after scrolling to the plots below
-        page.wait_for_timeout(300)
+        wait_js(page, "document.scrollingElement.scrollTop > 0")  # it did scroll
+        frames_drawn(page, 2)
         assert _inside(page.locator("#stop-all").bounding_box(), width, height), width
         assert _inside(page.locator("#btn-success").bounding_box(), width, height), width
         page.screenshot(path=str(artifacts / f"tablet-{width}x{height}.png"))
