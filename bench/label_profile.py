@@ -1,32 +1,24 @@
-"""Diagnostic: where a label's replica CPU goes, by part, in the teaching pass.
+"""A label's replica CPU by part, from the profiles of ``bench/server.py --profile``.
 
-    python bench/label_profile.py [--json] [--clients 100] [--labels 15] [--think 0.5:1.5]
-
-Runs ``bench/server.py``'s teaching pass (two replicas on a throwaway PostgreSQL, safety
-check off) with a CPU-time profiler in each replica (``bench/cpu_profiler``: a sample
-of the event loop's Python stack for each tick of CPU the process spends), then sorts
-the samples of the replicas' serving into a label's parts (:data:`PARTS`) and prints
-each part's share, and its ms a label (the share of the pass's measured replica CPU a
-label). The profiler itself costs about 15 %, so the ms are the profiled run's. The
-shares are the figure; ``--json`` gives ``parts`` (part -> share), ``samples``,
-``cpu_ms_per_label`` and ``top`` (the functions with the most samples under them).
-Not a benchmark: there is no goal, it tells where to look.
+``bench/server.py --profile [--json] [--clients 100] [--labels 15]`` runs its teaching
+pass (two replicas on a throwaway PostgreSQL, safety check off) with a CPU-time profiler
+in each replica (``bench/cpu_profiler``: a sample of the event loop's Python stack for
+each tick of CPU the process spends). This module sorts the samples of the replicas'
+serving into a label's parts (:data:`PARTS`, first fit), each with its share; the bench
+prints each share and its ms a label (the share of the pass's measured replica CPU a
+label). The profiler itself costs about 15 %, so the ms are the profiled run's: the
+shares are the figure. A diagnostic, not a benchmark: there is no goal.
 """
 
 from __future__ import annotations
 
-import argparse
 import collections
-import json
-import os
-import sys
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-BENCH = Path(__file__).resolve().parent
-sys.path.insert(0, str(BENCH))
-import server as bench  # noqa: E402  (bench/server.py: its deployment and its pass)
+#: The folder to put on a replica's ``PYTHONPATH`` (with ``FORKFUL_CPU_PROFILE`` naming
+#: where its profile goes) to profile it.
+PROFILER = Path(__file__).resolve().parent / "cpu_profiler"
 
 #: A label's parts, each (name, what its samples hold); the first that fits a sample
 #: takes it. A rule names frames by ``function (path``, as the profiler writes them.
@@ -85,57 +77,3 @@ def shares(paths: Iterable[Path], top: int = 25) -> dict:
     return {"samples": total, "parts": {n: parts[n] / total for n in order},
             "top": [{"function": f, "share": c / total}  # (not the frames every one has)
                     for f, c in under.most_common(top + 10) if c < total][:top]}
-
-
-def run(clients: int, labels: int, think: tuple[float, float]) -> dict:
-    with tempfile.TemporaryDirectory(prefix="forkful-profile-") as tmp, \
-            bench.postgres_server() as url:
-        folder = Path(tmp) / "profiles"
-        folder.mkdir()
-        os.environ["FORKFUL_CPU_PROFILE"] = str(folder)  # the replicas inherit both
-        os.environ["PYTHONPATH"] = os.pathsep.join(
-            [str(BENCH / "cpu_profiler"), *filter(None, [os.environ.get("PYTHONPATH")])])
-        try:
-            deployment = bench.Deployment(Path(tmp), url, 2)
-        finally:
-            del os.environ["FORKFUL_CPU_PROFILE"]
-        try:
-            teaching = bench.run_pass("teaching", deployment, 2, clients, labels, think,
-                                      "off", watch_events=True)
-        finally:
-            deployment.close()
-        out = shares(sorted(folder.glob("prof-*.txt")))
-    return {"benchmark": "label_profile", **out,
-            "cpu_ms_per_label": teaching["api_cpu_ms_per_label"],
-            "labels": teaching["labels"], "clients": clients}
-
-
-def main(argv: list[str] | None = None) -> int:
-    bench.end_cleanly_on_signals()  # whatever ends the run, what it started is stopped
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print machine-readable figures")
-    parser.add_argument("--clients", type=int, default=100, help="teaching-pass clients (100)")
-    parser.add_argument("--labels", type=int, default=15, help="labels per client (15)")
-    parser.add_argument("--think", type=bench._think, default=(0.5, 1.5),
-                        help="pause between a client's labels, MIN:MAX seconds (0.5:1.5)")
-    args = parser.parse_args(argv)
-    if args.clients < 1 or args.labels < 2:
-        raise SystemExit("--clients must be at least 1, --labels at least 2")
-    out = run(args.clients, args.labels, args.think)
-    if args.json:
-        print(json.dumps(out, indent=2))
-        return 0
-    ms = out["cpu_ms_per_label"]
-    print(f"a label's replica CPU by part: {out['samples']} samples, {out['labels']} labels, "
-          f"{ms:.2f} ms a label with the profiler on")
-    print(f"{'part':<80} {'share':>6} {'ms':>6}")
-    for name, share in out["parts"].items():
-        print(f"{name:<80} {100 * share:5.1f}% {share * ms:6.2f}")
-    print("functions with the most samples under them:")
-    for row in out["top"][:15]:
-        print(f"  {100 * row['share']:5.1f}%  {row['function']}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

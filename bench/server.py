@@ -2,6 +2,10 @@
 
     python bench/server.py [--json] [--replicas 2] [--clients 100] [--labels 15]
                            [--think 0.5:1.5] [--database-url URL|sqlite] [--safety-check off]
+    python bench/server.py --profile [--json] [--clients 100] [--labels 15]
+
+``--profile`` runs only the teaching pass, with a CPU-time profiler in each replica, and
+gives a label's replica CPU by part (``bench/label_profile.py``): a diagnostic, no goal.
 
 Starts real ``forkful serve`` replicas (uvicorn on loopback) over one store: a
 throwaway PostgreSQL server by default (Debian's binaries), or the URL given
@@ -81,8 +85,9 @@ except ImportError:  # pragma: no cover
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path[:0] = [str(REPO / "tests"), str(REPO / "tests" / "server")]
+sys.path[:0] = [str(REPO / "tests"), str(REPO / "tests" / "server"), str(REPO / "bench")]
 
+import label_profile  # noqa: E402  (bench/label_profile.py, beside this file)
 from postgres_fixture import postgres_server  # noqa: E402  (the tests' throwaway server)
 from server_process import end_cleanly_on_signals, free_port  # noqa: E402
 
@@ -838,6 +843,48 @@ def _think(text: str) -> tuple[float, float]:
     return float(lo), float(hi or lo)
 
 
+def profile(clients: int, labels: int, think: tuple[float, float]) -> dict:
+    """The teaching pass alone (two replicas, safety off) with the CPU-time profiler in
+    each replica: its samples by a label's part (``bench/label_profile.py``)."""
+    with tempfile.TemporaryDirectory(prefix="forkful-profile-") as tmp, \
+            postgres_server() as url:
+        folder = Path(tmp) / "profiles"
+        folder.mkdir()
+        saved = {k: os.environ.get(k) for k in ("FORKFUL_CPU_PROFILE", "PYTHONPATH")}
+        os.environ["FORKFUL_CPU_PROFILE"] = str(folder)  # the replicas inherit both
+        os.environ["PYTHONPATH"] = os.pathsep.join(
+            [str(label_profile.PROFILER), *filter(None, [saved["PYTHONPATH"]])])
+        try:
+            deployment = Deployment(Path(tmp), url, 2)
+        finally:  # this process's own environment as it was
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        try:
+            teaching = run_pass("teaching", deployment, 2, clients, labels, think, "off",
+                                watch_events=True)
+        finally:
+            deployment.close()
+        out = label_profile.shares(sorted(folder.glob("prof-*.txt")))
+    return {"benchmark": "label_profile", **out,
+            "cpu_ms_per_label": teaching["api_cpu_ms_per_label"],
+            "labels": teaching["labels"], "clients": clients}
+
+
+def _print_profile(out: dict) -> None:
+    ms = out["cpu_ms_per_label"]
+    print(f"a label's replica CPU by part: {out['samples']} samples, {out['labels']} labels, "
+          f"{ms:.2f} ms a label with the profiler on")
+    print(f"{'part':<80} {'share':>6} {'ms':>6}")
+    for name, share in out["parts"].items():
+        print(f"{name:<80} {100 * share:5.1f}% {share * ms:6.2f}")
+    print("functions with the most samples under them:")
+    for row in out["top"][:15]:
+        print(f"  {100 * row['share']:5.1f}%  {row['function']}")
+
+
 def main(argv: list[str] | None = None) -> int:
     end_cleanly_on_signals()  # whatever ends the run, what it started is stopped
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -856,9 +903,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--safety-check", choices=("auto", "warn", "off"), default="auto",
                         help="the sessions' simulation check (auto, the default, checks "
                              "every proposal on the workers)")
+    parser.add_argument("--profile", action="store_true",
+                        help="only the teaching pass (2 replicas, safety off), profiled: a "
+                             "label's replica CPU by part (bench/label_profile.py)")
     args = parser.parse_args(argv)
     if args.replicas < 1 or args.clients < 1 or args.labels < 2:
         raise SystemExit("--replicas and --clients must be at least 1, --labels at least 2")
+    if args.profile:
+        found = profile(args.clients, args.labels, args.think)
+        if args.json:
+            print(json.dumps(found, indent=2))
+        else:
+            _print_profile(found)
+        return 0
     out = run(args.replicas, args.clients, args.labels, args.database_url, args.think,
               args.safety_check, args.saturation_clients, args.fanout)
     if args.json:

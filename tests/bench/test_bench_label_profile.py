@@ -1,5 +1,5 @@
-"""bench/label_profile.py and its CPU-time profiler (issue 33): the replicas' samples,
-sorted into a label's parts."""
+"""bench/label_profile.py and its CPU-time profiler (issue 33, ``bench/server.py
+--profile``): the replicas' samples, sorted into a label's parts."""
 
 from __future__ import annotations
 
@@ -17,11 +17,7 @@ def _module():
                                                   BENCH / "label_profile.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(BENCH.parent / "tests"))  # server.py imports the test helpers
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCH.parent / "tests"))
+    spec.loader.exec_module(module)
     return module
 
 
@@ -98,3 +94,19 @@ def test_a_frame_is_named_as_the_parts_name_it() -> None:
     assert profiler._name(run) == f"run (asyncio/runners.py:{run.co_firstlineno})"
     assert profiler._name(psps.propose.__code__).startswith("propose (forkful/teaching/psps.py:")
     assert _module().part_of([profiler._name(run)]) == _module().LOOP_OWN
+
+
+def test_the_profiled_teaching_pass_sorts_real_replicas_samples() -> None:
+    """``bench/server.py --profile`` end to end, small: two profiled replicas serve a
+    teaching pass, and their samples fall into a label's parts, the PSPS step among them."""
+    import json
+
+    run = subprocess.run(
+        [sys.executable, str(BENCH / "server.py"), "--profile", "--json", "--clients", "4",
+         "--labels", "3", "--think", "0.01:0.02"],
+        capture_output=True, text=True, timeout=300, check=False)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = json.loads(run.stdout)
+    assert out["labels"] == 12 and out["samples"] > 0 and out["cpu_ms_per_label"] > 0
+    assert abs(sum(out["parts"].values()) - 1) < 1e-9
+    assert out["parts"]["the PSPS step"] > 0
