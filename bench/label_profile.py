@@ -76,4 +76,4 @@ def shares(paths: Iterable[Path], top: int = 25) -> dict:
     order = [name for name, _ in PARTS] + [LOOP_OWN, REST]
     return {"samples": total, "parts": {n: parts[n] / total for n in order},
             "top": [{"function": f, "share": c / total}  # (not the frames every one has)
-                    for f, c in under.most_common(top + 10) if c < total][:top]}
+                    for f, c in under.most_common() if c < total][:top]}

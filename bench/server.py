@@ -129,10 +129,13 @@ def _marked(root: Path) -> list[int]:
 
 
 class Deployment:
-    """``replicas`` ``forkful serve`` processes (and as many workers) over one store."""
+    """``replicas`` ``forkful serve`` processes (and as many workers) over one store, with
+    ``env`` added to their environment."""
 
-    def __init__(self, root: Path, database_url: str, replicas: int) -> None:
+    def __init__(self, root: Path, database_url: str, replicas: int,
+                 env: dict[str, str] | None = None) -> None:
         self.root, self.url, self.procs = root, database_url, []
+        self.env = env or {}
         try:
             self._start(replicas)
         except BaseException:  # a start cut short (a signal, a failure) leaves nothing
@@ -147,7 +150,8 @@ class Deployment:
         self.token = ""
         sqlite = database_url.startswith("sqlite")
         # Every client is on loopback: one address, so its stream cap is lifted.
-        env = {**os.environ, "FORKFUL_SEED": "false", "FORKFUL_SSE_PER_ADDRESS": "5000",
+        env = {**os.environ, **self.env, "FORKFUL_SEED": "false",
+               "FORKFUL_SSE_PER_ADDRESS": "5000",
                "FORKFUL_SSE_TOTAL": "10000", MARK: str(root)}
         for i in range(replicas):
             port = free_port()
@@ -850,18 +854,10 @@ def profile(clients: int, labels: int, think: tuple[float, float]) -> dict:
             postgres_server() as url:
         folder = Path(tmp) / "profiles"
         folder.mkdir()
-        saved = {k: os.environ.get(k) for k in ("FORKFUL_CPU_PROFILE", "PYTHONPATH")}
-        os.environ["FORKFUL_CPU_PROFILE"] = str(folder)  # the replicas inherit both
-        os.environ["PYTHONPATH"] = os.pathsep.join(
-            [str(label_profile.PROFILER), *filter(None, [saved["PYTHONPATH"]])])
-        try:
-            deployment = Deployment(Path(tmp), url, 2)
-        finally:  # this process's own environment as it was
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
+        path = os.pathsep.join(filter(None, [str(label_profile.PROFILER),
+                                             os.environ.get("PYTHONPATH")]))
+        deployment = Deployment(Path(tmp), url, 2, env={
+            "FORKFUL_CPU_PROFILE": str(folder), "PYTHONPATH": path})
         try:
             teaching = run_pass("teaching", deployment, 2, clients, labels, think, "off",
                                 watch_events=True)
