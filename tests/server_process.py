@@ -208,6 +208,15 @@ def feeding_running(server: LiveServer) -> None:
     assert poll_json(admin, "/api/feeding", lambda s: s["running"], 60)["running"]
 
 
+def no_feeding_left(server: LiveServer) -> None:
+    """Stop a feeding run that a test started and did not stop (it failed before its
+    STOP): one left running would replay in every studio page of the next tests."""
+    admin = server.admin()
+    if admin.get("/api/feeding").json()["running"]:
+        assert admin.post("/api/feeding/stop").status_code == 200
+        poll_json(admin, "/api/feeding", lambda s: not s["running"], 60)
+
+
 def family_peak_rss_mb(pid: int) -> float:
     """The largest peak resident memory [MB] of ``pid`` and its child processes."""
     peaks = []

@@ -11,10 +11,21 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 PROTOCOL = f"viser-v{viser.__version__}"
-#: A studio page's browser context in tests. Software WebGL draws it: at half the device
-#: pixels a frame costs a quarter, and Playwright's clicks, which wait for the page's
-#: frames, come twice as soon. The layout, in CSS pixels, is a 1200 x 900 screen's.
+#: A studio page's browser context in tests, a 1200 x 900 screen's layout in CSS pixels.
+#: Half the device pixels make the page's own drawing cheaper; the 3D view's canvas is
+#: not among them (react-three-fiber draws it at one pixel per CSS pixel at least): that
+#: is what :func:`studio_address` is for.
 STUDIO_CONTEXT = {"viewport": {"width": 1200, "height": 900}, "device_scale_factor": 0.5}
+
+
+def studio_address(server) -> str:
+    """``server``'s studio page with its 3D view drawn at a quarter of a pixel per CSS
+    pixel (viser's own ``fixedDpr`` parameter), for pages a test presses and reads but
+    does not look at. In the tests' software WebGL each frame of the replay holds up the
+    page's main thread: at one pixel per CSS pixel a round trip to the page took 0.8-1.5 s
+    on an idle machine with a feeding run going, and a click 6-8 s; at a quarter, about
+    half of that."""
+    return f"{server.studio_url}?fixedDpr=0.25"
 
 
 def run(coro) -> str:
@@ -52,26 +63,40 @@ def studio_page(browser, server, token: str | None):
                                  headers={"Authorization": f"Bearer {token}"})
         assert r.status == 204, r.text()
     page = context.new_page()
-    page.goto(server.studio_url)
+    page.goto(studio_address(server))
     page.get_by_text("Studio access:").wait_for(timeout=60000)
     page.get_by_text(re.compile(r"proposal \d+ of")).wait_for(timeout=60000)
     return page
 
 
-def press(page, name: str) -> None:
-    """Click the studio button labelled ``name``, without Playwright's wait for navigations
-    after it: a studio control navigates nowhere, and that wait is a round trip to a
-    renderer that software WebGL drawing the replay at 40 Hz can hold up for over 30 s on
-    a loaded 2-core machine (a CI run: the click done, its wait timed out). What the
-    press did is asserted after it, on the page or through the API."""
-    page.get_by_role("button", name=name).click(no_wait_after=True)
+def press(page, name: str, timeout: float = 60000) -> None:
+    """Press the studio button labelled ``name`` as a person would, in one call into the
+    page: the button must be enabled and be what a finger at its centre touches (nothing
+    covers it), and then it is clicked. Playwright's own click waits for animation frames
+    several times over (the button steady, the input delivered), and software WebGL
+    drawing the replay gives few: a click took 6-8 s on an idle machine with a feeding run
+    going, and over 30 s on a loaded CI machine (twice: once its wait after the click,
+    once the click itself). What the press did is asserted after it, on the page or
+    through the API."""
+    button = page.get_by_role("button", name=name)
+    said = button.evaluate("""b => {
+        b.scrollIntoView({block: "center"});
+        const r = b.getBoundingClientRect();
+        const top = document.elementFromPoint(r.x + r.width / 2, r.y + r.height / 2);
+        if (b.disabled) return "it is disabled";
+        const what = top ? top.outerHTML.slice(0, 120) : "nothing";
+        if (!b.contains(top)) return "it is covered by " + what;
+        b.click();
+        return "pressed";
+    }""", timeout=timeout)
+    assert said == "pressed", f"could not press {name}: {said}"
 
 
 def pick_session(page, session_id: int) -> None:
     """Choose session ``session_id`` in a studio page's own session picker, and wait until
     the page shows it."""
     picker = page.get_by_label("Session", exact=True)
-    picker.click(no_wait_after=True)  # (as press: a studio control navigates nowhere)
+    picker.click(no_wait_after=True)  # a studio control navigates nowhere
     page.get_by_role("option", name=f"{session_id}: ").first.click(no_wait_after=True)
     page.wait_for_function(
         "([el, id]) => el.value.startsWith(id + ': ')",

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from page_helpers import wait_js
-from server_process import LiveServer, feeding_running, poll_json
+from server_process import LiveServer, feeding_running, no_feeding_left, poll_json
 
 STOP = {"X-Forkful-Stop": "1"}
 
@@ -20,6 +20,13 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     server = LiveServer(tmp_path_factory.mktemp("stop-without-token")).start()
     yield server
     server.stop()
+
+
+@pytest.fixture(autouse=True)
+def _no_run_left(live: LiveServer) -> Iterator[None]:
+    """Each test starts without a feeding run, whatever the test before it did."""
+    yield
+    no_feeding_left(live)
 
 
 def _stopped(server: LiveServer) -> dict:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from page_helpers import wait_js
 from server_process import LiveServer, label
-from studio_probe import STUDIO_CONTEXT
+from studio_probe import STUDIO_CONTEXT, studio_address
 
 IMG = '<img src=x onerror="document.title=\'XSS\'">'
 FRAME = '<iframe srcdoc="<script>parent.document.title=\'XSS\'</script>"></iframe>'
@@ -67,7 +67,7 @@ def test_the_studio_shows_user_text_as_text(poisoned, browser) -> None:
     live, _ = poisoned
     context = browser.new_context(**STUDIO_CONTEXT)
     page = context.new_page()
-    page.goto(live.studio_url)
+    page.goto(studio_address(live))
     page.get_by_text("Studio access:").wait_for(timeout=60000)
     page.get_by_text("bold</b>").first.wait_for(timeout=60000)  # the name, as text
     page.wait_for_timeout(1000)

@@ -5,11 +5,20 @@ callbacks or structure. A raw viser WebSocket client, view only, sends STOP's bu
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Iterator
 
 import httpx
-from server_process import LiveServer, feeding_running, poll_json
-from studio_probe import STUDIO_CONTEXT, RawStudio, press
+import pytest
+from server_process import LiveServer, feeding_running, no_feeding_left, poll_json
+from studio_probe import STUDIO_CONTEXT, RawStudio, press, studio_address
 from studio_probe import run as _run
+
+
+@pytest.fixture(autouse=True)
+def _no_run_left(studio_server: LiveServer) -> Iterator[None]:
+    """Each test starts without a feeding run, whatever the test before it did."""
+    yield
+    no_feeding_left(studio_server)
 
 
 def _studio_cookie(server: LiveServer, token: str | None) -> str:
@@ -87,16 +96,18 @@ def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
 
     _run(attack())
     context = browser.new_context(**STUDIO_CONTEXT)
-    context.add_cookies([{"name": name, "value": value, "url": studio_server.base_url}
-                         for name, value in (part.split("=", 1) for part in _studio_cookie(
-                             studio_server, studio_server.admin_token).split("; "))])
-    page = context.new_page()
-    page.goto(studio_server.studio_url or "")
-    page.get_by_text("signed in as admin").wait_for(timeout=60000)  # (it shows the run)
-    press(page, "STOP")
-    page.get_by_text("STOPPED").first.wait_for(timeout=60000)
-    _estopped(studio_server)
-    context.close()  # its view ends with it: no page left drawing for the next tests
+    try:
+        context.add_cookies([{"name": name, "value": value, "url": studio_server.base_url}
+                             for name, value in (part.split("=", 1) for part in _studio_cookie(
+                                 studio_server, studio_server.admin_token).split("; "))])
+        page = context.new_page()
+        page.goto(studio_address(studio_server))
+        page.get_by_text("signed in as admin").wait_for(timeout=60000)  # (it shows the run)
+        press(page, "STOP")
+        page.get_by_text("STOPPED").first.wait_for(timeout=60000)
+        _estopped(studio_server)
+    finally:
+        context.close()  # its view ends with it: no page left drawing for the next tests
 
 
 def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,

@@ -8,7 +8,7 @@ from pathlib import Path
 import httpx
 from page_helpers import frames_drawn, wait_js
 from server_process import LiveServer, label
-from studio_probe import STUDIO_CONTEXT, press
+from studio_probe import STUDIO_CONTEXT, press, studio_address
 
 
 def signed_in(browser, server: LiveServer, token: str | None, **page_args):
@@ -45,8 +45,9 @@ def test_label_in_the_studio_shows_everywhere(studio_server: LiveServer, browser
                       viewport={"width": 1200, "height": 800})
     second = signed_in(browser, studio_server, None, viewport={"width": 900, "height": 700},
                        device_scale_factor=STUDIO_CONTEXT["device_scale_factor"])
+    first.goto(studio_server.studio_url)  # drawn in full: its screenshot is looked at
+    second.goto(studio_address(studio_server))
     for page in (first, second):
-        page.goto(studio_server.studio_url)
         page.wait_for_selector("canvas", timeout=30000)
         # A view draws its proposal last, once its controls and their callbacks are made.
         page.get_by_text("proposal 1 of").wait_for(timeout=30000)
