@@ -3,6 +3,7 @@ in the studio, and every page carries the security headers."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 
 import numpy as np
@@ -38,6 +39,9 @@ def poisoned(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveSer
 
 
 def _inert(page) -> None:
+    """Called once the page shows every piece of user text it will: the text is text. Had
+    any of it been parsed as HTML, its elements would be in the page from then on (the
+    title is the script's, should one of them have run already)."""
     assert page.title() != "XSS"
     assert page.evaluate("document.querySelectorAll('iframe, img[src=x], b').length") == 0
 
@@ -46,12 +50,14 @@ def test_the_tablet_shows_user_text_as_text(poisoned, browser) -> None:
     live, sid = poisoned
     page = browser.new_page()
     page.goto(f"{live.base_url}/")
+    # the list is drawn at once, every card with its name
     page.locator(".card .title", has_text="<img src=x").first.wait_for(timeout=30000)
-    page.wait_for_timeout(500)
     _inert(page)
     page.goto(f"{live.base_url}/?session={sid}")
     wait_js(page, "document.querySelector('#s-name').textContent.includes('<iframe')")
-    page.wait_for_timeout(1000)
+    # the name, then the history with the label's note: the last of the user's text
+    wait_js(page, "[...document.querySelectorAll('#history li')]"
+                  ".some(li => li.textContent.includes('<img src=x'))")
     _inert(page)
     headers = page.request.get(f"{live.base_url}/").headers
     csp = headers["content-security-policy"]
@@ -70,7 +76,8 @@ def test_the_studio_shows_user_text_as_text(poisoned, browser) -> None:
     page.goto(studio_address(live))
     page.get_by_text("Studio access:").wait_for(timeout=60000)
     page.get_by_text("bold</b>").first.wait_for(timeout=60000)  # the name, as text
-    page.wait_for_timeout(1000)
+    # a view draws its proposal last, once the rest of it (the names among it) is drawn
+    page.get_by_text(re.compile(r"proposal \d+ of")).wait_for(timeout=60000)
     _inert(page)
     assert "frame-ancestors 'none'" in page.request.get(live.studio_url).headers[
         "content-security-policy"]

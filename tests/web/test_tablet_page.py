@@ -248,8 +248,9 @@ def test_run_on_the_robot_is_offered_only_when_it_may_run(server, browser) -> No
     try:
         anonymous = browser.new_page()
         anonymous.goto(f"{server.base_url}/?session={sid}")
+        # Live only after the session was drawn (refresh, then listen), and with no token
+        # a drawing hides the run box at once: no request decides it.
         anonymous.wait_for_selector("#live.on", timeout=15000)
-        anonymous.wait_for_timeout(500)
         assert not anonymous.locator("#run-box").is_visible()  # no token: nothing to offer
         admin_page = browser.new_page()
         admin_page.goto(f"{server.base_url}/?session={sid}#token={server.admin_token}")

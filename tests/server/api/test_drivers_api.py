@@ -39,7 +39,9 @@ def test_connect_record_and_disconnect_a_simulated_arm(server) -> None:
     assert admin.post("/api/robots/ur5/teach-mode", json={"enabled": True}).json()["teach_mode"]
     assert admin.post("/api/robots/ur5/record/start", json={"name": "by hand",
                                                             "rate_hz": 50}).status_code == 200
-    time.sleep(0.3)
+    # until it has samples, not for a time: a loaded machine's recorder may tick late
+    poll_json(admin, "/api/robots/ur5",
+              lambda r: r["driver"]["recording"]["samples"] >= 8, 60)
     stored = admin.post("/api/robots/ur5/record/stop")
     assert stored.status_code == 201, stored.text
     demo = stored.json()
