@@ -63,6 +63,25 @@ def artifacts() -> Path:
     return ARTIFACTS
 
 
+@pytest.fixture
+def studio_pages(browser) -> Iterator[object]:
+    """``open(server, token[, shown=...])``: a studio page signed in with ``token``, as
+    ``studio_probe.studio_page`` opens it; each is closed after the test, passed or not:
+    an open page keeps drawing in software WebGL and its view keeps stepping, which
+    slowed the next tests' pages."""
+    from studio_probe import studio_page
+
+    pages: list = []
+
+    def open_(server: LiveServer, token: str | None, **shown):
+        pages.append(studio_page(browser, server, token, **shown))
+        return pages[-1]
+
+    yield open_
+    for page in pages:
+        page.context.close()
+
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--headless", "--disable-gpu",
                  "--disable-background-networking", "--disable-component-update",

@@ -52,20 +52,31 @@ async def open_socket(url: str, origin: str | None, hold_s: float = 5.0) -> str:
         return "open"
 
 
-def studio_page(browser, server, token: str | None):
+#: What a studio view draws last (see :func:`studio_page`).
+PROPOSAL = re.compile(r"proposal \d+ of")
+
+
+def studio_page(browser, server, token: str | None, shown: str | re.Pattern = PROPOSAL):
     """A new browser signed in with ``token`` (None: none) on ``server``'s studio, once the
-    studio shows who it is and the first proposal (``server.studio_url``). Its controls
+    studio shows who it is and then ``shown``: by default the first proposal (a view with
+    a feeding run going shows the run instead: "signed in as admin", say). Its controls
     may be pressed at once: a view draws its proposal last, once every control of it and
-    its callback are made, and viser sends a browser what a view makes in order."""
+    its callback are made, and viser sends a browser what a view makes in order. A page
+    that does not get there is closed (an open one keeps drawing). The ``studio_pages``
+    fixture (tests/conftest.py) closes the pages it opens after the test."""
     context = browser.new_context(**STUDIO_CONTEXT)
-    if token is not None:
-        r = context.request.post(f"{server.base_url}/api/studio/login",
-                                 headers={"Authorization": f"Bearer {token}"})
-        assert r.status == 204, r.text()
-    page = context.new_page()
-    page.goto(studio_address(server))
-    page.get_by_text("Studio access:").wait_for(timeout=60000)
-    page.get_by_text(re.compile(r"proposal \d+ of")).wait_for(timeout=60000)
+    try:
+        if token is not None:
+            r = context.request.post(f"{server.base_url}/api/studio/login",
+                                     headers={"Authorization": f"Bearer {token}"})
+            assert r.status == 204, r.text()
+        page = context.new_page()
+        page.goto(studio_address(server))
+        page.get_by_text("Studio access:").wait_for(timeout=60000)
+        page.get_by_text(shown).wait_for(timeout=60000)
+    except BaseException:
+        context.close()
+        raise
     return page
 
 

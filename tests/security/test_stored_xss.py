@@ -3,14 +3,12 @@ in the studio, and every page carries the security headers."""
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
 from page_helpers import wait_js
 from server_process import LiveServer, label
-from studio_probe import STUDIO_CONTEXT, studio_address
 
 IMG = '<img src=x onerror="document.title=\'XSS\'">'
 FRAME = '<iframe srcdoc="<script>parent.document.title=\'XSS\'</script>"></iframe>'
@@ -69,15 +67,11 @@ def test_the_tablet_shows_user_text_as_text(poisoned, browser) -> None:
     assert api["x-frame-options"] == "DENY" and "content-security-policy" in api
 
 
-def test_the_studio_shows_user_text_as_text(poisoned, browser) -> None:
+def test_the_studio_shows_user_text_as_text(poisoned, studio_pages) -> None:
     live, _ = poisoned
-    context = browser.new_context(**STUDIO_CONTEXT)
-    page = context.new_page()
-    page.goto(studio_address(live))
-    page.get_by_text("Studio access:").wait_for(timeout=60000)
+    # open once the view shows its proposal, which it draws last (the names before it)
+    page = studio_pages(live, None)
     page.get_by_text("bold</b>").first.wait_for(timeout=60000)  # the name, as text
-    # a view draws its proposal last, once the rest of it (the names among it) is drawn
-    page.get_by_text(re.compile(r"proposal \d+ of")).wait_for(timeout=60000)
     _inert(page)
     assert "frame-ancestors 'none'" in page.request.get(live.studio_url).headers[
         "content-security-policy"]

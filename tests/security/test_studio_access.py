@@ -8,26 +8,10 @@ import sqlite3
 from pathlib import Path
 
 import httpx
-import pytest
 from server_process import LiveServer, poll_json
 from studio_probe import open_socket as _open
-from studio_probe import pick_session, press, studio_page
+from studio_probe import pick_session, press
 from studio_probe import run as _run
-
-
-@pytest.fixture
-def open_page(studio_server: LiveServer, browser):
-    """Studio pages for one test, closed after it: an open page keeps drawing in software
-    WebGL and its view keeps stepping, which slowed the next tests' pages."""
-    pages = []
-
-    def open_(token: str | None):
-        pages.append(studio_page(browser, studio_server, token))
-        return pages[-1]
-
-    yield open_
-    for page in pages:
-        page.context.close()
 
 
 def _seeded(server: LiveServer) -> int:
@@ -40,11 +24,11 @@ def _labels(server: LiveServer) -> list[tuple[int, int | None]]:
         return db.execute("SELECT proposal_id, token_id FROM labels").fetchall()
 
 
-def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, open_page) -> None:
+def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, studio_pages) -> None:
     sid = _seeded(studio_server)
     poll_json(studio_server.client(), f"/api/sessions/{sid}",
               lambda s: s["current_proposal"]["safety"] != "checking")
-    page = open_page(None)
+    page = studio_pages(studio_server, None)
     page.get_by_text("view only").wait_for()
     press(page, "Success")
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=60000)
@@ -55,13 +39,13 @@ def test_without_a_token_the_studio_is_view_only(studio_server: LiveServer, open
     assert _labels(studio_server) == []
 
 
-def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, open_page) -> None:
+def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, studio_pages) -> None:
     admin = studio_server.admin()
     sid = _seeded(studio_server)
     other = admin.post("/api/sessions", json={"demonstration_id": admin.get(
         f"/api/sessions/{sid}").json()["demonstration_id"], "name": "another"}).json()["id"]
     foreign = admin.post(f"/api/sessions/{other}/share").json()["token"]
-    page = open_page(foreign)
+    page = studio_pages(studio_server, foreign)
     page.get_by_text(f"labeler of session {other}").wait_for()
     # its view opens on its own session; it picks another one in its own picker
     assert page.get_by_label("Session", exact=True).input_value().startswith(f"{other}: ")
@@ -71,10 +55,10 @@ def test_a_labeler_answers_only_its_own_session(studio_server: LiveServer, open_
     assert admin.get(f"/api/sessions/{sid}").json()["iteration"] == 0
 
 
-def test_an_admin_label_carries_its_token(studio_server: LiveServer, open_page) -> None:
+def test_an_admin_label_carries_its_token(studio_server: LiveServer, studio_pages) -> None:
     admin = studio_server.admin()
     sid = _seeded(studio_server)
-    page = open_page(studio_server.admin_token)
+    page = studio_pages(studio_server, studio_server.admin_token)
     page.get_by_text("signed in as admin").wait_for()
     pick_session(page, sid)  # a new view shows the newest session
     press(page, "Success")
@@ -86,7 +70,7 @@ def test_an_admin_label_carries_its_token(studio_server: LiveServer, open_page) 
     assert token_id is not None and role == "admin"
 
 
-def test_each_browser_picks_its_own_session(studio_server: LiveServer, open_page) -> None:
+def test_each_browser_picks_its_own_session(studio_server: LiveServer, studio_pages) -> None:
     """Round two, finding 2, in two Chromium pages: a view-only viewer switches its own
     picker; the admin's page still shows its session, and its Success labels that one."""
     admin = studio_server.admin()
@@ -97,9 +81,9 @@ def test_each_browser_picks_its_own_session(studio_server: LiveServer, open_page
         poll_json(studio_server.client(), f"/api/sessions/{s}",
                   lambda x: x["current_proposal"]["safety"] != "checking")
     before = {s: admin.get(f"/api/sessions/{s}").json()["iteration"] for s in (sid, other)}
-    owner = open_page(studio_server.admin_token)
+    owner = studio_pages(studio_server, studio_server.admin_token)
     pick_session(owner, sid)
-    viewer = open_page(None)
+    viewer = studio_pages(studio_server, None)
     pick_session(viewer, other)
     viewer.get_by_text("viewer pick").first.wait_for()
     assert owner.get_by_label("Session", exact=True).input_value().startswith(f"{sid}: ")

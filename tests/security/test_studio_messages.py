@@ -10,7 +10,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from server_process import LiveServer, feeding_running, no_feeding_left, poll_json
-from studio_probe import STUDIO_CONTEXT, RawStudio, press, studio_address
+from studio_probe import RawStudio, press
 from studio_probe import run as _run
 
 
@@ -82,7 +82,7 @@ def test_a_viewer_cannot_take_stop_away(studio_server: LiveServer) -> None:
 
 
 def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
-                                                  browser) -> None:
+                                                  studio_pages) -> None:
     """Finding 1 in headless Chromium: after a raw viewer's attacks on STOP, an admin's
     STOP pressed in a real browser stops a feeding run."""
     feeding_running(studio_server)
@@ -95,19 +95,11 @@ def test_after_the_attack_a_stop_in_chromium_stops(studio_server: LiveServer,
         await viewer.close()
 
     _run(attack())
-    context = browser.new_context(**STUDIO_CONTEXT)
-    try:
-        context.add_cookies([{"name": name, "value": value, "url": studio_server.base_url}
-                             for name, value in (part.split("=", 1) for part in _studio_cookie(
-                                 studio_server, studio_server.admin_token).split("; "))])
-        page = context.new_page()
-        page.goto(studio_address(studio_server))
-        page.get_by_text("signed in as admin").wait_for(timeout=60000)  # (it shows the run)
-        press(page, "STOP")
-        page.get_by_text("STOPPED").first.wait_for(timeout=60000)
-        _estopped(studio_server)
-    finally:
-        context.close()  # its view ends with it: no page left drawing for the next tests
+    page = studio_pages(studio_server, studio_server.admin_token,
+                        shown="signed in as admin")  # (it shows the run)
+    press(page, "STOP")
+    page.get_by_text("STOPPED").first.wait_for(timeout=60000)
+    _estopped(studio_server)
 
 
 def test_an_open_socket_does_not_outlive_its_token(studio_server: LiveServer,

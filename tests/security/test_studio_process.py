@@ -15,7 +15,7 @@ import pytest
 from postgres_fixture import postgres_server
 from server_process import LiveCommand, LiveServer, free_port, live_worker, poll_json
 from sqlalchemy import create_engine, text
-from studio_probe import open_socket, press, studio_page
+from studio_probe import open_socket, press
 from studio_probe import run as _run
 
 
@@ -70,12 +70,12 @@ def test_the_api_relays_to_the_studio_process_and_runs_none_itself(deployment) -
     assert "relayed to ws://127.0.0.1" in api.log.read_text()  # no studio of its own
 
 
-def test_without_a_token_the_studio_process_is_view_only(deployment, browser) -> None:
+def test_without_a_token_the_studio_process_is_view_only(deployment, studio_pages) -> None:
     api, _, url = deployment
     sid = min(s["id"] for s in api.client().get("/api/sessions").json())
     poll_json(api.client(), f"/api/sessions/{sid}",
               lambda s: s["current_proposal"]["safety"] != "checking")
-    page = studio_page(browser, api, None)
+    page = studio_pages(api, None)
     page.get_by_text("view only").wait_for()
     press(page, "Success")
     page.get_by_text("the studio is view-only without a token").wait_for(timeout=60000)
@@ -83,10 +83,11 @@ def test_without_a_token_the_studio_process_is_view_only(deployment, browser) ->
     assert _labels(url) == []
 
 
-def test_an_admin_label_in_the_studio_process_carries_its_token(deployment, browser) -> None:
+def test_an_admin_label_in_the_studio_process_carries_its_token(deployment,
+                                                                studio_pages) -> None:
     api, _, url = deployment
     sid = min(s["id"] for s in api.client().get("/api/sessions").json())
-    page = studio_page(browser, api, api.admin_token)
+    page = studio_pages(api, api.admin_token)
     page.get_by_text("signed in as admin").wait_for()
     press(page, "Success")
     page.get_by_text("Recorded success").wait_for(timeout=60000)
