@@ -104,6 +104,8 @@ class SafetyLayer:
         self._guard = threading.RLock()
         self._q_prev: np.ndarray | None = None
         self._dq_prev: np.ndarray | None = None
+        #: The watchdog's passes so far, each every ``dt / 4`` [s] of wall time.
+        self.watch_passes = 0
         self._watchdog = threading.Thread(target=self._watch, daemon=True,
                                           name="forkful-watchdog")
         self._closing = threading.Event()
@@ -227,19 +229,23 @@ class SafetyLayer:
     def _watch(self) -> None:
         while not self._closing.wait(self.dt / 4):
             with self._guard:
-                motion, now = self.motion, self.clock()
-                if motion is None or motion.state != "running":
-                    continue
-                if now - motion.last_beat > self.limits.heartbeat_s:
-                    self._abort("aborted", f"watchdog: no command for "
-                                           f"{self.limits.heartbeat_s:g} s")
-                elif (motion.client_heartbeat
-                      and now - motion.last_client_beat > self.limits.heartbeat_s):
-                    self._abort("aborted", f"watchdog: the client sent no heartbeat for "
-                                           f"{self.limits.heartbeat_s:g} s")
-                elif now > motion.deadline:
-                    self._abort("aborted", f"overrun: {now - motion.started:.2f} s against a "
-                                           f"{motion.plan_s:.2f} s plan")
+                self._check(self.clock())
+                self.watch_passes += 1
+
+    def _check(self, now: float) -> None:
+        """One pass of the watchdog at ``now`` [s] on :attr:`clock`."""
+        motion = self.motion
+        if motion is not None and motion.state == "running":
+            if now - motion.last_beat > self.limits.heartbeat_s:
+                self._abort("aborted", f"watchdog: no command for "
+                                       f"{self.limits.heartbeat_s:g} s")
+            elif (motion.client_heartbeat
+                  and now - motion.last_client_beat > self.limits.heartbeat_s):
+                self._abort("aborted", f"watchdog: the client sent no heartbeat for "
+                                       f"{self.limits.heartbeat_s:g} s")
+            elif now > motion.deadline:
+                self._abort("aborted", f"overrun: {now - motion.started:.2f} s against a "
+                                       f"{motion.plan_s:.2f} s plan")
 
     def close(self) -> None:
         self._closing.set()

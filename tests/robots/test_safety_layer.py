@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from manual_clock import ManualClock, until
 
 from forkful.errors import MotionAbortedError, MotionConflictError
 from forkful.robots.drivers.niryo_emulator import NiryoFirmwareEmulator
@@ -19,27 +19,44 @@ from forkful.robots.simulation.sim_robot import SimRobot, SimRobotConfig
 
 
 class StopRecorder(SimRobot):
-    """The simulated arm, noting when it was told to stop."""
+    """The simulated arm, noting when, on the test's clock, it was told to stop."""
 
-    def __init__(self, config: SimRobotConfig) -> None:
+    def __init__(self, config: SimRobotConfig, test_clock: ManualClock) -> None:
         super().__init__(config)
+        self.test_clock = test_clock
         self.stopped_at: list[float] = []
 
     def stop(self) -> None:
-        self.stopped_at.append(time.monotonic())
+        self.stopped_at.append(self.test_clock())
         super().stop()
 
 
 @pytest.fixture
 def arm() -> Iterator[tuple[StopRecorder, SafetyLayer]]:
-    robot = StopRecorder(SimRobotConfig(model="ur5", control_period=0.02, velocity_scale=1.0))
+    clock = ManualClock()
+    robot = StopRecorder(SimRobotConfig(model="ur5", control_period=0.02, velocity_scale=1.0),
+                         clock)
     robot.connect()
-    # The simulated arm stands in for a real one here: the wall clock, as a real arm's
-    # layer keeps (a simulation's own layer goes by its simulated clock).
-    layer = SafetyLayer(robot, clock=time.monotonic)
+    # The simulated arm stands in for a real one here, its layer on a clock of the test's
+    # own (a real arm's goes by the wall clock, a simulation's own layer by its simulated
+    # clock): no time passes between the test's steps, however busy the machine is.
+    layer = SafetyLayer(robot, clock=clock)
     yield robot, layer
     layer.close()
     robot.disconnect()
+
+
+def watched(layer: SafetyLayer) -> None:
+    """Wait for a whole pass of the watchdog from now: it has seen the clock as it is."""
+    seen = layer.watch_passes
+    until(lambda: layer.watch_passes >= seen + 2, "a pass of the watchdog")
+
+
+def beating(layer: SafetyLayer, clock: ManualClock, until_t: float, q: np.ndarray) -> None:
+    """Move the clock on to ``until_t`` [s], the controller sending ``q`` every 0.1 s."""
+    while clock() < until_t:
+        clock.advance(min(0.1, until_t - clock()))
+        layer.send(q)
 
 
 def test_joint_position_velocity_and_acceleration_are_capped(arm) -> None:
@@ -108,25 +125,33 @@ def test_one_motion_at_a_time_and_stop_wins(arm) -> None:
 
 def test_a_stalled_controller_is_stopped_by_the_watchdog_within_a_period(arm) -> None:
     robot, layer = arm
+    clock, limit = robot.test_clock, layer.limits.heartbeat_s
     with layer.begin(10.0) as motion:
         layer.send(robot.read_state().q)
-        last = time.monotonic()
-        time.sleep(layer.limits.heartbeat_s + 3 * layer.dt)  # the controller hangs
+        last = clock()
+        clock.advance(limit - layer.dt / 2)  # the controller is quiet, not yet too long
+        watched(layer)
+        assert motion.state == "running" and not robot.stopped_at
+        clock.advance(layer.dt)  # ... and then it has hung
+        until(lambda: motion.state != "running", "the watchdog's stop")
         assert motion.state == "aborted" and "watchdog" in motion.reason
         assert len(robot.stopped_at) == 1
-        assert robot.stopped_at[0] - (last + layer.limits.heartbeat_s) <= layer.dt
+        assert 0 < robot.stopped_at[0] - (last + limit) <= layer.dt
 
 
 def test_an_overrun_is_aborted_within_a_period(arm) -> None:
     robot, layer = arm
+    clock = robot.test_clock
     with layer.begin(0.2) as motion:
-        deadline = motion.deadline
         q = robot.read_state().q
-        while motion.state == "running" and time.monotonic() < deadline + 1.0:
-            layer.send(q)  # keeps the heartbeat alive: only the overrun can end it
-            time.sleep(layer.dt)
+        # The heartbeat kept alive: only the overrun can end it.
+        beating(layer, clock, motion.deadline - layer.dt / 2, q)
+        watched(layer)
+        assert motion.state == "running"
+        clock.advance(layer.dt)
+        until(lambda: motion.state != "running", "the overrun's stop")
         assert motion.state == "aborted" and "overrun" in motion.reason
-        assert robot.stopped_at[0] - deadline <= layer.dt
+        assert 0 < robot.stopped_at[0] - motion.deadline <= layer.dt
 
 
 def test_the_watchdog_stops_the_niryo_emulator_within_a_period(tmp_path: Path) -> None:
@@ -134,23 +159,23 @@ def test_the_watchdog_stops_the_niryo_emulator_within_a_period(tmp_path: Path) -
     robot = make_robot(NiryoSerialConfig(port=emulator.tty_path, velocity_scale=1.0))
     assert isinstance(robot, NiryoSerialRobot)
     robot.connect()
+    clock = ManualClock()  # the layer's; the firmware and the driver run in real time
     layer = SafetyLayer(robot, SafetyLimits(velocity_scale=1.0, acceleration_scale=1.0,
-                                            tool_speed=1.0))
+                                            tool_speed=1.0), clock=clock)
     try:
         with layer.begin(10.0) as motion:
             goal = np.full(6, 0.5)
             for _ in range(10):
                 layer.send(goal)
-                time.sleep(robot.config.control_period)
-            last = time.monotonic()
-            stop_seen = threading.Event()
-            while not stop_seen.is_set() and time.monotonic() < last + 2:
-                if emulator.stops:
-                    stop_seen.set()
-                    seen = time.monotonic()
-                time.sleep(0.001)
-            assert stop_seen.is_set() and "watchdog" in motion.reason
-            assert seen - (last + layer.limits.heartbeat_s) <= robot.config.control_period
+                time.sleep(robot.config.control_period)  # the firmware's pace, not asserted
+            until(lambda: bool(emulator.moves), "a move reaching the firmware")
+            last = clock()
+            clock.advance(layer.limits.heartbeat_s + layer.dt / 2)  # the controller hung
+            # (The layer notes why once the STOP is sent.)
+            until(lambda: emulator.stops > 0 and motion.state != "running",
+                  "the firmware's STOP")
+            assert "watchdog" in motion.reason and emulator.stops == 1
+            assert 0 < layer.events[-1][0] - (last + layer.limits.heartbeat_s) <= layer.dt
         held = emulator.state()[0]
         time.sleep(0.1)
         np.testing.assert_allclose(emulator.state()[0], held, atol=1e-9)
@@ -162,16 +187,20 @@ def test_the_watchdog_stops_the_niryo_emulator_within_a_period(tmp_path: Path) -
 
 def test_a_quiet_client_stops_a_hold_to_run_motion_within_a_period(arm) -> None:
     robot, layer = arm
+    clock, limit = robot.test_clock, layer.limits.heartbeat_s
     assert not layer.client_beat()  # no motion waits for one
     with layer.begin(10.0, client_heartbeat=True) as motion:
         q = robot.read_state().q
         assert layer.client_beat()
-        last = time.monotonic()
-        while motion.state == "running" and time.monotonic() < last + 2:
-            layer.send(q)  # the controller runs on; only the client went away
-            time.sleep(layer.dt)
+        last = clock()
+        # The controller runs on; only the client went away.
+        beating(layer, clock, last + limit - layer.dt / 2, q)
+        watched(layer)
+        assert motion.state == "running"
+        clock.advance(layer.dt)
+        until(lambda: motion.state != "running", "the hold-to-run stop")
         assert motion.state == "aborted" and "client sent no heartbeat" in motion.reason
-        assert robot.stopped_at[0] - (last + layer.limits.heartbeat_s) <= layer.dt
+        assert 0 < robot.stopped_at[0] - (last + limit) <= layer.dt
 
 
 def test_a_simulation_goes_by_its_own_clock() -> None:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 from page_helpers import frames_drawn, wait_js
-from server_process import ur5_wave_session
+from server_process import poll_json, ur5_wave_session
 
 
 def _painted(page, selector: str) -> int:
@@ -212,11 +212,11 @@ def test_run_on_the_robot_holds_while_the_page_is_open(server, browser) -> None:
         driver = admin.get("/api/robots/ur5").json()["driver"]
         assert driver["motion"]["state"] == "running"  # kept alive by the page's heartbeats
         page.close()  # the tablet goes away mid-motion
-        deadline = time.monotonic() + 3
-        while admin.get("/api/robots/ur5").json()["driver"]["motion"]["state"] == "running":
-            assert time.monotonic() < deadline, "the arm kept moving without its client"
-            time.sleep(0.05)
-        motion = admin.get("/api/robots/ur5").json()["driver"]["motion"]
+        # The simulated arm's layer counts simulated seconds (the 20 s wave would end
+        # "done"): the wait is a limit, which a busy machine only uses more of.
+        motion = poll_json(admin, "/api/robots/ur5",
+                           lambda r: r["driver"]["motion"]["state"] != "running"
+                           )["driver"]["motion"]
         assert motion["state"] == "aborted" and "client sent no heartbeat" in motion["reason"]
     finally:
         admin.post("/api/robots/ur5/disconnect")

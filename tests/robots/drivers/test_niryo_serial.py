@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from manual_clock import near, until
 
 from forkful.robots.drivers import niryo_protocol as proto
 from forkful.robots.drivers.niryo_emulator import ARRIVE_S, EmulatorLimits, NiryoFirmwareEmulator
@@ -26,13 +27,9 @@ def line(tmp_path: Path) -> Iterator[tuple[NiryoFirmwareEmulator, NiryoSerialRob
     emulator.close()
 
 
-def _settle(emulator: NiryoFirmwareEmulator, target: np.ndarray, limit_s: float = 3.0) -> float:
-    start = time.monotonic()
-    while np.abs(emulator.state()[0] - target).max() > 1e-3:
-        if time.monotonic() - start > limit_s:
-            raise AssertionError(f"never arrived: {emulator.state()[0]} vs {target}")
-        time.sleep(0.002)
-    return time.monotonic() - start
+def _settle(emulator: NiryoFirmwareEmulator, target: np.ndarray) -> None:
+    until(lambda: np.abs(emulator.state()[0] - target).max() <= 1e-3,
+          f"the firmware's arrival at {target}")
 
 
 def test_angles_round_trip_within_four_counts_and_high_byte_first() -> None:
@@ -74,54 +71,55 @@ def test_the_firmware_arrives_after_150_ms_within_its_speed_and_acceleration_cap
 def test_moves_decode_the_state_reports_and_sends_keep_10_ms_apart(line) -> None:
     emulator, robot = line
     target = np.array([0.3, -0.2, 0.1, 0.0, 0.2, -0.1])
+    start = time.monotonic()
     for _ in range(200):  # 1 kHz of sends: far faster than the firmware takes them
         robot.send(target)
         time.sleep(0.001)
+    sending_s = time.monotonic() - start
     _settle(emulator, target)
     sent = list(robot.move_times)
-    assert len(sent) < 60 and np.diff(sent).min() >= 0.0099  # coalesced, 10 ms apart
+    assert np.diff(sent).min() >= 0.0099  # coalesced, 10 ms apart: one move a slot ...
+    assert len(sent) <= min(200, sending_s / 0.0099 + 2)  # ... the last command's
     applied = [t for t, _ in emulator.moves]
     assert np.diff(applied).min() >= 0.0099  # and the firmware served each in its slot
     np.testing.assert_allclose(emulator.moves[-1][1], target, atol=proto.STEP)
-    time.sleep(0.1)  # the last joints brake to a stop
-    state = robot.read_state()
-    np.testing.assert_allclose(state.q, emulator.state()[0], atol=proto.STEP)
+    # The last joints brake to a stop, and the driver reads where they stand.
+    until(lambda: near(robot.read_state().q, emulator.state()[0], proto.STEP),
+          "the read state at the firmware's")
     assert robot.capabilities.streaming_hz == pytest.approx(100.0)
 
 
 def test_a_dropped_port_reconnects_without_sending_the_stale_command(line) -> None:
     emulator, robot = line
     robot.send(np.zeros(6))
-    time.sleep(0.05)
+    until(lambda: bool(emulator.moves), "the first move at the firmware")
     emulator.unplug()
     stale = np.full(6, 0.25)
     for _ in range(10):  # the control loop goes on; the writer finds the line down
         robot.send(stale)
         time.sleep(robot.config.control_period)
     emulator.replug()
-    deadline = time.monotonic() + 3
-    while robot.reconnects == 0 and time.monotonic() < deadline:
-        time.sleep(0.01)
+    until(lambda: robot.reconnects > 0, "the reconnection")
     assert robot.reconnects == 1
-    time.sleep(0.1)
+    time.sleep(0.1)  # (a busy machine only makes this check weaker)
     assert not any(np.allclose(m, stale, atol=1e-3) for _, m in emulator.moves)
     fresh = np.full(6, -0.1)
     for _ in range(40):  # a control loop: send caps each period's travel
         robot.send(fresh)
         time.sleep(robot.config.control_period)
     _settle(emulator, fresh)
-    assert np.allclose(robot.read_state().q, fresh, atol=1e-3)
+    until(lambda: near(robot.read_state().q, fresh, 1e-3), "the fresh joints read")
 
 
 def test_stop_holds_within_one_control_period(line) -> None:
     emulator, robot = line
     robot.send(np.full(6, 0.6))  # 0.6 rad at 2 rad/s: about 0.3 s of motion
-    time.sleep(0.12)
+    until(lambda: emulator.state()[0][0] > 0.01, "the move under way")
     robot.stop()
-    time.sleep(robot.config.control_period)
+    until(lambda: emulator.stops > 0, "the firmware's STOP")
     held = emulator.state()[0]
     assert emulator.stops == 1 and 0.01 < held[0] < 0.59  # stopped part-way
-    time.sleep(0.2)
+    time.sleep(0.2)  # and it holds (a busy machine only makes this check weaker)
     np.testing.assert_allclose(emulator.state()[0], held, atol=1e-9)
 
 

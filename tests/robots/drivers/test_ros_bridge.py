@@ -7,6 +7,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from manual_clock import near, until
 from rosbridge_peer import RosbridgePeer
 from server_process import free_port
 
@@ -32,7 +33,7 @@ def ros() -> Iterator[tuple[RosbridgePeer, RosBridgeRobot]]:
 def test_joint_states_are_read_in_the_model_order(ros) -> None:
     peer, robot = ros
     peer._to = np.arange(6) * 0.1  # the arm stands somewhere
-    time.sleep(0.1)
+    until(lambda: near(robot.read_state().q, np.arange(6) * 0.1, 1e-12), "its joint states")
     state = robot.read_state()
     np.testing.assert_allclose(state.q, np.arange(6) * 0.1)
     assert state.time > 1e9  # the ROS stamp (epoch seconds)
@@ -44,8 +45,8 @@ def test_send_publishes_a_trajectory_goal_and_the_arm_follows(ros) -> None:
     target = np.array([0.2, 1.0, 1.5, -0.3, 0.4, 0.0])
     for _ in range(60):
         robot.send(target)
-        time.sleep(robot.config.control_period / 2)
-    time.sleep(0.2)
+        time.sleep(robot.config.control_period / 2)  # the control loop's pace, not asserted
+    until(lambda: near(robot.read_state().q, target, 1e-6), "the arm at the goal")
     goal = peer.trajectories[-1]
     assert goal["joint_names"] == ROS_NAMES and len(goal["points"]) == 1
     np.testing.assert_allclose(robot.read_state().q, target, atol=1e-6)
@@ -55,10 +56,11 @@ def test_stop_sends_an_empty_trajectory_and_the_arm_holds(ros) -> None:
     peer, robot = ros
     robot.send(np.full(6, 0.01))
     robot.stop()
-    time.sleep(0.05)
-    assert peer.trajectories[-1]["points"] == []
-    held = robot.read_state().q
-    time.sleep(0.15)
+    until(lambda: bool(peer.trajectories) and peer.trajectories[-1]["points"] == [],
+          "the empty trajectory")
+    held = peer._to.copy()  # where the arm holds
+    until(lambda: near(robot.read_state().q, held, 1e-9), "the held joints read")
+    time.sleep(0.15)  # and they stay (a busy machine only makes this check weaker)
     np.testing.assert_allclose(robot.read_state().q, held, atol=1e-9)
 
 

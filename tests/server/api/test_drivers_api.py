@@ -165,11 +165,12 @@ def test_hold_to_run_stops_when_the_client_goes_quiet(server) -> None:
         for _ in range(6):  # the tablet holds "run" for ~0.6 s
             assert admin.post("/api/robots/ur5/heartbeat").status_code == 200
             time.sleep(0.1)
-        last = time.monotonic()
+        # The simulated arm's layer counts simulated seconds: a busy machine only makes
+        # the heartbeat's 0.5 s take longer to pass, so the wait is a limit, not a figure.
         status = poll_json(admin, "/api/robots/ur5",
-                           lambda r: r["driver"]["motion"]["state"] != "running", 5)
+                           lambda r: r["driver"]["motion"]["state"] != "running")
         motion = status["driver"]["motion"]
+        # Aborted for its quiet client, not run on to the end ("done").
         assert motion["state"] == "aborted" and "client sent no heartbeat" in motion["reason"]
-        assert time.monotonic() - last < 2.0  # it did not run on to the end
     finally:
         admin.post("/api/robots/ur5/disconnect")
