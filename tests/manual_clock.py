@@ -1,6 +1,7 @@
-"""A clock a test moves by hand, and a wait for a condition, for code whose threads go by
-a clock (the safety layer's watchdog): what such a test asserts then holds however busy
-the machine is, because no time passes between the test's own steps."""
+"""A clock a test moves by hand, a wait for a condition and a test of joints being near,
+for code whose threads go by a clock (the safety layer's watchdog, the drivers): what such
+a test asserts then holds however busy the machine is, because no time passes between
+the test's own steps and nothing is asserted about how long a wait took."""
 
 from __future__ import annotations
 
@@ -41,7 +42,6 @@ def until(condition: Callable[[], bool], what: str, timeout_s: float = WAIT_S,
         if time.monotonic() > deadline:
             raise AssertionError(f"{what}: not within {timeout_s:g} s")
         time.sleep(every_s)
-
 
 
 def near(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
