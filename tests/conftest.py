@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -65,16 +66,16 @@ def artifacts() -> Path:
 
 @pytest.fixture
 def studio_pages(browser) -> Iterator[object]:
-    """``open(server, token[, shown=...])``: a studio page signed in with ``token``, as
+    """``open(server, token[, shown])``: a studio page signed in with ``token``, as
     ``studio_probe.studio_page`` opens it; each is closed after the test, passed or not:
     an open page keeps drawing in software WebGL and its view keeps stepping, which
     slowed the next tests' pages."""
-    from studio_probe import studio_page
+    from studio_probe import PROPOSAL, studio_page
 
     pages: list = []
 
-    def open_(server: LiveServer, token: str | None, **shown):
-        pages.append(studio_page(browser, server, token, **shown))
+    def open_(server: LiveServer, token: str | None, shown: str | re.Pattern = PROPOSAL):
+        pages.append(studio_page(browser, server, token, shown))
         return pages[-1]
 
     yield open_

@@ -215,12 +215,10 @@ def test_a_simulation_goes_by_its_own_clock() -> None:
             layer.send(robot.read_state().q)
             start = robot.time
             robot.advance(layer.limits.heartbeat_s / 2)  # the simulation moves on ...
+            watched(layer)
             assert motion.state == "running"
             robot.advance(layer.limits.heartbeat_s)  # ... past the heartbeat, unfed
-            deadline = 200
-            while motion.state == "running" and deadline:  # the watchdog thread's turn
-                layer._closing.wait(layer.dt)
-                deadline -= 1
+            until(lambda: motion.state != "running", "the watchdog's stop")
             assert motion.state == "aborted" and "watchdog" in motion.reason
             assert robot.time - start >= layer.limits.heartbeat_s
     finally:
